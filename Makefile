@@ -1,0 +1,27 @@
+# rig_sim: the two commands.
+#   make run   set up if needed, then a live 4-poster session + offline analysis
+#   make test  set up if needed, then the whole test suite
+SHELL := /bin/bash
+.PHONY: setup run test test-fast lint bench clean
+
+setup:
+	@tools/setup.sh
+
+run: setup
+	@source tools/env.sh && tools/run.sh $(ARGS)
+
+test: setup
+	@source tools/env.sh && python -m pytest -q $(PYTEST_ARGS)
+
+# a developer's quick loop: skip the tests that need DDS (CI runs them all)
+test-fast: setup
+	@source tools/env.sh && python -m pytest -q -m "not dds" $(PYTEST_ARGS)
+
+lint: setup
+	@source tools/env.sh && ruff check .
+
+bench: setup
+	@source tools/env.sh && for b in bench/bench_*.py; do python $$b; done
+
+clean:
+	rm -rf build install log .venv

@@ -1,0 +1,46 @@
+"""ament_python package rig_sim (the repository root is the package)."""
+
+from glob import glob
+from pathlib import Path
+
+from setuptools import find_packages, setup
+
+PACKAGE = "rig_sim"
+
+
+def config_files() -> list[tuple[str, list[str]]]:
+    """Install config/<sub>/* to share/rig_sim/config/<sub>/ (one copy in the repo, installed once)."""
+    out = []
+    for folder in sorted({str(Path(p).parent) for p in glob("config/**/*", recursive=True) if Path(p).is_file()}):
+        out.append((f"share/{PACKAGE}/{folder}", sorted(str(p) for p in Path(folder).glob("*") if p.is_file())))
+    return out
+
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(include=["rig_sim", "rig_sim.*", "analysis", "analysis.*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        *config_files(),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="rig_sim developers",
+    maintainer_email="rig_sim@example.org",
+    description="Vehicle 4-poster test-rig simulator with a Macpherson geometry model, MCAP logs and sensitivity analysis",
+    license="Apache-2.0",
+    # colcon-common-extensions pins setuptools < 80, which ignores tests_require (ROS_ENV.md, pitfall 4)
+    extras_require={"test": ["pytest"]},
+    entry_points={
+        "console_scripts": [
+            "rig = rig_sim.nodes.rig_node:main",
+            "suspension = rig_sim.nodes.suspension_node:main",
+            "recorder = rig_sim.nodes.recorder_node:main",
+            "player = rig_sim.nodes.player_node:main",
+            "session = rig_sim.nodes.session:main",
+            "batch = rig_sim.batch:main",
+        ],
+    },
+)

@@ -1,0 +1,32 @@
+"""Shared pytest set-up: DDS isolation and the colcon install location."""
+
+from __future__ import annotations
+
+import itertools
+import os
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+INSTALL = ROOT / "install"
+
+# Concurrent DDS tests must never hear each other (ROS_ENV.md, item 8): each test that asks for
+# `ros_domain` gets its own ROS_DOMAIN_ID, starting at an offset taken from the process id so two
+# pytest runs on one machine rarely collide either.
+_domains = itertools.count(1 + (os.getpid() % 50))
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    config.addinivalue_line("markers", "dds: needs ROS 2 / Fast DDS (rclpy, built rig_interfaces); CI runs them all")
+    config.addinivalue_line("markers", "slow: takes more than ~10 s")
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+
+@pytest.fixture
+def ros_domain(monkeypatch: pytest.MonkeyPatch) -> int:
+    """A ROS_DOMAIN_ID (0..101) private to this test, set in os.environ for subprocesses and rclpy."""
+    domain = next(_domains) % 100 + 1
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    return domain
