@@ -14,6 +14,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/SuspensionState.msg"
   "msg/RigStatus.msg"
   "msg/TestDescription.msg"
+  "msg/Progress.msg"
   "srv/StartTest.srv"
   "srv/StopTest.srv"
   DEPENDENCIES std_msgs builtin_interfaces

@@ -16,4 +16,5 @@ float64 start_delay              # time at rest before the profile starts [s]
 float64 sample_period            # sample period of the rig [s]
 string drive_file                # path of a CSV of t, fl, fr, rl, rr [s, m] (drive_file profile)
 string model                     # "full_vehicle" (default: body + 4 corners) or "corner" (the paper's 2-DOF corner)
+builtin_interfaces/Time start_stamp   # time stamp of sample 0 (filled by the rig when the test starts)
 string parameters_yaml           # every other parameter of the rig node, as YAML text

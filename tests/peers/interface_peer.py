@@ -23,7 +23,7 @@ import rig_interfaces.msg as rim  # noqa: E402
 import rig_interfaces.srv as ris  # noqa: E402
 
 MESSAGE_TYPES = ["PostBlock", "ActuatorState", "SensorFrame", "CornerState", "SuspensionState", "RigStatus",
-                 "TestDescription"]
+                 "TestDescription", "Progress"]
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 

@@ -1,0 +1,6 @@
+# Flow control: a consumer of /rig/actuator_state tells the rig how far it has processed.
+# In as-fast-as-possible mode the rig publishes a block only when every expected consumer
+# has processed all but a bounded window of blocks (back-pressure instead of loss).
+string consumer                  # consumer name, e.g. "suspension" or "recorder"
+string test_id                   # the test the consumer is processing
+uint64 next_index                # index of the next actuator sample the consumer expects [-]
