@@ -1,0 +1,102 @@
+"""QoS profiles as rosbag2 (Jazzy, metadata version 9) stores them.
+
+rosbag2 stores the QoS profiles a topic's publishers offered, twice:
+
+* in ``metadata.yaml`` (version 9): ``offered_qos_profiles`` is a YAML *list* of maps;
+* in the MCAP channel metadata ``offered_qos_profiles``: the same list dumped to YAML *text*
+  (``rosbag2_storage::serialize_rclcpp_qos_vector``).
+
+Policies are the lower-case rmw names (``keep_last``, ``reliable``, ``transient_local``, ...), durations
+``{sec, nsec}``; ``RMW_DURATION_INFINITE`` is ``{sec: 9223372036, nsec: 854775807}``, which is what
+rmw_fastrtps reports for an unset deadline / lifespan / lease duration.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+
+import yaml
+
+INFINITE: tuple[int, int] = (9223372036, 854775807)
+"""RMW_DURATION_INFINITE as (sec, nsec)."""
+
+_HISTORY = {"system_default", "keep_last", "keep_all", "unknown"}
+_RELIABILITY = {"system_default", "reliable", "best_effort", "unknown", "best_available"}
+_DURABILITY = {"system_default", "transient_local", "volatile", "unknown", "best_available"}
+_LIVELINESS = {"system_default", "automatic", "manual_by_node", "manual_by_topic", "unknown", "best_available"}
+
+
+@dataclass(frozen=True)
+class Qos:
+    """One offered QoS profile (rmw names; durations as (sec, nsec))."""
+
+    history: str = "keep_last"
+    depth: int = 10
+    reliability: str = "reliable"
+    durability: str = "volatile"
+    deadline: tuple[int, int] = field(default=INFINITE)
+    lifespan: tuple[int, int] = field(default=INFINITE)
+    liveliness: str = "automatic"
+    liveliness_lease_duration: tuple[int, int] = field(default=INFINITE)
+    avoid_ros_namespace_conventions: bool = False
+
+    def __post_init__(self) -> None:
+        for name, allowed in (
+            ("history", _HISTORY),
+            ("reliability", _RELIABILITY),
+            ("durability", _DURABILITY),
+            ("liveliness", _LIVELINESS),
+        ):
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"QoS {name}={getattr(self, name)!r} is invalid: allowed {sorted(allowed)}")
+
+    def to_dict(self) -> dict:
+        """Return the map rosbag2 writes (key order as rosbag2's YAML encoder)."""
+        d = asdict(self)
+        for key in ("deadline", "lifespan", "liveliness_lease_duration"):
+            sec, nsec = d[key]
+            d[key] = {"sec": int(sec), "nsec": int(nsec)}
+        return {
+            "history": d["history"],
+            "depth": int(d["depth"]),
+            "reliability": d["reliability"],
+            "durability": d["durability"],
+            "deadline": d["deadline"],
+            "lifespan": d["lifespan"],
+            "liveliness": d["liveliness"],
+            "liveliness_lease_duration": d["liveliness_lease_duration"],
+            "avoid_ros_namespace_conventions": bool(d["avoid_ros_namespace_conventions"]),
+        }
+
+
+#: Streams (blocks, /clock): reliable, volatile, keep last 10 (rclpy's default publisher profile).
+STREAM = Qos()
+#: Latched topics (/rig/test, /rig/status): reliable, transient local, keep last 1.
+LATCHED = Qos(depth=1, durability="transient_local")
+
+QosLike = Qos | Mapping
+
+
+def normalise(profiles: Sequence[QosLike] | QosLike | None) -> list[dict]:
+    """Return a list of rosbag2 QoS maps from Qos objects / maps (None -> [])."""
+    if profiles is None:
+        return []
+    if isinstance(profiles, (Qos, Mapping)):
+        profiles = [profiles]
+    out = []
+    for p in profiles:
+        if isinstance(p, Qos):
+            out.append(p.to_dict())
+        else:
+            base = Qos().to_dict()
+            base.update(dict(p))
+            out.append(base)
+    return out
+
+
+def to_yaml_text(profiles: list[dict]) -> str:
+    """YAML text of the profile list, as stored in the MCAP channel metadata (``""`` for none)."""
+    if not profiles:
+        return ""
+    return yaml.safe_dump(profiles, sort_keys=False, default_flow_style=False)

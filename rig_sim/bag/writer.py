@@ -1,0 +1,402 @@
+"""Write rosbag2-compatible MCAP bags (ROS 2 Jazzy layout) without rosbag2.
+
+A bag is a directory ``<name>/`` holding ``metadata.yaml`` (rosbag2 metadata version 9) and one MCAP
+file ``<name>_0.mcap`` written with the ``mcap`` library the way rosbag2's MCAP storage plugin writes
+it: profile ``ros2``; one schema per type (encoding ``ros2msg``, full definition text); one channel per
+topic (message encoding ``cdr``, channel metadata ``offered_qos_profiles`` (YAML text) and
+``topic_type_hash`` (RIHS01)); message ``log_time`` = receive time, ``publish_time`` = send time [ns];
+at close a metadata record ``rosbag2`` with key ``serialized_metadata`` (the bag metadata as YAML).
+Chunks are compressed (zstd by default) and carry message indexes; the summary section holds
+repeated schemas/channels, statistics, chunk and metadata indexes.
+
+Crash safety: the MCAP file is written through an unbuffered file object, and the mcap writer only
+writes whole records (the header at start, then each chunk with its message indexes when the chunk is
+full, metadata records, the summary at close). So every finished chunk is in the operating system's
+hands as soon as it is finished and survives a SIGKILL of the process (``fsync=True`` also makes it
+survive a power cut). A chunk is finished when it reaches ``chunk_size`` bytes (uncompressed) or, for
+slow topics, when ``flush_interval`` seconds have passed since the last one. ``metadata.yaml`` is
+written at open and on every ``add_topic`` (atomically, via rename), so the directory is a bag even
+after a SIGKILL (with zero counts: readers must count from the MCAP file), and rewritten with the
+final counts at close.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import threading
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Self
+
+import numpy as np
+import yaml
+from mcap.writer import LIBRARY_IDENTIFIER as MCAP_LIBRARY
+from mcap.writer import CompressionType, IndexType
+from mcap.writer import Writer as McapWriter
+
+from rig_sim.bag import cdr, qos, typesys
+
+ROS_DISTRO = "jazzy"
+METADATA_VERSION = 9
+LIBRARY = f"rig_sim.bag; {MCAP_LIBRARY}"
+_COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE, "": None}
+
+
+class BagExistsError(FileExistsError):
+    """The output bag exists and overwriting was not asked for."""
+
+
+class _DirectFile:
+    """Unbuffered binary file for the mcap writer: every ``write`` goes to the OS immediately.
+
+    Deliberately not an ``io.RawIOBase`` (the mcap writer would wrap that in a buffer).
+    """
+
+    def __init__(self, path: Path, fsync: bool) -> None:
+        self.fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+        self.pos = 0
+        self.fsync = fsync
+
+    def write(self, data: bytes | memoryview) -> int:
+        view = memoryview(data)
+        total = len(view)
+        while view:
+            n = os.write(self.fd, view)
+            view = view[n:]
+        self.pos += total
+        if self.fsync and total:
+            os.fsync(self.fd)
+        return total
+
+    def tell(self) -> int:
+        return self.pos
+
+    def flush(self) -> None:
+        if self.fsync:
+            os.fsync(self.fd)
+
+    def close(self) -> None:
+        if self.fd >= 0:
+            os.fsync(self.fd)
+            os.close(self.fd)
+            self.fd = -1
+
+
+@dataclass
+class TopicInfo:
+    """A topic of a bag being written."""
+
+    name: str
+    msgtype: str
+    channel_id: int
+    qos_profiles: list[dict]
+    type_hash: str
+    count: int = 0
+
+
+class BagWriter:
+    """Writer of one rosbag2 MCAP bag directory (use as a context manager).
+
+    Args:
+        path: bag directory to create; the MCAP file is ``<path>/<path.name>_0.mcap``.
+        chunk_size: uncompressed chunk size [bytes] at which a chunk is compressed and written.
+        compression: chunk compression, ``"zstd"`` (default), ``"lz4"`` or ``"none"``.
+        flush_interval: finish the current chunk when this many seconds [s] (monotonic clock) have passed
+            since the last chunk was written, so a slow recording loses at most that much on a crash;
+            ``None`` disables.
+        fsync: fsync the file after every chunk (survive power loss; slower).
+        overwrite: replace an existing bag directory (only one holding ``metadata.yaml`` or ``*.mcap``).
+        custom_data: ``custom_data`` map of ``metadata.yaml`` (str -> str).
+        ros_distro: ``ros_distro`` of ``metadata.yaml``.
+
+    Raises:
+        BagExistsError: ``path`` exists and ``overwrite`` is false (or it is not a bag).
+    """
+
+    def __init__(
+        self,
+        path: str | os.PathLike,
+        *,
+        chunk_size: int = 1 << 20,
+        compression: str = "zstd",
+        flush_interval: float | None = 2.0,
+        fsync: bool = False,
+        overwrite: bool = False,
+        custom_data: Mapping[str, str] | None = None,
+        ros_distro: str = ROS_DISTRO,
+    ) -> None:
+        self.path = Path(path)
+        if compression not in _COMPRESSION or compression == "":
+            raise ValueError(f"compression={compression!r} is invalid: allowed 'zstd', 'lz4', 'none'")
+        if chunk_size <= 0:
+            raise ValueError(f"chunk_size={chunk_size!r} is invalid: allowed > 0 bytes")
+        if self.path.exists():
+            if not overwrite:
+                raise BagExistsError(f"{self.path} exists already, not overwriting (pass overwrite=True)")
+            is_bag = self.path.is_dir() and (
+                (self.path / "metadata.yaml").exists() or any(self.path.glob("*.mcap"))
+            )
+            if not is_bag:
+                raise BagExistsError(f"{self.path} exists and is not a bag directory: refusing to replace it")
+            shutil.rmtree(self.path)
+        self.path.mkdir(parents=True)
+        self.mcap_name = f"{self.path.name}_0.mcap"
+        self.mcap_path = self.path / self.mcap_name
+        self.chunk_size = chunk_size
+        self.compression = compression
+        self.flush_interval = flush_interval
+        self.custom_data = dict(custom_data) if custom_data else {}
+        self.ros_distro = ros_distro
+        self.topics: dict[str, TopicInfo] = {}
+        self._schemas: dict[str, int] = {}
+        self._lock = threading.Lock()
+        self._start = 2**63 - 1
+        self._end = 0
+        self._count = 0
+        self._closed = False
+        self._file = _DirectFile(self.mcap_path, fsync)
+        self._writer = McapWriter(
+            self._file,  # type: ignore[arg-type]
+            chunk_size=chunk_size,
+            compression=_COMPRESSION[compression],
+            index_types=IndexType.ALL,
+            repeat_channels=True,
+            repeat_schemas=True,
+            use_chunking=True,
+            use_statistics=True,
+            use_summary_offsets=True,
+        )
+        self._writer.start(profile="ros2", library=LIBRARY)
+        self._last_pos = self._file.pos
+        self._last_chunk_time = time.monotonic()
+        self._write_metadata_yaml()
+
+    # ------------------------------------------------------------------ context manager
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # ------------------------------------------------------------------ topics
+    def add_topic(
+        self,
+        name: str,
+        msgtype: str,
+        qos_profiles: Sequence[qos.QosLike] | qos.QosLike | None = None,
+        *,
+        schema_text: str | None = None,
+        schema_encoding: str = "ros2msg",
+        type_hash: str | None = None,
+    ) -> int:
+        """Register a topic; returns its channel id.
+
+        Args:
+            name: topic name, e.g. ``/suspension/sensors``.
+            msgtype: ``pkg/msg/Type`` (``pkg/Type`` accepted).
+            qos_profiles: offered QoS profile(s) (:class:`rig_sim.bag.qos.Qos` or maps); default
+                :data:`rig_sim.bag.qos.STREAM`.
+            schema_text: full definition text for a type that is not ours nor a Jazzy standard type.
+            schema_encoding: encoding of ``schema_text`` (``ros2msg`` or ``ros2idl``).
+            type_hash: RIHS01 hash (computed for known types; ``""`` if unknown).
+
+        Raises:
+            ValueError: the topic exists with another type, or the type is unknown and no schema given.
+        """
+        msgtype = typesys.full_name(msgtype)
+        with self._lock:
+            self._check_open()
+            if name in self.topics:
+                if self.topics[name].msgtype != msgtype:
+                    raise ValueError(f"topic {name} exists with type {self.topics[name].msgtype}, not {msgtype}")
+                return self.topics[name].channel_id
+            known = msgtype in typesys.typestore().fielddefs
+            if schema_text is None:
+                if not known:
+                    raise ValueError(f"unknown message type {msgtype!r}: pass schema_text")
+                schema_text = typesys.schema_text(msgtype)
+                schema_encoding = "ros2msg"
+            if type_hash is None:
+                type_hash = typesys.type_hash(msgtype) if known else ""
+            if msgtype not in self._schemas:
+                self._schemas[msgtype] = self._writer.register_schema(
+                    name=msgtype, encoding=schema_encoding, data=schema_text.encode()
+                )
+            profiles = qos.normalise(qos.STREAM if qos_profiles is None else qos_profiles)
+            channel_id = self._writer.register_channel(
+                topic=name,
+                message_encoding="cdr",
+                schema_id=self._schemas[msgtype],
+                metadata={"offered_qos_profiles": qos.to_yaml_text(profiles), "topic_type_hash": type_hash},
+            )
+            self.topics[name] = TopicInfo(name, msgtype, channel_id, profiles, type_hash)
+            self._write_metadata_yaml()
+            return channel_id
+
+    # ------------------------------------------------------------------ messages
+    def write(
+        self, topic: str, data: bytes | bytearray | memoryview, log_time_ns: int, publish_time_ns: int | None = None,
+        sequence: int = 0,
+    ) -> None:
+        """Write one serialized (CDR, with encapsulation header) message.
+
+        Args:
+            topic: a topic registered with :meth:`add_topic`.
+            data: the CDR bytes, as received from DDS or from :mod:`rig_sim.bag.cdr`.
+            log_time_ns: receive time [ns] (rosbag2's ``recv_timestamp``; MCAP ``log_time``).
+            publish_time_ns: send time [ns] (default: ``log_time_ns``).
+            sequence: publisher sequence number (0 if unknown).
+        """
+        info = self.topics.get(topic)
+        if info is None:
+            raise KeyError(f"topic {topic!r} was not added to bag {self.path} (add_topic first)")
+        if not isinstance(data, bytes):
+            data = bytes(data)
+        log_time_ns = int(log_time_ns)
+        if log_time_ns < 0:
+            raise ValueError(f"log_time_ns={log_time_ns} is invalid: allowed >= 0 ns")
+        pub = log_time_ns if publish_time_ns is None else int(publish_time_ns)
+        with self._lock:
+            self._check_open()
+            self._writer.add_message(
+                channel_id=info.channel_id, log_time=log_time_ns, data=data, publish_time=pub, sequence=sequence
+            )
+            info.count += 1
+            self._count += 1
+            self._start = min(self._start, log_time_ns)
+            self._end = max(self._end, log_time_ns)
+            self._maybe_flush_by_time()
+
+    def write_message(
+        self, topic: str, msg: Mapping[str, Any], log_time_ns: int, publish_time_ns: int | None = None
+    ) -> None:
+        """Encode ``msg`` (dict, see :mod:`rig_sim.bag.cdr`) with the topic's type and write it."""
+        info = self.topics.get(topic)
+        if info is None:
+            raise KeyError(f"topic {topic!r} was not added to bag {self.path} (add_topic first)")
+        self.write(topic, cdr.encode(info.msgtype, msg), log_time_ns, publish_time_ns)  # type: ignore[arg-type]
+
+    def _maybe_flush_by_time(self) -> None:
+        if self._file.pos != self._last_pos:  # the mcap writer just wrote a chunk
+            self._last_pos = self._file.pos
+            self._last_chunk_time = time.monotonic()
+        elif self.flush_interval is not None and time.monotonic() - self._last_chunk_time > self.flush_interval:
+            self._writer.flush()
+            self._last_pos = self._file.pos
+            self._last_chunk_time = time.monotonic()
+
+    def flush(self) -> None:
+        """Finish the chunk in progress and hand it to the OS (fsync too if ``fsync``)."""
+        with self._lock:
+            self._check_open()
+            self._writer.flush()
+            self._last_pos = self._file.pos
+            self._last_chunk_time = time.monotonic()
+
+    # ------------------------------------------------------------------ metadata
+    def write_metadata(self, name: str, data: Mapping[str, Any]) -> None:
+        """Write an MCAP metadata record ``name`` (e.g. ``rig_sim``) now (after the chunk in progress).
+
+        Values that are not strings are stored as YAML text (flow style), so any parameter dict fits.
+        """
+        if name == "rosbag2":
+            raise ValueError("metadata name 'rosbag2' is reserved: the writer writes it at close")
+        record = {str(k): v if isinstance(v, str) else _yaml_text(v) for k, v in data.items()}
+        with self._lock:
+            self._check_open()
+            self._writer.flush()  # keep the record after the data written so far
+            self._writer.add_metadata(name, record)
+            self._last_pos = self._file.pos
+            self._last_chunk_time = time.monotonic()
+
+    def bag_metadata(self) -> dict:
+        """Return the rosbag2 ``BagMetadata`` map (version 9) for the current state of the bag."""
+        start = self._start if self._count else 0
+        duration = self._end - self._start if self._count else 0
+        return {
+            "version": METADATA_VERSION,
+            "storage_identifier": "mcap",
+            "duration": {"nanoseconds": duration},
+            "starting_time": {"nanoseconds_since_epoch": start},
+            "message_count": self._count,
+            "topics_with_message_count": [
+                {
+                    "topic_metadata": {
+                        "name": t.name,
+                        "type": t.msgtype,
+                        "serialization_format": "cdr",
+                        "offered_qos_profiles": t.qos_profiles,
+                        "type_description_hash": t.type_hash,
+                    },
+                    "message_count": t.count,
+                }
+                for t in self.topics.values()
+            ],
+            "compression_format": "",
+            "compression_mode": "",
+            "relative_file_paths": [self.mcap_name],
+            "files": [
+                {
+                    "path": self.mcap_name,
+                    "starting_time": {"nanoseconds_since_epoch": start},
+                    "duration": {"nanoseconds": duration},
+                    "message_count": self._count,
+                }
+            ],
+            "custom_data": dict(self.custom_data) or None,
+            "ros_distro": self.ros_distro,
+        }
+
+    def _write_metadata_yaml(self) -> None:
+        text = yaml.safe_dump(
+            {"rosbag2_bagfile_information": self.bag_metadata()}, sort_keys=False, default_flow_style=False
+        )
+        tmp = self.path / "metadata.yaml.tmp"
+        tmp.write_text(text, encoding="utf-8")
+        os.replace(tmp, self.path / "metadata.yaml")
+
+    # ------------------------------------------------------------------ close
+    @property
+    def message_count(self) -> int:
+        """Messages written so far."""
+        return self._count
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise ValueError(f"bag {self.path} is closed")
+
+    def close(self) -> None:
+        """Finish the MCAP file (last chunk, ``rosbag2`` metadata record, summary) and metadata.yaml."""
+        with self._lock:
+            if self._closed:
+                return
+            self._closed = True
+            self._writer.flush()
+            serialized = yaml.safe_dump(self.bag_metadata(), sort_keys=False, default_flow_style=False)
+            self._writer.add_metadata("rosbag2", {"serialized_metadata": serialized})
+            self._writer.finish()
+            self._file.close()
+            self._write_metadata_yaml()
+
+
+def _plain(value: Any) -> Any:
+    """numpy scalars/arrays, tuples and Paths -> plain Python for YAML."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, Mapping):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, os.PathLike):
+        return os.fspath(value)
+    return value
+
+
+def _yaml_text(value: Any) -> str:
+    text = yaml.safe_dump(_plain(value), default_flow_style=True, sort_keys=False).strip()
+    return text[:-4].rstrip() if text.endswith("\n...") else text
