@@ -33,7 +33,7 @@ def integrate(derivatives: Derivatives, x0: np.ndarray, u: np.ndarray, dt: float
     u = np.asarray(u, dtype=float)
     n = u.shape[-1]
     x = np.array(x0, dtype=float)
-    out = np.empty(x.shape + (n,))
+    out = np.empty((*x.shape, n))
     out[..., 0] = x
     for k in range(1, n):
         x = advance(derivatives, x, u[..., k - 1], u[..., k], dt, substeps)

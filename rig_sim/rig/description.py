@@ -131,7 +131,8 @@ class RigParameters:
     def to_yaml(self) -> str:
         """Only the values that differ from the defaults, as YAML text ("" when all are default)."""
         default = RigParameters()
-        diff = {f.name: getattr(self, f.name) for f in fields(self) if getattr(self, f.name) != getattr(default, f.name)}
+        diff = {f.name: getattr(self, f.name) for f in fields(self)
+                if getattr(self, f.name) != getattr(default, f.name)}
         return yaml.safe_dump(diff, sort_keys=True) if diff else ""
 
 

@@ -165,7 +165,8 @@ def load_drive_file(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
                 continue  # header
             raise ParameterError("drive_file", f"{path}: line {i + 1}: {ln!r}", "numbers t, fl, fr, rl, rr") from None
         if len(parts) != 5:
-            raise ParameterError("drive_file", f"{path}: line {i + 1}: {len(parts)} columns", "5 columns t, fl, fr, rl, rr")
+            raise ParameterError("drive_file", f"{path}: line {i + 1}: {len(parts)} columns",
+                                 "5 columns t, fl, fr, rl, rr")
     data = np.array(rows, dtype=float).reshape(-1, 5)
     if data.shape[0] < 2:
         raise ParameterError("drive_file", str(path), "at least 2 rows")
@@ -190,7 +191,8 @@ def drive_file_track(tau: np.ndarray, path: str | Path):
     by central finite differences. The file must cover the whole test (its last time >= the last tau)."""
     t_file, z_file = load_drive_file(path)
     if t_file[-1] < tau[-1] - 1e-9:
-        raise ParameterError("drive_file", f"{path}: ends at t={t_file[-1]} s", f"covers the test: t_end >= {tau[-1]} s")
+        raise ParameterError("drive_file", f"{path}: ends at t={t_file[-1]} s",
+                             f"covers the test: t_end >= {tau[-1]} s")
     disp = np.vstack([np.where(tau >= 0.0, np.interp(tau, t_file, row), 0.0) for row in z_file])
     dt = float(tau[1] - tau[0])
     vel = np.gradient(disp, dt, axis=1)
@@ -232,7 +234,8 @@ def command_track(spec: TestSpec, vehicle_or_wheelbase=2.63) -> CommandTrack:
             s = sine_signal(tau, spec.amplitude, spec.frequency, rig.taper)
         elif prof == "sweep":
             length = spec.duration - spec.start_delay
-            s = sweep_signal(tau, spec.amplitude, spec.frequency, spec.frequency_end, length, spec.sweep_type, rig.taper)
+            s = sweep_signal(tau, spec.amplitude, spec.frequency, spec.frequency_end, length, spec.sweep_type,
+                             rig.taper)
         else:
             s = bounce_signal(tau, spec.amplitude, spec.frequency)
         signs = MODE_SIGNS[spec.mode][:, None]

@@ -92,6 +92,20 @@ def _sample_ou(times: np.ndarray, lam: float, sigma: float, normals: np.ndarray)
     return out
 
 
+def _merge_times(times: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
+    """Sorted distinct times (values closer than ``tol`` [s] are one time) and the index of each input in them."""
+    order = np.argsort(times, kind="stable")
+    st = times[order]
+    new = np.empty(st.size, dtype=bool)
+    if st.size:
+        new[0] = True
+        new[1:] = np.diff(st) > tol
+    group = np.cumsum(new) - 1
+    inverse = np.empty(times.size, dtype=np.int64)
+    inverse[order] = group
+    return st[new], inverse
+
+
 def shaping_filter_road(
     tau: np.ndarray,
     road_class: str,
@@ -117,7 +131,8 @@ def shaping_filter_road(
     delay = wheelbase / speed
     front = tau[tau >= 0.0]
     rear = tau[tau - delay >= 0.0] - delay
-    times, inverse = np.unique(np.concatenate([front, rear]), return_inverse=True)
+    tol = 1e-9 * (float(tau[1] - tau[0]) if tau.size > 1 else 1.0)
+    times, inverse = _merge_times(np.concatenate([front, rear]), tol)
     disp = np.zeros((4, tau.size))
     if times.size == 0:
         return disp, disp.copy(), disp.copy()

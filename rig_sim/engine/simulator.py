@@ -1,0 +1,149 @@
+"""Incremental vehicle simulation on the rig: ``Simulator(vehicle, model, dt).step_block(t, zr)``.
+
+Sample 0 after ``reset()`` is the initial state (static equilibrium, x = 0). Sample k >= 1 is reached from
+sample k-1 by RK4 (``integrator.advance``) with the post displacements zr linearly interpolated between the two
+samples -- causal, so the suspension node computes sample k as soon as it has received it. Outputs are
+evaluated per sample, one sample at a time, so the result is bit for bit the same however the samples are
+split into blocks.
+
+model="full_vehicle": ``rig_sim.model.full_vehicle.FullVehicle`` (body heave/pitch/roll + 4 corners) driven
+by all four posts. model="corner": the paper's 2-DOF Macpherson corner (``MacphersonCorner(vehicle.front)``)
+driven by post FL only, read as a body constrained to heave on four identical corners with identical inputs:
+heave = zs, pitch = roll = 0, all four corner states equal the corner, every body accelerometer reads zs_ddot.
+
+A non-finite or absurd state (|x_i| > ``max_abs_state``) raises ``SimulationError`` naming time and state;
+nothing non-finite is ever returned.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from rig_sim.engine.integrator import advance
+from rig_sim.engine.sensors import ideal_channels
+from rig_sim.errors import ParameterError, SimulationError
+
+CORNERS = ("fl", "fr", "rl", "rr")
+#: CornerState.msg float fields, plus the accelerations the DAQ needs.
+CORNER_FIELDS = (
+    "zs", "theta", "theta_dot", "theta_ddot", "zu", "strut_length_change", "strut_length_rate", "d", "v",
+    "camber", "caster", "kingpin",
+)
+CORNER_EXTRA = ("zs_ddot", "zu_ddot")
+BODY_FIELDS = ("heave", "pitch", "roll")
+MODELS = ("full_vehicle", "corner")
+
+
+class Simulator:
+    """Vehicle on the rig, stepped block by block. See the module doc.
+
+    vehicle: ``VehicleParams``; model: "full_vehicle" or "corner"; dt: sample period [s]; substeps: RK4 steps
+    per sample; corner_params: override of ``vehicle.front`` for model="corner"; max_abs_state: blow-up bound
+    on every state component (m, m/s, rad, rad/s).
+    """
+
+    def __init__(self, vehicle, model: str = "full_vehicle", dt: float = 0.001, substeps: int = 1,
+                 corner_params=None, max_abs_state: float = 1e3, plant=None) -> None:
+        if model not in MODELS:
+            raise ParameterError("model", model, f"one of {list(MODELS)}")
+        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0.0):
+            raise ParameterError("dt", dt, "a finite sample period > 0 s")
+        if not (isinstance(substeps, int) and substeps >= 1):
+            raise ParameterError("substeps", substeps, "an integer >= 1")
+        self.vehicle = vehicle
+        self.model = model
+        self.dt = float(dt)
+        self.substeps = substeps
+        self.max_abs_state = float(max_abs_state)
+        if plant is not None:  # a ready model object (tests, batch)
+            self.plant = plant
+        elif model == "corner":
+            from rig_sim.model.corner import MacphersonCorner
+
+            self.plant = MacphersonCorner(corner_params if corner_params is not None else vehicle.front,
+                                          getattr(vehicle, "kinematics", None))
+        else:
+            from rig_sim.model.full_vehicle import FullVehicle
+
+            self.plant = FullVehicle(vehicle)
+        self.n_states = int(self.plant.n_states)
+        self.reset()
+
+    def reset(self, x0: np.ndarray | None = None) -> None:
+        """Back to the start: state x0 (default 0 = static equilibrium); the next sample is index 0."""
+        self.x = np.zeros(self.n_states) if x0 is None else np.array(x0, dtype=float).reshape(self.n_states)
+        self._u_prev = None
+        self.index = 0
+
+    def _input(self, zr_col: np.ndarray):
+        return float(zr_col[0]) if self.model == "corner" else zr_col
+
+    def step_block(self, t: np.ndarray, zr: np.ndarray) -> dict:
+        """Advance through the samples ``t`` (n,) [s] with post displacements ``zr`` (4, n) [m] (FL, FR, RL, RR).
+
+        Returns a dict: "t" (n,), "first_index", "heave", "pitch", "roll" (n,) [m, rad], "fl".."rr" dicts of
+        (n,) arrays (CornerState fields + zs_ddot, zu_ddot; "geometry_model" bool), "channels" (the nine ideal
+        SensorFrame channels) and "state" (n_states, n).
+        """
+        t = np.asarray(t, dtype=float).reshape(-1)
+        zr = np.asarray(zr, dtype=float)
+        if zr.shape != (4, t.size):
+            raise ParameterError("zr", zr.shape, f"shape (4, {t.size}) matching t")
+        if not np.all(np.isfinite(zr)):
+            raise ParameterError("zr", "non-finite", "finite post displacements")
+        n = t.size
+        states = np.empty((self.n_states, n))
+        samples = []
+        x, up = self.x, self._u_prev
+        for k in range(n):
+            uk = self._input(zr[:, k])
+            if up is not None:
+                x = advance(self.plant.derivatives, x, up, uk, self.dt, self.substeps)
+                if not (np.all(np.isfinite(x)) and float(np.max(np.abs(x))) <= self.max_abs_state):
+                    raise SimulationError(
+                        f"simulation ({self.model}) blew up at t={t[k]:.6f} s (sample {self.index + k}): "
+                        f"state {np.array2string(x, precision=4)}, post input {np.array2string(zr[:, k], precision=4)}"
+                    )
+            states[:, k] = x
+            samples.append(self.plant.outputs(x, uk))
+            up = uk
+        self.x, self._u_prev = x, up
+        block = self._collect(samples, n)
+        block["t"] = t
+        block["first_index"] = self.index
+        block["state"] = states
+        block["channels"] = ideal_channels(block, self.model)
+        self.index += n
+        return block
+
+    # ------------------------------------------------------------------ output collection
+    def _collect(self, samples: list[dict], n: int) -> dict:
+        if self.model == "corner":
+            corner = {f: np.array([s[f] for s in samples], dtype=float).reshape(n)
+                      for f in CORNER_FIELDS + CORNER_EXTRA}
+            corner["geometry_model"] = True
+            block = {"heave": corner["zs"].copy(), "pitch": np.zeros(n), "roll": np.zeros(n)}
+            for c in CORNERS:
+                block[c] = {k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in corner.items()}
+            return block
+        return collect_full_vehicle(samples, n)
+
+
+def collect_full_vehicle(samples: list[dict], n: int) -> dict:
+    """Stack per-sample ``FullVehicle.outputs`` dicts into the block layout of ``Simulator.step_block``."""
+    first = samples[0] if samples else {}
+    block: dict = {f: np.array([s[f] for s in samples], dtype=float).reshape(n) for f in BODY_FIELDS}
+    corners = first.get("corners")
+    for c in CORNERS:
+        src = [(s["corners"][c] if corners is not None else s[c]) for s in samples]
+        d = {f: np.array([o[f] for o in src], dtype=float).reshape(n) for f in CORNER_FIELDS + CORNER_EXTRA}
+        d["geometry_model"] = bool(src[0].get("geometry_model", c in ("fl", "fr"))) if src else c in ("fl", "fr")
+        block[c] = d
+    key = next((k for k in ("sensor_acc", "sensors", "accelerations") if k in first), None)
+    if key is None:
+        raise SimulationError("FullVehicle.outputs gives no accelerations at the sensor positions")
+    names = list(first[key].keys())
+    block["sensor_acc"] = {name: np.array([s[key][name] for s in samples], dtype=float).reshape(n) for name in names}
+    return block
