@@ -1,0 +1,55 @@
+"""Helpers for tests that start rig_sim's executables as separate processes (as `ros2 run` would)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+LIB = ROOT / "install" / "rig_sim" / "lib" / "rig_sim"
+
+
+def ros_args(params: dict[str, Any]) -> list[str]:
+    """``--ros-args -p name:=value ...`` for ``params``."""
+    out = ["--ros-args"]
+    for k, v in params.items():
+        if isinstance(v, bool):
+            v = "true" if v else "false"
+        elif isinstance(v, (list, tuple)):
+            v = "[" + ",".join(f"'{x}'" if isinstance(x, str) else str(x) for x in v) + "]"
+        out += ["-p", f"{k}:={v}"]
+    return out
+
+
+def start(executable: str, params: dict[str, Any] | None = None, extra: list[str] | None = None,
+          log: Path | None = None) -> subprocess.Popen:
+    """Start ``install/rig_sim/lib/rig_sim/<executable>`` with ROS parameters; output to ``log``."""
+    cmd = [str(LIB / executable), *(extra or []), *ros_args(params or {})]
+    out = open(log, "w") if log else subprocess.DEVNULL  # noqa: SIM115
+    return subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, env=os.environ.copy())
+
+
+def stop(proc: subprocess.Popen, sig: int = signal.SIGINT, timeout: float = 10.0) -> int:
+    """Send ``sig`` and wait; kill after ``timeout``. Returns the exit code."""
+    if proc.poll() is None:
+        proc.send_signal(sig)
+        try:
+            proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    return proc.returncode
+
+
+def wait_exit(proc: subprocess.Popen, timeout: float) -> int | None:
+    """Wait up to ``timeout`` s for ``proc`` to exit by itself."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            return proc.returncode
+        time.sleep(0.05)
+    return None
