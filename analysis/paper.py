@@ -190,14 +190,14 @@ def table4() -> Table:
     rows.append(["Overall printed"] + [float(v) for v in chk.printed])
     rows.append(["Overall recomputed"] + [float(v) for v in chk.recomputed])
     rows.append(["Importance"] + [str(i + 1) for i in range(len(INPUTS))])
-    rows.extend([[k] + v for k, v in TABLE4_RANKING_PRINTED.items()])
-    return Table(["|PCC| (sign lost)"] + list(INPUTS), rows, "Paper Table 4 (magnitudes; minus signs lost in source)")
+    rows.extend([[k, *v] for k, v in TABLE4_RANKING_PRINTED.items()])
+    return Table(["|PCC| (sign lost)", *list(INPUTS)], rows, "Paper Table 4 (magnitudes; minus signs lost in source)")
 
 
 def table5() -> Table:
     """Table 5 lower triangle (|r|, signs lost)."""
     rows = [[_T5_NAMES[i]] + [f"{TABLE5_ABS[i, j]:.6g}" if j < i else "" for j in range(7)] for i in range(1, 8)]
-    return Table([""] + list(_T5_NAMES[:-1]), rows, "Paper Table 5: |input correlation| (signs lost)")
+    return Table(["", *list(_T5_NAMES[:-1])], rows, "Paper Table 5: |input correlation| (signs lost)")
 
 
 def table5_implied_n() -> float:

@@ -97,7 +97,8 @@ class SobolResult:
                  float(self.ST_conf[a, b])]
                 for a, o in enumerate(self.names_out) for b, i in enumerate(self.names_in)]
         return Table(["output", "input", "S1", f"S1_ci{lvl}_half", "ST", f"ST_ci{lvl}_half"], rows,
-                     f"Sobol indices (N = {self.N} base points, bootstrap B = {self.num_resamples}, seed = {self.seed})")
+                     f"Sobol indices (N = {self.N} base points, bootstrap B = {self.num_resamples}, "
+                     f"seed = {self.seed})")
 
     def ranking(self, which: str = "ST") -> dict[str, list[str]]:
         """Per output, inputs by decreasing ST (or S1)."""
@@ -198,7 +199,8 @@ def convergence(problem: dict, func_or_Y: Callable[[np.ndarray], np.ndarray] | n
     if Y.shape[0] < Ns[-1] * step:
         raise ValueError(f"Y has {Y.shape[0]} rows, fewer than {Ns[-1]} x {step}")
     res = [analyze(problem, Y[: N * step], seed, names_out, False, num_resamples, conf_level) for N in Ns]
-    st = lambda a: np.stack([getattr(r, a) for r in res])
+    def st(a):
+        return np.stack([getattr(r, a) for r in res])
     return SobolConvergence(Ns, Ns * step, st("S1"), st("S1_conf"), st("ST"), st("ST_conf"),
                             res[0].names_in, res[0].names_out)
 

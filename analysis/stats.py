@@ -222,7 +222,7 @@ class CorrTable:
         for a, o in enumerate(self.names_out):
             rows.append([o] + [f"{self.r[a, b]:+.3f} [{self.lo[a, b]:+.3f}, {self.hi[a, b]:+.3f}]"
                                for b in range(len(self.names_in))])
-        return Table([f"{self.method} \\ input"] + self.names_in, rows,
+        return Table([f"{self.method} \\ input", *self.names_in], rows,
                      f"{self.method} (n = {self.n}, {lvl} % CI: {self.ci_method})")
 
 
@@ -332,7 +332,7 @@ class RegressionTable:
             rows.append([o] + [f"{self.coef[a, b]:+.3f} [{self.lo[a, b]:+.3f}, {self.hi[a, b]:+.3f}]"
                                for b in range(len(self.names_in))]
                         + [f"{self.r2[a]:.3f} [{self.r2_lo[a]:.3f}, {self.r2_hi[a]:.3f}]"])
-        return Table([f"{self.method} \\ input"] + self.names_in + ["R2"], rows, title)
+        return Table([f"{self.method} \\ input", *self.names_in, "R2"], rows, title)
 
 
 def _src_batch(Xb: np.ndarray, Yb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -431,10 +431,10 @@ class CorrMatrix:
         if lower:
             rows = [[self.names[i]] + [format(self.r[i, j], fmt) if j < i else "" for j in range(k - 1)]
                     for i in range(1, k)]
-            cols = [""] + self.names[:-1]
+            cols = ["", *self.names[:-1]]
         else:
             rows = [[self.names[i]] + [format(self.r[i, j], fmt) for j in range(k)] for i in range(k)]
-            cols = [""] + self.names
+            cols = ["", *self.names]
         return Table(cols, rows, f"input correlation ({self.method}, n = {self.n}; |r| < {self.null_bound:.3f} "
                                  f"is indistinguishable from 0 at 95 %)")
 
@@ -471,9 +471,9 @@ class Importance:
         rows: list[list[object]] = [[o] + [float(v) for v in self.coef[i]] for i, o in enumerate(self.names_out)]
         rows.append(["Overall (sum |coef|)"] + [float(v) for v in self.overall])
         rows.append(["Importance"] + [str(i + 1) for i in range(k)])
-        rows.extend([[o] + list(self.per_output_rank[o]) for o in self.names_out])
-        rows.append(["Overall"] + list(self.overall_rank))
-        return Table([self.method] + self.names_in, rows, f"Sensitivity ranking ({self.method}), paper Table 4 layout")
+        rows.extend([[o, *list(self.per_output_rank[o])] for o in self.names_out])
+        rows.append(["Overall", *list(self.overall_rank)])
+        return Table([self.method, *self.names_in], rows, f"Sensitivity ranking ({self.method}), paper Table 4 layout")
 
 
 def importance(table: CorrTable | RegressionTable) -> Importance:
