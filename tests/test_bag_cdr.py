@@ -132,7 +132,7 @@ def test_errors_are_clear() -> None:
         cdr.decode("std_msgs/msg/Header", b"\x00\x00\x00\x00" + bytes(12))
     with pytest.raises(cdr.CdrError, match="Header"):
         cdr.decode("std_msgs/msg/Header", b"\x00\x01\x00\x00" + bytes(6))
-    with pytest.raises(cdr.CdrError, match="frame_id|KeyError"):
+    with pytest.raises(cdr.CdrError, match=r"frame_id|KeyError"):
         cdr.encode("std_msgs/msg/Header", {"stamp": {"sec": 0, "nanosec": 0}})
     with pytest.raises(cdr.CdrError, match="1-D"):
         cdr.encode("rig_interfaces/msg/PostBlock", {k: np.zeros((2, 2)) for k in ["command_displacement"]})

@@ -156,7 +156,8 @@ class _Gen:
                     _, size, dtype = self._prim(sub[1][0], msgtype)
                     L.append(f"    a = _np.ascontiguousarray(m[{name!r}], dtype={dtype!r})")
                     L.append("    if a.ndim != 1:")
-                    L.append(f"        raise CdrError('{msgtype}.{name}: expected a 1-D array, got shape %s' % (a.shape,))")
+                    msg = f"{msgtype}.{name}: expected a 1-D array, got shape %s"
+                    L.append(f"        raise CdrError('{msg}' % (a.shape,))")
                     L.append("    n = a.shape[0]")
                 else:
                     L.append(f"    v = m[{name!r}]")
@@ -339,7 +340,7 @@ class CdrCodec:
             **gen.consts,
         }
         source = "\n".join(gen.lines)
-        exec(compile(source, f"<cdr {msgtype}>", "exec"), namespace)  # noqa: S102 - generated from .msg fields
+        exec(compile(source, f"<cdr {msgtype}>", "exec"), namespace)
         for t in gen.done:
             self._enc.setdefault(t, namespace[f"enc_{_ident(t)}"])
             self._dec.setdefault(t, namespace[f"dec_{_ident(t)}"])
@@ -424,3 +425,30 @@ def header(stamp_ns: int, frame_id: str = "") -> dict:
 def stamp_ns(hdr: dict) -> int:
     """Return the stamp of a decoded ``std_msgs/Header`` dict in [ns]."""
     return hdr["stamp"]["sec"] * 1_000_000_000 + hdr["stamp"]["nanosec"]
+
+
+def zero_message(msgtype: str, store: Typestore | None = None) -> dict:
+    """Return a message dict of ``msgtype`` with every field at its zero value (0, "", empty arrays).
+
+    Fixed-size arrays get their length of zeros. Handy to fill only some fields of a message.
+    """
+    store = store if store is not None else typesys.typestore()
+    msgtype = typesys.full_name(msgtype)
+    out: dict = {}
+    for name, desc in store.fielddefs[msgtype][1]:
+        kind = desc[0]
+        if kind == _BASE:
+            typ = desc[1][0]
+            out[name] = "" if typ == "string" else False if typ == "bool" else 0.0 if typ.startswith("float") else 0
+        elif kind == _NAME:
+            out[name] = zero_message(desc[1], store)
+        else:
+            sub, length = desc[1]
+            n = length if kind == _ARRAY else 0
+            if sub[0] == _BASE and sub[1][0] != "string":
+                out[name] = np.zeros(n, dtype=_PRIM[sub[1][0]][2])
+            elif sub[0] == _BASE:
+                out[name] = [""] * n
+            else:
+                out[name] = [zero_message(sub[1], store) for _ in range(n)]
+    return out

@@ -30,26 +30,29 @@ from rig_sim.paths import interfaces_dir
 PACKAGE = "rig_interfaces"
 SEPARATOR = "=" * 80
 
-#: Message types of our package, by full name (``rig_interfaces/msg/X``).
-OUR_TYPES: tuple[str, ...] = tuple(
-    f"{PACKAGE}/msg/{name}"
-    for name in (
-        "PostBlock",
-        "ActuatorState",
-        "CornerState",
-        "SensorFrame",
-        "SuspensionState",
-        "RigStatus",
-        "TestDescription",
-    )
-)
 #: Block message types: ``header``, ``first_index``, ``sample_period``, ``count`` + per-sample arrays.
 BLOCK_TYPES: tuple[str, ...] = tuple(f"{PACKAGE}/msg/{n}" for n in ("ActuatorState", "SensorFrame", "SuspensionState"))
 #: Standard types our bags use.
 STD_TYPES: tuple[str, ...] = ("std_msgs/msg/Header", "builtin_interfaces/msg/Time", "rosgraph_msgs/msg/Clock")
 
 _PRIMITIVES = frozenset(
-    ["bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32", "uint32", "int64", "uint64", "string", "wstring"]
+    [
+        "bool",
+        "byte",
+        "char",
+        "float32",
+        "float64",
+        "int8",
+        "uint8",
+        "int16",
+        "uint16",
+        "int32",
+        "uint32",
+        "int64",
+        "uint64",
+        "string",
+        "wstring",
+    ]
 )
 # Same pattern as rosbag2_storage_mcap's MSG_FIELD_TYPE_REGEX: the type at the start of a line.
 _FIELD_TYPE_RE = re.compile(r"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+")
@@ -68,6 +71,10 @@ def full_name(name: str, package_context: str = PACKAGE) -> str:
 def _msg_files() -> dict[str, Path]:
     folder = interfaces_dir() / "msg"
     return {f"{PACKAGE}/msg/{p.stem}": p for p in sorted(folder.glob("*.msg"))}
+
+
+#: Message types of our package (every ``rig_interfaces/msg/*.msg``), by full name.
+OUR_TYPES: tuple[str, ...] = tuple(_msg_files())
 
 
 def _share_dirs() -> list[Path]:
@@ -98,7 +105,7 @@ def typestore() -> Typestore:
     for msgtype, path in _msg_files().items():
         types.update(get_types_from_msg(path.read_text(encoding="utf-8"), msgtype))
     store.register(types)
-    missing = [t for t in (*OUR_TYPES, *STD_TYPES) if t not in store.fielddefs]
+    missing = [t for t in (*BLOCK_TYPES, *STD_TYPES) if t not in store.fielddefs]
     if missing:
         raise RuntimeError(f"message types missing from {interfaces_dir() / 'msg'}: {missing}")
     return store

@@ -136,9 +136,7 @@ class BagWriter:
         if self.path.exists():
             if not overwrite:
                 raise BagExistsError(f"{self.path} exists already, not overwriting (pass overwrite=True)")
-            is_bag = self.path.is_dir() and (
-                (self.path / "metadata.yaml").exists() or any(self.path.glob("*.mcap"))
-            )
+            is_bag = self.path.is_dir() and ((self.path / "metadata.yaml").exists() or any(self.path.glob("*.mcap")))
             if not is_bag:
                 raise BagExistsError(f"{self.path} exists and is not a bag directory: refusing to replace it")
             shutil.rmtree(self.path)
@@ -238,7 +236,11 @@ class BagWriter:
 
     # ------------------------------------------------------------------ messages
     def write(
-        self, topic: str, data: bytes | bytearray | memoryview, log_time_ns: int, publish_time_ns: int | None = None,
+        self,
+        topic: str,
+        data: bytes | bytearray | memoryview,
+        log_time_ns: int,
+        publish_time_ns: int | None = None,
         sequence: int = 0,
     ) -> None:
         """Write one serialized (CDR, with encapsulation header) message.
