@@ -81,16 +81,19 @@ class SensorModel:
 def ideal_channels(block: dict, model: str) -> dict[str, np.ndarray]:
     """The nine channels of a simulator output block (see ``Simulator.step_block``).
 
-    full_vehicle: the model's accelerations at the sensor positions (``block["sensor_acc"]``), the FL hub's
-    unsprung acceleration and the FL/FR relative displacement d. corner: every body accelerometer reads the
+    full_vehicle: the model's nine sensor outputs (``FullVehicle.outputs()["sensors"]``, collected in
+    ``block["sensor_acc"]``: accelerations at the sensor positions, the FL hub's unsprung acceleration, the
+    FL/FR relative displacement d). corner: every body accelerometer reads the
     corner's sprung acceleration zs_ddot, the hub its zu_ddot, both string pots its d (identical corners).
     """
     fl, fr = block["fl"], block["fr"]
-    if model == "corner":
-        out = {c: fl["zs_ddot"].copy() for c in ACC_CHANNELS[:6]}
-    else:
+    if model != "corner":
         acc = block["sensor_acc"]
-        out = {c: np.asarray(acc[c], dtype=float).copy() for c in ACC_CHANNELS[:6]}
+        missing = [c for c in CHANNELS if c not in acc]
+        if missing:
+            raise ParameterError("vehicle.sensors", missing, f"every SensorFrame channel: {list(CHANNELS)}")
+        return {c: np.asarray(acc[c], dtype=float).copy() for c in CHANNELS}
+    out = {c: fl["zs_ddot"].copy() for c in ACC_CHANNELS[:6]}
     out["acc_hub_fl"] = fl["zu_ddot"].copy()
     out["disp_strut_fl"] = fl["d"].copy()
     out["disp_strut_fr"] = fr["d"].copy()

@@ -137,7 +137,8 @@ def collect_full_vehicle(samples: list[dict], n: int) -> dict:
     block: dict = {f: np.array([s[f] for s in samples], dtype=float).reshape(n) for f in BODY_FIELDS}
     corners = first.get("corners")
     for c in CORNERS:
-        src = [(s["corners"][c] if corners is not None else s[c]) for s in samples]
+        key = c.upper() if corners is not None and c.upper() in corners else c
+        src = [(s["corners"][key] if corners is not None else s[key]) for s in samples]
         d = {f: np.array([o[f] for o in src], dtype=float).reshape(n) for f in CORNER_FIELDS + CORNER_EXTRA}
         d["geometry_model"] = bool(src[0].get("geometry_model", c in ("fl", "fr"))) if src else c in ("fl", "fr")
         block[c] = d
