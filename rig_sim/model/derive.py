@@ -43,8 +43,10 @@ def derive() -> dict:
     subs2 = {zs.diff(t): x2, th.diff(t): x4}
     subs3 = {zs: x1, th: x3}
     eqs_s = [e.subs(subs).subs(subs2).subs(subs3) for e in eqs]
-    sol = sp.solve(eqs_s, [a1, a2], dict=True)[0]
-    f1, f2 = sol[a1], sol[a2]
+    Mm, rhs = sp.linear_eq_to_matrix(eqs_s, [a1, a2])  # M(q) [a1, a2] = rhs
+    det = Mm[0, 0] * Mm[1, 1] - Mm[0, 1] * Mm[1, 0]
+    f1 = (rhs[0] * Mm[1, 1] - Mm[0, 1] * rhs[1]) / det
+    f2 = (Mm[0, 0] * rhs[1] - Mm[1, 0] * rhs[0]) / det
     params = (ms, mu, ks, cs, kt, A, B, C, alpha, theta0)
     acc = sp.lambdify((x1, x2, x3, x4, zr, *params), (f1, f2), "math")
     f = sp.Matrix([x2, f1, x4, f2])

@@ -44,7 +44,8 @@ _GEOMETRY_ZERO_KEYS = ("theta", "theta_dot", "theta_ddot", "camber", "caster", "
 class FullVehicle:
     """Seven-DOF vehicle on four posts (FL, FR, RL, RR).
 
-    ``constraint``: None (free body); ``"heave"`` (pitch and roll locked); ``"quarter"`` (the reduction check:
+    ``constraint``: None (free body); ``"heave"`` (pitch and roll locked: their states are ignored and their
+    derivatives are 0); ``"quarter"`` (the reduction check:
     pitch and roll locked, body mass 4 front.ms, all four corners geometry corners with the front parameters;
     with equal post inputs every corner then moves exactly as a single :class:`MacphersonCorner`).
     """
@@ -104,6 +105,9 @@ class FullVehicle:
             raise ParameterError("zr4", len(zr), "4 post displacements (FL, FR, RL, RR)")
         z, p, r = xs[0], xs[1], xs[2]
         zd, pd, rd = xs[7], xs[8], xs[9]
+        if self.locked:  # pitch and roll states are ignored (held at zero)
+            p = r = pd = rd = 0.0
+            xs[1] = xs[2] = xs[8] = xs[9] = 0.0
         m0, m1, m2 = self.inertia
         s00, s01, s02, s11, s12, s22 = m0, 0.0, 0.0, m1, 0.0, m2
         g0 = g1 = g2 = 0.0

@@ -36,10 +36,13 @@ DEFAULT_CASTER = math.radians(4.0)
 
 
 def default_kinematics(params: CornerParams, caster: float = DEFAULT_CASTER) -> KinematicsParams:
-    """Kinematics data with the top mount placed behind q to give ``caster`` [rad] at theta = 0, zero camber."""
-    A, C, alpha, th0 = (float(params.A), float(params.C), float(params.alpha), float(params.theta0))
-    height = A * math.sin(alpha) + C * math.sin(th0)
-    return KinematicsParams(top_mount_x=height * math.tan(caster), static_camber=0.0)
+    """Kinematics data with the top mount placed behind q to give ``caster`` [rad] at theta = 0, zero camber.
+
+    For a batch ``params`` (fields of shape (N,)) ``top_mount_x`` is an array of shape (N,).
+    """
+    height = params.A * np.sin(params.alpha) + params.C * np.sin(params.theta0)
+    x = height * math.tan(caster)
+    return KinematicsParams(top_mount_x=float(x) if np.ndim(x) == 0 else x, static_camber=0.0)
 
 
 class MacphersonKinematics:
