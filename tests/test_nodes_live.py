@@ -47,7 +47,6 @@ def test_live_heave_step_equals_offline(ros_domain: int, tmp_path) -> None:
     susp = rosproc.start("suspension", {}, log=tmp_path / "suspension.log")
     rig = None
     try:
-        time.sleep(1.5)  # the suspension node is up before the rig starts the test
         rig = rosproc.start("rig", {"profile": "step", "mode": "heave", "duration": 2.0, "start_delay": 0.2,
                                     "autostart": True, "exit_on_finish": True, "test_id": "live-step", "model": "corner"},
                             log=tmp_path / "rig.log")

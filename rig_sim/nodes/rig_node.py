@@ -87,6 +87,8 @@ NODE_PARAMETERS: list[tuple[str, Any, str, Any]] = [
     ("consumers", ["suspension"], "consumers whose /rig/progress gates the as-fast-as-possible mode", None),
     ("window_blocks", 20, "blocks a consumer may lag behind in as-fast-as-possible mode", (1, 100000)),
     ("autostart", False, "start the test described by the parameters when the node starts", None),
+    ("autostart_wait", 10.0, "autostart waits up to this long [s] for one subscriber of the actuator state per "
+     "consumer", (0.0, 3600.0)),
     ("exit_on_finish", False, "shut the node down when the test has finished or faulted", None),
     ("vehicle", "", "vehicle YAML (wheelbase for the road delay); empty = the Logan default", None),
     ("test_id", "", "id of the autostarted test; empty = profile + start time", None),
@@ -142,10 +144,26 @@ class RigNode(Node):
         self.finished = False
         self._publish_status()
         if self.get_parameter("autostart").value:
+            self._autostart_t0 = time.monotonic()
+            self._autostart_timer = self.create_timer(0.05, self._autostart)
+
+    def _autostart(self) -> None:
+        """Start the parameter-described test once every consumer subscribes (or the wait is over)."""
+        wanted = len(self.get_parameter("consumers").value)
+        waited = time.monotonic() - self._autostart_t0
+        if self._pub_state.get_subscription_count() < wanted and waited < self.get_parameter("autostart_wait").value:
+            return
+        self.destroy_timer(self._autostart_timer)
+        if self._pub_state.get_subscription_count() < wanted:
+            self.get_logger().warning(f"autostart: only {self._pub_state.get_subscription_count()} of {wanted} "
+                                      f"consumers subscribed after {waited:.1f} s; starting anyway")
+        try:
             ok, message, _ = self.start(self._spec_from_parameters(self.get_parameter("test_id").value))
-            if not ok:
-                self.get_logger().error(message)
-                self.finished = True
+        except ParameterError as exc:
+            ok, message = False, f"test refused: {exc}"
+        if not ok:
+            self.get_logger().error(message)
+            self.finished = True
 
     # ------------------------------------------------------------------ parameters
     def _check_parameters(self, params: list[Parameter]) -> SetParametersResult:
