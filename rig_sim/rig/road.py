@@ -207,3 +207,30 @@ def psd_road(
             out[post, i0:] = np.fft.irfft(spec, m)[:n_road]
     x = np.vstack([speed * tau] * 2 + [speed * tau - wheelbase] * 2)
     return _apply_envelope(disp, vel, acc, x, speed, taper_length)  # also zeroes x < 0 (before the road)
+
+
+def shaping_filter_psd(road_class: str, speed: float):
+    """Temporal one-sided PSD S(f) [m^2/Hz] of the Eq 29 road: 4 sigma^2 lam / (lam^2 + (2 pi f)^2), lam = alpha v.
+
+    (Its integral over 0..inf is sigma^2; spatially G(n) = 4 sigma^2 alpha / (alpha^2 + (2 pi n)^2) [m^3].)
+    """
+    sigma2 = shaping_sigma(road_class) ** 2
+    lam = SHAPING_ALPHA * speed
+
+    def psd(f: np.ndarray) -> np.ndarray:
+        w = 2.0 * np.pi * np.asarray(f, dtype=float)
+        return 4.0 * sigma2 * lam / (lam * lam + w * w)
+
+    return psd
+
+
+def iso_psd_temporal(road_class: str, speed: float, n_min: float = 0.011, n_max: float = 2.83):
+    """Temporal one-sided PSD S(f) [m^2/Hz] of the ``iso_psd`` road: Gd(n0) (n / n0)^-2 / v in the band, n = f / v."""
+    gd0 = iso_gd0(road_class)
+
+    def psd(f: np.ndarray) -> np.ndarray:
+        n = np.asarray(f, dtype=float) / speed
+        inside = (n >= n_min) & (n <= n_max)
+        return np.where(inside, gd0 * (np.maximum(n, 1e-300) / ISO_N0) ** -2.0 / speed, 0.0)
+
+    return psd

@@ -1,0 +1,7 @@
+"""``python -m rig_sim`` is ``python -m rig_sim.cli``."""
+
+import sys
+
+from rig_sim.cli import main
+
+sys.exit(main())
