@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from .sobol import PCCConvergence, SobolConvergence, SobolResult
 from .stats import CorrTable
@@ -38,11 +39,11 @@ _COLORS = ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e
            "#17becf"]
 
 
-def _fig(w: float, h: float) -> Figure:
+def _fig(w: float, h: float, layout: str | None = "constrained") -> Figure:
     import matplotlib as mpl
 
     with mpl.rc_context(_RC):
-        fig = Figure(figsize=(w, h), dpi=DPI, layout="constrained")
+        fig = Figure(figsize=(w, h), dpi=DPI, layout=layout)
     FigureCanvasAgg(fig)
     return fig
 
@@ -79,7 +80,8 @@ def pair_scatter(X: np.ndarray, names: Sequence[str], units: Mapping[str, str] |
     idx = np.random.default_rng(seed).permutation(n)[:max_points] if n > max_points else np.arange(n)
     cm = input_correlation(X, list(names))
     size = max(7.0, 1.25 * k)
-    fig = _fig(size, size)
+    fig = _fig(size, size, layout=None)  # constrained layout is slow with k^2 axes; fixed margins instead
+    fig.subplots_adjust(left=0.09, right=0.99, bottom=0.07, top=0.95, wspace=0.08, hspace=0.08)
     axs = fig.subplots(k, k, squeeze=False)
     for i in range(k):
         for j in range(k):
@@ -105,8 +107,11 @@ def pair_scatter(X: np.ndarray, names: Sequence[str], units: Mapping[str, str] |
             elif i != j:
                 ax.set_yticklabels([])
             ax.tick_params(labelsize=6)
-    fig.suptitle(f"Input sample (n = {n}); upper triangle: Pearson r (red: p < 0.05; |r| < {cm.null_bound:.3f} "
-                 "is sampling noise)", fontsize=10)
+            ax.xaxis.set_major_locator(MaxNLocator(3))
+            if i != j:
+                ax.yaxis.set_major_locator(MaxNLocator(4))
+    fig.suptitle(f"Input sample (n = {n}); upper triangle: Pearson r (red: p < 0.05, i.e. |r| >= "
+                 f"{cm.null_bound:.3f}; about 5 % of the pairs are red by chance)", fontsize=10)
     return save(fig, path)
 
 
