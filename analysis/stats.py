@@ -33,6 +33,7 @@ __all__ = [
     "Importance",
     "RegressionTable",
     "Table",
+    "drop_nonfinite",
     "importance",
     "input_correlation",
     "null_correlation_bound",
@@ -131,6 +132,18 @@ def _check(X: np.ndarray, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     if not (np.all(np.isfinite(X)) and np.all(np.isfinite(Y))):
         raise ValueError("X and Y must be finite (drop failed runs before calling)")
     return X, Y
+
+
+def drop_nonfinite(X: np.ndarray, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Remove runs (rows) with any non-finite input or output (e.g. failed simulations).
+
+    Returns ``(X_kept, Y_kept, kept_mask)``; report ``(~kept_mask).sum()`` alongside the results, since dropping
+    runs that failed for particular input values biases the sample.
+    """
+    X = _as_2d(X, "X")
+    Y = _as_2d(Y, "Y")
+    keep = np.all(np.isfinite(X), axis=1) & np.all(np.isfinite(Y), axis=1)
+    return X[keep], Y[keep], keep
 
 
 def rank_columns(A: np.ndarray) -> np.ndarray:

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
@@ -29,6 +30,7 @@ def _campaign(n: int = 300, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     return X, 1.0 + U @ W * 0.1 + 0.02 * rng.normal(size=(n, 5)) + 2.0
 
 
+@pytest.mark.slow
 def test_figures_write_png(tmp_path: Path) -> None:
     X, Y = _campaign()
     t = S.pcc(X, Y, NAMES, list(P.DEFAULT_OUTPUT_MAP.values()))
@@ -48,6 +50,7 @@ def test_figures_write_png(tmp_path: Path) -> None:
         assert fig.dpi == F.DPI
 
 
+@pytest.mark.slow
 def test_report_is_self_contained(tmp_path: Path) -> None:
     X, Y = _campaign()
     outs = list(P.DEFAULT_OUTPUT_MAP.values())

@@ -151,3 +151,12 @@ def test_rejects_bad_input() -> None:
         S.pcc(np.ones((10, 2)), np.ones((9, 1)))
     with pytest.raises(ValueError):
         S.pcc(np.full((10, 2), np.nan), np.ones((10, 1)))
+
+
+def test_drop_nonfinite() -> None:
+    X = np.arange(12.0).reshape(6, 2)
+    Y = np.ones((6, 1))
+    Y[2, 0] = np.nan
+    X[4, 1] = np.inf
+    Xk, Yk, keep = S.drop_nonfinite(X, Y)
+    assert Xk.shape == (4, 2) and Yk.shape == (4, 1) and list(np.flatnonzero(~keep)) == [2, 4]
