@@ -1,0 +1,41 @@
+"""The rig's topics: names, types and QoS, in one place and without ROS.
+
+``rig_sim.nodes.qos`` turns the QoS below into rclpy profiles for the live nodes; the batch engine
+writes the same profiles into its bags' metadata, as rosbag2 would record them from the live nodes.
+
+QoS choice (README "Topics and QoS"): data that will be recorded is RELIABLE with a deep KEEP_LAST
+history: at 1 kHz sampling and 50-sample blocks a stream is 20 messages/s, so depth 1000 buffers 50 s
+for a slow reader before anything could be overwritten. Descriptions and status are latched
+(TRANSIENT_LOCAL, depth 1) so a recorder or dashboard that starts late still receives them.
+"""
+
+from __future__ import annotations
+
+ACTUATOR = "/rig/actuator_state"
+TEST = "/rig/test"
+STATUS = "/rig/status"
+CLOCK = "/clock"
+PROGRESS = "/rig/progress"
+SENSORS = "/suspension/sensors"
+STATE = "/suspension/state"
+SERVICE_START = "/rig/start_test"
+SERVICE_STOP = "/rig/stop"
+SERVICE_ABORT = "/rig/abort"
+
+#: QoS as rmw names: (history, depth, reliability, durability)
+STREAM_QOS = {"history": "keep_last", "depth": 1000, "reliability": "reliable", "durability": "volatile"}
+LATCHED_QOS = {"history": "keep_last", "depth": 1, "reliability": "reliable", "durability": "transient_local"}
+CLOCK_QOS = {"history": "keep_last", "depth": 10, "reliability": "reliable", "durability": "volatile"}
+PROGRESS_QOS = {"history": "keep_last", "depth": 100, "reliability": "reliable", "durability": "volatile"}
+
+#: recorded topics: name -> (type, QoS)
+RECORDED = {
+    TEST: ("rig_interfaces/msg/TestDescription", LATCHED_QOS),
+    STATUS: ("rig_interfaces/msg/RigStatus", LATCHED_QOS),
+    ACTUATOR: ("rig_interfaces/msg/ActuatorState", STREAM_QOS),
+    SENSORS: ("rig_interfaces/msg/SensorFrame", STREAM_QOS),
+    STATE: ("rig_interfaces/msg/SuspensionState", STREAM_QOS),
+    CLOCK: ("rosgraph_msgs/msg/Clock", CLOCK_QOS),
+}
+#: the block streams (first_index, sample_period, count)
+STREAMS = (ACTUATOR, SENSORS, STATE)
