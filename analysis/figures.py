@@ -115,10 +115,21 @@ def pair_scatter(X: np.ndarray, names: Sequence[str], units: Mapping[str, str] |
     return save(fig, path)
 
 
-def pcc_bars(table: CorrTable, path: str | Path | None = None, paper: np.ndarray | None = None,
-             paper_inputs: Sequence[str] | None = None) -> Figure:
+def pcc_bars(table: CorrTable, path: str | Path | None = None, paper_overlay: bool = False,
+             output_map: Mapping[str, str] | None = None, input_map: Mapping[str, str] | None = None) -> Figure:
     """Sensitivity bar chart (paper Fig 11): one panel per output, signed coefficient per input with CI error bars.
-    Optional ``paper`` (n_outputs x len(paper_inputs)) |PCC| magnitudes are drawn as +-|paper| markers."""
+    ``paper_overlay``: draw the paper's Table 4 magnitude as +-|PCC| markers where our output / input matches a
+    paper one (``output_map`` / ``input_map`` as in :func:`analysis.paper.compare_pcc`)."""
+    overlay: dict[tuple[str, str], float] = {}
+    if paper_overlay:
+        from . import paper as P
+
+        omap = P.resolve_names(table.names_out, P.OUTPUTS, output_map or P.DEFAULT_OUTPUT_MAP)
+        imap = P.resolve_names(table.names_in, P.INPUTS, input_map)
+        for i, po in enumerate(P.OUTPUTS):
+            for j, pi in enumerate(P.INPUTS):
+                if po in omap and pi in imap:
+                    overlay[(omap[po], imap[pi])] = float(P.TABLE4_ABS[i, j])
     m, k = table.r.shape
     fig = _fig(max(7.0, 0.7 * k + 2), 1.9 * m + 0.8)
     axs = fig.subplots(m, 1, sharex=True, squeeze=False)[:, 0]
@@ -128,20 +139,22 @@ def pcc_bars(table: CorrTable, path: str | Path | None = None, paper: np.ndarray
         err = np.vstack([r - table.lo[i], table.hi[i] - r])
         ax.bar(x, r, color=[_COLORS[0] if v >= 0 else _COLORS[1] for v in r], yerr=err, capsize=3,
                error_kw={"elinewidth": 1})
-        if paper is not None and paper_inputs is not None:
-            norm = {p.lower(): q for q, p in enumerate(paper_inputs)}
-            for j, nm in enumerate(table.names_in):
-                q = norm.get(nm.lower())
-                if q is not None and i < paper.shape[0]:
-                    ax.plot([j + 0.3, j + 0.3], [paper[i, q], -paper[i, q]], ls=":", lw=0.8, marker="D", ms=4,
-                            mfc="white", mec="black", color="gray",
-                            label="paper Table 4 ±|PCC| (sign lost)" if j == 0 else None)
+        first = True
+        for j, nm in enumerate(table.names_in):
+            v = overlay.get((table.names_out[i], nm))
+            if v is not None:
+                ax.plot([j + 0.3, j + 0.3], [v, -v], ls=":", lw=0.8, marker="D", ms=4, mfc="white", mec="black",
+                        color="gray", label="paper Table 4 ±|PCC| (sign lost)" if first else None)
+                first = False
         ax.axhline(0, color="black", lw=0.8)
         ax.set_ylim(-1.05, 1.05)
         ax.set_ylabel(f"{table.method}\n{table.names_out[i]}", fontsize=8)
         ax.grid(axis="y", alpha=0.3)
-    if paper is not None:
-        axs[0].legend(loc="upper left")
+    if overlay:
+        for ax in axs:
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend(loc="upper left")
+                break
     axs[-1].set_xticks(x, table.names_in)
     axs[-1].set_xlabel("input")
     fig.suptitle(f"{table.method} coefficient per output with {round(100 * table.conf)} % CI (n = {table.n})")

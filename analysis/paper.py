@@ -53,6 +53,7 @@ __all__ = [
     "overall_check",
     "paper_ranking",
     "ranking_agreement",
+    "resolve_names",
     "table3",
     "table4",
     "table5",
@@ -214,7 +215,7 @@ def _norm(s: str) -> str:
     return s.lower().replace("_", "")
 
 
-def _resolve(ours: Sequence[str], theirs: Sequence[str], mapping: Mapping[str, str] | None) -> dict[str, str]:
+def resolve_names(ours: Sequence[str], theirs: Sequence[str], mapping: Mapping[str, str] | None) -> dict[str, str]:
     """paper name -> our name; explicit mapping first, then case/underscore-insensitive match."""
     out: dict[str, str] = {}
     lut = {_norm(n): n for n in ours}
@@ -234,8 +235,8 @@ def compare_pcc(ours: CorrTable, output_map: Mapping[str, str] | None = None,
     ``output_map``: paper output -> our output name (default :data:`DEFAULT_OUTPUT_MAP`, then name match);
     ``input_map``: paper input -> our input name (default: case-insensitive name match, e.g. a -> A).
     """
-    omap = _resolve(ours.names_out, OUTPUTS, output_map or DEFAULT_OUTPUT_MAP)
-    imap = _resolve(ours.names_in, INPUTS, input_map)
+    omap = resolve_names(ours.names_out, OUTPUTS, output_map or DEFAULT_OUTPUT_MAP)
+    imap = resolve_names(ours.names_in, INPUTS, input_map)
     rows = []
     for i, po in enumerate(OUTPUTS):
         for j, pi in enumerate(INPUTS):
@@ -281,8 +282,8 @@ def ranking_agreement(ours: CorrTable, output_map: Mapping[str, str] | None = No
     Kendall tau-b is computed between the |PCC| vectors (ties handled), so it measures ordering agreement of all
     inputs; top-k overlap is |ours top k intersect paper top k| / k. The paper's Overall uses the recomputed sums.
     """
-    omap = _resolve(ours.names_out, OUTPUTS, output_map or DEFAULT_OUTPUT_MAP)
-    imap = _resolve(ours.names_in, INPUTS, input_map)
+    omap = resolve_names(ours.names_out, OUTPUTS, output_map or DEFAULT_OUTPUT_MAP)
+    imap = resolve_names(ours.names_in, INPUTS, input_map)
     pins = [p for p in INPUTS if p in imap]
     jp = [INPUTS.index(p) for p in pins]
     jo = [ours.names_in.index(imap[p]) for p in pins]

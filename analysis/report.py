@@ -190,8 +190,8 @@ def build_report(path: str | Path, X: np.ndarray, Y: np.ndarray, names_in: Seque
     parts.append(_p("Signed PCC with 95 % Fisher-z confidence intervals; p-values from the t-test (n - 2 dof)."))
     parts.append(a.pcc.to_table().to_html())
     parts.append(a.pcc.to_table(long=True).to_html(".4g"))
-    parts.append(_img(F.pcc_bars(a.pcc, paper=P.TABLE4_ABS if a.agreement else None,
-                                 paper_inputs=P.INPUTS if a.agreement else None)))
+    parts.append(_img(F.pcc_bars(a.pcc, paper_overlay=a.agreement is not None, output_map=output_map,
+                                 input_map=input_map)))
 
     # --- paper comparison
     parts.append("<h2>3. Comparison with the paper (Shojaeefard et al. 2017, Table 4)</h2>")

@@ -36,7 +36,7 @@ def test_figures_write_png(tmp_path: Path) -> None:
     t = S.pcc(X, Y, NAMES, list(P.DEFAULT_OUTPUT_MAP.values()))
     paths = {
         "pair": F.pair_scatter(X, NAMES),
-        "bars": F.pcc_bars(t, paper=P.TABLE4_ABS, paper_inputs=P.INPUTS),
+        "bars": F.pcc_bars(t, paper_overlay=True),
         "vs": F.pcc_vs_paper(t),
         "box": F.output_boxplots(Y, t.names_out),
         "conv": F.convergence_plot(so.pcc_convergence(X, Y)),
