@@ -77,7 +77,7 @@ def test_corner_mode_is_a_heave_only_body_on_four_identical_corners():
     np.testing.assert_array_equal(out["channels"]["disp_strut_fr"], out["fl"]["d"])
 
 
-def test_full_vehicle_heave_input_gives_no_roll_for_symmetric_vehicle_shape():
+def test_full_vehicle_pitch_mode_pitches_the_body():
     spec = TestSpec(profile="sine", mode="pitch", frequency=1.5, amplitude=0.005, duration=3.0)
     r = run_test(spec, VEHICLE)
     assert r.status == "finished"
@@ -141,8 +141,8 @@ def test_run_test_is_the_node_chain_and_block_size_free():
 
 
 def test_run_test_stops_at_an_actuator_fault():
-    spec = TestSpec(profile="sine", frequency=8.0, amplitude=0.02, duration=3.0)  # 1.0 m/s > 1.5? no: 2 pi 8 0.02
-    spec = spec.replace(parameters_yaml="velocity_limit: 0.5")
+    # 8 Hz, 20 mm: peak post velocity 2 pi 8 0.02 = 1.0 m/s > the 0.5 m/s limit set here
+    spec = TestSpec(profile="sine", frequency=8.0, amplitude=0.02, duration=3.0, parameters_yaml="velocity_limit: 0.5")
     r = run_test(spec, VEHICLE)
     assert r.status == "fault" and r.fault.post == "FL" and r.fault.limit == "velocity"
     assert r.n == r.fault.index + 1 and r.reason == r.fault.reason

@@ -30,7 +30,9 @@ def test_step_reaches_amplitude_with_limited_rate():
     assert np.abs(tr.velocity).max() <= rig.ramp_fraction * rig.velocity_limit * (1 + 1e-9)
     assert np.abs(tr.acceleration).max() <= rig.ramp_fraction * rig.acceleration_limit * (1 + 1e-9)
     # the binding limit is reached (the ramp is the fastest allowed)
-    assert np.abs(tr.velocity).max() > 0.99 * rig.ramp_fraction * rig.velocity_limit
+    v_use = np.abs(tr.velocity).max() / (rig.ramp_fraction * rig.velocity_limit)
+    a_use = np.abs(tr.acceleration).max() / (rig.ramp_fraction * rig.acceleration_limit)
+    assert max(v_use, a_use) > 0.99
     # derivatives are consistent with the displacement
     from scipy.integrate import cumulative_trapezoid
 

@@ -74,7 +74,7 @@ class RigParameters:
     servo_bandwidth: float = 30.0
     servo_damping: float = 0.7
     stroke_limit: float = 0.1
-    velocity_limit: float = 1.5
+    velocity_limit: float = 2.0
     acceleration_limit: float = 200.0
     ramp_fraction: float = 0.5
     taper: float = 0.5
