@@ -63,10 +63,9 @@ def write_run_bag(result: RunResult, path: str | Path, start_ns: int = 0, block_
             if name in wanted:
                 bag.add_topic(name, msgtype, [bag_qos.Qos(**q)])
         desc = {**spec.to_dict(), "start_stamp": streams.time_dict(start_ns)}
-        bag.write_metadata("rig_sim.test", {k: (yaml.safe_dump(v, default_flow_style=True).strip()
-                                                if isinstance(v, dict) else str(v)) for k, v in desc.items()})
+        bag.write_metadata("rig_sim.test", streams.metadata_record(desc))
         for name, record in (metadata or {}).items():
-            bag.write_metadata(name, {str(k): str(v) for k, v in record.items()})
+            bag.write_metadata(name, streams.metadata_record(record))
         if topics.TEST in wanted:
             bag.write_message(topics.TEST, desc, start_ns)
         if topics.STATUS in wanted:

@@ -97,3 +97,17 @@ def suspension_state_dict(start_ns: int, first_index: int, sample_period: float,
             d[f] = np.ascontiguousarray(corner[f], dtype=np.float64)
         out[c] = d
     return out
+
+
+def metadata_record(values: dict[str, Any]) -> dict[str, str]:
+    """A dict of values -> an MCAP metadata record (str -> str): strings as they are, others as JSON."""
+    import json
+
+    def text(v: Any) -> str:
+        if isinstance(v, str):
+            return v
+        if isinstance(v, np.generic):
+            v = v.item()
+        return json.dumps(v.tolist() if isinstance(v, np.ndarray) else v)
+
+    return {str(k): text(v) for k, v in values.items()}

@@ -3,10 +3,11 @@
 ``rig_sim.nodes.qos`` turns the QoS below into rclpy profiles for the live nodes; the batch engine
 writes the same profiles into its bags' metadata, as rosbag2 would record them from the live nodes.
 
-QoS choice (README "Topics and QoS"): data that will be recorded is RELIABLE with a deep KEEP_LAST
-history: at 1 kHz sampling and 50-sample blocks a stream is 20 messages/s, so depth 1000 buffers 50 s
-for a slow reader before anything could be overwritten. Descriptions and status are latched
-(TRANSIENT_LOCAL, depth 1) so a recorder or dashboard that starts late still receives them.
+QoS choice (README "Topics and QoS"): data that will be recorded is RELIABLE, TRANSIENT_LOCAL with a
+deep KEEP_LAST history: at 1 kHz sampling and 50-sample blocks a stream is 20 messages/s, so depth 1000
+buffers 50 s for a slow reader before anything could be overwritten, and a recorder whose discovery
+of a publisher completes after the first blocks were sent still receives them (no start-up race).
+Descriptions and status are latched (TRANSIENT_LOCAL, depth 1) so a late joiner gets the last value.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ SERVICE_STOP = "/rig/stop"
 SERVICE_ABORT = "/rig/abort"
 
 #: QoS as rmw names: (history, depth, reliability, durability)
-STREAM_QOS = {"history": "keep_last", "depth": 1000, "reliability": "reliable", "durability": "volatile"}
+STREAM_QOS = {"history": "keep_last", "depth": 1000, "reliability": "reliable", "durability": "transient_local"}
 LATCHED_QOS = {"history": "keep_last", "depth": 1, "reliability": "reliable", "durability": "transient_local"}
 CLOCK_QOS = {"history": "keep_last", "depth": 10, "reliability": "reliable", "durability": "volatile"}
 PROGRESS_QOS = {"history": "keep_last", "depth": 100, "reliability": "reliable", "durability": "volatile"}

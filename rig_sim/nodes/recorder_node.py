@@ -21,7 +21,6 @@ from pathlib import Path
 from typing import Any
 
 import rclpy
-import yaml
 from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.srv import GetParameters, ListParameters
 from rclpy.duration import Duration
@@ -31,9 +30,9 @@ from rclpy.parameter import parameter_value_to_python
 from rclpy.qos import DurabilityPolicy, QoSProfile
 
 from rig_interfaces.msg import Progress
+from rig_sim import streams, topics
 from rig_sim.bag import cdr
 from rig_sim.bag import qos as bag_qos
-from rig_sim import topics
 from rig_sim.bag.writer import BagWriter
 from rig_sim.nodes import qos
 from rig_sim.nodes.typeutil import message_class
@@ -100,30 +99,42 @@ class RecorderNode(Node):
 
     # ------------------------------------------------------------------ topics
     def _discover(self) -> None:
-        """Subscribe to each wanted topic once a publisher of it is in the graph (type and QoS from there)."""
+        """Subscribe to each wanted topic: rig topics at once (known types), others once the graph shows them.
+
+        The bag channel of a topic is registered at its first message, when the publishers' offered QoS
+        is known from the graph (rosbag2 records the same).
+        """
         graph = dict(self.get_topic_names_and_types())
         for topic in self._wanted:
             if topic in self._subscribed:
                 continue
-            types = graph.get(topic)
-            infos = self.get_publishers_info_by_topic(topic)
-            if not types or not infos:
+            if topic in topics.RECORDED:
+                msgtype, q = topics.RECORDED[topic]
+                sub_qos = qos.profile(q)
+            elif graph.get(topic):
+                msgtype = graph[topic][0]
+                infos = self.get_publishers_info_by_topic(topic)
+                latched = any(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
+                sub_qos = qos.LATCHED if latched else qos.profile({**topics.STREAM_QOS, "durability": "volatile"})
+            else:
                 continue
-            msgtype = types[0]
-            offered = [offered_qos(i.qos_profile) for i in infos]
-            latched = any(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
-            self.writer.add_topic(topic, msgtype, offered)
-            sub_qos = qos.LATCHED if latched else qos.STREAM
-            if topic == qos.TOPIC_CLOCK:
-                sub_qos = qos.CLOCK
             self.create_subscription(message_class(msgtype), topic,
                                      lambda data, t=topic, m=msgtype: self._on_message(t, m, data), sub_qos, raw=True)
             self._subscribed.add(topic)
-            self.get_logger().info(f"recording {topic} [{msgtype}]")
         self._check_finished()
+
+    def _register(self, topic: str, msgtype: str) -> None:
+        infos = self.get_publishers_info_by_topic(topic)
+        offered = [offered_qos(i.qos_profile) for i in infos]
+        if not offered and topic in topics.RECORDED:
+            offered = [bag_qos.Qos(**topics.RECORDED[topic][1])]
+        self.writer.add_topic(topic, msgtype, offered)
+        self.get_logger().info(f"recording {topic} [{msgtype}]")
 
     def _on_message(self, topic: str, msgtype: str, data: bytes) -> None:
         now = time.time_ns()
+        if topic not in self.writer.topics:
+            self._register(topic, msgtype)
         self.writer.write(topic, data, now)
         if topic == qos.TOPIC_TEST:
             self._on_test(cdr.decode(msgtype, data))
@@ -143,9 +154,7 @@ class RecorderNode(Node):
         self._test_id = str(desc["test_id"])
         self._last_index = {}
         self._final = None
-        record = {k: (yaml.safe_dump(v, default_flow_style=True).strip() if isinstance(v, dict) else str(v))
-                  for k, v in desc.items()}
-        self.writer.write_metadata("rig_sim.test", record)
+        self.writer.write_metadata("rig_sim.test", streams.metadata_record(desc))
         for node in self.get_parameter("parameter_nodes").value:
             self._request_parameters(node)
 
@@ -165,8 +174,7 @@ class RecorderNode(Node):
 
     def _store_parameters(self, node: str, names: list[str], values: list) -> None:
         params = {n: parameter_value_to_python(v) for n, v in zip(names, values)}
-        self.writer.write_metadata(f"rig_sim.parameters.{node}",
-                                   {n: yaml.safe_dump(v, default_flow_style=True).strip() for n, v in params.items()})
+        self.writer.write_metadata(f"rig_sim.parameters.{node}", streams.metadata_record(params))
 
     # ------------------------------------------------------------------ end of test
     def _check_finished(self) -> None:

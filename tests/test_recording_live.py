@@ -1,0 +1,169 @@
+"""Live recording (rig + suspension + recorder as processes) vs the batch bag, replay, and signals."""
+
+from __future__ import annotations
+
+import signal
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.dds
+rclpy = pytest.importorskip("rclpy")
+
+import rosproc  # noqa: E402
+
+STREAM_TOPICS = ("/rig/actuator_state", "/suspension/sensors", "/suspension/state")
+BLOCK = 50
+
+
+def _session(tmp_path: Path, bag: Path, duration: float, test_id: str, recorder_params: dict | None = None,
+             wait: bool = True):
+    """Start suspension + recorder, then the rig (autostart once both subscribe); return the processes."""
+    susp = rosproc.start("suspension", {"exit_on_finish": True}, log=tmp_path / f"{test_id}-suspension.log")
+    rec = rosproc.start("recorder", {"output": str(bag), "stop_on_finish": True, "flush_interval": 0.5,
+                                     **(recorder_params or {})}, log=tmp_path / f"{test_id}-recorder.log")
+    rig = rosproc.start("rig", {"profile": "step", "duration": duration, "autostart": True, "exit_on_finish": True,
+                                "test_id": test_id, "block_size": BLOCK, "consumers": ["suspension", "recorder"],
+                                "autostart_wait": 30.0}, log=tmp_path / f"{test_id}-rig.log")
+    return susp, rec, rig
+
+
+def _decoded(bag: Path, topic: str) -> list[dict]:
+    from analysis.reader import open_bag
+
+    with open_bag(bag) as b:
+        return [r.msg for r in b.read_messages([topic])]
+
+
+def _assert_same_messages(a: list[dict], b: list[dict], where: str) -> None:
+    assert len(a) == len(b), f"{where}: {len(a)} vs {len(b)} messages"
+    for i, (x, y) in enumerate(zip(a, b)):
+        _assert_same(x, y, f"{where}[{i}]")
+
+
+def _assert_same(x, y, where: str) -> None:
+    if isinstance(x, dict):
+        assert x.keys() == y.keys(), where
+        for k in x:
+            _assert_same(x[k], y[k], f"{where}.{k}")
+    elif isinstance(x, np.ndarray):
+        np.testing.assert_array_equal(x, y, err_msg=where)
+    else:
+        assert x == y, f"{where}: {x!r} != {y!r}"
+
+
+def test_live_recording_equals_batch_and_replays(ros_domain: int, tmp_path: Path) -> None:
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    from rosbags.highlevel import AnyReader
+
+    from analysis.reader import open_bag
+    from rig_sim.batch import write_run_bag
+    from rig_sim.engine.run import run_test
+    from rig_sim.model.params import load_vehicle
+    from rig_sim.rig.description import TestSpec
+
+    live = tmp_path / "live"
+    procs = _session(tmp_path, live, 2.0, "rec-step")
+    try:
+        assert rosproc.wait_exit(procs[1], 90.0) == 0, (tmp_path / "rec-step-recorder.log").read_text()
+    finally:
+        for p in procs:
+            rosproc.stop(p)
+    with open_bag(live) as bag:
+        desc = bag.test_description()
+        assert "rig_sim.test" in bag.metadata and "rig_sim.parameters.rig" in bag.metadata
+        assert bag.metadata["rig_sim.parameters.rig"]["block_size"] == str(BLOCK)
+    start_ns = desc["start_stamp"]["sec"] * 1_000_000_000 + desc["start_stamp"]["nanosec"]
+    spec = TestSpec.from_dict({k: v for k, v in desc.items() if k != "start_stamp"})
+    assert spec.test_id == "rec-step" and spec.n_samples == 2001
+
+    batch = write_run_bag(run_test(spec, load_vehicle()), tmp_path / "batch", start_ns, BLOCK)
+    for topic in (*STREAM_TOPICS, "/rig/test"):
+        _assert_same_messages(_decoded(live, topic), _decoded(batch, topic), topic)
+    assert sum(m["count"] for m in _decoded(live, "/suspension/sensors")) == 2001
+
+    # both bags open with rosbags (types from the bags' own schemas) and with mcap + mcap-ros2-support
+    for path in (live, batch):
+        with AnyReader([path]) as reader:
+            n = {c.topic: 0 for c in reader.connections}
+            for conn, _, raw in reader.messages():
+                reader.deserialize(raw, conn.msgtype)
+                n[conn.topic] += 1
+            assert n["/suspension/sensors"] == 41 and n["/rig/test"] == 1
+        with open(next(path.glob("*.mcap")), "rb") as f:
+            schemas = {s.name for s, *_ in make_reader(f, decoder_factories=[DecoderFactory()])
+                       .iter_decoded_messages()}
+            assert "rig_interfaces/msg/SuspensionState" in schemas
+
+    # replay the live actuator stream into a fresh suspension node: the recorded sensor frames come back
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node("replay_listener", context=context)
+    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    from rig_interfaces.msg import SensorFrame
+    from rig_sim.nodes import qos
+    from rig_sim.nodes.convert import from_ros
+
+    frames: list = []
+    node.create_subscription(SensorFrame, qos.TOPIC_SENSORS, frames.append, qos.STREAM)
+    susp = rosproc.start("suspension", {}, log=tmp_path / "replay-suspension.log")
+    player = None
+    try:
+        deadline = time.monotonic() + 30
+        while node.count_publishers(qos.TOPIC_SENSORS) < 1 and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.1)
+        player = rosproc.start("player", {"bag": str(live), "topics": ["/rig/test", "/rig/actuator_state"],
+                                          "rate": 2.0, "wait_for_subscribers": 1}, log=tmp_path / "player.log")
+        deadline = time.monotonic() + 60
+        while sum(f.count for f in frames) < 2001 and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+    finally:
+        if player is not None:
+            rosproc.stop(player)
+        rosproc.stop(susp)
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+    replayed = [from_ros(f) for f in frames]
+    _assert_same_messages(replayed, _decoded(live, "/suspension/sensors"), "replayed /suspension/sensors")
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGKILL], ids=["ctrl-c", "sigterm", "sigkill"])
+def test_recorder_signals_leave_a_readable_bag(ros_domain: int, tmp_path: Path, sig: int) -> None:
+    from analysis.reader import open_bag
+
+    bag_dir = tmp_path / "bag"
+    susp, rec, rig = _session(tmp_path, bag_dir, 30.0, f"sig-{sig}")
+    try:
+        rig_log = tmp_path / f"sig-{sig}-rig.log"
+        deadline = time.monotonic() + 60
+        while f"test sig-{sig}:" not in rig_log.read_text() and time.monotonic() < deadline:
+            time.sleep(0.1)  # the rig logs the start of the test
+        time.sleep(3.0)  # ~3 s of the test recorded
+        rec.send_signal(sig)
+        code = rosproc.wait_exit(rec, 20.0)
+        assert code is not None, "recorder did not exit"
+        if sig != signal.SIGKILL:
+            assert code == 0, (tmp_path / f"sig-{sig}-recorder.log").read_text()
+    finally:
+        for p in (rig, susp, rec):
+            rosproc.stop(p)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        bag = open_bag(bag_dir)
+    if sig != signal.SIGKILL:
+        assert not caught, [str(w.message) for w in caught]  # a clean close: summary, final metadata
+    with bag:
+        sensors = bag.read("/suspension/sensors")
+        act = bag.read("/rig/actuator_state")
+    # a consecutive prefix of the test from sample 0, no gap
+    for stream in (sensors, act):
+        assert stream.index[0] == 0 and np.all(np.diff(stream.index) == 1)
+    recorded = len(act) * 1e-3
+    # the test ran 3-4 s before the signal; a SIGKILL loses at most the chunk in progress (<= flush_interval 0.5 s)
+    assert recorded > 1.5, f"only {recorded:.2f} s recorded"
