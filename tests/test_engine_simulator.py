@@ -148,3 +148,12 @@ def test_run_test_stops_at_an_actuator_fault():
     assert r.n == r.fault.index + 1 and r.reason == r.fault.reason
     assert r.actuator["flags"][0, -1] & 128
     assert np.all(np.isfinite(r.state))
+
+
+def test_samples_must_be_consecutive_on_the_grid():
+    from rig_sim.errors import ParameterError
+
+    sim = Simulator(VEHICLE, model="corner", dt=0.001)
+    sim.step_block(np.arange(10) * 1e-3, np.zeros((4, 10)))
+    with pytest.raises(ParameterError, match="consecutive samples"):
+        sim.step_block(np.arange(12, 20) * 1e-3, np.zeros((4, 8)))  # skipped samples 10, 11

@@ -75,6 +75,7 @@ class Simulator:
         """Back to the start: state x0 (default 0 = static equilibrium); the next sample is index 0."""
         self.x = np.zeros(self.n_states) if x0 is None else np.array(x0, dtype=float).reshape(self.n_states)
         self._u_prev = None
+        self._t_prev: float | None = None
         self.index = 0
 
     def _input(self, zr_col: np.ndarray):
@@ -94,6 +95,13 @@ class Simulator:
         if not np.all(np.isfinite(zr)):
             raise ParameterError("zr", "non-finite", "finite post displacements")
         n = t.size
+        if n:
+            prev = self._t_prev
+            steps = np.diff(t) if prev is None else np.diff(np.concatenate(([prev], t)))
+            if steps.size and np.max(np.abs(steps - self.dt)) > 1e-6 * self.dt:
+                raise ParameterError("t", f"sample spacing {steps.min()}..{steps.max()} s", f"consecutive samples "
+                                     f"{self.dt} s apart (continuing from the previous block)")
+            self._t_prev = float(t[-1])
         states = np.empty((self.n_states, n))
         samples = []
         x, up = self.x, self._u_prev
