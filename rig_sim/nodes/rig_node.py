@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 import time
 from typing import Any
 
@@ -41,6 +42,8 @@ from rig_sim.rig.profiles import command_track
 
 STATE_NAMES = {RigStatus.IDLE: "idle", RigStatus.SETTLING: "settling", RigStatus.RUNNING: "running",
                RigStatus.FINISHED: "finished", RigStatus.FAULT: "fault"}
+#: exit code of the rig when its (exit_on_finish) test ended in a fault
+EXIT_FAULT = 3
 _SPEC = TestSpec()
 _RIG = RigParameters()
 
@@ -198,6 +201,8 @@ class RigNode(Node):
         base = self._spec_from_parameters(msg.test_id).to_dict()
         empty = TestDescription()
         for f in dataclasses.fields(TestSpec):
+            if f.name == "start_stamp":
+                continue  # filled by the rig when the test starts
             value = getattr(msg, f.name)
             if value != getattr(empty, f.name):
                 base[f.name] = value
@@ -371,8 +376,11 @@ def main(args: list[str] | None = None) -> None:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        faulted = node.finished and node._state == RigStatus.FAULT
         node.destroy_node()
         rclpy.try_shutdown()
+    if faulted:
+        sys.exit(EXIT_FAULT)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,124 @@
+"""Start a 4-poster session: rig, suspension and recorder as three separate processes.
+
+``ros2 launch`` is not available on every install (it is not on PyPI); this starter runs the same
+executables that ``ros2 run rig_sim <name>`` runs, forwards Ctrl-C / SIGTERM to all of them, and
+ends when the test has ended and the bag is closed::
+
+    session --test config/tests/step.yaml --output bags/step_01 [--set amplitude=0.02] [--no-record]
+
+The test YAML is turned into a ROS parameters file for the rig (written next to the bag as
+``rig_params.yaml``), so the run is reproducible with ``rig --ros-args --params-file rig_params.yaml``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import subprocess
+import sys
+import time
+from datetime import datetime
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from rig_sim.batch import _parse_set
+from rig_sim.errors import ParameterError
+from rig_sim.paths import config_dir
+from rig_sim.rig.description import TestSpec, load_test
+
+EXIT_FAULT = 3
+
+
+def _executable(name: str) -> list[str]:
+    """The installed executable next to this one (``<prefix>/lib/rig_sim/<name>``), else ``python -m``."""
+    here = Path(sys.argv[0]).resolve().parent
+    if (here / name).is_file() and os.access(here / name, os.X_OK):
+        return [str(here / name)]
+    module = {"rig": "rig_node", "suspension": "suspension_node", "recorder": "recorder_node"}[name]
+    return [sys.executable, "-m", f"rig_sim.nodes.{module}"]
+
+
+def rig_parameters(spec: TestSpec, extra: dict[str, Any]) -> dict[str, Any]:
+    """ROS parameters of the rig node for ``spec`` (test fields + rig parameters + ``extra``)."""
+    params = {k: v for k, v in spec.to_dict().items() if k not in ("parameters_yaml", "start_stamp")}
+    params.update({k: v for k, v in vars(spec.rig()).items()})
+    params.update(extra)
+    return params
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line of ``session``."""
+    parser = argparse.ArgumentParser(prog="session", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--test", default=str(config_dir() / "tests" / "step.yaml"), help="test YAML file")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a test field")
+    parser.add_argument("--output", default=None, help="bag directory (default bags/<test>_<date>)")
+    parser.add_argument("--no-record", action="store_true", help="run rig + suspension only")
+    parser.add_argument("--block-size", type=int, default=50, help="samples per message")
+    parser.add_argument("--real-time-factor", type=float, default=1.0, help="1 = real time, 0 = as fast as possible")
+    parser.add_argument("--vehicle", default="", help="vehicle YAML (default: the Logan)")
+    args = parser.parse_args(argv)
+    try:
+        spec = load_test(args.test)
+        if args.set:
+            spec = TestSpec.from_dict({**spec.to_dict(), **_parse_set(args.set)})
+    except ParameterError as exc:
+        print(f"session: error: {exc}", file=sys.stderr)
+        return 2
+    stamp = datetime.now().strftime("%Y%m%d_%H%M%S")
+    bag = Path(args.output or f"bags/{spec.test_id or spec.profile}_{stamp}")
+    logs = bag.parent / f"{bag.name}_logs"
+    logs.mkdir(parents=True, exist_ok=True)
+    consumers = ["suspension"] if args.no_record else ["suspension", "recorder"]
+    params = rig_parameters(spec, {"autostart": True, "exit_on_finish": True, "consumers": consumers,
+                                   "block_size": args.block_size, "real_time_factor": args.real_time_factor,
+                                   "vehicle": args.vehicle, "autostart_wait": 30.0})
+    params_file = logs / "rig_params.yaml"
+    params_file.write_text(yaml.safe_dump({"rig": {"ros__parameters": params}}, sort_keys=False))
+
+    procs: dict[str, subprocess.Popen] = {}
+
+    def launch(name: str, ros_args: list[str]) -> None:
+        out = open(logs / f"{name}.log", "w")  # noqa: SIM115 (kept open for the child's lifetime)
+        procs[name] = subprocess.Popen([*_executable(name), "--ros-args", *ros_args], stdout=out,
+                                       stderr=subprocess.STDOUT)
+
+    def forward(signum: int, _frame: object) -> None:
+        for p in procs.values():
+            if p.poll() is None:
+                p.send_signal(signum)
+
+    signal.signal(signal.SIGINT, forward)
+    signal.signal(signal.SIGTERM, forward)
+    vehicle = ["-p", f"vehicle:={args.vehicle}"] if args.vehicle else []
+    launch("suspension", ["-p", "exit_on_finish:=true", *vehicle])
+    if not args.no_record:
+        launch("recorder", ["-p", f"output:={bag}", "-p", "stop_on_finish:=true"])
+    launch("rig", ["--params-file", str(params_file)])
+    print(f"session: {spec.profile} test '{spec.test_id}' ({spec.duration} s) on rig + suspension"
+          f"{'' if args.no_record else ' + recorder'}; logs in {logs}", flush=True)
+    rig_code = procs["rig"].wait()
+    deadline = time.monotonic() + 30.0
+    for name in ("recorder", "suspension"):
+        p = procs.get(name)
+        while p is not None and p.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.1)
+    for p in procs.values():
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+    codes = {n: p.returncode for n, p in procs.items()}
+    print(f"session: exit codes {codes}" + ("" if args.no_record else f"; bag: {bag}"), flush=True)
+    if rig_code == EXIT_FAULT:
+        print("session: the test ended in a FAULT (see rig.log)", file=sys.stderr)
+        return EXIT_FAULT
+    return 0 if all(c == 0 for c in codes.values()) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
