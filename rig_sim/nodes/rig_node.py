@@ -154,12 +154,14 @@ class RigNode(Node):
         """Start the parameter-described test once every consumer subscribes (or the wait is over)."""
         wanted = len(self.get_parameter("consumers").value)
         waited = time.monotonic() - self._autostart_t0
-        if self._pub_state.get_subscription_count() < wanted and waited < self.get_parameter("autostart_wait").value:
+        # every consumer listens to the actuator stream and to the (latched) test description
+        ready = min(self._pub_state.get_subscription_count(), self._pub_test.get_subscription_count())
+        if ready < wanted and waited < self.get_parameter("autostart_wait").value:
             return
         self.destroy_timer(self._autostart_timer)
-        if self._pub_state.get_subscription_count() < wanted:
-            self.get_logger().warning(f"autostart: only {self._pub_state.get_subscription_count()} of {wanted} "
-                                      f"consumers subscribed after {waited:.1f} s; starting anyway")
+        if ready < wanted:
+            self.get_logger().warning(f"autostart: only {ready} of {wanted} consumers subscribed after {waited:.1f} s;"
+                                      " starting anyway")
         try:
             ok, message, _ = self.start(self._spec_from_parameters(self.get_parameter("test_id").value))
         except ParameterError as exc:
