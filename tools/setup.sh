@@ -44,7 +44,7 @@ fi
 
 # 3. colcon build (symlink install: editing Python sources needs no rebuild)
 build_hash=$( { cat package.xml setup.py setup.cfg colcon.defaults requirements.txt;
-               find rig_interfaces config resource -type f | sort | xargs cat;
+               find rig_interfaces config resource launch -type f | sort | xargs cat;
                find rig_sim analysis -name __init__.py | sort; } | sha256sum | cut -c1-16)
 if [ "$(cat install/.stamp-build 2>/dev/null)" != "$build_hash" ]; then
   say "colcon build"

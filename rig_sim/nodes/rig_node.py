@@ -19,6 +19,7 @@ import dataclasses
 import math
 import sys
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -35,6 +36,7 @@ from rig_sim import streams
 from rig_sim.errors import ParameterError
 from rig_sim.model.params import load_vehicle
 from rig_sim.nodes import qos
+from rig_sim.paths import config_dir
 from rig_sim.nodes.convert import to_ros
 from rig_sim.rig.actuator import ActuatorBank, ActuatorLimits, ServoParams
 from rig_sim.rig.description import MODELS, MODES, PROFILES, ROAD_CLASSES, SWEEP_TYPES, RigParameters, TestSpec
@@ -238,6 +240,11 @@ class RigNode(Node):
         """Validate and start ``spec``; return (accepted, message, test id)."""
         if self._running():
             return False, f"test {self._test_id} is running: stop or abort it first", ""
+        if spec.drive_file and not Path(spec.drive_file).is_absolute() and not Path(spec.drive_file).exists():
+            # a relative drive file in a params file from config/tests/ is relative to that folder
+            candidate = config_dir() / "tests" / spec.drive_file
+            if candidate.exists():
+                spec = dataclasses.replace(spec, drive_file=str(candidate))
         try:
             spec.validate()
             rig = spec.rig()

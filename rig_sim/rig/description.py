@@ -271,6 +271,32 @@ class TestSpec:
         return TestSpec.from_dict(d)
 
 
+#: parameters of the rig node that belong to the node, not to a test (rig_sim/nodes/rig_node.py declares them);
+#: a test file that is a ROS parameters file may carry them, ``load_test`` ignores them.
+RIG_NODE_ONLY = ("block_size", "real_time_factor", "consumers", "window_blocks", "autostart", "autostart_wait",
+                 "exit_on_finish", "vehicle")
+
+
+def unwrap_ros_parameters(data: dict, where: str = "test file") -> dict:
+    """A ROS 2 parameters file (``rig: {ros__parameters: {...}}`` or ``/**: ...``) -> a TestSpec mapping.
+
+    Rig parameters (``RigParameters`` fields) move into ``parameters``; node-only keys are dropped.
+    A plain mapping of TestSpec fields is returned unchanged.
+    """
+    node = next((k for k in ("rig", "/rig", "/**") if isinstance(data.get(k), dict)), None)
+    if node is None:
+        return data
+    if set(data) != {node} or "ros__parameters" not in data[node]:
+        raise ParameterError(where, sorted(data), f"a ROS parameters file with one node '{node}: ros__parameters:'")
+    params = dict(data[node]["ros__parameters"] or {})
+    rig_fields = {f.name for f in fields(RigParameters)}
+    out: dict = {k: v for k, v in params.items() if k not in rig_fields and k not in RIG_NODE_ONLY}
+    rig = {k: v for k, v in params.items() if k in rig_fields}
+    if rig:
+        out["parameters"] = rig
+    return out
+
+
 def load_test(path: str | Path) -> TestSpec:
     """Load a test YAML (a mapping of ``TestSpec`` fields; missing fields keep the defaults).
 
@@ -285,6 +311,7 @@ def load_test(path: str | Path) -> TestSpec:
         data = {}
     if not isinstance(data, dict):
         raise ParameterError("test file", str(path), "a YAML mapping of TestDescription fields")
+    data = unwrap_ros_parameters(data, str(path))
     data.setdefault("test_id", path.stem)
     drive = data.get("drive_file")
     if drive and not Path(drive).is_absolute():
