@@ -92,6 +92,6 @@ def test_test_yamls_repeat_no_default():
     for f in sorted((config_dir() / "tests").glob("*.yaml")):
         text = f.read_text()
         for key, value in default.items():
-            m = re.search(rf"^{key}:\s*(\S+)", text, re.M)
+            m = re.search(rf"^\s*{key}:\s*(\S+)", text, re.M)
             if m and key not in ("drive_file", "profile"):
                 assert str(value) != m.group(1).strip('"'), f"{f.name}: {key} repeats the default {value}"
