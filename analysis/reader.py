@@ -291,6 +291,10 @@ def _chunk_records(path: Path, data: bytes | memoryview) -> Iterator[tuple[int, 
 
 
 # --------------------------------------------------------------------------- types
+#: (type name, encoding, definition) -> decoder without error, shared by every bag read in this process
+_DECODER_CACHE: dict[tuple[str, str, bytes], _Decoder] = {}
+
+
 class _Decoder:
     """Decoding of one schema: our generated codec, or rosbags' as a fallback."""
 
@@ -373,7 +377,7 @@ class Bag:
         found = sorted(self.path.glob("*.mcap"), key=_split_index)
         if meta.exists():
             try:
-                doc = yaml.safe_load(meta.read_text(encoding="utf-8"))
+                doc = yaml.load(meta.read_text(encoding="utf-8"), Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
                 self.info = doc["rosbag2_bagfile_information"]
                 storage = self.info.get("storage_identifier", "mcap")
                 if storage != "mcap":
@@ -496,7 +500,13 @@ class Bag:
             schema = f.schemas.get(f.channels[cid].schema_id)
             if schema is None:
                 schema = Schema(id=0, name="", encoding="", data=b"")
-            self._decoders[(fi, cid)] = _Decoder(schema, f.path)
+            key_s = (schema.name, schema.encoding, bytes(schema.data))
+            dec = _DECODER_CACHE.get(key_s)
+            if dec is None:
+                dec = _Decoder(schema, f.path)
+                if not dec.error:  # parsing a definition is slow: reuse it for every bag with the same schema
+                    _DECODER_CACHE[key_s] = dec
+            self._decoders[(fi, cid)] = dec
         return self._decoders[(fi, cid)]
 
     # ---------------------------------------------------------------- raw iteration

@@ -42,6 +42,8 @@ from rig_sim.bag import cdr, qos, typesys
 ROS_DISTRO = "jazzy"
 METADATA_VERSION = 9
 LIBRARY = f"rig_sim.bag; {MCAP_LIBRARY}"
+#: libyaml's emitter when available (same text as yaml.SafeDumper, ~3x faster; campaigns write thousands of bags)
+_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 _COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE, "": None}
 
 
@@ -353,8 +355,9 @@ class BagWriter:
         }
 
     def _write_metadata_yaml(self) -> None:
-        text = yaml.safe_dump(
-            {"rosbag2_bagfile_information": self.bag_metadata()}, sort_keys=False, default_flow_style=False
+        text = yaml.dump(
+            {"rosbag2_bagfile_information": self.bag_metadata()}, Dumper=_DUMPER, sort_keys=False,
+            default_flow_style=False,
         )
         tmp = self.path / "metadata.yaml.tmp"
         tmp.write_text(text, encoding="utf-8")
@@ -377,7 +380,7 @@ class BagWriter:
                 return
             self._closed = True
             self._writer.flush()
-            serialized = yaml.safe_dump(self.bag_metadata(), sort_keys=False, default_flow_style=False)
+            serialized = yaml.dump(self.bag_metadata(), Dumper=_DUMPER, sort_keys=False, default_flow_style=False)
             self._writer.add_metadata("rosbag2", {"serialized_metadata": serialized})
             self._writer.finish()
             self._file.close()
