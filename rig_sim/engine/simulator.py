@@ -34,6 +34,43 @@ CORNER_FIELDS = (
 CORNER_EXTRA = ("zs_ddot", "zu_ddot")
 BODY_FIELDS = ("heave", "pitch", "roll")
 MODELS = ("full_vehicle", "corner")
+#: Blocks shorter than this use the one-sample outputs per sample: a vectorised evaluation costs ~0.8 ms of
+#: numpy call overhead whatever n, one sample ~80 us (both give the same bits; docs/performance.md).
+SERIES_MIN_SAMPLES = 10
+
+
+def _advance_list(f, x: list, u0, u1, dt: float, substeps: int, scalar_u: bool) -> list:
+    """``integrator.advance`` on Python lists (u a float if ``scalar_u`` else a list): the same operations on
+    each element in the same order as the numpy version, hence the same bits."""
+    if substeps == 1:
+        return _rk4_list(f, x, u0, u1, dt, scalar_u)
+    h = dt / substeps
+    du = u1 - u0 if scalar_u else [b - a for a, b in zip(u0, u1)]
+    for j in range(substeps):
+        if j:
+            c = j / substeps
+            ua = u0 + c * du if scalar_u else [a + c * d for a, d in zip(u0, du)]
+        else:
+            ua = u0
+        if j + 1 < substeps:
+            c = (j + 1) / substeps
+            ub = u0 + c * du if scalar_u else [a + c * d for a, d in zip(u0, du)]
+        else:
+            ub = u1
+        x = _rk4_list(f, x, ua, ub, h, scalar_u)
+    return x
+
+
+def _rk4_list(f, x: list, u0, u1, dt: float, scalar_u: bool) -> list:
+    """``integrator.rk4_step`` on Python lists (see ``_advance_list``)."""
+    um = 0.5 * (u0 + u1) if scalar_u else [0.5 * (a + b) for a, b in zip(u0, u1)]
+    h2 = 0.5 * dt
+    k1 = f(x, u0)
+    k2 = f([a + h2 * b for a, b in zip(x, k1)], um)
+    k3 = f([a + h2 * b for a, b in zip(x, k2)], um)
+    k4 = f([a + dt * b for a, b in zip(x, k3)], u1)
+    c = dt / 6.0
+    return [a + c * (b1 + 2.0 * b2 + 2.0 * b3 + b4) for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
 
 
 class Simulator:
@@ -69,6 +106,13 @@ class Simulator:
 
             self.plant = FullVehicle(vehicle)
         self.n_states = int(self.plant.n_states)
+        # fast path: the package's models (plain-float RK4 + block-vectorised outputs); any other plant object
+        # (tests) goes through the generic per-sample path
+        from rig_sim.model.corner import MacphersonCorner
+        from rig_sim.model.full_vehicle import FullVehicle
+
+        self._fast = (isinstance(self.plant, FullVehicle) and model == "full_vehicle") or (
+            isinstance(self.plant, MacphersonCorner) and model == "corner" and not self.plant.batch_size)
         self.reset()
 
     def reset(self, x0: np.ndarray | None = None) -> None:
@@ -102,6 +146,73 @@ class Simulator:
                 raise ParameterError("t", f"sample spacing {steps.min()}..{steps.max()} s", f"consecutive samples "
                                      f"{self.dt} s apart (continuing from the previous block)")
             self._t_prev = float(t[-1])
+        if self._fast:
+            block = self._step_fast(t, zr, n)
+        else:
+            block = self._step_generic(t, zr, n)
+        block["t"] = t
+        block["first_index"] = self.index
+        block["channels"] = ideal_channels(block, self.model)
+        self.index += n
+        return block
+
+    def _blown_up(self, t: float, k: int, x, zr_col) -> SimulationError:
+        return SimulationError(
+            f"simulation ({self.model}) blew up at t={t:.6f} s (sample {self.index + k}): "
+            f"state {np.array2string(np.asarray(x, dtype=float), precision=4)}, "
+            f"post input {np.array2string(np.asarray(zr_col), precision=4)}"
+        )
+
+    # ------------------------------------------------------------------ fast path (the package's models)
+    def _step_fast(self, t: np.ndarray, zr: np.ndarray, n: int) -> dict:
+        """RK4 on plain Python floats sample by sample (``plant.xdot_list``), then the outputs once for the
+        whole block, vectorised over the n samples (``plant.outputs`` of (n_states, n) states).
+
+        Bit for bit the generic path: the list RK4 performs the numpy RK4's operations element by element in
+        the same order, and the vectorised outputs are element-by-element transcriptions of the one-sample
+        formulas (libm transcendentals), so neither the states nor the outputs depend on the block split.
+        """
+        corner = self.model == "corner"
+        us = zr[0].tolist() if corner else zr.T.tolist()
+        f = self.plant.xdot_list
+        dt, sub, bound = self.dt, self.substeps, self.max_abs_state
+        x = self.x.tolist()
+        up = self._u_prev
+        rows = []
+        for k in range(n):
+            uk = us[k]
+            if up is not None:
+                x = _advance_list(f, x, up, uk, dt, sub, corner)
+                if not (max(map(abs, x)) <= bound and math.isfinite(sum(x))):
+                    raise self._blown_up(float(t[k]), k, x, zr[:, k])
+            rows.append(x)
+            up = uk
+        self.x, self._u_prev = np.array(x, dtype=float), up
+        states = np.array(rows, dtype=float).T.copy() if n else np.empty((self.n_states, 0))
+        if n < SERIES_MIN_SAMPLES:  # tiny blocks: the one-sample outputs (same bits, less numpy overhead)
+            samples = [self.plant.outputs(states[:, k], us[k]) for k in range(n)]
+            block = self._collect(samples, n)
+        elif corner:
+            o = self.plant.outputs(states, zr[0].copy())
+            c = {f: np.array(o[f], dtype=float).reshape(n) for f in CORNER_FIELDS + CORNER_EXTRA}
+            c["geometry_model"] = True
+            block = {"heave": c["zs"].copy(), "pitch": np.zeros(n), "roll": np.zeros(n)}
+            for name in CORNERS:
+                block[name] = {k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in c.items()}
+        else:
+            o = self.plant.outputs(states, zr)
+            block = {f: np.array(o[f], dtype=float).reshape(n) for f in BODY_FIELDS}
+            for name in CORNERS:
+                src = o["corners"][name.upper()]
+                d = {f: np.array(src[f], dtype=float).reshape(n) for f in CORNER_FIELDS + CORNER_EXTRA}
+                d["geometry_model"] = bool(src["geometry_model"])
+                block[name] = d
+            block["sensor_acc"] = {k: np.array(v, dtype=float).reshape(n) for k, v in o["sensors"].items()}
+        block["state"] = states
+        return block
+
+    # ------------------------------------------------------------------ generic path (any plant object)
+    def _step_generic(self, t: np.ndarray, zr: np.ndarray, n: int) -> dict:
         states = np.empty((self.n_states, n))
         samples = []
         x, up = self.x, self._u_prev
@@ -110,20 +221,13 @@ class Simulator:
             if up is not None:
                 x = advance(self.plant.derivatives, x, up, uk, self.dt, self.substeps)
                 if not (np.all(np.isfinite(x)) and float(np.max(np.abs(x))) <= self.max_abs_state):
-                    raise SimulationError(
-                        f"simulation ({self.model}) blew up at t={t[k]:.6f} s (sample {self.index + k}): "
-                        f"state {np.array2string(x, precision=4)}, post input {np.array2string(zr[:, k], precision=4)}"
-                    )
+                    raise self._blown_up(float(t[k]), k, x, zr[:, k])
             states[:, k] = x
             samples.append(self.plant.outputs(x, uk))
             up = uk
         self.x, self._u_prev = x, up
         block = self._collect(samples, n)
-        block["t"] = t
-        block["first_index"] = self.index
         block["state"] = states
-        block["channels"] = ideal_channels(block, self.model)
-        self.index += n
         return block
 
     # ------------------------------------------------------------------ output collection

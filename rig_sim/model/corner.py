@@ -31,7 +31,7 @@ import math
 import numpy as np
 
 from rig_sim.errors import ParameterError
-from rig_sim.model.kinematics import MacphersonKinematics
+from rig_sim.model.kinematics import MacphersonKinematics, elementwise
 from rig_sim.model.params import CornerParams, KinematicsParams
 
 
@@ -126,6 +126,32 @@ class MacphersonCorner:
         thdd = ((self.ms + mu) * q2 - mu * C * cb * q1) / (mu * C * C * den)
         return zsdd, thdd, Z, lth - self.l0, dl, beta
 
+    def _series_acc(self, x: np.ndarray, zr) -> tuple:
+        """``_scalar_acc`` over a time series x (4, n) of one parameter set, zr scalar or (n,): the very same
+        operations element by element (numpy arithmetic is IEEE-exact, transcendentals via ``elementwise``),
+        so every sample equals the one-sample result bit for bit. Also returns cos/sin(beta)."""
+        zs, th, thd = x[0], x[2], x[3]
+        beta = th - self.theta0
+        cb, sb = elementwise(math.cos, beta), elementwise(math.sin, beta)
+        arg = self.phi - th
+        lth = np.sqrt(self.a - self.b * elementwise(math.cos, arg))
+        dl = -self.b * elementwise(math.sin, arg) / (2.0 * lth)
+        C, mu = self.C, self.mu
+        Z = zs + C * (sb + self.sin0) - zr
+        q1 = mu * C * sb * thd * thd - self.kt * Z
+        q2 = -self.ks * (lth - self.l0) * dl - self.cs * dl * dl * thd - self.kt * C * cb * Z
+        den = self.ms + mu * sb * sb
+        zsdd = (C * q1 - cb * q2) / (C * den)
+        thdd = ((self.ms + mu) * q2 - mu * C * cb * q1) / (mu * C * C * den)
+        return zsdd, thdd, Z, lth - self.l0, dl, cb, sb
+
+    def xdot_list(self, xs: list, zr: float) -> list:
+        """``derivatives`` on plain floats (scalar params): xs a list of 4 floats -> list of 4 (hot path of the
+        Simulator's RK4; the same operations as ``derivatives``, bit for bit)."""
+        zs, zsd, th, thd = xs
+        zsdd, thdd, *_ = self._scalar_acc(zs, zsd, th, thd, zr)
+        return [zsd, zsdd, thd, thdd]
+
     def _vector_acc(self, x: np.ndarray, zr) -> tuple:
         zs, th, thd = x[0], x[2], x[3]
         beta = th - self.theta0
@@ -153,6 +179,9 @@ class MacphersonCorner:
     def outputs(self, x: np.ndarray, zr: float | np.ndarray = 0.0) -> dict[str, float | np.ndarray]:
         """Physical outputs (SI, SuspensionState signs): see the module doc and docs/model.md.
 
+        x (4,) (floats out), (4, N) with batch params (N sets), or (4, n) with scalar params (a time series:
+        evaluated with the one-sample formulas element by element, bit for bit equal to n one-sample calls).
+
         Keys: zs, theta, theta_dot, theta_ddot [rad/s^2], zu (ball joint q vertical displacement) [m],
         strut_length_change [m, + extension], strut_length_rate [m/s], d = zs - zu [m], v = d_dot [m/s],
         camber, caster, kingpin [rad], zs_ddot, zu_ddot [m/s^2], tyre_force (change of the vertical tyre load
@@ -162,6 +191,10 @@ class MacphersonCorner:
             zs, zsd, th, thd = x.tolist() if isinstance(x, np.ndarray) else (float(v) for v in x)
             zsdd, thdd, Z, dlen, dl, beta = self._scalar_acc(zs, zsd, th, thd, zr)
             cb, sb = math.cos(beta), math.sin(beta)
+        elif self._scalar and np.ndim(x) == 2:  # time series (4, n): the scalar formulas element by element
+            x = self._check_x(x)
+            zs, zsd, th, thd = x[0], x[1], x[2], x[3]
+            zsdd, thdd, Z, dlen, dl, cb, sb = self._series_acc(x, np.asarray(zr, dtype=float))
         else:
             x = self._check_x(x)
             zs, zsd, th, thd = x[0], x[1], x[2], x[3]
@@ -169,7 +202,10 @@ class MacphersonCorner:
             cb, sb = np.cos(beta), np.sin(beta)
         C = self.C
         rel = C * (sb + self.sin0)  # zu - zs
-        camber, caster, kingpin = self.kinematics.angles(th)
+        if self._scalar and np.ndim(x) == 2:
+            camber, caster, kingpin = self.kinematics._angles_cs(cb, sb)
+        else:
+            camber, caster, kingpin = self.kinematics.angles(th)
         return {
             "zs": zs, "theta": th, "theta_dot": thd, "theta_ddot": thdd,
             "zu": zs + rel,

@@ -35,6 +35,7 @@ import numpy as np
 
 from rig_sim.errors import ParameterError
 from rig_sim.model.corner import MacphersonCorner
+from rig_sim.model.kinematics import elementwise
 from rig_sim.model.params import CORNERS, VehicleParams
 
 CONSTRAINTS = (None, "heave", "quarter")
@@ -93,6 +94,19 @@ class FullVehicle:
         self._lin = (rr.mu, rr.ks, rr.cs, rr.kt)
         self._cg_lever = (v.cg_x - self.x_s, v.cg_y - self.y_s)
         self._sensor_lever = {n: (s.x - self.x_s, s.y - self.y_s) for n, s in v.sensors.items()}
+        # hot path (xdot_list): corner table and folded constants. Products are folded only where Python
+        # evaluates them left to right anyway (mu * C * x == (mu * C) * x), so the bits do not change.
+        self._spec = tuple((i, kinds[i] == "geometry", lx, ly) for i, (lx, ly) in enumerate(self.lever))
+        self._muC, self._muCC, self._ktC = c.mu * c.C, c.mu * c.C * c.C, c.kt * c.C
+        gi = [i for i in range(4) if kinds[i] == "geometry"]
+        li = [i for i in range(4) if kinds[i] != "geometry"]
+        self._series_idx = (gi, li, np.array([[lx] for lx, _ in self.lever]), np.array([[ly] for _, ly in self.lever]))
+        body_s = [n for n, s in v.sensors.items() if s.quantity != "displacement" and s.body != "unsprung"]
+        self._series_sensors = (body_s, np.array([[self._sensor_lever[n][0]] for n in body_s]).reshape(-1, 1),
+                                np.array([[self._sensor_lever[n][1]] for n in body_s]).reshape(-1, 1))
+        self._std = not self.locked and kinds == ("geometry", "geometry", "linear", "linear")
+        if self._std:  # the free vehicle: one straight-line evaluation (xdot_list -> _xdot_std)
+            self.xdot_list = self._xdot_std
 
     # ------------------------------------------------------------------ core evaluation
     def _evaluate(self, x: np.ndarray, zr4) -> tuple:
@@ -173,8 +187,153 @@ class FullVehicle:
 
     def derivatives(self, x: np.ndarray, zr4: np.ndarray) -> np.ndarray:
         """xdot (14,) for state x (14,) and post displacements zr4 (4,) [m] (FL, FR, RL, RR)."""
-        xs, qdd, _, _ = self._evaluate(x, zr4)
-        return np.array(xs[7:] + qdd)
+        xs = x.tolist() if isinstance(x, np.ndarray) else [float(v) for v in x]
+        if len(xs) != 14:
+            raise ParameterError("x", len(xs), "a state of 14 values (see FullVehicle.state_names)")
+        zr = zr4.tolist() if isinstance(zr4, np.ndarray) else [float(v) for v in zr4]
+        if len(zr) != 4:
+            raise ParameterError("zr4", len(zr), "4 post displacements (FL, FR, RL, RR)")
+        return np.array(self.xdot_list(xs, zr))
+
+    def _xdot_std(self, xs: list, zr: list) -> list:
+        """``xdot_list`` of the free vehicle (front geometry corners, rear linear), unrolled: the operations
+        of the generic loop in the same order (kept literally, e.g. ``0.0 + w * lx``), so the same bits."""
+        z, p, r, t0, t1, u2, u3, zd, pd, rd, t0d, t1d, u2d, u3d = xs
+        (lx0, ly0), (lx1, ly1), (lx2, ly2), (lx3, ly3) = self.lever
+        m0, m1, m2 = self.inertia
+        _ms, mu, ks, cs, kt, C, th0, phi, a, b, l0, sin0 = self._geo
+        mur, kr, cr, ktr = self._lin
+        muC, ktC = self._muC, self._ktC
+        cos, sin, sqrt = math.cos, math.sin, math.sqrt
+        # FL (geometry)
+        zc = z + lx0 * p + ly0 * r
+        beta = t0 - th0
+        cb0, sb = cos(beta), sin(beta)
+        arg = phi - t0
+        lth = sqrt(a - b * cos(arg))
+        dl = -b * sin(arg) / (2.0 * lth)
+        Z = zc + C * (sb + sin0) - zr[0]
+        q1 = muC * sb * t0d * t0d - kt * Z
+        q20 = -ks * (lth - l0) * dl - cs * dl * dl * t0d - ktC * cb0 * Z
+        G = q1 - cb0 * q20 / C
+        w = mu * sb * sb
+        s00 = m0 + w
+        s01 = 0.0 + w * lx0
+        s02 = 0.0 + w * ly0
+        s11 = m1 + w * lx0 * lx0
+        s12 = 0.0 + w * lx0 * ly0
+        s22 = m2 + w * ly0 * ly0
+        g0 = 0.0 + G
+        g1 = 0.0 + G * lx0
+        g2 = 0.0 + G * ly0
+        # FR (geometry)
+        zc = z + lx1 * p + ly1 * r
+        beta = t1 - th0
+        cb1, sb = cos(beta), sin(beta)
+        arg = phi - t1
+        lth = sqrt(a - b * cos(arg))
+        dl = -b * sin(arg) / (2.0 * lth)
+        Z = zc + C * (sb + sin0) - zr[1]
+        q1 = muC * sb * t1d * t1d - kt * Z
+        q21 = -ks * (lth - l0) * dl - cs * dl * dl * t1d - ktC * cb1 * Z
+        G = q1 - cb1 * q21 / C
+        w = mu * sb * sb
+        s00 += w
+        s01 += w * lx1
+        s02 += w * ly1
+        s11 += w * lx1 * lx1
+        s12 += w * lx1 * ly1
+        s22 += w * ly1 * ly1
+        g0 += G
+        g1 += G * lx1
+        g2 += G * ly1
+        # RL, RR (linear)
+        G = kr * (u2 - (z + lx2 * p + ly2 * r)) + cr * (u2d - (zd + lx2 * pd + ly2 * rd))
+        zudd2 = (-G - ktr * (u2 - zr[2])) / mur
+        g0 += G
+        g1 += G * lx2
+        g2 += G * ly2
+        G = kr * (u3 - (z + lx3 * p + ly3 * r)) + cr * (u3d - (zd + lx3 * pd + ly3 * rd))
+        zudd3 = (-G - ktr * (u3 - zr[3])) / mur
+        g0 += G
+        g1 += G * lx3
+        g2 += G * ly3
+        # body: symmetric 3x3 solve (Cramer)
+        c00 = s11 * s22 - s12 * s12
+        c01 = s02 * s12 - s01 * s22
+        c02 = s01 * s12 - s02 * s11
+        det = s00 * c00 + s01 * c01 + s02 * c02
+        c11 = s00 * s22 - s02 * s02
+        c12 = s01 * s02 - s00 * s12
+        c22 = s00 * s11 - s01 * s01
+        a0 = (c00 * g0 + c01 * g1 + c02 * g2) / det
+        a1 = (c01 * g0 + c11 * g1 + c12 * g2) / det
+        a2 = (c02 * g0 + c12 * g1 + c22 * g2) / det
+        muCC = self._muCC
+        return [zd, pd, rd, t0d, t1d, u2d, u3d, a0, a1, a2,
+                (q20 - muC * cb0 * (a0 + lx0 * a1 + ly0 * a2)) / muCC,
+                (q21 - muC * cb1 * (a0 + lx1 * a1 + ly1 * a2)) / muCC, zudd2, zudd3]
+
+    def xdot_list(self, xs: list, zr: list) -> list:
+        """``derivatives`` on plain floats: xs 14 floats, zr 4 floats -> list of 14 (the Simulator's RK4 hot
+        path; no checks). The operations of ``_evaluate`` in the same order, so bit for bit the same xdot."""
+        z, p, r = xs[0], xs[1], xs[2]
+        zd, pd, rd = xs[7], xs[8], xs[9]
+        if self.locked:
+            p = r = pd = rd = 0.0
+        s00, s11, s22 = self.inertia
+        s01 = s02 = s12 = 0.0
+        g0 = g1 = g2 = 0.0
+        _ms, mu, ks, cs, kt, C, th0, phi, a, b, l0, sin0 = self._geo
+        mur, kr, cr, ktr = self._lin
+        muC, ktC = self._muC, self._ktC
+        cos, sin, sqrt = math.cos, math.sin, math.sqrt
+        post = []
+        for i, geo, lx, ly in self._spec:
+            qi, qid = xs[3 + i], xs[10 + i]
+            zc = z + lx * p + ly * r
+            if geo:
+                beta = qi - th0
+                cb, sb = cos(beta), sin(beta)
+                arg = phi - qi
+                lth = sqrt(a - b * cos(arg))
+                dl = -b * sin(arg) / (2.0 * lth)
+                Z = zc + C * (sb + sin0) - zr[i]
+                q1 = muC * sb * qid * qid - kt * Z
+                q2 = -ks * (lth - l0) * dl - cs * dl * dl * qid - ktC * cb * Z
+                G = q1 - cb * q2 / C
+                w = mu * sb * sb
+                s00 += w
+                s01 += w * lx
+                s02 += w * ly
+                s11 += w * lx * lx
+                s12 += w * lx * ly
+                s22 += w * ly * ly
+                post.append((cb, q2))
+            else:
+                G = kr * (qi - zc) + cr * (qid - (zd + lx * pd + ly * rd))
+                post.append((None, (-G - ktr * (qi - zr[i])) / mur))
+            g0 += G
+            g1 += G * lx
+            g2 += G * ly
+        if self.locked:
+            a0, a1, a2 = g0 / s00, 0.0, 0.0
+        else:  # symmetric 3x3 solve (Cramer)
+            c00 = s11 * s22 - s12 * s12
+            c01 = s02 * s12 - s01 * s22
+            c02 = s01 * s12 - s02 * s11
+            det = s00 * c00 + s01 * c01 + s02 * c02
+            c11 = s00 * s22 - s02 * s02
+            c12 = s01 * s02 - s00 * s12
+            c22 = s00 * s11 - s01 * s01
+            a0 = (c00 * g0 + c01 * g1 + c02 * g2) / det
+            a1 = (c01 * g0 + c11 * g1 + c12 * g2) / det
+            a2 = (c02 * g0 + c12 * g1 + c22 * g2) / det
+        out = [zd, pd, rd, xs[10], xs[11], xs[12], xs[13], a0, a1, a2]
+        muCC = self._muCC
+        for (i, _geo, lx, ly), (cb, q) in zip(self._spec, post):
+            out.append(q if cb is None else (q - muC * cb * (a0 + lx * a1 + ly * a2)) / muCC)
+        return out
 
     def outputs(self, x: np.ndarray, zr4: np.ndarray) -> dict:
         """Outputs at one instant (SI, SuspensionState/SensorFrame signs).
@@ -184,7 +343,13 @@ class FullVehicle:
         ``geometry_model`` (rear: theta/camber/caster/kingpin are 0, strut_length_change = d, rate = v);
         ``sensors``: {name: value} for the 9 DAQ channels (vertical kinematic accelerations, gravity removed,
         and the strut relative displacements d); ``tyre_forces`` (4,) [N, + more load than static].
+
+        x (14, n) and zr4 (4, n): a time series, evaluated at once -- every value an (n,) array (tyre_forces
+        (4, n)), bit for bit the n one-sample results (same operations element by element, see
+        ``_outputs_series``).
         """
+        if np.ndim(x) == 2:
+            return self._outputs_series(np.array(x, dtype=float), np.asarray(zr4, dtype=float))
         xs, qdd, zcdd, info = self._evaluate(x, zr4)
         z, p, r = xs[0], xs[1], xs[2]
         lxg, lyg = self._cg_lever
@@ -226,6 +391,133 @@ class FullVehicle:
             "heave_ddot": qdd[0] + lxg * qdd[1] + lyg * qdd[2], "pitch_ddot": qdd[1], "roll_ddot": qdd[2],
             "heave_sprung_cg": z, "heave_sprung_cg_ddot": qdd[0],
             "corners": corners, "sensors": sensors, "tyre_forces": np.array(tyre),
+        }
+
+    def _outputs_series(self, X: np.ndarray, ZR: np.ndarray) -> dict:
+        """``outputs`` over a time series X (14, n) (a private copy), ZR (4, n).
+
+        A transcription of ``_evaluate`` + the one-sample ``outputs`` with arrays in place of floats: the
+        corners of a kind are stacked ((k, n) arrays, lever arms as (k, 1) columns) to cut the number of numpy
+        calls (each costs ~1-3 us here, whatever n); numpy + - * / and sqrt are IEEE-exact like Python's float
+        operations and every sum keeps the one-sample order (corner by corner), transcendentals are libm
+        element by element (``elementwise``), so sample k equals ``outputs(X[:, k], ZR[:, k])`` bit for bit
+        whatever n (block-split invariance holds by construction; tests/test_model_full_vehicle.py).
+        """
+        if X.shape[0] != 14:
+            raise ParameterError("x", X.shape, "states of shape (14, n) (see FullVehicle.state_names)")
+        n = X.shape[1]
+        if ZR.shape != (4, n):
+            raise ParameterError("zr4", ZR.shape, f"post displacements of shape (4, {n})")
+        gi, li, LX, LY = self._series_idx
+        z, p, r = X[0], X[1], X[2]
+        zd, pd, rd = X[7], X[8], X[9]
+        if self.locked:
+            p, r, pd, rd = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
+        m0, m1, m2 = self.inertia
+        _ms, mu, ks, cs, kt, C, th0, phi, a, b, l0, sin0 = self._geo
+        mur, kr, cr, ktr = self._lin
+        muC, ktC, muCC = self._muC, self._ktC, self._muCC
+        zc = z + LX * p + LY * r  # (4, n) body points above the corners
+        G = np.empty((4, n))
+        corners: dict[str, dict] = {}
+        s00, s11, s22 = m0, m1, m2
+        s01 = s02 = s12 = 0.0
+        if gi:
+            gLX, gLY = LX[gi], LY[gi]
+            th, thd = X[[3 + i for i in gi]], X[[10 + i for i in gi]]
+            beta = (th - th0).ravel()
+            cb = elementwise(math.cos, beta).reshape(th.shape)
+            sb = elementwise(math.sin, beta).reshape(th.shape)
+            arg = (phi - th).ravel()
+            lth = np.sqrt(a - b * elementwise(math.cos, arg).reshape(th.shape))
+            dl = -b * elementwise(math.sin, arg).reshape(th.shape) / (2.0 * lth)
+            zcg = zc[gi]
+            Z = zcg + C * (sb + sin0) - ZR[gi]
+            q1 = muC * sb * thd * thd - kt * Z
+            q2 = -ks * (lth - l0) * dl - cs * dl * dl * thd - ktC * cb * Z
+            G[gi] = q1 - cb * q2 / C
+            w = mu * sb * sb
+            wlx, wly = w * gLX, w * gLY
+            wlxlx, wlxly, wlyly = wlx * gLX, wlx * gLY, wly * gLY
+            for j in range(len(gi)):
+                s00 = s00 + w[j]
+                s01 = s01 + wlx[j]
+                s02 = s02 + wly[j]
+                s11 = s11 + wlxlx[j]
+                s12 = s12 + wlxly[j]
+                s22 = s22 + wlyly[j]
+        if li:
+            lLX, lLY = LX[li], LY[li]
+            zu, zud = X[[3 + i for i in li]], X[[10 + i for i in li]]
+            dz, dzd = zu - zc[li], zud - (zd + lLX * pd + lLY * rd)
+            GR = kr * dz + cr * dzd
+            G[li] = GR
+            zr_l = ZR[li]
+            zudd = (-GR - ktr * (zu - zr_l)) / mur
+            ftyre = ktr * (zr_l - zu)
+        GX, GY = G * LX, G * LY
+        g0 = 0.0 + G[0] + G[1] + G[2] + G[3]
+        g1 = 0.0 + GX[0] + GX[1] + GX[2] + GX[3]
+        g2 = 0.0 + GY[0] + GY[1] + GY[2] + GY[3]
+        if self.locked:
+            a0, a1, a2 = g0 / s00, np.zeros(n), np.zeros(n)
+        else:  # symmetric 3x3 solve (Cramer)
+            c00 = s11 * s22 - s12 * s12
+            c01 = s02 * s12 - s01 * s22
+            c02 = s01 * s12 - s02 * s11
+            det = s00 * c00 + s01 * c01 + s02 * c02
+            c11 = s00 * s22 - s02 * s02
+            c12 = s01 * s02 - s00 * s12
+            c22 = s00 * s11 - s01 * s01
+            a0 = (c00 * g0 + c01 * g1 + c02 * g2) / det
+            a1 = (c01 * g0 + c11 * g1 + c12 * g2) / det
+            a2 = (c02 * g0 + c12 * g1 + c22 * g2) / det
+        acc = a0 + LX * a1 + LY * a2  # (4, n) body accelerations above the corners
+        if gi:
+            accg = acc[gi]
+            thdd = (q2 - muC * cb * accg) / muCC
+            rel = C * (sb + sin0)
+            camber, caster, kingpin = self.front_corner.kinematics._angles_cs(cb.ravel(), sb.ravel())
+            shape = th.shape
+            camber, caster, kingpin = camber.reshape(shape), caster.reshape(shape), kingpin.reshape(shape)
+            zu_g, dlen, rate = zcg + rel, lth - l0, dl * thd
+            dg, vg = -rel, -C * cb * thd
+            zuddg = accg + C * (cb * thdd - sb * thd * thd)
+            ftg = -kt * Z
+            for j, i in enumerate(gi):
+                corners[CORNERS[i]] = {
+                    "geometry_model": True, "zs": zcg[j], "theta": th[j], "theta_dot": thd[j],
+                    "theta_ddot": thdd[j], "zu": zu_g[j], "strut_length_change": dlen[j],
+                    "strut_length_rate": rate[j], "d": dg[j], "v": vg[j], "camber": camber[j],
+                    "caster": caster[j], "kingpin": kingpin[j], "zs_ddot": accg[j], "zu_ddot": zuddg[j],
+                    "tyre_force": ftg[j]}
+        if li:
+            ndz, ndzd = -dz, -dzd
+            zcl, accl = zc[li], acc[li]
+            for j, i in enumerate(li):
+                d = {"geometry_model": False, "zs": zcl[j], "zu": zu[j], "strut_length_change": ndz[j],
+                     "strut_length_rate": ndzd[j], "d": ndz[j], "v": ndzd[j], "zs_ddot": accl[j],
+                     "zu_ddot": zudd[j], "tyre_force": ftyre[j]}
+                d.update({k: np.zeros(n) for k in _GEOMETRY_ZERO_KEYS})
+                corners[CORNERS[i]] = d
+        corners = {c: corners[c] for c in CORNERS}
+        names, SX, SY = self._series_sensors
+        body = a0 + SX * a1 + SY * a2 if names else None
+        sensors = {}
+        for sname, sp in self.vehicle.sensors.items():
+            if sp.quantity == "displacement":
+                sensors[sname] = corners[sp.corner]["d"]
+            elif sp.body == "unsprung":
+                sensors[sname] = corners[sp.corner]["zu_ddot"]
+            else:
+                sensors[sname] = body[names.index(sname)]
+        lxg, lyg = self._cg_lever
+        return {
+            "heave": z + lxg * p + lyg * r, "pitch": p, "roll": r,
+            "heave_ddot": a0 + lxg * a1 + lyg * a2, "pitch_ddot": a1, "roll_ddot": a2,
+            "heave_sprung_cg": z, "heave_sprung_cg_ddot": a0,
+            "corners": corners, "sensors": sensors,
+            "tyre_forces": np.array([corners[c]["tyre_force"] for c in CORNERS]),
         }
 
     # ------------------------------------------------------------------ linear model

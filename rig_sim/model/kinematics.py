@@ -35,6 +35,20 @@ from rig_sim.model.params import CornerParams, KinematicsParams
 DEFAULT_CASTER = math.radians(4.0)
 
 
+def elementwise(f, *arrays) -> np.ndarray:
+    """``f`` (a scalar ``math`` function) applied element by element to 1-D float arrays.
+
+    Used instead of the numpy ufunc (np.cos, np.arctan2, ...) for time series of one parameter set: numpy's
+    float64 transcendentals take SIMD code paths (AVX-512 here) whose last bit can depend on the array length
+    and on the element's position, and differ from libm; ``math`` gives every sample exactly the value of the
+    scalar, one-sample path, so a result never depends on how samples are grouped into blocks.
+    """
+    if len(arrays) == 1:
+        a = arrays[0]
+        return np.fromiter(map(f, a.tolist()), float, a.size)
+    return np.fromiter(map(f, *(a.tolist() for a in arrays)), float, arrays[0].size)
+
+
 def default_kinematics(params: CornerParams, caster: float = DEFAULT_CASTER) -> KinematicsParams:
     """Kinematics data with the top mount placed behind q to give ``caster`` [rad] at theta = 0, zero camber.
 
@@ -86,11 +100,26 @@ class MacphersonKinematics:
             sigma = math.atan2(p.B * cb - self._wy, self._wz - p.B * sb)
             camber = self.kin.static_camber - (sigma - self._sigma0)
             return camber, caster, kingpin
+        if np.ndim(p.C) == 0 and np.ndim(theta) == 1:  # a time series of one corner: libm, as the scalar path
+            beta = np.asarray(theta, dtype=float) - float(p.theta0)
+            return self._angles_cs(elementwise(math.cos, beta), elementwise(math.sin, beta))
         beta = np.asarray(theta) - p.theta0
         cb, sb = np.cos(beta), np.sin(beta)
         dz = self._wz - p.C * sb
         kingpin = np.arctan2(p.C * cb - self._wy, dz)
         caster = np.arctan2(self._wx + 0.0 * dz, dz)
         sigma = np.arctan2(p.B * cb - self._wy, self._wz - p.B * sb)
+        camber = self.kin.static_camber - (sigma - self._sigma0)
+        return camber, caster, kingpin
+
+    def _angles_cs(self, cb: np.ndarray, sb: np.ndarray) -> tuple:
+        """(camber, caster, kingpin) of a time series from cos/sin(beta) (n,), scalar params: the scalar path's
+        operations element by element (``elementwise`` atan2), so bit for bit the one-sample result."""
+        p = self.params
+        C, B = float(p.C), float(p.B)
+        dz = self._wz - C * sb
+        kingpin = elementwise(math.atan2, C * cb - self._wy, dz)
+        caster = elementwise(math.atan2, np.full(cb.size, float(self._wx)), dz)
+        sigma = elementwise(math.atan2, B * cb - self._wy, self._wz - B * sb)
         camber = self.kin.static_camber - (sigma - self._sigma0)
         return camber, caster, kingpin
