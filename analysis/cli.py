@@ -1,0 +1,256 @@
+"""Command line of the sensitivity pipeline: ``python -m analysis {campaign,metrics,report,sobol,all}``.
+
+    python -m analysis campaign config/campaigns/paper_table3.yaml -o DIR [--n N] [--seed S] [--workers W]
+                                [--scheduler ADDR] [--limit K]
+    python -m analysis metrics DIR [--params runs.csv] [--transient T]
+    python -m analysis report DIR [--sobol DIR2]
+    python -m analysis sobol config/campaigns/sobol.yaml -o DIR2
+    python -m analysis all config/campaigns/paper_table3.yaml -o DIR
+
+Exit codes: 0 success; 1 finished with failed samples or unreadable bags (reported, the rest processed);
+2 invalid input (campaign file, directory).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from . import paper as P
+from .campaign import (
+    TIME_HISTORY_CHANNELS,
+    Campaign,
+    CampaignError,
+    collect_metrics,
+    load_campaign,
+    read_metrics_csv,
+    read_run,
+    run_campaign,
+)
+
+__all__ = ["campaign_report", "main", "sobol_results"]
+
+
+def _err(msg: str) -> None:
+    print(f"analysis: {msg}", file=sys.stderr)
+
+
+def _load_dir_campaign(d: Path) -> Campaign | None:
+    import yaml
+
+    p = d / "campaign.yaml"
+    if not p.exists():
+        return None
+    doc = {k: v for k, v in (yaml.safe_load(p.read_text(encoding="utf-8")) or {}).items() if k != "fingerprint"}
+    c = Campaign.from_dict(doc, str(p))
+    src = d / "campaign_source.yaml"
+    c.text = src.read_text(encoding="utf-8") if src.exists() else p.read_text(encoding="utf-8")
+    return c
+
+
+def _xy(d: Path, c: Campaign | None, outputs: Sequence[str] | None = None):
+    """metrics.csv -> X (paper input order where names match), Y (paper output order), names, run ids, index."""
+    header, cols, ids = read_metrics_csv(d / "metrics.csv")
+    first_metric = next((i for i, h in enumerate(header) if h.startswith(("rms_", "peak_", "awz_"))), len(header))
+    params = [h for h in header[4:first_metric]]
+    if c is not None:
+        params = [p for p in c.names if p in cols]
+    lut = P.resolve_names(params, P.INPUTS, None)
+    ordered = [lut[p] for p in P.INPUTS if p in lut] + [p for p in params if p not in lut.values()]
+    outs = list(outputs) if outputs else [P.DEFAULT_OUTPUT_MAP[o] for o in P.OUTPUTS if P.DEFAULT_OUTPUT_MAP[o] in cols]
+    X = np.column_stack([cols[p] for p in ordered])
+    Y = np.column_stack([cols[o] for o in outs])
+    return X, Y, ordered, outs, ids, cols["index"]
+
+
+def sobol_results(d: Path):
+    """(SobolResult, SobolConvergence, notes) from a Sobol campaign directory (metrics.csv in design order)."""
+    from .sobol import analyze, convergence
+
+    c = _load_dir_campaign(d)
+    if c is None or c.sampler != "saltelli":
+        raise CampaignError(f"{d}: not a saltelli campaign directory")
+    _header, cols, _ids = read_metrics_csv(d / "metrics.csv")
+    idx = cols["index"]
+    if idx.size != c.n_runs or not np.array_equal(idx, np.arange(c.n_runs)):
+        raise CampaignError(f"{d}: metrics.csv has {idx.size} rows, the Saltelli design {c.n_runs}")
+    outs = [P.DEFAULT_OUTPUT_MAP[o] for o in P.OUTPUTS if P.DEFAULT_OUTPUT_MAP[o] in cols]
+    Y = np.column_stack([cols[o] for o in outs])
+    notes = []
+    if not np.all(np.isfinite(Y)):
+        notes.append(f"Sobol: {int((~np.isfinite(Y)).any(axis=1).sum())} failed runs; indices of affected outputs "
+                     "are NaN (a Saltelli design cannot drop runs).")
+    prob = c.sobol_problem()
+    res = analyze(prob, Y, seed=c.seed, names_out=outs)
+    Ns = [2**i for i in range(3, int(np.log2(c.n)) + 1)] or [c.n]
+    conv = convergence(prob, Y, Ns, seed=c.seed, names_out=outs, num_resamples=300)
+    return res, conv, notes
+
+
+def campaign_report(d: str | Path, sobol_dir: str | Path | None = None, n_boot: int = 1000,
+                    out: str | Path | None = None, log=print) -> Path:
+    """Tables (DIR/report/tables/*.csv|md) and one HTML report (DIR/report/report.html) of a campaign directory
+    with metrics.csv; Sobol results from ``sobol_dir`` (or DIR/sobol if present). Returns the HTML path."""
+    from . import stats as S
+    from .report import analyse, build_report, write_tables
+
+    d = Path(d)
+    c = _load_dir_campaign(d)
+    X, Y, names_in, names_out, ids, _index = _xy(d, c)
+    Xf, Yf, keep = S.drop_nonfinite(X, Y)
+    notes = []
+    if (~keep).any():
+        notes.append(f"{int((~keep).sum())} of {keep.size} runs failed or have non-finite outputs and are left "
+                     "out of the statistics (listed in failures.csv / metrics.csv).")
+    a = analyse(Xf, Yf, names_in, names_out, n_boot=n_boot, seed=0)
+    rep = d / "report" if out is None else Path(out)
+    write_tables(rep / "tables", a.tables())
+    # Fig 7: one run's time histories, read from its bag
+    th = None
+    window = None
+    ok_ids = [i for i, k in zip(ids, keep) if k]
+    if ok_ids:
+        try:
+            r = read_run(d / "runs" / ok_ids[0], {}, c.transient if c else None, TIME_HISTORY_CHANNELS)
+        except Exception:  # fall back to no Fig 7 panel
+            r = None
+        if r is not None and "streams" in r and len(r["streams"]) > 1:
+            s = dict(r["streams"])
+            t = s.pop("t")
+            th = (t, s)
+            window = (float(r["metrics"].get("window_t0_s", t[0])), float(t[-1]))
+    sob = conv = None
+    sdir = Path(sobol_dir) if sobol_dir else (d / "sobol" if (d / "sobol" / "metrics.csv").exists() else None)
+    if sdir is not None:
+        try:
+            sob, conv, sn = sobol_results(sdir)
+            notes.extend(sn)
+            write_tables(rep / "tables", {"sobol": sob.to_table(), "sobol_convergence": conv.to_table()})
+        except (CampaignError, OSError, ValueError) as exc:
+            notes.append(f"Sobol results from {sdir} not included: {exc}")
+    units = {nm: (c.parameters[nm].unit if c and nm in c.parameters else "") for nm in names_in}
+    seeds = {"design": c.seed, "sampler": c.sampler, "N": c.n} if c else {}
+    if c:
+        notes.insert(0, f"Campaign {c.name}: {c.n_runs} runs, sampler {c.sampler}, seed {c.seed}; test "
+                        f"{c.test.get('profile')} road class {c.test.get('road_class')} at {c.test.get('speed')} m/s, "
+                        f"model {c.test.get('model')}, duration {c.test.get('duration')} s, transient {c.transient} s "
+                        f"discarded (window [{c.transient}, {c.test.get('duration')}] s).")
+    html = build_report(rep / "report.html", Xf, Yf, names_in, names_out, units=units,
+                        campaign_text=c.text if c else None, campaign_name=c.name if c else d.name, seeds=seeds,
+                        n_boot=n_boot, time_history=th, window=window, sobol=sob, sobol_conv=conv, notes=notes,
+                        analysis=a, title=f"Sensitivity analysis: {c.name if c else d.name}")
+    log(a.importance.to_table().to_markdown(".3f"))
+    if a.agreement is not None:
+        log(a.agreement.to_table().to_markdown(".3f"))
+    return html
+
+
+# ----------------------------------------------------------------------------------------------------------------------
+def _cmd_campaign(args) -> int:
+    c = load_campaign(args.campaign, args.n, args.seed)
+    r = run_campaign(c, args.output, workers=args.workers, scheduler=args.scheduler, limit=args.limit,
+                     progress=not args.quiet)
+    print(r.summary())
+    if r.failures:
+        print(f"{len(r.failures)} failed samples: {Path(args.output) / 'failures.csv'}")
+    return 1 if r.failures else 0
+
+
+def _cmd_metrics(args) -> int:
+    m = collect_metrics(args.dir, args.params, workers=args.workers, transient=args.transient,
+                        progress=not args.quiet)
+    print(f"{m.csv_path}: {len(m.rows)} rows ({len(m.errors)} unreadable bags) in {m.wall_s:.1f} s"
+          + (f"; {m.parquet_path}" if m.parquet_path else ""))
+    for p, e in m.errors:
+        print(f"  unreadable: {p}: {e}")
+    return 1 if m.errors else 0
+
+
+def _cmd_report(args) -> int:
+    html = campaign_report(args.dir, args.sobol, n_boot=args.n_boot)
+    print(f"report: {html}")
+    return 0
+
+
+def _cmd_sobol(args) -> int:
+    c = load_campaign(args.campaign, args.n, args.seed)
+    if c.sampler != "saltelli":
+        raise CampaignError(f"{args.campaign}: sampler must be saltelli for the sobol command")
+    r = run_campaign(c, args.output, workers=args.workers, scheduler=args.scheduler, progress=not args.quiet)
+    print(r.summary())
+    m = collect_metrics(args.output, workers=args.workers, progress=not args.quiet)
+    res, _conv, notes = sobol_results(Path(args.output))
+    from .report import write_tables
+
+    write_tables(Path(args.output) / "tables", {"sobol": res.to_table()})
+    print(res.to_table().to_markdown(".3f"))
+    for n in notes:
+        print(n)
+    return 1 if (r.failures or m.errors) else 0
+
+
+def _cmd_all(args) -> int:
+    t0 = time.perf_counter()
+    rc = _cmd_campaign(args)
+    args.dir, args.params, args.transient = args.output, None, None
+    rc = max(rc, _cmd_metrics(args))
+    html = campaign_report(args.output, args.sobol, n_boot=args.n_boot)
+    print(f"report: {html} ({time.perf_counter() - t0:.1f} s in all)")
+    return rc
+
+
+def _parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="python -m analysis", description="Monte Carlo sensitivity campaigns of the "
+                                 "Macpherson corner: campaign -> bags -> metrics -> PCC report.")
+    sub = ap.add_subparsers(dest="cmd", required=True)
+
+    def run_opts(p, out_required=True):
+        p.add_argument("campaign", help="campaign YAML (config/campaigns/paper_table3.yaml)")
+        p.add_argument("-o", "--output", required=out_required, help="campaign directory (created; resumed)")
+        p.add_argument("--n", type=int, default=None, help="override N")
+        p.add_argument("--seed", type=int, default=None, help="override the design seed")
+        p.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
+        p.add_argument("--scheduler", default=None, help="Dask scheduler address (tcp://host:8786) instead")
+        p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    p = sub.add_parser("campaign", help="run (or resume) a campaign: one bag per sample")
+    run_opts(p)
+    p.add_argument("--limit", type=int, default=None, help="only samples with index < LIMIT")
+    p.set_defaults(fn=_cmd_campaign)
+    p = sub.add_parser("metrics", help="metrics.csv from every bag under DIR/runs")
+    p.add_argument("dir")
+    p.add_argument("--params", default=None, help="CSV of run_id + parameters for bags without metadata")
+    p.add_argument("--transient", type=float, default=None, help="seconds discarded (default: the campaign's)")
+    p.add_argument("--workers", type=int, default=None)
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(fn=_cmd_metrics)
+    p = sub.add_parser("report", help="PCC tables (paper Table 4 layout), figures and one HTML report")
+    p.add_argument("dir")
+    p.add_argument("--sobol", default=None, help="a Sobol campaign directory to include")
+    p.add_argument("--n-boot", type=int, default=1000, help="bootstrap resamples for SRC/SRRC CIs")
+    p.set_defaults(fn=_cmd_report)
+    p = sub.add_parser("sobol", help="Sobol indices on their own Saltelli design")
+    run_opts(p)
+    p.set_defaults(fn=_cmd_sobol)
+    p = sub.add_parser("all", help="campaign -> metrics -> report")
+    run_opts(p)
+    p.add_argument("--limit", type=int, default=None)
+    p.add_argument("--sobol", default=None)
+    p.add_argument("--n-boot", type=int, default=1000)
+    p.set_defaults(fn=_cmd_all)
+    return ap
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; returns the exit code."""
+    args = _parser().parse_args(argv)
+    try:
+        return int(args.fn(args))
+    except (CampaignError, FileNotFoundError) as exc:
+        _err(str(exc))
+        return 2

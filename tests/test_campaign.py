@@ -1,0 +1,229 @@
+"""Campaign pipeline: resumable and deterministic runs, failures and corrupt bags reported, Dask == local pool,
+PCC table in the paper's Table 4 layout. Small campaigns (N = 32, 2 s runs) so the suite stays fast."""
+
+from __future__ import annotations
+
+import csv
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+
+from analysis import paper as P
+from analysis.campaign import (
+    Campaign,
+    CampaignError,
+    Distribution,
+    bag_finished,
+    collect_metrics,
+    load_campaign,
+    run_campaign,
+    run_id,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+TABLE3_YAML = ROOT / "config" / "campaigns" / "paper_table3.yaml"
+
+
+def small(n: int = 32, **over) -> Campaign:
+    """The paper campaign, shrunk: n runs of 2 s (0.5 s transient), chunks of 8, 500-sample blocks."""
+    c = load_campaign(TABLE3_YAML, n=n, seed=7)
+    doc = c.to_dict()
+    doc["chunk"] = 8
+    doc["test"] = {**doc["test"], "duration": 2.0}
+    doc["analysis"]["transient"] = 0.5
+    doc["bag"]["block_size"] = 500
+    for k, v in over.items():
+        doc[k] = v
+    return Campaign.from_dict(doc, "small", TABLE3_YAML.parent)
+
+
+def messages(bag: Path) -> list[tuple[str, int, bytes]]:
+    """(topic, log_time, payload bytes) of every message, plus the metadata records, of a bag."""
+    with open(bag / f"{bag.name}_0.mcap", "rb") as fh:
+        r = make_reader(fh)
+        out = [(ch.topic, m.log_time, bytes(m.data)) for _, ch, m in r.iter_messages(log_time_order=False)]
+        out += [(f"meta:{md.name}", 0, repr(sorted(md.metadata.items())).encode()) for md in r.iter_metadata()
+                if md.name != "rosbag2"]
+    return out
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory) -> Path:
+    """An uninterrupted 32-run campaign (local pool, 2 workers) with its metrics."""
+    d = tmp_path_factory.mktemp("ref")
+    r = run_campaign(small(), d, workers=2, progress=False)
+    assert len(r.written) == 32 and not r.failures
+    m = collect_metrics(d, workers=2, progress=False)
+    assert not m.errors and len(m.rows) == 32
+    return d
+
+
+# ----------------------------------------------------------------------------------------------------------------------
+def test_yaml_ranges_are_the_papers_table3() -> None:
+    c = load_campaign(TABLE3_YAML)
+    names = {"A": "a", "B": "b", "C": "c"}
+    assert {names.get(k, k): (d.min, d.max) for k, d in c.parameters.items()} == P.TABLE3
+    assert all(d.dist == "uniform" for d in c.parameters.values())
+    assert c.sampler == "lhs" and c.test["profile"] == "iso_shaping" and c.test["road_class"] == "C"
+    assert c.spec().model == "corner" and 0 < c.transient < c.spec().duration
+    s = load_campaign(ROOT / "config" / "campaigns" / "sobol.yaml")
+    assert s.sampler == "saltelli" and s.parameters == c.parameters and s.test == c.test
+    assert s.n_runs == s.n * (len(s.parameters) + 2)
+
+
+def test_design_seeded_and_distributions() -> None:
+    c = small(64)
+    X1, X2 = c.design(), c.design()
+    assert np.array_equal(X1, X2) and X1.shape == (64, 8)
+    for j, d in enumerate(c.parameters.values()):  # LHS: exactly one point per 1/n stratum
+        u = (X1[:, j] - d.min) / (d.max - d.min)
+        assert sorted(np.floor(u * 64).astype(int)) == list(range(64))
+    u = np.linspace(0.01, 0.99, 99)
+    tn = Distribution("x", "truncnormal", 1.0, 3.0, 2.0, 5.0)
+    assert tn.ppf(u).min() >= 1.0 and tn.ppf(u).max() <= 3.0
+    lu = Distribution("x", "loguniform", 1.0, 100.0)
+    assert np.isclose(lu.ppf(np.array([0.5]))[0], 10.0)
+    assert np.isclose(Distribution("x", "normal", mean=3.0, std=2.0).ppf(np.array([0.5]))[0], 3.0)
+    with pytest.raises(CampaignError):
+        Distribution.from_dict("x", {"dist": "normal", "mean": 1.0})
+    with pytest.raises(CampaignError):
+        Campaign.from_dict({**small().to_dict(), "sampler": "grid"})
+
+
+@pytest.mark.slow
+def test_resumed_campaign_equals_uninterrupted_bit_for_bit(reference: Path, tmp_path: Path) -> None:
+    d = tmp_path / "resumed"
+    c = small()
+    r1 = run_campaign(c, d, workers=2, limit=11, progress=False)  # "interrupted" after 11 samples
+    assert r1.written == list(range(11))
+    shutil.rmtree(d / "runs" / run_id(3))  # a lost bag
+    mc = d / "runs" / run_id(9) / f"{run_id(9)}_0.mcap"  # a bag killed before it closed: no footer
+    mc.write_bytes(mc.read_bytes()[:-100])
+    assert not bag_finished(mc.parent) and bag_finished(d / "runs" / run_id(8))
+    r2 = run_campaign(c, d, workers=2, progress=False)
+    assert r2.written == [3, 9, *range(11, 32)] and len(r2.skipped) == 9
+    assert run_campaign(c, d, workers=2, progress=False).chunks_run == 0  # all finished: nothing simulated
+    collect_metrics(d, workers=1, progress=False)
+    assert (d / "metrics.csv").read_bytes() == (reference / "metrics.csv").read_bytes()
+    for i in range(32):
+        assert messages(d / "runs" / run_id(i)) == messages(reference / "runs" / run_id(i)), run_id(i)
+    with pytest.raises(CampaignError):  # another design into the same directory
+        run_campaign(small(n=33), d, workers=0, progress=False)
+
+
+def test_corrupt_bag_reported_by_name_rest_processed(reference: Path, tmp_path: Path) -> None:
+    d = tmp_path / "c"
+    shutil.copytree(reference, d)
+    mc = d / "runs" / run_id(5) / f"{run_id(5)}_0.mcap"
+    data = bytearray(mc.read_bytes())
+    mid = len(data) // 2
+    data[mid:mid + 64] = b"\xff" * 64  # inside a compressed chunk: CRC / zstd failure
+    mc.write_bytes(bytes(data))
+    logs: list[str] = []
+    m = collect_metrics(d, workers=1, progress=False, log=logs.append)
+    assert [Path(p).name for p, _ in m.errors] == [run_id(5)]
+    assert any(run_id(5) in s for s in logs)
+    assert [r["run_id"] for r in m.rows] == [run_id(i) for i in range(32) if i != 5]
+    with open(d / "metrics_errors.csv", encoding="utf-8") as fh:
+        assert run_id(5) in fh.read()
+
+
+def test_failed_samples_reported_with_parameters(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import rig_sim.engine.run as engine
+    from rig_sim.errors import SimulationError
+
+    c = small(16)
+    doc = c.to_dict()
+    doc["parameters"]["B"] = {"dist": "uniform", "min": -0.2, "max": 0.37, "unit": "m"}  # B < 0: impossible
+    c = Campaign.from_dict(doc, "bad", TABLE3_YAML.parent)
+    X = c.design()
+    bad_geom = {i for i in range(16) if X[i, c.names.index("B")] <= 0}
+    assert bad_geom
+    real = engine.run_batch
+    blow = {i for i in range(16) if i not in bad_geom}
+    blow = {min(blow)}  # one sample "blows up" (in-process run, so the patched engine is used)
+    blow_cs = X[min(blow), c.names.index("cs")]
+
+    def fake(spec, items, vehicle=None, chunk=256):
+        for j, p in enumerate(items):
+            if p.cs == blow_cs:
+                raise SimulationError(f"corner batch blew up at t=0.1 s for parameter set {j}: state [...]")
+        return real(spec, items, vehicle, chunk)
+
+    monkeypatch.setattr(engine, "run_batch", fake)
+    logs: list[str] = []
+    r = run_campaign(c, tmp_path / "f", workers=0, progress=False, log=logs.append)
+    failed = {f.index: f for f in r.failures}
+    assert set(failed) == bad_geom | blow
+    assert sorted(r.written) == sorted(set(range(16)) - set(failed))
+    assert failed[min(blow)].error == "SimulationError"
+    assert all(failed[i].error == "ParameterError" for i in bad_geom)
+    with open(tmp_path / "f" / "failures.csv", newline="", encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [int(x["index"]) for x in rows] == sorted(failed)
+    for x in rows:
+        assert float(x["B"]) == X[int(x["index"]), c.names.index("B")]  # exact parameters
+    assert all(any(run_id(i) in s for s in logs) for i in failed)
+    m = collect_metrics(tmp_path / "f", workers=1, progress=False)
+    assert [r_["index"] for r_ in m.rows] == list(range(16))  # failed samples kept, in order, status failed
+    assert {r_["index"] for r_ in m.rows if r_["status"] == "failed"} == set(failed)
+    # the other samples equal an unpatched campaign of the same design (slot reuse does not change them)
+    monkeypatch.setattr(engine, "run_batch", real)
+    ok = min(set(range(16)) - set(failed))
+    r3 = run_campaign(c, tmp_path / "g", workers=0, limit=ok + 1, progress=False)
+    assert ok in r3.written
+    assert messages(tmp_path / "g" / "runs" / run_id(ok)) == messages(tmp_path / "f" / "runs" / run_id(ok))
+
+
+@pytest.mark.slow
+def test_dask_local_cluster_equals_local_pool(reference: Path, tmp_path: Path) -> None:
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address=None) as cluster:
+        r = run_campaign(small(), tmp_path / "dask", scheduler=cluster.scheduler_address, progress=False)
+    assert len(r.written) == 32 and not r.failures
+    assert len(r.workers) == 2  # both Dask workers computed chunks
+    collect_metrics(tmp_path / "dask", workers=1, progress=False)
+    assert (tmp_path / "dask" / "metrics.csv").read_bytes() == (reference / "metrics.csv").read_bytes()
+    for i in (0, 31):
+        assert messages(tmp_path / "dask" / "runs" / run_id(i)) == messages(reference / "runs" / run_id(i))
+
+
+def test_metrics_params_csv_for_bags_without_metadata(tmp_path: Path) -> None:
+    """A recording without rig_sim.sample / rig_sim.campaign records takes its parameters from --params."""
+    from rig_sim.batch import write_run_bag
+    from rig_sim.engine.run import run_test
+    from rig_sim.model.params import load_vehicle
+
+    c = small()
+    spec = c.spec()
+    write_run_bag(run_test(spec, load_vehicle()), tmp_path / "runs" / "rec_a", 0, 500)  # every topic, no records
+    (tmp_path / "params.csv").write_text("run_id,ks,cs\nrec_a,31000.5,2000.25\n", encoding="utf-8")
+    m = collect_metrics(tmp_path, tmp_path / "params.csv", workers=1, transient=0.5, progress=False)
+    assert not m.errors and len(m.rows) == 1
+    row = m.rows[0]
+    assert row["run_id"] == "rec_a" and row["params"] == {"ks": 31000.5, "cs": 2000.25}
+    assert row["metrics"]["window_t0_s"] == pytest.approx(0.5) and row["metrics"]["rms_theta_rad"] > 0
+    with open(tmp_path / "metrics.csv", newline="", encoding="utf-8") as fh:
+        assert next(csv.reader(fh))[:6] == ["run_id", "index", "status", "samples", "ks", "cs"]
+
+
+@pytest.mark.slow
+def test_report_pcc_table4_layout(reference: Path, tmp_path: Path) -> None:
+    from analysis.cli import campaign_report
+
+    d = tmp_path / "rep"
+    shutil.copytree(reference, d)
+    html = campaign_report(d, n_boot=50, log=lambda s: None)
+    assert html.exists() and html.stat().st_size > 10_000
+    with open(d / "report" / "tables" / "importance.csv", newline="", encoding="utf-8") as fh:
+        rows = list(csv.reader(fh))
+    # columns: the paper's input order (ks, a, b, c, cs, ms, mu, kt) with our names; rows: its outputs in order
+    assert rows[0] == ["pearson", "ks", "A", "B", "C", "cs", "ms", "mu", "kt"]
+    assert [r[0] for r in rows[1:6]] == [P.DEFAULT_OUTPUT_MAP[o] for o in P.OUTPUTS]
+    assert rows[6][0].startswith("Overall")
+    assert (d / "report" / "tables" / "paper_compare.csv").exists()
+    assert (d / "report" / "tables" / "paper_ranking_agreement.csv").exists()
