@@ -176,55 +176,73 @@ class ActuatorBank:
             raise ParameterError("cmd_disp", "non-finite", "finite displacements")
         cv = np.zeros_like(u) if cmd_vel is None else np.asarray(cmd_vel, dtype=float)
         ca = np.zeros_like(u) if cmd_acc is None else np.asarray(cmd_acc, dtype=float)
-        ys = np.empty((4, n))
-        vs = np.empty((4, n))
-        acs = np.empty((4, n))
-        flags = np.zeros((4, n), dtype=np.uint8)
         p00, p01, p10, p11 = (float(self._phi[i, j]) for i in (0, 1) for j in (0, 1))
         g00, g01 = float(self._g0[0]), float(self._g0[1])
         g10, g11 = float(self._g1[0]), float(self._g1[1])
         wn = 2.0 * math.pi * self.servo.bandwidth
         wn2, c2 = wn * wn, 2.0 * self.servo.damping * wn
         lim = self.limits
-        y, v, up = self._y, self._v, self._u_prev
+        # The recursion on plain floats, post by post (numpy's per-call overhead dominates a (4,) state): the
+        # operations of the former all-posts numpy step element by element in the same order, so the same
+        # bits. Then the measured acceleration and the limits over the whole block at once; a breach ends the
+        # block at its first sample (the samples after it are computed and dropped, nothing is clipped).
+        up = None if self._u_prev is None else self._u_prev.tolist()
+        rows_y, rows_v = [], []
+        for j, (y, v, uj) in enumerate(zip(self._y.tolist(), self._v.tolist(), u.tolist())):
+            yj, vj = [], []
+            if up is None:
+                seq, prev = uj[1:], (uj[0] if n else 0.0)
+                if n:
+                    yj.append(y)
+                    vj.append(v)
+            else:
+                seq, prev = uj, up[j]
+            for uk in seq:
+                du = uk - prev
+                y, v = p00 * y + p01 * v + g00 * prev + g10 * du, p10 * y + p11 * v + g01 * prev + g11 * du
+                yj.append(y)
+                vj.append(v)
+                prev = uk
+            rows_y.append(yj)
+            rows_v.append(vj)
+        ys = np.array(rows_y, dtype=float).reshape(4, n)
+        vs = np.array(rows_v, dtype=float).reshape(4, n)
+        acs = wn2 * (u - ys) - c2 * vs
+        flags = np.zeros((4, n), dtype=np.uint8)
         fault = None
         count = n
-        for k in range(n):
-            uk = u[:, k]
-            if up is not None:
-                du = uk - up
-                y, v = p00 * y + p01 * v + g00 * up + g10 * du, p10 * y + p11 * v + g01 * up + g11 * du
-            a = wn2 * (uk - y) - c2 * v
-            ys[:, k] = y
-            vs[:, k] = v
-            acs[:, k] = a
-            up = uk
-            f = ((np.abs(y) > lim.stroke) * FLAG_STROKE_LIMIT + (np.abs(v) > lim.velocity) * FLAG_VELOCITY_LIMIT
-                 + (np.abs(a) > lim.acceleration) * FLAG_ACCELERATION_LIMIT)
-            if f.any():
-                idx = self.index + k
-                p = int(np.argmax(f > 0))
-                fp = int(f[p])
-                if fp & FLAG_STROKE_LIMIT:
-                    name, val, lv = "stroke", y[p], lim.stroke
-                elif fp & FLAG_VELOCITY_LIMIT:
-                    name, val, lv = "velocity", v[p], lim.velocity
-                else:
-                    name, val, lv = "acceleration", a[p], lim.acceleration
-                fault = ActuatorFault(POSTS[p], name, float(val), float(lv), idx * self.servo.sample_period, idx)
-                flags[:, k] = np.where(f > 0, f | FLAG_FAULT, 0).astype(np.uint8)  # the breaching posts
-                count = k + 1
-                break
+        f = ((np.abs(ys) > lim.stroke) * FLAG_STROKE_LIMIT + (np.abs(vs) > lim.velocity) * FLAG_VELOCITY_LIMIT
+             + (np.abs(acs) > lim.acceleration) * FLAG_ACCELERATION_LIMIT)
+        breach = f.any(axis=0)
+        if breach.any():
+            k = int(np.argmax(breach))
+            fk = f[:, k]
+            idx = self.index + k
+            p = int(np.argmax(fk > 0))
+            fp = int(fk[p])
+            if fp & FLAG_STROKE_LIMIT:
+                name, val, lv = "stroke", ys[p, k], lim.stroke
+            elif fp & FLAG_VELOCITY_LIMIT:
+                name, val, lv = "velocity", vs[p, k], lim.velocity
+            else:
+                name, val, lv = "acceleration", acs[p, k], lim.acceleration
+            fault = ActuatorFault(POSTS[p], name, float(val), float(lv), idx * self.servo.sample_period, idx)
+            flags[:, k] = np.where(fk > 0, fk | FLAG_FAULT, 0).astype(np.uint8)  # the breaching posts
+            count = k + 1
+        if count:
+            y, v, up = ys[:, count - 1].copy(), vs[:, count - 1].copy(), u[:, count - 1].copy()
+        else:
+            y, v, up = self._y, self._v, self._u_prev
         block = ActuatorBlock(
             first_index=self.index,
             sample_period=self.servo.sample_period,
             command_displacement=u[:, :count].copy(),
             command_velocity=cv[:, :count].copy(),
             command_acceleration=ca[:, :count].copy(),
-            displacement=ys[:, :count],
-            velocity=vs[:, :count],
-            acceleration=acs[:, :count],
-            flags=flags[:, :count],
+            displacement=ys[:, :count].copy() if count < n else ys,
+            velocity=vs[:, :count].copy() if count < n else vs,
+            acceleration=acs[:, :count].copy() if count < n else acs,
+            flags=flags[:, :count].copy() if count < n else flags,
             fault=fault,
         )
         self._y, self._v, self._u_prev = y, v, up
