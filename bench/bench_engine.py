@@ -21,12 +21,12 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from rig_sim.engine import Simulator, run_test  # noqa: E402
-from rig_sim.model.full_vehicle import FullVehicle  # noqa: E402
-from rig_sim.model.params import load_vehicle  # noqa: E402
-from rig_sim.rig.actuator import ActuatorBank, ActuatorLimits, ServoParams  # noqa: E402
-from rig_sim.rig.description import TestSpec  # noqa: E402
-from rig_sim.rig.profiles import command_track  # noqa: E402
+from rig_sim.engine import Simulator, run_test
+from rig_sim.model.full_vehicle import FullVehicle
+from rig_sim.model.params import load_vehicle
+from rig_sim.rig.actuator import ActuatorBank, ActuatorLimits, ServoParams
+from rig_sim.rig.description import TestSpec
+from rig_sim.rig.profiles import command_track
 
 VEHICLE = load_vehicle()
 BLOCKS = (1, 50, 1000)
@@ -81,7 +81,7 @@ def bench_full_vehicle(repeat: int) -> None:
     U = rng.normal(size=(4, 50)) * 0.01
     try:
         fv.outputs(X, U)
-    except Exception:  # noqa: BLE001 -- older models take one sample only
+    except Exception:
         print(f"{'FullVehicle.outputs (14, 50) block':<44s} {'n/a':>10s}")
         return
     best, med = _timeit(lambda: [fv.outputs(X, U) for _ in range(40)], repeat)

@@ -331,7 +331,7 @@ class FullVehicle:
             a2 = (c02 * g0 + c12 * g1 + c22 * g2) / det
         out = [zd, pd, rd, xs[10], xs[11], xs[12], xs[13], a0, a1, a2]
         muCC = self._muCC
-        for (i, _geo, lx, ly), (cb, q) in zip(self._spec, post):
+        for (_i, _geo, lx, ly), (cb, q) in zip(self._spec, post):
             out.append(q if cb is None else (q - muC * cb * (a0 + lx * a1 + ly * a2)) / muCC)
         return out
 
