@@ -120,6 +120,9 @@ def wk_sos(fs: float, params: Mapping[str, float] = WK_PARAMS) -> np.ndarray:
     return out
 
 
+_SOS_CACHE: dict[tuple, np.ndarray] = {}
+
+
 def wk_filter(x: np.ndarray, fs: float, method: str = "iir", params: Mapping[str, float] = WK_PARAMS) -> np.ndarray:
     """Wk-weighted acceleration a_w(t) of ``x`` sampled at ``fs``.
 
@@ -129,7 +132,11 @@ def wk_filter(x: np.ndarray, fs: float, method: str = "iir", params: Mapping[str
     """
     x = np.asarray(x, dtype=float)
     if method == "iir":
-        return _sig.sosfilt(wk_sos(fs, params), x)
+        key = (float(fs), tuple(sorted(params.items())))
+        sos = _SOS_CACHE.get(key)
+        if sos is None:  # designing the sections costs ~20 ms: once per (fs, params) per process
+            sos = _SOS_CACHE[key] = wk_sos(fs, params)
+        return _sig.sosfilt(sos, x)
     if method == "fft":
         n = len(x)
         X = np.fft.rfft(x - x.mean())
