@@ -33,7 +33,7 @@ from .campaign import (
     run_campaign,
 )
 
-__all__ = ["campaign_report", "main", "sobol_results"]
+__all__ = ["campaign_report", "main", "overall_bootstrap", "sobol_results"]
 
 
 def _err(msg: str) -> None:
@@ -92,6 +92,41 @@ def sobol_results(d: Path):
     return res, conv, notes
 
 
+def overall_bootstrap(X: np.ndarray, Y: np.ndarray, names_in: Sequence[str], B: int = 1000, seed: int = 0,
+                      conf: float = 0.95):
+    """Uncertainty of the paper's Overall row (sum over outputs of |PCC| per input) and of its ranking: bootstrap
+    over runs (B resamples, seeded). Returns a Table: input, Overall, percentile CI, P(rank = point-estimate rank),
+    modal rank."""
+    from . import stats as S
+
+    X = np.asarray(X, dtype=float)
+    Y = np.asarray(Y, dtype=float)
+    n, k = X.shape
+
+    def overall(idx: np.ndarray) -> np.ndarray:  # idx (b, n) -> (b, k)
+        Xb, Yb = X[idx], Y[idx]
+        Xc = Xb - Xb.mean(axis=1, keepdims=True)
+        Yc = Yb - Yb.mean(axis=1, keepdims=True)
+        cov = np.einsum("bni,bnj->bij", Yc, Xc)
+        r = cov / np.sqrt(np.einsum("bni,bni->bi", Yc, Yc)[:, :, None] * np.einsum("bnj,bnj->bj", Xc, Xc)[:, None])
+        return np.abs(r).sum(axis=1)
+
+    point = overall(np.arange(n)[None])[0]
+    rng = np.random.default_rng(seed)
+    boots = np.concatenate([overall(rng.integers(0, n, (min(100, B - b0), n))) for b0 in range(0, B, 100)])
+    rank_point = np.argsort(np.argsort(-point, kind="stable"), kind="stable")
+    ranks = np.argsort(np.argsort(-boots, axis=1, kind="stable"), axis=1, kind="stable")
+    lo, hi = np.quantile(boots, [(1 - conf) / 2, (1 + conf) / 2], axis=0)
+    rows = []
+    for j in np.argsort(-point, kind="stable"):
+        modal = np.bincount(ranks[:, j], minlength=k)
+        rows.append([names_in[j], float(point[j]), float(lo[j]), float(hi[j]), int(rank_point[j]) + 1,
+                     float(np.mean(ranks[:, j] == rank_point[j])), int(np.argmax(modal)) + 1])
+    lvl = round(conf * 100)
+    return S.Table(["input", "Overall (sum |PCC|)", f"ci{lvl}_lo", f"ci{lvl}_hi", "rank", "P(same rank)",
+                    "modal rank"], rows, f"Overall row: bootstrap over runs (B = {B}, seed = {seed})")
+
+
 def campaign_report(d: str | Path, sobol_dir: str | Path | None = None, n_boot: int = 1000,
                     out: str | Path | None = None, log=print) -> Path:
     """Tables (DIR/report/tables/*.csv|md) and one HTML report (DIR/report/report.html) of a campaign directory
@@ -109,7 +144,8 @@ def campaign_report(d: str | Path, sobol_dir: str | Path | None = None, n_boot: 
                      "out of the statistics (listed in failures.csv / metrics.csv).")
     a = analyse(Xf, Yf, names_in, names_out, n_boot=n_boot, seed=0)
     rep = d / "report" if out is None else Path(out)
-    write_tables(rep / "tables", a.tables())
+    ob = overall_bootstrap(Xf, Yf, names_in, B=n_boot, seed=0)
+    write_tables(rep / "tables", {**a.tables(), "overall_bootstrap": ob})
     # Fig 7: one run's time histories, read from its bag
     th = None
     window = None
@@ -143,8 +179,10 @@ def campaign_report(d: str | Path, sobol_dir: str | Path | None = None, n_boot: 
     html = build_report(rep / "report.html", Xf, Yf, names_in, names_out, units=units,
                         campaign_text=c.text if c else None, campaign_name=c.name if c else d.name, seeds=seeds,
                         n_boot=n_boot, time_history=th, window=window, sobol=sob, sobol_conv=conv, notes=notes,
-                        analysis=a, title=f"Sensitivity analysis: {c.name if c else d.name}")
+                        analysis=a, title=f"Sensitivity analysis: {c.name if c else d.name}",
+                        extra_tables=[ob])
     log(a.importance.to_table().to_markdown(".3f"))
+    log(ob.to_markdown(".3f"))
     if a.agreement is not None:
         log(a.agreement.to_table().to_markdown(".3f"))
     return html
