@@ -182,6 +182,9 @@ def test_xdot_list_is_derivatives_bit_for_bit(constraint):
         _, qdd, _, _ = fv._evaluate(X[:, k], U[:, k])  # the one-sample evaluation the outputs use
         assert fast[7:] == qdd
         np.testing.assert_array_equal(fv.derivatives(X[:, k], U[:, k]), np.array(fast))
+        kk, h = X[:, (k + 1) % 50].tolist(), 0.0005
+        stage = (X[:, k] + h * X[:, (k + 1) % 50]).tolist()  # numpy's x + h * k
+        assert fv.xdot_stage(xs, kk, h, us) == FullVehicle.xdot_list(fv, stage, us)
 
 
 # ----------------------------------------------------------------------------- corner
@@ -196,6 +199,9 @@ def test_corner_time_series_outputs_equal_one_sample_bit_for_bit():
         for f, v in one.items():
             assert block[f][k] == v, f
         assert c.xdot_list(X[:, k].tolist(), float(zr[k])) == c.derivatives(X[:, k], float(zr[k])).tolist()
+        kk = X[:, (k + 1) % 60]
+        assert c.xdot_stage(X[:, k].tolist(), kk.tolist(), 5e-4, float(zr[k])) == \
+            c.derivatives(X[:, k] + 5e-4 * kk, float(zr[k])).tolist()
     # the parameter-batch path (numpy ufuncs) agrees to rounding
     from rig_sim.model.params import CornerParams
 

@@ -39,11 +39,11 @@ MODELS = ("full_vehicle", "corner")
 SERIES_MIN_SAMPLES = 10
 
 
-def _advance_list(f, x: list, u0, u1, dt: float, substeps: int, scalar_u: bool) -> list:
+def _advance_list(f, g, x: list, u0, u1, dt: float, substeps: int, scalar_u: bool) -> list:
     """``integrator.advance`` on Python lists (u a float if ``scalar_u`` else a list): the same operations on
     each element in the same order as the numpy version, hence the same bits."""
     if substeps == 1:
-        return _rk4_list(f, x, u0, u1, dt, scalar_u)
+        return _rk4_list(f, g, x, u0, u1, dt, scalar_u)
     h = dt / substeps
     du = u1 - u0 if scalar_u else [b - a for a, b in zip(u0, u1)]
     for j in range(substeps):
@@ -57,18 +57,19 @@ def _advance_list(f, x: list, u0, u1, dt: float, substeps: int, scalar_u: bool) 
             ub = u0 + c * du if scalar_u else [a + c * d for a, d in zip(u0, du)]
         else:
             ub = u1
-        x = _rk4_list(f, x, ua, ub, h, scalar_u)
+        x = _rk4_list(f, g, x, ua, ub, h, scalar_u)
     return x
 
 
-def _rk4_list(f, x: list, u0, u1, dt: float, scalar_u: bool) -> list:
-    """``integrator.rk4_step`` on Python lists (see ``_advance_list``)."""
+def _rk4_list(f, g, x: list, u0, u1, dt: float, scalar_u: bool) -> list:
+    """``integrator.rk4_step`` on Python lists (see ``_advance_list``); f(x, u) = xdot, g(x, k, h, u) =
+    f(x + h k, u)."""
     um = 0.5 * (u0 + u1) if scalar_u else [0.5 * (a + b) for a, b in zip(u0, u1)]
     h2 = 0.5 * dt
     k1 = f(x, u0)
-    k2 = f([a + h2 * b for a, b in zip(x, k1)], um)
-    k3 = f([a + h2 * b for a, b in zip(x, k2)], um)
-    k4 = f([a + dt * b for a, b in zip(x, k3)], u1)
+    k2 = g(x, k1, h2, um)
+    k3 = g(x, k2, h2, um)
+    k4 = g(x, k3, dt, u1)
     c = dt / 6.0
     return [a + c * (b1 + 2.0 * b2 + 2.0 * b3 + b4) for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
 
@@ -174,7 +175,7 @@ class Simulator:
         """
         corner = self.model == "corner"
         us = zr[0].tolist() if corner else zr.T.tolist()
-        f = self.plant.xdot_list
+        f, g = self.plant.xdot_list, self.plant.xdot_stage
         dt, sub, bound = self.dt, self.substeps, self.max_abs_state
         x = self.x.tolist()
         up = self._u_prev
@@ -182,7 +183,7 @@ class Simulator:
         for k in range(n):
             uk = us[k]
             if up is not None:
-                x = _advance_list(f, x, up, uk, dt, sub, corner)
+                x = _advance_list(f, g, x, up, uk, dt, sub, corner)
                 if not (max(map(abs, x)) <= bound and math.isfinite(sum(x))):
                     raise self._blown_up(float(t[k]), k, x, zr[:, k])
             rows.append(x)

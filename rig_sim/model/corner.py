@@ -152,6 +152,12 @@ class MacphersonCorner:
         zsdd, thdd, *_ = self._scalar_acc(zs, zsd, th, thd, zr)
         return [zsd, zsdd, thd, thdd]
 
+    def xdot_stage(self, x: list, k: list, h: float, zr: float) -> list:
+        """``xdot_list(x + h k, zr)`` (an RK4 stage), the stage state built inline."""
+        zsd, thd = x[1] + h * k[1], x[3] + h * k[3]
+        zsdd, thdd, *_ = self._scalar_acc(x[0] + h * k[0], zsd, x[2] + h * k[2], thd, zr)
+        return [zsd, zsdd, thd, thdd]
+
     def _vector_acc(self, x: np.ndarray, zr) -> tuple:
         zs, th, thd = x[0], x[2], x[3]
         beta = th - self.theta0

@@ -107,6 +107,7 @@ class FullVehicle:
         self._std = not self.locked and kinds == ("geometry", "geometry", "linear", "linear")
         if self._std:  # the free vehicle: one straight-line evaluation (xdot_list -> _xdot_std)
             self.xdot_list = self._xdot_std
+            self.xdot_stage = self._xdot_stage_std
 
     # ------------------------------------------------------------------ core evaluation
     def _evaluate(self, x: np.ndarray, zr4) -> tuple:
@@ -196,9 +197,26 @@ class FullVehicle:
         return np.array(self.xdot_list(xs, zr))
 
     def _xdot_std(self, xs: list, zr: list) -> list:
-        """``xdot_list`` of the free vehicle (front geometry corners, rear linear), unrolled: the operations
-        of the generic loop in the same order (kept literally, e.g. ``0.0 + w * lx``), so the same bits."""
-        z, p, r, t0, t1, u2, u3, zd, pd, rd, t0d, t1d, u2d, u3d = xs
+        """``xdot_list`` of the free vehicle (see ``_xdot_core``)."""
+        return self._xdot_core(*xs, zr)
+
+    def _xdot_stage_std(self, x: list, k: list, h: float, zr: list) -> list:
+        """``xdot_stage`` of the free vehicle: the RK4 stage state x + h k built inline (no list)."""
+        x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, x11, x12, x13 = x
+        k0, k1, k2, k3, k4, k5, k6, k7, k8, k9, k10, k11, k12, k13 = k
+        return self._xdot_core(x0 + h * k0, x1 + h * k1, x2 + h * k2, x3 + h * k3, x4 + h * k4, x5 + h * k5,
+                               x6 + h * k6, x7 + h * k7, x8 + h * k8, x9 + h * k9, x10 + h * k10, x11 + h * k11,
+                               x12 + h * k12, x13 + h * k13, zr)
+
+    def xdot_stage(self, x: list, k: list, h: float, zr: list) -> list:
+        """``xdot_list(x + h k, zr)`` on plain floats (an RK4 stage; element by element a + h * b, the
+        numpy ``x + h * k``)."""
+        return self.xdot_list([a + h * b for a, b in zip(x, k)], zr)
+
+    def _xdot_core(self, z, p, r, t0, t1, u2, u3, zd, pd, rd, t0d, t1d, u2d, u3d, zr) -> list:
+        """xdot of the free vehicle (front geometry corners, rear linear) from the 14 state floats, unrolled:
+        the operations of the generic loop in the same order (kept literally, e.g. ``0.0 + w * lx``), so the
+        same bits."""
         (lx0, ly0), (lx1, ly1), (lx2, ly2), (lx3, ly3) = self.lever
         m0, m1, m2 = self.inertia
         _ms, mu, ks, cs, kt, C, th0, phi, a, b, l0, sin0 = self._geo
