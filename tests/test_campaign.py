@@ -114,9 +114,9 @@ def test_resumed_campaign_equals_uninterrupted_bit_for_bit(reference: Path, tmp_
         run_campaign(small(n=33), d, workers=0, progress=False)
 
 
-def test_corrupt_bag_reported_by_name_rest_processed(reference: Path, tmp_path: Path) -> None:
+def test_corrupt_bag_reported_by_name_rest_processed(tmp_path: Path) -> None:
     d = tmp_path / "c"
-    shutil.copytree(reference, d)
+    assert len(run_campaign(small(8), d, workers=0, progress=False).written) == 8  # in-process: fast
     mc = d / "runs" / run_id(5) / f"{run_id(5)}_0.mcap"
     data = bytearray(mc.read_bytes())
     mid = len(data) // 2
@@ -126,7 +126,7 @@ def test_corrupt_bag_reported_by_name_rest_processed(reference: Path, tmp_path: 
     m = collect_metrics(d, workers=1, progress=False, log=logs.append)
     assert [Path(p).name for p, _ in m.errors] == [run_id(5)]
     assert any(run_id(5) in s for s in logs)
-    assert [r["run_id"] for r in m.rows] == [run_id(i) for i in range(32) if i != 5]
+    assert [r["run_id"] for r in m.rows] == [run_id(i) for i in range(8) if i != 5]
     with open(d / "metrics_errors.csv", encoding="utf-8") as fh:
         assert run_id(5) in fh.read()
 
