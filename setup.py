@@ -30,7 +30,7 @@ setup(
     zip_safe=True,
     maintainer="rig_sim developers",
     maintainer_email="rig_sim@example.org",
-    description="Vehicle 4-poster test-rig simulator with a Macpherson geometry model, MCAP logs and sensitivity analysis",
+    description="Vehicle 4-poster test-rig simulator: Macpherson geometry model, MCAP logs, sensitivity analysis",
     license="Apache-2.0",
     # colcon-common-extensions pins setuptools < 80, which ignores tests_require (ROS_ENV.md, pitfall 4)
     extras_require={"test": ["pytest"]},

@@ -5,7 +5,7 @@ road at 20 m/s, corner model, 2 s transient) on every core. Simulation and bag w
 processes (each worker simulates a chunk with ``run_batch`` and writes its bags), so their wall time is one
 phase; the per-worker sums of the two are printed beside it.
 
-Run: ``python bench/bench_campaign.py [--n 1000] [--workers W] [--out DIR] [--keep] [--report]``.
+Run: ``python bench/bench_campaign.py [--n 1000] [--workers W] [--chunk C] [--out DIR] [--keep] [--report]``.
 """
 
 from __future__ import annotations
@@ -32,11 +32,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--campaign", default=str(ROOT / "config" / "campaigns" / "paper_table3.yaml"))
     ap.add_argument("--n", type=int, default=1000)
     ap.add_argument("--workers", type=int, default=None)
+    ap.add_argument("--chunk", type=int, default=None, help="override the campaign's chunk (sets per run_batch)")
     ap.add_argument("--out", default=None, help="campaign directory (default: a temporary one, removed)")
     ap.add_argument("--keep", action="store_true", help="keep the temporary directory")
     ap.add_argument("--report", action="store_true", help="also time the HTML report (figures)")
     args = ap.parse_args(argv)
     c = load_campaign(args.campaign, n=args.n)
+    if args.chunk:
+        c.chunk = args.chunk
     out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="bench_campaign_"))
     if (out / "runs").exists():
         shutil.rmtree(out)

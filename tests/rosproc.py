@@ -29,7 +29,7 @@ def start(executable: str, params: dict[str, Any] | None = None, extra: list[str
           log: Path | None = None) -> subprocess.Popen:
     """Start ``install/rig_sim/lib/rig_sim/<executable>`` with ROS parameters; output to ``log``."""
     cmd = [str(LIB / executable), *(extra or []), *ros_args(params or {})]
-    out = open(log, "w") if log else subprocess.DEVNULL  # noqa: SIM115
+    out = open(log, "w") if log else subprocess.DEVNULL
     return subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, env=os.environ.copy())
 
 

@@ -14,7 +14,6 @@ pytestmark = pytest.mark.dds
 
 rclpy = pytest.importorskip("rclpy")
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
-
 from ros_fill import as_plain, fill  # noqa: E402
 
 PEER = Path(__file__).parent / "peers" / "interface_peer.py"
@@ -22,9 +21,10 @@ SEED = 20261212
 
 
 def test_every_message_type_and_service_crosses_processes(ros_domain: int) -> None:
+    from peers.interface_peer import MESSAGE_TYPES
+
     import rig_interfaces.msg as rim
     import rig_interfaces.srv as ris
-    from peers.interface_peer import MESSAGE_TYPES
 
     peer = subprocess.Popen([sys.executable, str(PEER), str(SEED)], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                             text=True)

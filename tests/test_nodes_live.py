@@ -51,7 +51,8 @@ def test_live_heave_step_equals_offline(ros_domain: int, tmp_path) -> None:
                                     "autostart": True, "exit_on_finish": True, "test_id": "live-step", "model": "corner"},
                             log=tmp_path / "rig.log")
         _collect(node, executor, {}, lambda: any(s.state_name in ("finished", "fault") for s in status)
-                 and sum(f.count for f in frames) >= 2001 and sum(s.count for s in states) >= 2001, timeout=60.0)
+                 and sum(f.count for f in frames) >= 2001 and sum(s.count for s in states) >= 2001,
+                 timeout=60.0)
         assert rosproc.wait_exit(rig, 15.0) == 0, (tmp_path / "rig.log").read_text()
     finally:
         if rig is not None:

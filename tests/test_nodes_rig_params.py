@@ -50,8 +50,8 @@ def test_parameters_ranges_refusals_and_limit_fault(ros_node, tmp_path) -> None:
         names = _call(node, executor, ListParameters, "/rig/list_parameters", ListParameters.Request()).result.names
         described = _call(node, executor, DescribeParameters, "/rig/describe_parameters",
                           DescribeParameters.Request(names=list(names))).descriptors
-        numeric = [d for d in described if d.type in (ParameterType.PARAMETER_DOUBLE, ParameterType.PARAMETER_INTEGER)
-                   and d.name != "use_sim_time"]
+        number_types = (ParameterType.PARAMETER_DOUBLE, ParameterType.PARAMETER_INTEGER)
+        numeric = [d for d in described if d.type in number_types and d.name != "use_sim_time"]
         assert len(numeric) >= 25
         for d in numeric:
             assert d.floating_point_range or d.integer_range, f"{d.name} declared without a range"

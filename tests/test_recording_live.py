@@ -140,11 +140,11 @@ def test_recorder_signals_leave_a_readable_bag(ros_domain: int, tmp_path: Path, 
     bag_dir = tmp_path / "bag"
     susp, rec, rig = _session(tmp_path, bag_dir, 30.0, f"sig-{sig}")
     try:
-        rig_log = tmp_path / f"sig-{sig}-rig.log"
+        rec_log = tmp_path / f"sig-{sig}-recorder.log"
         deadline = time.monotonic() + 60
-        while f"test sig-{sig}:" not in rig_log.read_text() and time.monotonic() < deadline:
-            time.sleep(0.1)  # the rig logs the start of the test
-        time.sleep(3.0)  # ~3 s of the test recorded
+        while "recording /suspension/sensors" not in rec_log.read_text() and time.monotonic() < deadline:
+            time.sleep(0.1)  # the recorder logs each topic at its first message
+        time.sleep(3.0)  # ~3 s more of the test recorded
         rec.send_signal(sig)
         code = rosproc.wait_exit(rec, 20.0)
         assert code is not None, "recorder did not exit"

@@ -50,6 +50,8 @@ if [ "$(cat install/.stamp-build 2>/dev/null)" != "$build_hash" ]; then
   say "colcon build"
   export AMENT_PREFIX_PATH="$VENV" CMAKE_PREFIX_PATH="$VENV" PATH="$VENV/bin:$PATH"
   export COLCON_DEFAULTS_FILE="$ROOT/colcon.defaults" COLCON_HOME="$ROOT/build/.colcon"
+  # colcon passes "-j<cores> -l<cores>" to make; the load limit serialises the build on a busy machine
+  export MAKEFLAGS="${MAKEFLAGS:--j$(nproc)}"
   mkdir -p build/.colcon log
   "$VENV/bin/colcon" --log-base log build --symlink-install --event-handlers console_cohesion- summary+ \
     --cmake-args -DPython3_EXECUTABLE="$VENV/bin/python" -DBUILD_TESTING=OFF > log/colcon-build.txt 2>&1 \

@@ -121,6 +121,7 @@ class RecorderNode(Node):
             self.create_subscription(message_class(msgtype), topic,
                                      lambda data, t=topic, m=msgtype: self._on_message(t, m, data), sub_qos, raw=True)
             self._subscribed.add(topic)
+        self._retry_parameters()
         self._check_finished()
 
     def _register(self, topic: str, msgtype: str) -> None:
@@ -159,10 +160,13 @@ class RecorderNode(Node):
             self._request_parameters(node)
 
     def _request_parameters(self, node: str) -> None:
+        """Ask ``node`` for all its parameters (retried by the discovery timer until its services appear)."""
         lister = self.create_client(ListParameters, f"/{node}/list_parameters")
         getter = self.create_client(GetParameters, f"/{node}/get_parameters")
-        if not lister.service_is_ready():
-            self.get_logger().warning(f"node {node} has no parameter services: its parameters are not stored")
+        if not (lister.service_is_ready() and getter.service_is_ready()):
+            self.destroy_client(lister)
+            self.destroy_client(getter)
+            self._pending_params.append((node, time.monotonic()))
             return
 
         def got_names(future) -> None:
@@ -171,6 +175,16 @@ class RecorderNode(Node):
                 lambda f: self._store_parameters(node, names, f.result().values))
 
         lister.call_async(ListParameters.Request()).add_done_callback(got_names)
+
+    def _retry_parameters(self) -> None:
+        pending, self._pending_params = self._pending_params, []
+        for node, since in pending:
+            if time.monotonic() - since > 10.0:
+                self.get_logger().warning(f"node {node} offers no parameter services: its parameters are not stored")
+            else:
+                self._request_parameters(node)
+                if self._pending_params and self._pending_params[-1][0] == node:
+                    self._pending_params[-1] = (node, since)
 
     def _store_parameters(self, node: str, names: list[str], values: list) -> None:
         params = {n: parameter_value_to_python(v) for n, v in zip(names, values)}

@@ -36,8 +36,8 @@ from rig_sim import streams
 from rig_sim.errors import ParameterError
 from rig_sim.model.params import load_vehicle
 from rig_sim.nodes import qos
-from rig_sim.paths import config_dir
 from rig_sim.nodes.convert import to_ros
+from rig_sim.paths import config_dir
 from rig_sim.rig.actuator import ActuatorBank, ActuatorLimits, ServoParams
 from rig_sim.rig.description import MODELS, MODES, PROFILES, ROAD_CLASSES, SWEEP_TYPES, RigParameters, TestSpec
 from rig_sim.rig.profiles import command_track

@@ -81,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
     procs: dict[str, subprocess.Popen] = {}
 
     def launch(name: str, ros_args: list[str]) -> None:
-        out = open(logs / f"{name}.log", "w")  # noqa: SIM115 (kept open for the child's lifetime)
+        out = open(logs / f"{name}.log", "w")
         procs[name] = subprocess.Popen([*_executable(name), "--ros-args", *ros_args], stdout=out,
                                        stderr=subprocess.STDOUT)
 

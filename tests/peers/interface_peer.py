@@ -17,10 +17,10 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from ros_fill import fill  # noqa: E402
+from ros_fill import fill
 
-import rig_interfaces.msg as rim  # noqa: E402
-import rig_interfaces.srv as ris  # noqa: E402
+import rig_interfaces.msg as rim
+import rig_interfaces.srv as ris
 
 MESSAGE_TYPES = ["PostBlock", "ActuatorState", "SensorFrame", "CornerState", "SuspensionState", "RigStatus",
                  "TestDescription", "Progress"]
