@@ -23,7 +23,8 @@ def _collect(node, executor, topics: dict, until, timeout: float) -> None:
         executor.spin_once(timeout_sec=0.05)
 
 
-def test_live_heave_step_equals_offline(ros_domain: int, tmp_path) -> None:
+@pytest.mark.parametrize("model", ["full_vehicle", "corner"])
+def test_live_heave_step_equals_offline(ros_domain: int, tmp_path, model: str) -> None:
     from rig_interfaces.msg import RigStatus, SensorFrame, SuspensionState, TestDescription
     from rig_sim.engine.run import run_test
     from rig_sim.model.params import load_vehicle
@@ -48,8 +49,8 @@ def test_live_heave_step_equals_offline(ros_domain: int, tmp_path) -> None:
     rig = None
     try:
         rig = rosproc.start("rig", {"profile": "step", "mode": "heave", "duration": 2.0, "start_delay": 0.2,
-                                    "autostart": True, "exit_on_finish": True, "test_id": "live-step", "model": "corner"},
-                            log=tmp_path / "rig.log")
+                                    "autostart": True, "exit_on_finish": True, "test_id": "live-step",
+                                    "model": model}, log=tmp_path / "rig.log")
         _collect(node, executor, {}, lambda: any(s.state_name in ("finished", "fault") for s in status)
                  and sum(f.count for f in frames) >= 2001 and sum(s.count for s in states) >= 2001,
                  timeout=60.0)
@@ -73,7 +74,7 @@ def test_live_heave_step_equals_offline(ros_domain: int, tmp_path) -> None:
     start_ns = stamp_ns(tests[-1].start_stamp)
     desc.pop("start_stamp")
     spec = TestSpec.from_dict(desc)
-    assert n == spec.n_samples == 2001
+    assert n == spec.n_samples == 2001 and spec.model == model
     # stamps: sample k at start + k * 1 ms
     assert [stamp_ns(f.header.stamp) for f in frames] == [start_ns + i * 1_000_000 for i in firsts]
     offline = run_test(spec, load_vehicle())

@@ -45,7 +45,8 @@ def test_parameters_ranges_refusals_and_limit_fault(ros_node, tmp_path) -> None:
     node, executor = ros_node
     status: list = []
     node.create_subscription(RigStatus, qos.TOPIC_STATUS, status.append, qos.LATCHED)
-    rig = rosproc.start("rig", {"consumers": ["nobody"], "block_size": 50, "velocity_limit": 1.5}, log=tmp_path / "rig.log")
+    rig = rosproc.start("rig", {"consumers": ["nobody"], "block_size": 50, "velocity_limit": 1.5},
+                        log=tmp_path / "rig.log")
     try:
         names = _call(node, executor, ListParameters, "/rig/list_parameters", ListParameters.Request()).result.names
         described = _call(node, executor, DescribeParameters, "/rig/describe_parameters",
