@@ -773,9 +773,9 @@ def read_run(path: Path, channels: Mapping[str, tuple[str, str]], transient: flo
     """
     from .reader import open_bag
 
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")  # a truncated or repaired bag is not a finished run: report it
-        with open_bag(path, strict=True) as bag:
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        with open_bag(path, strict=True) as bag:  # strict: a truncated file (unfinished chunk) is an error
             meta = bag.metadata
             sample = {k: _num(v) for k, v in meta.get(SAMPLE_RECORD, {}).items()}
             camp = {k: _num(v) for k, v in meta.get(CAMPAIGN_RECORD, {}).items()}
@@ -804,7 +804,8 @@ def read_run(path: Path, channels: Mapping[str, tuple[str, str]], transient: flo
     names = camp.get("parameters") or [k for k in sample if k not in ("run_id", "index", "campaign")]
     out = {"run_id": sample.get("run_id", path.name), "index": sample.get("index", ""),
            "status": status_final or "", "samples": int(t.size),
-           "params": {k: float(sample[k]) for k in names if k in sample}, "metrics": row}
+           "params": {k: float(sample[k]) for k in names if k in sample}, "metrics": row,
+           "warnings": [str(w.message) for w in caught]}
     if extra:
         out["streams"] = {"t": t, **{k: streams[tp].fields[f] for k, (tp, f) in extra.items()
                                      if tp in streams and f in streams[tp].fields}}
@@ -901,6 +902,8 @@ def collect_metrics(out_dir: str | os.PathLike, params_csv: str | os.PathLike | 
             log(f"metrics: cannot read bag {p}: {err}")
             errors.append((p, err))
             continue
+        for w in r.get("warnings", []):
+            log(f"metrics: {p}: {w}")
         if r["run_id"] in ext:
             r["params"] = {**ext[r["run_id"]], **r["params"]}
         rows.append(r)

@@ -122,11 +122,15 @@ def test_corrupt_bag_reported_by_name_rest_processed(tmp_path: Path) -> None:
     mid = len(data) // 2
     data[mid:mid + 64] = b"\xff" * 64  # inside a compressed chunk: CRC / zstd failure
     mc.write_bytes(bytes(data))
+    mc2 = d / "runs" / run_id(6) / f"{run_id(6)}_0.mcap"  # killed mid-chunk: truncated inside a chunk
+    mc2.write_bytes(mc2.read_bytes()[: len(mc2.read_bytes()) // 2])
+    (d / "runs" / run_id(2) / "metadata.yaml").unlink()  # tolerated: read from the MCAP file, with a warning
     logs: list[str] = []
     m = collect_metrics(d, workers=1, progress=False, log=logs.append)
-    assert [Path(p).name for p, _ in m.errors] == [run_id(5)]
-    assert any(run_id(5) in s for s in logs)
-    assert [r["run_id"] for r in m.rows] == [run_id(i) for i in range(8) if i != 5]
+    assert [Path(p).name for p, _ in m.errors] == [run_id(5), run_id(6)]
+    assert any(run_id(5) in s for s in logs) and any(run_id(6) in s for s in logs)
+    assert any(run_id(2) in s and "metadata.yaml" in s for s in logs)
+    assert [r["run_id"] for r in m.rows] == [run_id(i) for i in range(8) if i not in (5, 6)]
     with open(d / "metrics_errors.csv", encoding="utf-8") as fh:
         assert run_id(5) in fh.read()
 
