@@ -15,4 +15,4 @@ echo "== 1/2 live 4-poster session: heave step test (rig + suspension + recorder
 rm -rf "$OUT/session/step_$stamp"
 install/rig_sim/lib/rig_sim/session --test config/tests/step.yaml --output "$OUT/session/step_$stamp"
 echo "== 2/2 Monte Carlo campaign of the paper's Table 3 parameters -> PCC sensitivity report"
-python -m analysis all config/campaigns/paper_table3.yaml -o "$OUT/campaign" ${N:+--n "$N"} --time-history-bag "$OUT/session/step_$stamp"
+python -m analysis all config/campaigns/paper_table3.yaml -o "$OUT/campaign" ${N:+--n "$N"}

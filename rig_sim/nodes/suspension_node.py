@@ -21,6 +21,7 @@ import time
 
 import numpy as np
 import rclpy
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -34,6 +35,8 @@ from rig_sim.nodes import qos
 from rig_sim.nodes.convert import from_ros, stamp_ns, to_ros
 from rig_sim.rig.description import TestSpec
 
+#: gaps in the input sequence are reported here (and in the log)
+TOPIC_DIAGNOSTICS = "/suspension/diagnostics"
 #: wait at most this long [s] for the test description of a new test before using the parameters
 DESCRIPTION_WAIT = 2.0
 
@@ -56,6 +59,7 @@ class SuspensionNode(Node):
         self._pub_sensors = self.create_publisher(SensorFrame, qos.TOPIC_SENSORS, qos.STREAM)
         self._pub_state = self.create_publisher(SuspensionState, qos.TOPIC_STATE, qos.STREAM)
         self._pub_progress = self.create_publisher(Progress, qos.TOPIC_PROGRESS, qos.PROGRESS)
+        self._pub_diag = self.create_publisher(DiagnosticStatus, TOPIC_DIAGNOSTICS, qos.PROGRESS)
         self.create_subscription(TestDescription, qos.TOPIC_TEST, self._on_test, qos.LATCHED)
         self.create_subscription(ActuatorState, qos.TOPIC_ACTUATOR, self._on_actuator, qos.STREAM)
         self.create_subscription(RigStatus, qos.TOPIC_STATUS, self._on_status, qos.LATCHED)
@@ -115,8 +119,16 @@ class SuspensionNode(Node):
         _, first, period, disp, _ = streams.actuator_arrays(data)
         if first != run["next"]:
             self.gaps += 1
-            self.get_logger().error(f"gap in /rig/actuator_state: expected sample {run['next']}, got {first} "
-                                    f"({first - run['next']} samples missing; gaps so far: {self.gaps})")
+            text = (f"gap in /rig/actuator_state: expected sample {run['next']}, got {first} "
+                    f"({first - run['next']} samples missing; gaps so far: {self.gaps})")
+            self.get_logger().error(text)
+            self._pub_diag.publish(DiagnosticStatus(
+                level=DiagnosticStatus.WARN, name="suspension: input sequence", message=text,
+                hardware_id=run["spec"].test_id,
+                values=[KeyValue(key="expected_index", value=str(run["next"])),
+                        KeyValue(key="received_index", value=str(first)),
+                        KeyValue(key="missing_samples", value=str(first - run["next"])),
+                        KeyValue(key="gaps", value=str(self.gaps))]))
             if first > run["next"] and run["last_zr"] is not None:
                 self._bridge(run, first, disp[:, 0])
             elif first < run["next"]:
