@@ -25,7 +25,7 @@ def _collect(node, executor, topics: dict, until, timeout: float) -> None:
 
 @pytest.mark.parametrize("model", ["full_vehicle", "corner"])
 def test_live_heave_step_equals_offline(ros_domain: int, tmp_path, model: str) -> None:
-    from rig_interfaces.msg import RigStatus, SensorFrame, SuspensionState, TestDescription
+    from rig_interfaces.msg import ActuatorState, RigStatus, SensorFrame, SuspensionState, TestDescription
     from rig_sim.engine.run import run_test
     from rig_sim.model.params import load_vehicle
     from rig_sim.nodes import qos
@@ -45,12 +45,16 @@ def test_live_heave_step_equals_offline(ros_domain: int, tmp_path, model: str) -
     node.create_subscription(SuspensionState, qos.TOPIC_STATE, states.append, qos.STREAM)
     node.create_subscription(RigStatus, qos.TOPIC_STATUS, status.append, qos.LATCHED)
     node.create_subscription(TestDescription, qos.TOPIC_TEST, tests.append, qos.LATCHED)
+    # this listener is a consumer too: the rig starts once it (and the suspension) subscribe to the
+    # actuator stream and the latched test topic, so nothing latched can be missed by a late discovery
+    node.create_subscription(ActuatorState, qos.TOPIC_ACTUATOR, lambda _m: None, qos.STREAM)
     susp = rosproc.start("suspension", {}, log=tmp_path / "suspension.log")
     rig = None
     try:
         rig = rosproc.start("rig", {"profile": "step", "mode": "heave", "duration": 2.0, "start_delay": 0.2,
                                     "autostart": True, "exit_on_finish": True, "test_id": "live-step",
-                                    "model": model}, log=tmp_path / "rig.log")
+                                    "model": model, "consumers": ["suspension", "listener"],
+                                    "autostart_wait": 60.0}, log=tmp_path / "rig.log")
         _collect(node, executor, {}, lambda: any(s.state_name in ("finished", "fault") for s in status)
                  and sum(f.count for f in frames) >= 2001 and sum(s.count for s in states) >= 2001,
                  timeout=60.0)

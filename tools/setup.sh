@@ -13,25 +13,16 @@ t0=$(date +%s%N)
 say() { echo "[setup] $*"; }
 hash_of() { cat "$@" 2>/dev/null | sha256sum | cut -c1-16; }
 
-# 1. virtual environment + pinned requirements
-if [ ! -x "$VENV/bin/python" ]; then
-  say "creating $VENV"
-  "$PY" -m venv "$VENV"
-fi
-req_hash=$(hash_of requirements.txt)
-if [ "$(cat "$VENV/.stamp-req" 2>/dev/null)" != "$req_hash" ]; then
-  say "installing requirements.txt (first time ~2 min)"
-  # the machine's pip config lists local find-links folders that may not exist: hide those warnings only
-  "$VENV/bin/python" -m pip install --disable-pip-version-check -q -r requirements.txt 2>&1 \
+# 1. virtual environment + pinned requirements, 2. CMake path fix, 3. colcon build.
+# On a fresh install the part of requirements.txt after "# @phase2" installs while colcon builds.
+pip_install() {  # $1: requirements text
+  "$VENV/bin/python" -m pip install --disable-pip-version-check -q -r /dev/stdin <<<"$1" 2>&1 \
     | grep -v "^WARNING: Location 'file://" || true
-  "$VENV/bin/python" -c "import rclpy, rosbags, mcap, SALib" \
-    || { echo "[setup] ERROR: requirements did not install (see above)"; exit 1; }
-  rm -f "$VENV/.stamp-cmake"
-  echo "$req_hash" > "$VENV/.stamp-req"
-fi
+}
 
-# 2. pitfall 1: the wheels' CMake exports point at the wheel build machine's Python
-if [ ! -f "$VENV/.stamp-cmake" ]; then
+fix_cmake_paths() {  # pitfall 1: the wheels' CMake exports point at the wheel build machine's Python
+  [ -f "$VENV/.stamp-cmake" ] && return 0
+  local inc pure
   inc=$("$VENV/bin/python" -c "import sysconfig; print(sysconfig.get_paths()['include'])")
   pure=$("$VENV/bin/python" -c "import sysconfig; print(sysconfig.get_paths()['purelib'])")
   say "fixing CMake export paths -> $inc, $pure"
@@ -40,23 +31,48 @@ if [ ! -f "$VENV/.stamp-cmake" ]; then
       -e "s#/opt/python/cp311-cp311/include/python3.11#${inc}#g" \
       -e "s#/opt/python/cp311-cp311/lib/python3.11/site-packages#${pure}#g"
   touch "$VENV/.stamp-cmake"
-fi
+}
 
-# 3. colcon build (symlink install: editing Python sources needs no rebuild)
-build_hash=$( { cat package.xml setup.py setup.cfg colcon.defaults requirements.txt;
-               find rig_interfaces config resource launch -type f | sort | xargs cat;
-               find rig_sim analysis -name __init__.py | sort; } | sha256sum | cut -c1-16)
-if [ "$(cat install/.stamp-build 2>/dev/null)" != "$build_hash" ]; then
+build_hash() {
+  { cat package.xml setup.py setup.cfg colcon.defaults requirements.txt;
+    find rig_interfaces config resource launch -type f | sort | xargs cat;
+    find rig_sim analysis -name __init__.py | sort; } | sha256sum | cut -c1-16
+}
+
+colcon_build() {  # symlink install: editing Python sources needs no rebuild
   say "colcon build"
-  export AMENT_PREFIX_PATH="$VENV" CMAKE_PREFIX_PATH="$VENV" PATH="$VENV/bin:$PATH"
-  export COLCON_DEFAULTS_FILE="$ROOT/colcon.defaults" COLCON_HOME="$ROOT/build/.colcon"
-  # colcon passes "-j<cores> -l<cores>" to make; the load limit serialises the build on a busy machine
-  export MAKEFLAGS="${MAKEFLAGS:--j$(nproc)}"
   mkdir -p build/.colcon log
-  "$VENV/bin/colcon" --log-base log build --symlink-install --event-handlers console_cohesion- summary+ \
-    --cmake-args -DPython3_EXECUTABLE="$VENV/bin/python" -DBUILD_TESTING=OFF > log/colcon-build.txt 2>&1 \
-    || { mkdir -p log; cat log/colcon-build.txt; echo "[setup] ERROR: colcon build failed"; exit 1; }
-  echo "$build_hash" > install/.stamp-build
+  (
+    export AMENT_PREFIX_PATH="$VENV" CMAKE_PREFIX_PATH="$VENV" PATH="$VENV/bin:$PATH"
+    export COLCON_DEFAULTS_FILE="$ROOT/colcon.defaults" COLCON_HOME="$ROOT/build/.colcon"
+    # colcon passes "-j<cores> -l<cores>" to make; the load limit serialises the build on a busy machine
+    export MAKEFLAGS="${MAKEFLAGS:--j$(nproc)}"
+    "$VENV/bin/colcon" --log-base log build --symlink-install --event-handlers console_cohesion- summary+ \
+      --cmake-args -DPython3_EXECUTABLE="$VENV/bin/python" -DBUILD_TESTING=OFF > log/colcon-build.txt 2>&1
+  ) || { cat log/colcon-build.txt; echo "[setup] ERROR: colcon build failed"; return 1; }
+  build_hash > install/.stamp-build
+}
+
+build_needed() { [ "$(cat install/.stamp-build 2>/dev/null)" != "$(build_hash)" ]; }
+
+if [ ! -x "$VENV/bin/python" ]; then
+  say "creating $VENV"
+  "$PY" -m venv "$VENV"
 fi
-ms=$(( ($(date +%s%N) - t0) / 1000000 ))
+req_hash=$(hash_of requirements.txt)
+if [ "$(cat "$VENV/.stamp-req" 2>/dev/null)" != "$req_hash" ]; then
+  say "installing requirements.txt (first time ~2 min)"
+  rm -f "$VENV/.stamp-cmake"
+  pip_install "$(sed '/^# @phase2/,$d' requirements.txt)"
+  fix_cmake_paths
+  build_pid=""
+  if build_needed; then colcon_build & build_pid=$!; fi
+  pip_install "$(sed -n '/^# @phase2/,$p' requirements.txt)"
+  if [ -n "$build_pid" ]; then wait "$build_pid" || exit 1; fi
+  "$VENV/bin/python" -c "import rclpy, rosbags, mcap, SALib, scipy, matplotlib" \
+    || { echo "[setup] ERROR: requirements did not install (see above)"; exit 1; }
+  echo "$req_hash" > "$VENV/.stamp-req"
+fi
+fix_cmake_paths
+if build_needed; then colcon_build || exit 1; fi
 say "ready in $((ms / 1000)).$(printf '%03d' $((ms % 1000))) s"
