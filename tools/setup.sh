@@ -75,4 +75,5 @@ if [ "$(cat "$VENV/.stamp-req" 2>/dev/null)" != "$req_hash" ]; then
 fi
 fix_cmake_paths
 if build_needed; then colcon_build || exit 1; fi
+ms=$(( ($(date +%s%N) - t0) / 1000000 ))
 say "ready in $((ms / 1000)).$(printf '%03d' $((ms % 1000))) s"
