@@ -26,7 +26,7 @@ fix_cmake_paths() {  # pitfall 1: the wheels' CMake exports point at the wheel b
   inc=$("$VENV/bin/python" -c "import sysconfig; print(sysconfig.get_paths()['include'])")
   pure=$("$VENV/bin/python" -c "import sysconfig; print(sysconfig.get_paths()['purelib'])")
   say "fixing CMake export paths -> $inc, $pure"
-  grep -rlZ --include='*.cmake' -e '/opt/python/cp311-cp311' "$VENV/share" 2>/dev/null \
+  { grep -rlZ --include='*.cmake' -e '/opt/python/cp311-cp311' "$VENV/share" 2>/dev/null || true; } \
     | xargs -0 -r sed -i \
       -e "s#/opt/python/cp311-cp311/include/python3.11#${inc}#g" \
       -e "s#/opt/python/cp311-cp311/lib/python3.11/site-packages#${pure}#g"
