@@ -539,6 +539,11 @@ class Bag:
                     yield by_key[fi * 65536 + cid], log_time, pub_time, body[_MSG.size :], fi * 65536 + cid
 
     # ---------------------------------------------------------------- public reading
+    def raw_messages(self, topics: Iterable[str]) -> Iterator[tuple[str, int, int, memoryview]]:
+        """Yield (topic, log_time [ns], publish_time [ns], CDR bytes) in file order, undecoded (for replay)."""
+        for topic, log_time, pub_time, data, _ in self._raw(list(topics)):
+            yield topic, log_time, pub_time, data
+
     def read_messages(self, topics: Iterable[str] | str | None = None) -> Iterator[Record]:
         """Yield every message of ``topics`` (default: all decodable topics) decoded, in file order."""
         if topics is None:

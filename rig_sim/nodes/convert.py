@@ -39,9 +39,7 @@ def to_ros(msg: Any, data: dict[str, Any]) -> Any:
                 setattr(msg, name, a)
                 continue
             if "/" in inner:
-                cls = type(getattr(msg, name)) if getattr(msg, name) else None
-                if cls is None:
-                    raise TypeError(f"sequence of messages {name} needs explicit construction")
+                raise TypeError(f"{type(msg).__name__}.{name}: sequences of messages are not converted from dicts")
             setattr(msg, name, list(value))
         elif isinstance(value, dict):
             to_ros(getattr(msg, name), value)

@@ -76,7 +76,7 @@ class PlayerNode(Node):
         while rclpy.ok():
             t_first = None
             wall0 = time.monotonic()
-            for topic, log_time, _, data, _ in self.bag._raw(self.topics):
+            for topic, log_time, _, data in self.bag.raw_messages(self.topics):
                 if t_first is None:
                     t_first = log_time + offset_ns
                 if log_time < t_first:
