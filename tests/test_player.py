@@ -45,7 +45,7 @@ def test_rate_offset_remap_and_clock(ros_domain: int, tmp_path, batch_bag) -> No
     from rig_sim.nodes import qos
 
     context, node, executor, got = _listen({"/replay/posts": (ActuatorState, qos.STREAM),
-                                            "/clock": (Clock, qos.CLOCK)}, 0, 0, None)
+                                            "/clock": (Clock, qos.CLOCK)})
     player = rosproc.start("player", {"bag": str(batch_bag), "topics": ["/rig/actuator_state"],
                                       "remap": ["/rig/actuator_state:=/replay/posts"], "rate": 2.0,
                                       "start_offset": 1.0, "wait_for_subscribers": 1}, log=tmp_path / "player.log")

@@ -85,6 +85,8 @@ class PlayerNode(Node):
                     due = wall0 + (log_time - t_first) / 1e9 / rate
                     while (delay := due - time.monotonic()) > 0:
                         rclpy.spin_once(self, timeout_sec=min(delay, 0.05))
+                if not rclpy.ok():
+                    return count
                 self.pubs[topic].publish(bytes(data))
                 if self.clock_pub is not None:
                     clock = Clock()
@@ -108,6 +110,9 @@ def main(args: list[str] | None = None) -> None:
             rclpy.spin_once(node, timeout_sec=0.05)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        if rclpy.ok():
+            raise  # a real error; otherwise Ctrl-C / SIGTERM invalidated the context mid-publish
     finally:
         node.bag.close()
         node.destroy_node()
