@@ -137,7 +137,10 @@ class SuspensionNode(Node):
         try:
             block = run["sim"].step_block(t, disp)
         except SimulationError as exc:
+            # never publish non-finite output: report, and stop this run (nothing already published is touched)
             self.get_logger().fatal(str(exc))
+            self._pub_diag.publish(DiagnosticStatus(level=DiagnosticStatus.ERROR, name="suspension: model",
+                                                    message=str(exc), hardware_id=run["spec"].test_id))
             self.finished = True
             return
         channels = run["sensors"].process(block["channels"])
