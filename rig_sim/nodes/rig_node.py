@@ -328,7 +328,9 @@ class RigNode(Node):
         # shortest quintic ramp within half the velocity and acceleration limits (peaks 1.875 A/T, 5.77 A/T^2)
         t_ramp = max(1.875 * amp / (0.5 * rig.velocity_limit), math.sqrt(5.7735 * amp / (0.5 * rig.acceleration_limit)),
                      10 * test["spec"].sample_period)
-        n = int(math.ceil(t_ramp / test["spec"].sample_period)) + 1
+        # then hold 0 for 10 servo time constants (1 / (2 pi f_n)), so the measured posts settle too
+        hold = 10.0 / (2.0 * math.pi * rig.servo_bandwidth)
+        n = int(math.ceil((t_ramp + hold) / test["spec"].sample_period)) + 1
         s = np.minimum(np.arange(n) * test["spec"].sample_period / t_ramp, 1.0)
         shape = 1.0 - (10 * s**3 - 15 * s**4 + 6 * s**5)
         dshape = -(30 * s**2 - 60 * s**3 + 30 * s**4) / t_ramp

@@ -1,0 +1,94 @@
+"""Rig behaviour over DDS: as-fast-as-possible mode loses nothing (back-pressure), stop ramps the posts to 0."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.dds
+rclpy = pytest.importorskip("rclpy")
+
+import rosproc  # noqa: E402
+
+
+@pytest.fixture
+def listener(ros_domain: int):
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node("modes_listener", context=context)
+    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    yield node, executor
+    executor.shutdown()
+    node.destroy_node()
+    rclpy.shutdown(context=context)
+
+
+def _spin_until(executor, cond, timeout: float) -> bool:
+    deadline = time.monotonic() + timeout
+    while not cond() and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.02)
+    return cond()
+
+
+def test_as_fast_as_possible_loses_nothing(listener, tmp_path) -> None:
+    from rig_interfaces.msg import RigStatus, SensorFrame
+    from rig_sim.nodes import qos
+
+    node, executor = listener
+    frames: list = []
+    status: list = []
+    node.create_subscription(SensorFrame, qos.TOPIC_SENSORS, frames.append, qos.STREAM)
+    node.create_subscription(RigStatus, qos.TOPIC_STATUS, status.append, qos.LATCHED)
+    susp = rosproc.start("suspension", {}, log=tmp_path / "suspension.log")
+    # the suspension is the one consumer: it gates the rig through /rig/progress (back-pressure)
+    rig = rosproc.start("rig", {"profile": "iso_shaping", "duration": 6.0, "real_time_factor": 0.0, "autostart": True,
+                                "exit_on_finish": True, "consumers": ["suspension"], "window_blocks": 4,
+                                "autostart_wait": 60.0}, log=tmp_path / "rig.log")
+    try:
+        assert _spin_until(executor, lambda: sum(f.count for f in frames) >= 6001
+                           and any(s.state_name == "finished" for s in status), 120.0), (
+            f"{sum(f.count for f in frames)} samples received")
+    finally:
+        rosproc.stop(rig)
+        rosproc.stop(susp)
+    firsts = [f.first_index for f in frames]
+    assert firsts == list(range(0, 6001, 50)), "as-fast-as-possible mode lost or reordered blocks"
+    assert any(s.state_name == "finished" for s in status)
+
+
+def test_stop_ramps_posts_to_zero(listener, tmp_path) -> None:
+    from rig_interfaces.msg import ActuatorState, RigStatus, TestDescription
+    from rig_interfaces.srv import StopTest
+    from rig_sim.nodes import qos
+
+    node, executor = listener
+    blocks: list = []
+    status: list = []
+    node.create_subscription(ActuatorState, qos.TOPIC_ACTUATOR, blocks.append, qos.STREAM)
+    node.create_subscription(RigStatus, qos.TOPIC_STATUS, status.append, qos.LATCHED)
+    node.create_subscription(TestDescription, qos.TOPIC_TEST, lambda _m: None, qos.LATCHED)  # a full consumer
+    rig = rosproc.start("rig", {"profile": "sine", "mode": "pitch", "amplitude": 0.01, "frequency": 1.0,
+                                "duration": 60.0, "start_delay": 0.0, "taper": 0.0, "autostart": True,
+                                "consumers": ["listener"], "autostart_wait": 60.0}, log=tmp_path / "rig.log")
+    try:
+        assert _spin_until(executor, lambda: sum(b.count for b in blocks) >= 1300, 60.0)
+        client = node.create_client(StopTest, qos.SERVICE_STOP)
+        assert client.wait_for_service(timeout_sec=20.0)
+        future = client.call_async(StopTest.Request(reason="operator request"))
+        executor.spin_until_future_complete(future, timeout_sec=20.0)
+        assert future.result().success, future.result().message
+        assert _spin_until(executor, lambda: any(s.state_name in ("finished", "fault") for s in status), 30.0)
+        _spin_until(executor, lambda: False, 0.5)
+    finally:
+        rosproc.stop(rig)
+    final = next(s for s in status if s.state_name in ("finished", "fault"))
+    assert final.state_name == "finished" and final.reason == "stopped: operator request", final.reason
+    cmd = np.concatenate([np.frombuffer(b.fl.command_displacement, dtype=np.float64) for b in blocks])
+    meas = np.concatenate([np.frombuffer(b.rl.displacement, dtype=np.float64) for b in blocks])
+    flags = np.concatenate([np.frombuffer(b.fl.flags, dtype=np.uint8) for b in blocks])
+    assert cmd.size < 60001, "the test ran to its end instead of stopping"
+    assert abs(cmd[-1]) < 1e-12 and abs(meas[-1]) < 1e-4, "posts not ramped back to 0"
+    assert not flags.any(), "the stop ramp breached a limit"
