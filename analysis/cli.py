@@ -6,6 +6,7 @@
     python -m analysis report DIR [--sobol DIR2]
     python -m analysis sobol config/campaigns/sobol.yaml -o DIR2
     python -m analysis all config/campaigns/paper_table3.yaml -o DIR
+    python -m analysis unblock BAG OUT     (one message per sample, for dashboards)
 
 Exit codes: 0 success; 1 finished with failed samples or unreadable bags (reported, the rest processed);
 2 invalid input (campaign file, directory).
@@ -275,6 +276,11 @@ def _parser() -> argparse.ArgumentParser:
     p = sub.add_parser("sobol", help="Sobol indices on their own Saltelli design")
     run_opts(p)
     p.set_defaults(fn=_cmd_sobol)
+    p = sub.add_parser("unblock", help="rewrite a bag with one message per sample (for Foxglove / PlotJuggler)")
+    p.add_argument("src", help="bag directory or .mcap file")
+    p.add_argument("dst", help="bag directory to create")
+    p.add_argument("--overwrite", action="store_true")
+    p.set_defaults(fn=_cmd_unblock)
     p = sub.add_parser("all", help="campaign -> metrics -> report")
     run_opts(p)
     p.add_argument("--limit", type=int, default=None)
@@ -282,6 +288,16 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--n-boot", type=int, default=1000)
     p.set_defaults(fn=_cmd_all)
     return ap
+
+
+def _cmd_unblock(args: argparse.Namespace) -> int:
+    from .unblock import unblock
+
+    counts = unblock(args.src, args.dst, overwrite=args.overwrite)
+    for topic, n in counts.items():
+        print(f"{topic}: {'not copied (type unknown here)' if n < 0 else f'{n} messages'}")
+    print(f"wrote {args.dst}")
+    return 0
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -539,6 +539,10 @@ class Bag:
                     yield by_key[fi * 65536 + cid], log_time, pub_time, body[_MSG.size :], fi * 65536 + cid
 
     # ---------------------------------------------------------------- public reading
+    def is_block_topic(self, topic: str) -> bool:
+        """True if ``topic`` carries block messages (header, sample_period, count + per-sample arrays)."""
+        return any(self._decoder(k).block for k in self.topics[topic].channel_ids)
+
     def raw_messages(self, topics: Iterable[str]) -> Iterator[tuple[str, int, int, memoryview]]:
         """Yield (topic, log_time [ns], publish_time [ns], CDR bytes) in file order, undecoded (for replay)."""
         for topic, log_time, pub_time, data, _ in self._raw(list(topics)):
