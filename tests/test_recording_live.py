@@ -77,6 +77,7 @@ def test_live_recording_equals_batch_and_replays(ros_domain: int, tmp_path: Path
         desc = bag.test_description()
         assert "rig_sim.test" in bag.metadata and "rig_sim.parameters.rig" in bag.metadata
         assert bag.metadata["rig_sim.parameters.rig"]["block_size"] == str(BLOCK)
+        assert bag.metadata["rig_sim.parameters.recorder"]["output"] == str(live)
     start_ns = desc["start_stamp"]["sec"] * 1_000_000_000 + desc["start_stamp"]["nanosec"]
     spec = TestSpec.from_dict({k: v for k, v in desc.items() if k != "start_stamp"})
     assert spec.test_id == "rec-step" and spec.n_samples == 2001

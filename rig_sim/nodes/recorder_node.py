@@ -156,6 +156,8 @@ class RecorderNode(Node):
         self._last_index = {}
         self._final = None
         self.writer.write_metadata("rig_sim.test", streams.metadata_record(desc))
+        own = {name: p.value for name, p in self.get_parameters_by_prefix("").items()}
+        self.writer.write_metadata("rig_sim.parameters.recorder", streams.metadata_record(own))
         for node in self.get_parameter("parameter_nodes").value:
             self._request_parameters(node)
 
