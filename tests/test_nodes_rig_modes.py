@@ -13,19 +13,6 @@ rclpy = pytest.importorskip("rclpy")
 import rosproc  # noqa: E402
 
 
-@pytest.fixture
-def listener(ros_domain: int):
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    node = rclpy.create_node("modes_listener", context=context)
-    executor = rclpy.executors.SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    yield node, executor
-    executor.shutdown()
-    node.destroy_node()
-    rclpy.shutdown(context=context)
-
-
 def _spin_until(executor, cond, timeout: float) -> bool:
     deadline = time.monotonic() + timeout
     while not cond() and time.monotonic() < deadline:
@@ -33,11 +20,11 @@ def _spin_until(executor, cond, timeout: float) -> bool:
     return cond()
 
 
-def test_as_fast_as_possible_loses_nothing(listener, tmp_path) -> None:
+def test_as_fast_as_possible_loses_nothing(ros_node, tmp_path) -> None:
     from rig_interfaces.msg import RigStatus, SensorFrame
     from rig_sim.nodes import qos
 
-    node, executor = listener
+    node, executor = ros_node
     frames: list = []
     status: list = []
     node.create_subscription(SensorFrame, qos.TOPIC_SENSORS, frames.append, qos.STREAM)
@@ -59,12 +46,12 @@ def test_as_fast_as_possible_loses_nothing(listener, tmp_path) -> None:
     assert any(s.state_name == "finished" for s in status)
 
 
-def test_stop_ramps_posts_to_zero(listener, tmp_path) -> None:
+def test_stop_ramps_posts_to_zero(ros_node, tmp_path) -> None:
     from rig_interfaces.msg import ActuatorState, RigStatus, TestDescription
     from rig_interfaces.srv import StopTest
     from rig_sim.nodes import qos
 
-    node, executor = listener
+    node, executor = ros_node
     blocks: list = []
     status: list = []
     node.create_subscription(ActuatorState, qos.TOPIC_ACTUATOR, blocks.append, qos.STREAM)

@@ -12,19 +12,6 @@ rclpy = pytest.importorskip("rclpy")
 import rosproc  # noqa: E402
 
 
-@pytest.fixture
-def ros_node(ros_domain: int):
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    node = rclpy.create_node("checker", context=context)
-    executor = rclpy.executors.SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    yield node, executor
-    executor.shutdown()
-    node.destroy_node()
-    rclpy.shutdown(context=context)
-
-
 def _call(node, executor, srv_type, name: str, request, timeout: float = 20.0):
     client = node.create_client(srv_type, name)
     assert client.wait_for_service(timeout_sec=timeout), f"service {name} not available"
