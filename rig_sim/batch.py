@@ -19,8 +19,6 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from rig_sim import streams, topics
 from rig_sim.bag import qos as bag_qos
 from rig_sim.bag.writer import BagWriter
@@ -28,7 +26,7 @@ from rig_sim.engine.run import RunResult, run_test
 from rig_sim.errors import ParameterError, SimulationError
 from rig_sim.model.params import load_vehicle
 from rig_sim.paths import config_dir
-from rig_sim.rig.description import TestSpec, load_test
+from rig_sim.rig.description import apply_overrides, load_test
 
 #: RigStatus states, as in RigStatus.msg
 _STATES = {"settling": 1, "running": 2, "finished": 3, "fault": 4}
@@ -124,16 +122,6 @@ class _ActuatorView:
         return self.sl.stop - self.sl.start
 
 
-def _parse_set(items: list[str]) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for item in items:
-        if "=" not in item:
-            raise ParameterError("--set", item, "key=value")
-        key, value = item.split("=", 1)
-        out[key] = yaml.safe_load(value)
-    return out
-
-
 def main(argv: list[str] | None = None) -> int:
     """Command line of ``batch`` (``ros2 run rig_sim batch`` or ``python -m rig_sim.batch``)."""
     parser = argparse.ArgumentParser(prog="batch", description=__doc__.split("\n\n")[0])
@@ -147,9 +135,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--overwrite", action="store_true", help="replace an existing bag")
     args = parser.parse_args(argv)
     try:
-        spec = load_test(args.test)
-        if args.set:
-            spec = TestSpec.from_dict({**spec.to_dict(), **_parse_set(args.set)})
+        spec = apply_overrides(load_test(args.test), args.set)
         if not spec.test_id:
             spec = dataclasses.replace(spec, test_id=f"{spec.profile}-batch")
         start_ns = args.start_stamp if args.start_stamp is not None else (time.time_ns() // 1_000_000) * 1_000_000

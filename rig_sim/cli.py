@@ -18,14 +18,12 @@ import csv
 import json
 import math
 import sys
-from dataclasses import fields
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from rig_sim.errors import ParameterError, SimulationError
-from rig_sim.rig.description import RigParameters, TestSpec, load_test
+from rig_sim.rig.description import apply_overrides, load_test
 
 CORNER_NAMES = ("fl", "fr", "rl", "rr")
 
@@ -53,31 +51,6 @@ def modes_table(vehicle) -> dict[str, list[dict]]:
             rows.append({"fn_hz": m.fn, "zeta": m.zeta, "fd_hz": m.fd, "dominant": names[int(np.argmax(shape))]})
         out[name] = rows
     return out
-
-
-def apply_sets(spec: TestSpec, sets: list[str]) -> TestSpec:
-    """Apply ``key=value`` overrides (TestSpec fields or RigParameters names)."""
-    spec_fields = {f.name for f in fields(TestSpec)}
-    rig_fields = {f.name for f in fields(RigParameters)}
-    changes: dict = {}
-    rig = yaml.safe_load(spec.parameters_yaml) if spec.parameters_yaml.strip() else {}
-    rig = rig or {}
-    for item in sets:
-        if "=" not in item:
-            raise ParameterError("--set", item, "key=value")
-        key, text = item.split("=", 1)
-        key = key.strip()
-        value = yaml.safe_load(text) if text.strip() else ""
-        if key in spec_fields:
-            changes[key] = value
-        elif key in rig_fields:
-            rig[key] = value
-        else:
-            raise ParameterError("--set", key, f"a TestSpec field {sorted(spec_fields)} or rig parameter "
-                                                f"{sorted(rig_fields)}")
-    if rig:
-        changes["parameters_yaml"] = yaml.safe_dump(rig, sort_keys=True)
-    return spec.replace(**changes) if changes else spec
 
 
 def write_csv(result, path: Path) -> list[str]:
@@ -176,7 +149,7 @@ def cmd_modes(args) -> int:
 def cmd_run(args) -> int:
     from rig_sim.engine.run import run_test
 
-    spec = apply_sets(load_test(args.test), args.set or [])
+    spec = apply_overrides(load_test(args.test), args.set or [])
     vehicle = _load_vehicle(args.vehicle)
     result = run_test(spec, vehicle, block_size=args.block_size)
     outdir = Path(args.output)

@@ -24,10 +24,9 @@ from typing import Any
 
 import yaml
 
-from rig_sim.batch import _parse_set
 from rig_sim.errors import ParameterError
 from rig_sim.paths import config_dir
-from rig_sim.rig.description import TestSpec, load_test
+from rig_sim.rig.description import TestSpec, apply_overrides, load_test
 
 EXIT_FAULT = 3
 
@@ -61,9 +60,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--vehicle", default="", help="vehicle YAML (default: the Logan)")
     args = parser.parse_args(argv)
     try:
-        spec = load_test(args.test)
-        if args.set:
-            spec = TestSpec.from_dict({**spec.to_dict(), **_parse_set(args.set)})
+        spec = apply_overrides(load_test(args.test), args.set)
     except ParameterError as exc:
         print(f"session: error: {exc}", file=sys.stderr)
         return 2

@@ -317,3 +317,31 @@ def load_test(path: str | Path) -> TestSpec:
     if drive and not Path(drive).is_absolute():
         data["drive_file"] = str((path.parent / drive).resolve())
     return TestSpec.from_dict(data)
+
+
+def apply_overrides(spec: TestSpec, sets: list[str]) -> TestSpec:
+    """Apply command-line ``key=value`` overrides (``--set``): TestSpec fields or RigParameters names.
+
+    Values are parsed as YAML (``0.02``, ``true``, ``C``); an unknown key raises ``ParameterError``.
+    """
+    spec_fields = {f.name for f in fields(TestSpec)}
+    rig_fields = {f.name for f in fields(RigParameters)}
+    changes: dict = {}
+    rig = yaml.safe_load(spec.parameters_yaml) if spec.parameters_yaml.strip() else {}
+    rig = rig or {}
+    for item in sets:
+        if "=" not in item:
+            raise ParameterError("--set", item, "key=value")
+        key, text = item.split("=", 1)
+        key = key.strip()
+        value = yaml.safe_load(text) if text.strip() else ""
+        if key in spec_fields:
+            changes[key] = value
+        elif key in rig_fields:
+            rig[key] = value
+        else:
+            raise ParameterError("--set", key, f"a TestSpec field {sorted(spec_fields)} or rig parameter "
+                                                f"{sorted(rig_fields)}")
+    if rig:
+        changes["parameters_yaml"] = yaml.safe_dump(rig, sort_keys=True)
+    return spec.replace(**changes) if changes else spec
