@@ -110,32 +110,18 @@ class MacphersonCorner:
             raise ParameterError("x", x.shape, f"shape (4, {self.batch_size}) for this batch")
         return x
 
-    def _scalar_acc(self, zs: float, zsd: float, th: float, thd: float, zr: float) -> tuple:
-        """Fast scalar path: (zs_ddot, theta_ddot, Z, l - l0, l', beta)."""
-        beta = th - self.theta0
-        cb, sb = math.cos(beta), math.sin(beta)
-        arg = self.phi - th
-        lth = math.sqrt(self.a - self.b * math.cos(arg))
-        dl = -self.b * math.sin(arg) / (2.0 * lth)
-        C, mu = self.C, self.mu
-        Z = zs + C * (sb + self.sin0) - zr
-        q1 = mu * C * sb * thd * thd - self.kt * Z
-        q2 = -self.ks * (lth - self.l0) * dl - self.cs * dl * dl * thd - self.kt * C * cb * Z
-        den = self.ms + mu * sb * sb
-        zsdd = (C * q1 - cb * q2) / (C * den)
-        thdd = ((self.ms + mu) * q2 - mu * C * cb * q1) / (mu * C * C * den)
-        return zsdd, thdd, Z, lth - self.l0, dl, beta
+    def _acc(self, zs, th, thd, zr, cos, sin, sqrt) -> tuple:
+        """Eqs 20-22 as implemented (docs/model.md): (zs_ddot, theta_ddot, Z, l - l0, l', cos beta, sin beta).
 
-    def _series_acc(self, x: np.ndarray, zr) -> tuple:
-        """``_scalar_acc`` over a time series x (4, n) of one parameter set, zr scalar or (n,): the very same
-        operations element by element (numpy arithmetic is IEEE-exact, transcendentals via ``elementwise``),
-        so every sample equals the one-sample result bit for bit. Also returns cos/sin(beta)."""
-        zs, th, thd = x[0], x[2], x[3]
+        Written once; ``cos``/``sin``/``sqrt`` select the arithmetic: ``math`` for the scalar hot path,
+        ``elementwise(math.*)`` for a time series (every sample then equals the one-sample result bit for bit),
+        numpy for batches of parameter sets.
+        """
         beta = th - self.theta0
-        cb, sb = elementwise(math.cos, beta), elementwise(math.sin, beta)
+        cb, sb = cos(beta), sin(beta)
         arg = self.phi - th
-        lth = np.sqrt(self.a - self.b * elementwise(math.cos, arg))
-        dl = -self.b * elementwise(math.sin, arg) / (2.0 * lth)
+        lth = sqrt(self.a - self.b * cos(arg))
+        dl = -self.b * sin(arg) / (2.0 * lth)
         C, mu = self.C, self.mu
         Z = zs + C * (sb + self.sin0) - zr
         q1 = mu * C * sb * thd * thd - self.kt * Z
@@ -144,6 +130,16 @@ class MacphersonCorner:
         zsdd = (C * q1 - cb * q2) / (C * den)
         thdd = ((self.ms + mu) * q2 - mu * C * cb * q1) / (mu * C * C * den)
         return zsdd, thdd, Z, lth - self.l0, dl, cb, sb
+
+    def _scalar_acc(self, zs: float, zsd: float, th: float, thd: float, zr: float) -> tuple:
+        """Fast scalar path (plain floats): see ``_acc``."""
+        return self._acc(zs, th, thd, zr, math.cos, math.sin, math.sqrt)
+
+    def _series_acc(self, x: np.ndarray, zr) -> tuple:
+        """``_acc`` over a time series x (4, n) of one parameter set, zr scalar or (n,), transcendentals element
+        by element so that every sample equals the one-sample result bit for bit."""
+        return self._acc(x[0], x[2], x[3], zr, lambda v: elementwise(math.cos, v),
+                         lambda v: elementwise(math.sin, v), np.sqrt)
 
     def xdot_list(self, xs: list, zr: float) -> list:
         """``derivatives`` on plain floats (scalar params): xs a list of 4 floats -> list of 4 (hot path of the
@@ -159,18 +155,8 @@ class MacphersonCorner:
         return [zsd, zsdd, thd, thdd]
 
     def _vector_acc(self, x: np.ndarray, zr) -> tuple:
-        zs, th, thd = x[0], x[2], x[3]
-        beta = th - self.theta0
-        cb, sb = np.cos(beta), np.sin(beta)
-        lth, dl = self.strut_length(th)
-        C, mu = self.C, self.mu
-        Z = zs + C * (sb + self.sin0) - zr
-        q1 = mu * C * sb * thd * thd - self.kt * Z
-        q2 = -self.ks * (lth - self.l0) * dl - self.cs * dl * dl * thd - self.kt * C * cb * Z
-        den = self.ms + mu * sb * sb
-        zsdd = (C * q1 - cb * q2) / (C * den)
-        thdd = ((self.ms + mu) * q2 - mu * C * cb * q1) / (mu * C * C * den)
-        return zsdd, thdd, Z, lth - self.l0, dl, beta
+        """``_acc`` with numpy over (4, N) batches of parameter sets."""
+        return self._acc(x[0], x[2], x[3], zr, np.cos, np.sin, np.sqrt)
 
     def derivatives(self, x: np.ndarray, zr: float | np.ndarray = 0.0) -> np.ndarray:
         """xdot = f(x, zr) (Eq. 19) for x of shape (4,) or (4, N); zr [m] scalar or (N,)."""
@@ -195,8 +181,7 @@ class MacphersonCorner:
         """
         if self._scalar and isinstance(zr, (float, int)) and getattr(x, "ndim", 1) == 1:
             zs, zsd, th, thd = x.tolist() if isinstance(x, np.ndarray) else (float(v) for v in x)
-            zsdd, thdd, Z, dlen, dl, beta = self._scalar_acc(zs, zsd, th, thd, zr)
-            cb, sb = math.cos(beta), math.sin(beta)
+            zsdd, thdd, Z, dlen, dl, cb, sb = self._scalar_acc(zs, zsd, th, thd, zr)
         elif self._scalar and np.ndim(x) == 2:  # time series (4, n): the scalar formulas element by element
             x = self._check_x(x)
             zs, zsd, th, thd = x[0], x[1], x[2], x[3]
@@ -204,8 +189,7 @@ class MacphersonCorner:
         else:
             x = self._check_x(x)
             zs, zsd, th, thd = x[0], x[1], x[2], x[3]
-            zsdd, thdd, Z, dlen, dl, beta = self._vector_acc(x, zr)
-            cb, sb = np.cos(beta), np.sin(beta)
+            zsdd, thdd, Z, dlen, dl, cb, sb = self._vector_acc(x, zr)
         C = self.C
         rel = C * (sb + self.sin0)  # zu - zs
         if self._scalar and np.ndim(x) == 2:
