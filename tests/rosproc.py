@@ -53,3 +53,11 @@ def wait_exit(proc: subprocess.Popen, timeout: float) -> int | None:
             return proc.returncode
         time.sleep(0.05)
     return None
+
+
+def spin_until(executor, cond, timeout: float) -> bool:
+    """Spin ``executor`` until ``cond()`` is true or ``timeout`` [s] passes; return ``cond()``."""
+    deadline = time.monotonic() + timeout
+    while not cond() and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.02)
+    return cond()

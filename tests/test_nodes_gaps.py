@@ -14,7 +14,7 @@ rclpy = pytest.importorskip("rclpy")
 import rosproc  # noqa: E402
 
 
-def test_gap_is_reported_and_bridged(ros_domain: int, tmp_path) -> None:
+def test_gap_is_reported_and_bridged(ros_node, tmp_path) -> None:
     from diagnostic_msgs.msg import DiagnosticStatus
 
     from rig_interfaces.msg import ActuatorState, SensorFrame
@@ -23,11 +23,7 @@ def test_gap_is_reported_and_bridged(ros_domain: int, tmp_path) -> None:
     from rig_sim.nodes.convert import to_ros
     from rig_sim.nodes.suspension_node import TOPIC_DIAGNOSTICS
 
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    node = rclpy.create_node("foreign_rig", context=context)
-    executor = rclpy.executors.SingleThreadedExecutor(context=context)
-    executor.add_node(node)
+    node, executor = ros_node
     pub = node.create_publisher(ActuatorState, qos.TOPIC_ACTUATOR, qos.STREAM)
     frames: list = []
     diags: list = []
@@ -56,9 +52,6 @@ def test_gap_is_reported_and_bridged(ros_domain: int, tmp_path) -> None:
             executor.spin_once(timeout_sec=0.05)
     finally:
         rosproc.stop(susp)
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.shutdown(context=context)
     assert [f.first_index for f in frames] == [0, 20, 40, 100, 120]
     assert len(diags) == 1 and diags[0].level == DiagnosticStatus.WARN
     values = {kv.key: kv.value for kv in diags[0].values}

@@ -6,8 +6,6 @@ with no gap in the sample sequence.
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 
@@ -17,14 +15,8 @@ rclpy = pytest.importorskip("rclpy")
 import rosproc  # noqa: E402
 
 
-def _collect(node, executor, topics: dict, until, timeout: float) -> None:
-    deadline = time.monotonic() + timeout
-    while not until() and time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.05)
-
-
 @pytest.mark.parametrize("model", ["full_vehicle", "corner"])
-def test_live_heave_step_equals_offline(ros_domain: int, tmp_path, model: str) -> None:
+def test_live_heave_step_equals_offline(ros_node, tmp_path, model: str) -> None:
     from rig_interfaces.msg import ActuatorState, RigStatus, SensorFrame, SuspensionState, TestDescription
     from rig_sim.engine.run import run_test
     from rig_sim.model.params import load_vehicle
@@ -32,11 +24,7 @@ def test_live_heave_step_equals_offline(ros_domain: int, tmp_path, model: str) -
     from rig_sim.nodes.convert import from_ros, stamp_ns
     from rig_sim.rig.description import TestSpec
 
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    node = rclpy.create_node("listener", context=context)
-    executor = rclpy.executors.SingleThreadedExecutor(context=context)
-    executor.add_node(node)
+    node, executor = ros_node
     frames: list = []
     states: list = []
     status: list = []
@@ -55,17 +43,14 @@ def test_live_heave_step_equals_offline(ros_domain: int, tmp_path, model: str) -
                                     "autostart": True, "exit_on_finish": True, "test_id": "live-step",
                                     "model": model, "consumers": ["suspension", "listener"],
                                     "autostart_wait": 60.0}, log=tmp_path / "rig.log")
-        _collect(node, executor, {}, lambda: any(s.state_name in ("finished", "fault") for s in status)
-                 and sum(f.count for f in frames) >= 2001 and sum(s.count for s in states) >= 2001,
-                 timeout=60.0)
+        rosproc.spin_until(executor, lambda: any(s.state_name in ("finished", "fault") for s in status)
+                           and sum(f.count for f in frames) >= 2001 and sum(s.count for s in states) >= 2001,
+                           timeout=60.0)
         assert rosproc.wait_exit(rig, 15.0) == 0, (tmp_path / "rig.log").read_text()
     finally:
         if rig is not None:
             rosproc.stop(rig)
         rosproc.stop(susp)
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.shutdown(context=context)
 
     assert status[-1].state_name == "finished", status[-1].reason
     assert tests and tests[-1].test_id == "live-step"

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 
@@ -11,13 +9,6 @@ pytestmark = pytest.mark.dds
 rclpy = pytest.importorskip("rclpy")
 
 import rosproc  # noqa: E402
-
-
-def _spin_until(executor, cond, timeout: float) -> bool:
-    deadline = time.monotonic() + timeout
-    while not cond() and time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.02)
-    return cond()
 
 
 def test_as_fast_as_possible_loses_nothing(ros_node, tmp_path) -> None:
@@ -35,7 +26,7 @@ def test_as_fast_as_possible_loses_nothing(ros_node, tmp_path) -> None:
                                 "exit_on_finish": True, "consumers": ["suspension"], "window_blocks": 4,
                                 "autostart_wait": 60.0}, log=tmp_path / "rig.log")
     try:
-        assert _spin_until(executor, lambda: sum(f.count for f in frames) >= 6001
+        assert rosproc.spin_until(executor, lambda: sum(f.count for f in frames) >= 6001
                            and any(s.state_name == "finished" for s in status), 120.0), (
             f"{sum(f.count for f in frames)} samples received")
     finally:
@@ -61,14 +52,14 @@ def test_stop_ramps_posts_to_zero(ros_node, tmp_path) -> None:
                                 "duration": 60.0, "start_delay": 0.0, "taper": 0.0, "autostart": True,
                                 "consumers": ["listener"], "autostart_wait": 60.0}, log=tmp_path / "rig.log")
     try:
-        assert _spin_until(executor, lambda: sum(b.count for b in blocks) >= 1300, 60.0)
+        assert rosproc.spin_until(executor, lambda: sum(b.count for b in blocks) >= 1300, 60.0)
         client = node.create_client(StopTest, qos.SERVICE_STOP)
         assert client.wait_for_service(timeout_sec=20.0)
         future = client.call_async(StopTest.Request(reason="operator request"))
         executor.spin_until_future_complete(future, timeout_sec=20.0)
         assert future.result().success, future.result().message
-        assert _spin_until(executor, lambda: any(s.state_name in ("finished", "fault") for s in status), 30.0)
-        _spin_until(executor, lambda: False, 0.5)
+        assert rosproc.spin_until(executor, lambda: any(s.state_name in ("finished", "fault") for s in status), 30.0)
+        rosproc.spin_until(executor, lambda: False, 0.5)
     finally:
         rosproc.stop(rig)
     final = next(s for s in status if s.state_name in ("finished", "fault"))

@@ -25,27 +25,22 @@ def batch_bag(tmp_path_factory):
     return write_run_bag(run_test(spec, load_vehicle()), tmp_path_factory.mktemp("bags") / "play", 10**18, 50)
 
 
-def _listen(topics: dict):
-    """A listener process-side node recording (receive time, message) per topic."""
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    node = rclpy.create_node("play_listener", context=context)
-    executor = rclpy.executors.SingleThreadedExecutor(context=context)
-    executor.add_node(node)
+def _listen(node, topics: dict) -> dict[str, list]:
+    """Subscribe ``node`` to ``topics`` (name -> (type, QoS)); returns name -> [(receive time, message)]."""
     got: dict[str, list] = {t: [] for t in topics}
     for topic, (cls, qos) in topics.items():
         node.create_subscription(cls, topic, lambda m, t=topic: got[t].append((time.monotonic(), m)), qos)
-    return context, node, executor, got
+    return got
 
 
-def test_rate_offset_remap_and_clock(ros_domain: int, tmp_path, batch_bag) -> None:
+def test_rate_offset_remap_and_clock(ros_node, tmp_path, batch_bag) -> None:
     from rosgraph_msgs.msg import Clock
 
     from rig_interfaces.msg import ActuatorState
     from rig_sim.nodes import qos
 
-    context, node, executor, got = _listen({"/replay/posts": (ActuatorState, qos.STREAM),
-                                            "/clock": (Clock, qos.CLOCK)})
+    node, executor = ros_node
+    got = _listen(node, {"/replay/posts": (ActuatorState, qos.STREAM), "/clock": (Clock, qos.CLOCK)})
     player = rosproc.start("player", {"bag": str(batch_bag), "topics": ["/rig/actuator_state"],
                                       "remap": ["/rig/actuator_state:=/replay/posts"], "rate": 2.0,
                                       "start_offset": 1.0, "wait_for_subscribers": 1}, log=tmp_path / "player.log")
@@ -57,9 +52,6 @@ def test_rate_offset_remap_and_clock(ros_domain: int, tmp_path, batch_bag) -> No
             executor.spin_once(timeout_sec=0.02)
     finally:
         rosproc.stop(player)
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.shutdown(context=context)
     posts = got["/replay/posts"]
     firsts = [m.first_index for _, m in posts]
     # offset 1.0 s: blocks whose (last-sample) log time is >= 1 s after the first block's
@@ -70,21 +62,17 @@ def test_rate_offset_remap_and_clock(ros_domain: int, tmp_path, batch_bag) -> No
     assert clocks and clocks[0] == 10**18 + 1049 * 10**6 and clocks == sorted(clocks)
 
 
-def test_loop_plays_again(ros_domain: int, tmp_path, batch_bag) -> None:
+def test_loop_plays_again(ros_node, tmp_path, batch_bag) -> None:
     from rig_interfaces.msg import ActuatorState
     from rig_sim.nodes import qos
 
-    context, node, executor, got = _listen({"/rig/actuator_state": (ActuatorState, qos.STREAM)})
+    node, executor = ros_node
+    got = _listen(node, {"/rig/actuator_state": (ActuatorState, qos.STREAM)})
     player = rosproc.start("player", {"bag": str(batch_bag), "topics": ["/rig/actuator_state"], "rate": 0.0,
                                       "loop": True, "wait_for_subscribers": 1}, log=tmp_path / "player.log")
     try:
-        deadline = time.monotonic() + 40
-        while sum(m.first_index == 0 for _, m in got["/rig/actuator_state"]) < 2 and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.02)
+        rosproc.spin_until(executor, lambda: sum(m.first_index == 0 for _, m in got["/rig/actuator_state"]) >= 2, 40.0)
     finally:
         code = rosproc.stop(player)
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.shutdown(context=context)
     assert sum(m.first_index == 0 for _, m in got["/rig/actuator_state"]) >= 2, "the bag was not played twice"
     assert code in (0, -2)
