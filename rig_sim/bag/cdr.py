@@ -104,6 +104,25 @@ class _Gen:
             raise CdrError(f"{msgtype}: primitive type {name!r} is not supported by the fast CDR codec")
         return _PRIM[name]
 
+    def _primitive_run(self, fields: list, i: int, al: int, msgtype: str) -> tuple:
+        """The run of consecutive non-string primitives starting at field ``i`` that one struct format covers
+        (the encoder packs it, the decoder unpacks it): (size of the first, alignment at its start, struct
+        format, field names, byte length, index after the run). ``al``: alignment known before field ``i``."""
+        ch, size, _ = self._prim(fields[i][1][1][0], msgtype)
+        start_al = max(al, size)
+        fmt, names, off = "<" + ch, [fields[i][0]], size
+        j = i + 1
+        while j < len(fields) and fields[j][1][0] == _BASE and fields[j][1][1][0] != "string":
+            ch2, size2, _ = self._prim(fields[j][1][1][0], msgtype)
+            if size2 > start_al:
+                break
+            pad = -off % size2
+            fmt += "x" * pad + ch2
+            off += pad + size2
+            names.append(fields[j][0])
+            j += 1
+        return size, start_al, fmt, names, off, j
+
     # ------------------------------------------------------------------ encoder
     def _encoder(self, msgtype: str, fields: list) -> None:
         L = self.lines
@@ -115,21 +134,9 @@ class _Gen:
             kind = desc[0]
             if kind == _BASE and desc[1][0] != "string":
                 # a run of primitives packed with one struct call
-                ch, size, _ = self._prim(desc[1][0], msgtype)
+                size, start_al, fmt, names, off, j = self._primitive_run(fields, i, al, msgtype)
                 if al < size:
                     _align(L, size, 1)
-                start_al = max(al, size)
-                fmt, names, off = "<" + ch, [name], size
-                j = i + 1
-                while j < len(fields) and fields[j][1][0] == _BASE and fields[j][1][1][0] != "string":
-                    ch2, size2, _ = self._prim(fields[j][1][1][0], msgtype)
-                    if size2 > start_al:
-                        break
-                    pad = -off % size2
-                    fmt += "x" * pad + ch2
-                    off += pad + size2
-                    names.append(fields[j][0])
-                    j += 1
                 packer = self.const(struct.Struct(fmt).pack)
                 args = ", ".join(f"m[{n!r}]" for n in names)
                 L.append(f"    out.append({packer}({args}))")
@@ -211,21 +218,9 @@ class _Gen:
             name, desc = fields[i]
             kind = desc[0]
             if kind == _BASE and desc[1][0] != "string":
-                ch, size, _ = self._prim(desc[1][0], msgtype)
+                size, start_al, fmt, names, off, j = self._primitive_run(fields, i, al, msgtype)
                 if al < size:
                     L.append(f"    pos += -pos & {size - 1}")
-                start_al = max(al, size)
-                fmt, names, off = "<" + ch, [name], size
-                j = i + 1
-                while j < len(fields) and fields[j][1][0] == _BASE and fields[j][1][1][0] != "string":
-                    ch2, size2, _ = self._prim(fields[j][1][1][0], msgtype)
-                    if size2 > start_al:
-                        break
-                    pad = -off % size2
-                    fmt += "x" * pad + ch2
-                    off += pad + size2
-                    names.append(fields[j][0])
-                    j += 1
                 unpacker = self.const(struct.Struct(fmt).unpack_from)
                 targets = ", ".join(f"r[{n!r}]" for n in names)
                 L.append(f"    ({targets},) = {unpacker}(d, pos)")
