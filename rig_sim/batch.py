@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from rig_sim import streams, topics
+from rig_sim.bag import cdr
 from rig_sim.bag import qos as bag_qos
 from rig_sim.bag.writer import BagWriter
 from rig_sim.engine.run import RunResult, run_test
@@ -38,8 +39,9 @@ def _block(d: Mapping[str, Any], sl: slice) -> dict[str, Any]:
 
 def status_dict(state: str, reason: str, test_id: str, ns: int, samples: int, sample_period: float,
                 post: str = "", limit: str = "") -> dict[str, Any]:
-    """RigStatus fields."""
-    return {"header": streams.header_dict(ns, "rig"), "state": _STATES[state], "state_name": state, "reason": reason,
+    """RigStatus fields (the live rig's progress fields -- duration, percent, margins, consumers -- left at 0)."""
+    return {**cdr.zero_message("rig_interfaces/msg/RigStatus"),
+            "header": streams.header_dict(ns, "rig"), "state": _STATES[state], "state_name": state, "reason": reason,
             "test_id": test_id, "fault_post": post, "fault_limit": limit, "elapsed": samples * sample_period,
             "samples": samples}
 
@@ -144,8 +146,11 @@ def main(argv: list[str] | None = None) -> int:
         t1 = time.perf_counter()
         path = write_run_bag(result, args.output, start_ns, args.block_size, overwrite=args.overwrite)
         t2 = time.perf_counter()
-    except (ParameterError, SimulationError, FileNotFoundError, FileExistsError) as exc:
+    except (ParameterError, SimulationError, FileExistsError) as exc:
         print(f"batch: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # output not writable, disk full, ...
+        print(f"batch: error: {exc.filename or args.output}: {exc.strerror or exc}", file=sys.stderr)
         return 2
     print(f"{path}: {result.n} samples ({result.status}{': ' + result.reason if result.reason else ''}), "
           f"simulated in {t1 - t0:.2f} s ({result.n * spec.sample_period / (t1 - t0):.1f}x real time), "
