@@ -151,9 +151,13 @@ def cmd_run(args) -> int:
 
     spec = apply_overrides(load_test(args.test), args.set or [])
     vehicle = _load_vehicle(args.vehicle)
-    result = run_test(spec, vehicle, block_size=args.block_size)
     outdir = Path(args.output)
-    outdir.mkdir(parents=True, exist_ok=True)
+    try:  # before the run: a bad output path is reported at once
+        outdir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        found = "an existing file" if outdir.exists() else exc.strerror
+        raise ParameterError("--output", str(outdir), f"a folder that can be created (found: {found})") from None
+    result = run_test(spec, vehicle, block_size=args.block_size)
     stem = spec.test_id or spec.profile
     csv_path, png_path = outdir / f"{stem}.csv", outdir / f"{stem}.png"
     write_csv(result, csv_path)
@@ -199,6 +203,9 @@ def main(argv: list[str] | None = None) -> int:
     except SimulationError as exc:
         print(f"simulation error: {exc}", file=sys.stderr)
         return 4
+    except OSError as exc:  # e.g. the output folder is read-only or the disk is full
+        print(f"error: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -1,6 +1,9 @@
-"""Errors raised by rig_sim for bad input and numerical failure."""
+"""Errors raised by rig_sim for bad input and numerical failure, and the YAML readers that turn every way a
+YAML input can be bad (missing, not YAML, a tag, not UTF-8) into a one-line ``ParameterError``."""
 
 from __future__ import annotations
+
+import os
 
 
 class ParameterError(ValueError):
@@ -18,3 +21,55 @@ class ParameterError(ValueError):
 
 class SimulationError(RuntimeError):
     """The integration blew up (non-finite or runaway state); nothing non-finite is written out."""
+
+
+def _yaml_problem(exc: Exception) -> str:
+    """What was allowed and what was found, one line (line/column 1-based, as editors count)."""
+    import yaml
+
+    mark = getattr(exc, "problem_mark", None)
+    problem = getattr(exc, "problem", None) or str(exc)
+    where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+    if isinstance(exc, yaml.constructor.ConstructorError):
+        text = f"plain YAML without tags (!!python/..., !name); found{where}: {problem}"
+    else:
+        text = f"valid YAML; found a syntax error{where}: {problem}"
+    return " ".join(text.split())
+
+
+def parse_yaml(text: str, field: str) -> object:
+    """``yaml.safe_load(text)``; a syntax error or a tag (``!!python/...``, ``!custom``) -> ``ParameterError``.
+
+    ``field`` names the input in the message (e.g. ``--set amplitude``, ``parameters_yaml``).
+    """
+    import yaml
+
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ParameterError(field, text, _yaml_problem(exc)) from None
+
+
+def read_yaml_file(path: str | os.PathLike, what: str) -> object:
+    """Parse the YAML file ``path``; every way that can fail becomes a one-line ``ParameterError``.
+
+    ``what`` names the input (``test file``, ``vehicle file``). Missing file, folder, unreadable file, not
+    UTF-8 text, YAML syntax error, YAML tag: each message names the file and, for YAML, line and column.
+    Returns what ``yaml.safe_load`` returns (None for an empty file: the caller decides whether that is allowed).
+    """
+    import yaml
+
+    p = str(path)
+    try:
+        with open(path, encoding="utf-8") as fh:
+            return yaml.safe_load(fh)
+    except FileNotFoundError:
+        raise ParameterError(what, p, "an existing YAML file") from None
+    except IsADirectoryError:
+        raise ParameterError(what, p, "a YAML file, not a folder") from None
+    except UnicodeDecodeError as exc:
+        raise ParameterError(what, p, f"UTF-8 YAML text (byte {exc.start} is not UTF-8)") from None
+    except OSError as exc:
+        raise ParameterError(what, p, f"a readable YAML file ({exc.strerror})") from None
+    except yaml.YAMLError as exc:
+        raise ParameterError(what, p, _yaml_problem(exc)) from None

@@ -18,9 +18,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
-from rig_sim.errors import ParameterError
+from rig_sim.errors import ParameterError, read_yaml_file
 from rig_sim.paths import config_dir
 
 Scalar = float | np.ndarray
@@ -382,8 +381,12 @@ def vehicle_from_dict(data: dict) -> VehicleParams:
 
 
 def load_vehicle(path: str | Path | None = None) -> VehicleParams:
-    """Load and validate a vehicle YAML (default ``config/vehicles/logan.yaml``)."""
+    """Load and validate a vehicle YAML (default ``config/vehicles/logan.yaml``).
+
+    A missing, empty or non-YAML file (syntax error, tag) raises ``ParameterError`` naming the file.
+    """
     p = Path(path) if path is not None else default_vehicle_path()
-    with open(p, encoding="utf-8") as fh:
-        data = yaml.safe_load(fh)
+    data = read_yaml_file(p, "vehicle file")
+    if not isinstance(data, dict):
+        raise ParameterError("vehicle file", str(p), "a YAML mapping in the layout of config/vehicles/logan.yaml")
     return vehicle_from_dict(data)

@@ -18,7 +18,7 @@ from typing import Any
 
 import yaml
 
-from rig_sim.errors import ParameterError
+from rig_sim.errors import ParameterError, parse_yaml, read_yaml_file
 
 PROFILES = ("step", "sine", "sweep", "bounce", "iso_shaping", "iso_psd", "drive_file")
 MODES = ("heave", "pitch", "roll", "warp")
@@ -113,7 +113,7 @@ class RigParameters:
     @classmethod
     def from_yaml(cls, text: str) -> RigParameters:
         """Parse the YAML mapping ``text`` ("" -> all defaults); unknown keys raise ``ParameterError``."""
-        data = yaml.safe_load(text) if text and text.strip() else {}
+        data = parse_yaml(text, "parameters_yaml") if text and text.strip() else {}
         if data is None:
             data = {}
         if not isinstance(data, dict):
@@ -301,14 +301,13 @@ def load_test(path: str | Path) -> TestSpec:
     """Load a test YAML (a mapping of ``TestSpec`` fields; missing fields keep the defaults).
 
     A relative ``drive_file`` is resolved against the YAML file's folder. ``test_id`` defaults to the file stem.
+    A missing, empty or non-YAML file (syntax error, tag) raises ``ParameterError``.
     """
     path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise ParameterError("test file", str(path), "an existing YAML file") from None
-    if data is None:
-        data = {}
+    data = read_yaml_file(path, "test file")
+    if data is None:  # empty or only comments: never run the default test by accident
+        raise ParameterError("test file", str(path), "a YAML mapping of TestDescription fields; the file is empty "
+                                                      "(write '{}' to run every default)")
     if not isinstance(data, dict):
         raise ParameterError("test file", str(path), "a YAML mapping of TestDescription fields")
     data = unwrap_ros_parameters(data, str(path))
@@ -334,7 +333,7 @@ def apply_overrides(spec: TestSpec, sets: list[str]) -> TestSpec:
             raise ParameterError("--set", item, "key=value")
         key, text = item.split("=", 1)
         key = key.strip()
-        value = yaml.safe_load(text) if text.strip() else ""
+        value = parse_yaml(text, f"--set {key}") if text.strip() else ""
         if key in spec_fields:
             changes[key] = value
         elif key in rig_fields:
