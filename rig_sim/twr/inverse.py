@@ -1,0 +1,97 @@
+"""The regularised, channel-weighted pseudo-inverse H+(f) of the FRF and its application to time histories.
+
+Per frequency, with W = diag(w_c) the channel weights (1 / RMS of the target channel in the control band, so
+every channel counts by its relative error whatever its unit) and A = W H (n_ch x 4):
+
+- ``tikhonov``: H+ = (A^H A + (beta s_max)^2 I)^-1 A^H W, s_max the largest singular value of A at that
+  frequency -- the least-squares drive for more channels than posts, damped in directions weaker than beta s_max;
+- ``svd``: H+ = V S^-1 U^H W keeping only the singular values s_i >= beta s_max (truncation).
+
+Outside the control band H+ is multiplied by the band weight (``bands.band_weight``: 1 in the band, half-cosine
+edges over ``edge`` octaves, 0 beyond): the drive gets no content there. ``apply`` takes a record (n_ch, n) to
+the frequency domain (zero-padded by ``pad`` samples against circular wrap-around), multiplies by H+ linearly
+interpolated (real and imaginary parts) from the FRF grid to the record's FFT grid, and returns the drive
+(4, n) [m]. The inverse is non-causal: a response at time t asks for drive before t (the pre-roll's job).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import fft as sfft
+
+from rig_sim.errors import ParameterError
+from rig_sim.twr.bands import band_weight, check_band
+from rig_sim.twr.identify import FRF
+
+METHODS = ("tikhonov", "svd")
+
+
+@dataclass
+class Inverse:
+    """H+ on the FRF grid: ``f`` (nf,) [Hz], ``Hinv`` (nf, 4, n_ch) [m / channel unit] (band weight included),
+    ``band`` [Hz], ``edge`` [octaves], ``method``, ``beta`` [-], ``weights`` (n_ch,)."""
+
+    f: np.ndarray
+    Hinv: np.ndarray
+    band: tuple[float, float]
+    edge: float
+    method: str
+    beta: float
+    weights: np.ndarray
+
+    def on_grid(self, freqs: np.ndarray) -> np.ndarray:
+        """H+ interpolated to ``freqs`` [Hz] (linear in real and imaginary parts; 0 beyond the FRF grid)."""
+        out = np.zeros((freqs.size, *self.Hinv.shape[1:]), dtype=complex)
+        flat = self.Hinv.reshape(self.f.size, -1)
+        o = out.reshape(freqs.size, -1)
+        for k in range(flat.shape[1]):
+            o[:, k] = (np.interp(freqs, self.f, flat[:, k].real, left=0.0, right=0.0)
+                       + 1j * np.interp(freqs, self.f, flat[:, k].imag, left=0.0, right=0.0))
+        return out
+
+    def apply(self, e: np.ndarray, dt: float, pad: int | None = None) -> np.ndarray:
+        """Drive (4, n) [m] for the response record ``e`` (n_ch, n) sampled every ``dt`` [s]."""
+        e = np.atleast_2d(np.asarray(e, dtype=float))
+        n = e.shape[1]
+        if pad is None:
+            pad = int(round(2.0 / (self.f[1] - self.f[0]) / dt))  # twice the FRF's impulse-response length
+        nfft = sfft.next_fast_len(n + pad, real=True)
+        freqs = np.fft.rfftfreq(nfft, dt)
+        E = sfft.rfft(e, nfft, axis=1)  # (n_ch, nf)
+        G = self.on_grid(freqs)  # (nf, 4, n_ch)
+        U = np.einsum("fpc,cf->pf", G, E)
+        return sfft.irfft(U, nfft, axis=1)[:, :n]
+
+
+def pseudo_inverse(frf: FRF, band: tuple[float, float] = (0.5, 30.0), weights: np.ndarray | None = None,
+                   method: str = "tikhonov", beta: float = 1e-3, edge: float = 1.0) -> Inverse:
+    """H+ of ``frf`` (see the module doc). ``weights`` (n_ch,) [1 / channel unit]; None: the FRF's own (1 / RMS of
+    the identification response in its band)."""
+    if method not in METHODS:
+        raise ParameterError("method", method, f"one of {list(METHODS)}")
+    if not (np.isfinite(beta) and 0.0 <= beta < 1.0):
+        raise ParameterError("beta", beta, "0 <= beta < 1 (relative to the largest singular value)")
+    if not (np.isfinite(edge) and 0.0 <= edge <= 4.0):
+        raise ParameterError("edge", edge, "0 .. 4 octaves")
+    band = check_band(band, "band", 0.5 / frf.dt)
+    if band[0] < frf.f[1]:
+        raise ParameterError("band", band, f"f_lo >= the FRF's resolution {frf.f[1]:.3g} Hz (identify with a longer "
+                                           f"nperseg for lower frequencies)")
+    w = np.asarray(frf.weights if weights is None else weights, dtype=float)
+    if w.shape != (len(frf.channels),) or not np.all(np.isfinite(w) & (w > 0)):
+        raise ParameterError("weights", w, f"{len(frf.channels)} finite values > 0")
+    A = frf.H * w[None, :, None]  # (nf, n_ch, 4)
+    U, s, Vh = np.linalg.svd(A, full_matrices=False)  # U (nf, n_ch, r), s (nf, r), Vh (nf, r, 4)
+    smax = s[:, :1]
+    if method == "tikhonov":
+        inv_s = s / (s * s + (beta * smax) ** 2)
+    else:
+        keep = s >= beta * smax
+        inv_s = np.where(keep & (s > 0), 1.0 / np.where(s > 0, s, 1.0), 0.0)
+    inv_s = np.where(smax > 0, inv_s, 0.0)
+    # A+ = V diag(inv_s) U^H ; H+ = A+ W
+    Ainv = np.einsum("frp,fr,fcr->fpc", np.conj(Vh), inv_s, np.conj(U))
+    Hinv = Ainv * w[None, None, :] * band_weight(frf.f, band, edge)[:, None, None]
+    return Inverse(frf.f, Hinv, band, edge, method, beta, w)

@@ -1,0 +1,203 @@
+"""The TWR iteration: u_0 = H+ y_target, u_{k+1} = u_k + g H+ (y_target - y_k), every y_k a run of the rig.
+
+Time line of a drive (sample period of the target): ``pre_roll`` [s] of lead-in, then the target window (the
+target's n samples), then ``post_roll`` [s]. The error is taken on the target window only (zero outside it), the
+correction g H+ e is multiplied by the edge taper (``bands.edge_taper``: half-cosine from 0 at the first sample
+to 1 at the start of the window, and from 1 at its end to 0 at the last sample), so every drive starts and ends
+at rest and the inverse's non-causal part (drive before the response it causes) has the pre-roll to live in.
+Before each run the drive is checked against the actuator limits (``drive.fit_to_limits``): a drive that would
+take a post past ``limit_fraction`` of a limit is scaled down and the note names the post and the limit.
+
+The iteration stops after ``max_iterations`` runs or as soon as every channel's in-band error is at most
+``tolerance``. Iteration k is the k-th run (k = 0: the drive u_0). The result's ``best`` is the run with the
+smallest worst-channel in-band error (normally the last).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from rig_sim.errors import ParameterError
+from rig_sim.rig.description import TestSpec
+from rig_sim.twr.bands import band_energy, check_band, edge_taper
+from rig_sim.twr.drive import LimitNote, fit_to_limits, run_drive
+from rig_sim.twr.identify import FRF
+from rig_sim.twr.inverse import METHODS, Inverse, pseudo_inverse
+from rig_sim.twr.metrics import ChannelMetrics, channel_metrics, drive_error
+from rig_sim.twr.target import Target
+
+
+@dataclass(frozen=True)
+class TWRConfig:
+    """Iteration settings: control ``band`` [Hz] with cosine ``edge`` [octaves]; inverse ``method`` (tikhonov, svd)
+    and ``beta`` [-]; ``gain`` g [-]; ``max_iterations`` (runs); ``tolerance`` [-] in-band error that ends the
+    iteration (0: run all); ``pre_roll``, ``post_roll`` [s]; ``limit_fraction`` [-] of the actuator limits;
+    ``drive_band`` [Hz] and ``drive_edge`` [s] of the drive error against a known true drive."""
+
+    band: tuple[float, float] = (0.5, 30.0)
+    edge: float = 1.0
+    method: str = "tikhonov"
+    beta: float = 1e-3
+    gain: float = 1.0
+    max_iterations: int = 8
+    tolerance: float = 0.0
+    pre_roll: float = 1.0
+    post_roll: float = 1.0
+    limit_fraction: float = 0.9
+    drive_band: tuple[float, float] = (0.5, 20.0)
+    drive_edge: float = 1.0
+
+    def validate(self, dt: float) -> TWRConfig:
+        """Check the fields at sample period ``dt`` [s]; return self."""
+        check_band(self.band, "band", 0.5 / dt)
+        check_band(self.drive_band, "drive_band", 0.5 / dt)
+        if self.method not in METHODS:
+            raise ParameterError("method", self.method, f"one of {list(METHODS)}")
+        if not (np.isfinite(self.gain) and 0.0 < self.gain <= 2.0):
+            raise ParameterError("gain", self.gain, "0 < g <= 2")
+        if not (isinstance(self.max_iterations, int) and 1 <= self.max_iterations <= 100):
+            raise ParameterError("max_iterations", self.max_iterations, "an integer 1 .. 100")
+        if not (np.isfinite(self.tolerance) and self.tolerance >= 0.0):
+            raise ParameterError("tolerance", self.tolerance, ">= 0 (0: run every iteration)")
+        for name in ("pre_roll", "post_roll"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and 0.0 <= v <= 60.0):
+                raise ParameterError(name, v, "0 .. 60 s")
+        return self
+
+
+@dataclass
+class Iteration:
+    """One run: ``index`` k; ``drive`` (4, N) [m] on the whole time line; ``response`` (n_ch, n) on the target
+    window [SI]; ``metrics`` per channel; ``drive_error`` (4,) [-] or None; ``limit`` note or None; ``spec`` of
+    the run; ``drive_file`` written."""
+
+    index: int
+    drive: np.ndarray
+    response: np.ndarray
+    metrics: list[ChannelMetrics]
+    drive_error: np.ndarray | None
+    limit: LimitNote | None
+    spec: TestSpec
+    drive_file: Path
+
+    @property
+    def worst_in_band(self) -> float:
+        """Largest in-band error over the channels [-]."""
+        return max(m.in_band for m in self.metrics)
+
+    @property
+    def worst_full_band(self) -> float:
+        """Largest full-band error over the channels [-]."""
+        return max(m.full_band for m in self.metrics)
+
+    @property
+    def min_trac(self) -> float:
+        """Smallest full-band TRAC over the channels [-]."""
+        return min(m.trac for m in self.metrics)
+
+
+@dataclass
+class TWRResult:
+    """Every iteration, the inverse used, the time line (``n_pre``, ``n``, ``n_post`` samples, ``dt`` [s]) and the
+    target."""
+
+    target: Target
+    config: TWRConfig
+    inverse: Inverse
+    iterations: list[Iteration] = field(default_factory=list)
+    n_pre: int = 0
+    n_post: int = 0
+    dt: float = 0.001
+
+    @property
+    def best(self) -> Iteration:
+        """The run with the smallest worst-channel in-band error."""
+        return min(self.iterations, key=lambda it: it.worst_in_band)
+
+    @property
+    def t(self) -> np.ndarray:
+        """Drive time line [s] (0 at the first drive sample; the target window starts at n_pre dt)."""
+        n = self.n_pre + self.target.n + self.n_post
+        return np.arange(n) * self.dt
+
+    def floors(self) -> np.ndarray:
+        """The target's out-of-band floor per channel [-]."""
+        return np.array([m.floor for m in self.iterations[0].metrics])
+
+
+def base_spec(target: Target, spec: TestSpec | None = None) -> TestSpec:
+    """The test the iteration runs are built on: ``spec`` (or the target's own test, or the defaults) at the
+    target's sample period (its rig parameters, sensor model and model are kept)."""
+    s = spec if spec is not None else (target.spec if target.spec is not None else TestSpec())
+    d = dataclasses.asdict(s)
+    d.update(sample_period=target.dt, profile="drive_file", drive_file="-", start_delay=0.0, start_stamp=0.0)
+    return TestSpec.from_dict(d)
+
+
+def replicate(target: Target, vehicle, frf: FRF, config: TWRConfig | None = None, spec: TestSpec | None = None,
+              work_dir: str | Path = ".", on_iteration: Callable[[Iteration, object], None] | None = None,
+              log: Callable[[str], None] | None = None) -> TWRResult:
+    """Iterate the drive of ``vehicle`` on the rig until it reproduces ``target`` (see the module doc).
+
+    ``frf``: identified FRF holding at least the target's channels; ``spec``: rig parameters (default: the
+    target's test); ``work_dir``: where the drive files ``drive_XX.csv`` go; ``on_iteration(it, run_result)`` is
+    called after every run (e.g. to write its bag); ``log`` receives one line per run and per limit note."""
+    target.validate()
+    dt = target.dt
+    cfg = (config or TWRConfig()).validate(dt)
+    if abs(frf.dt - dt) > 1e-12:
+        raise ParameterError("frf.dt", frf.dt, f"the target's sample period {dt} s")
+    sub = frf.select(target.channels)
+    t_in, _ = band_energy(target.data, dt, cfg.band)
+    rms_in = np.sqrt(t_in) / target.n
+    if np.any(rms_in <= 0.0):
+        dead = [c for c, r in zip(target.channels, rms_in) if r <= 0.0]
+        raise ParameterError("target", dead, f"channels with content in the control band {cfg.band} Hz")
+    inv = pseudo_inverse(sub, cfg.band, 1.0 / rms_in, cfg.method, cfg.beta, cfg.edge)
+    base = base_spec(target, spec)
+    rig = base.rig()
+    n_pre, n_post = int(round(cfg.pre_roll / dt)), int(round(cfg.post_roll / dt))
+    n = target.n
+    total = n_pre + n + n_post
+    win = slice(n_pre, n_pre + n)
+    taper = edge_taper(total, n_pre, n_post)
+    work = Path(work_dir)
+    work.mkdir(parents=True, exist_ok=True)
+    out = TWRResult(target, cfg, inv, n_pre=n_pre, n_post=n_post, dt=dt)
+    u = np.zeros((4, total))
+    err = target.data.copy()
+    for k in range(cfg.max_iterations):
+        e_ext = np.zeros((len(target.channels), total))
+        e_ext[:, win] = err
+        du = inv.apply(e_ext, dt) * taper
+        u_new, note = fit_to_limits(u + (1.0 if k == 0 else cfg.gain) * du, rig, dt, cfg.limit_fraction)
+        if note is not None and log is not None:
+            log(f"iteration {k}: {note.message}")
+        path = work / f"drive_{k:02d}.csv"
+        run_spec, res = run_drive(u_new, base, vehicle, path, test_id=f"twr_{k:02d}")
+        if res.status != "finished":
+            raise ParameterError("drive", res.reason, "a run within the actuator limits")
+        y = np.vstack([res.sensors[c][win] for c in target.channels])
+        mets = channel_metrics(target.channels, target.data, y, dt, cfg.band)
+        de = None
+        if target.true_drive is not None:
+            de = drive_error(u_new[:, win], target.true_drive, dt, cfg.drive_band, cfg.drive_edge)
+        it = Iteration(k, u_new, y, mets, de, note, run_spec, path)
+        out.iterations.append(it)
+        if on_iteration is not None:
+            on_iteration(it, res)
+        if log is not None:
+            log(f"iteration {k}: worst in-band error {100 * it.worst_in_band:.3f} %, worst full-band "
+                f"{100 * it.worst_full_band:.3f} %, min TRAC {it.min_trac:.5f}"
+                + ("" if de is None else f", drive error {100 * float(np.max(de)):.2f} %"))
+        u = u_new
+        err = target.data - y
+        if cfg.tolerance > 0.0 and it.worst_in_band <= cfg.tolerance:
+            break
+    return out

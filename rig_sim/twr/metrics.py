@@ -1,0 +1,80 @@
+"""Error measures of a replication, per channel (SI units of the channel cancel: all measures are ratios).
+
+- ``in_band``: RMS(error in the control band) / RMS(target in the control band), brick-wall band by FFT over the
+  target window;
+- ``full_band``: RMS(error) / RMS(target), no filter;
+- ``floor``: RMS(target outside the control band) / RMS(target) -- the full-band error a perfect controller in
+  that band still leaves (it puts no energy outside the band);
+- ``trac``: time response assurance criterion (y_t . y)^2 / ((y_t . y_t)(y . y)), full band and in band;
+- ``drive_error``: per post, RMS(found - true) / RMS(true), both band-passed (default 0.5-20 Hz) with ``edge``
+  seconds at each end left out.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from rig_sim.twr.bands import band_energy, band_filter
+
+
+def trac(target: np.ndarray, response: np.ndarray) -> np.ndarray:
+    """TRAC per row: (a . b)^2 / ((a . a)(b . b)); 1 = same shape and phase (scale-blind); 0 if a row is all zero."""
+    a = np.atleast_2d(np.asarray(target, dtype=float))
+    b = np.atleast_2d(np.asarray(response, dtype=float))
+    num = np.einsum("ij,ij->i", a, b) ** 2
+    den = np.einsum("ij,ij->i", a, a) * np.einsum("ij,ij->i", b, b)
+    return np.where(den > 0.0, num / np.where(den > 0.0, den, 1.0), 0.0)
+
+
+@dataclass
+class ChannelMetrics:
+    """One channel at one iteration: ratios [-] (see the module doc)."""
+
+    channel: str
+    in_band: float
+    full_band: float
+    floor: float
+    trac: float
+    trac_in_band: float
+    rms_target: float  # [channel unit]
+    rms_target_in_band: float  # [channel unit]
+
+    def to_dict(self) -> dict:
+        """Plain dict."""
+        return asdict(self)
+
+
+def channel_metrics(names, target: np.ndarray, response: np.ndarray, dt: float,
+                    band: tuple[float, float]) -> list[ChannelMetrics]:
+    """Metrics of every channel: ``target`` and ``response`` (n_ch, n) on the target window, ``dt`` [s]."""
+    yt = np.atleast_2d(np.asarray(target, dtype=float))
+    y = np.atleast_2d(np.asarray(response, dtype=float))
+    e = yt - y
+    t_in, t_out = band_energy(yt, dt, band)
+    e_in, _ = band_energy(e, dt, band)
+    t_all = t_in + t_out
+    n = yt.shape[-1]
+    full = np.sqrt(np.sum(e * e, axis=-1) / np.maximum(np.sum(yt * yt, axis=-1), 1e-300))
+    in_band = np.sqrt(e_in / np.maximum(t_in, 1e-300))
+    floor = np.sqrt(t_out / np.maximum(t_all, 1e-300))
+    tr = trac(yt, y)
+    tr_in = trac(band_filter(yt, dt, band), band_filter(y, dt, band))
+    rms_t = np.sqrt(np.mean(yt * yt, axis=-1))
+    rms_in = np.sqrt(t_in) / n  # Parseval: sum |X|^2 (one-sided weights) = n * sum x^2, RMS^2 = sum x^2 / n
+    return [ChannelMetrics(str(c), float(in_band[i]), float(full[i]), float(floor[i]), float(tr[i]), float(tr_in[i]),
+                           float(rms_t[i]), float(rms_in[i]))
+            for i, c in enumerate(names)]
+
+
+def drive_error(found: np.ndarray, true: np.ndarray, dt: float, band: tuple[float, float] | None = (0.5, 20.0),
+                edge: float = 1.0) -> np.ndarray:
+    """Per post: RMS(found - true) / RMS(true), both band-passed over the whole record, then ``edge`` [s] left out at
+    each end. ``found``, ``true`` (4, n) [m] on the same time grid."""
+    a = band_filter(found, dt, band)
+    b = band_filter(true, dt, band)
+    k = int(round(edge / dt))
+    sl = slice(k, a.shape[-1] - k if k else None)
+    d = a[..., sl] - b[..., sl]
+    return np.sqrt(np.sum(d * d, axis=-1) / np.maximum(np.sum(b[..., sl] ** 2, axis=-1), 1e-300))
