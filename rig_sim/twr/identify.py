@@ -39,15 +39,15 @@ class IdentifyConfig:
     displacement spectrum is flat instead of ~ 1/f (0: 1/f down to the band's lower edge)."""
 
     band: tuple[float, float] = (0.1, 80.0)
-    duration: float = 40.0
-    nperseg: int = 4096
-    overlap: float = 0.5
+    duration: float = 60.0
+    nperseg: int = 16384
+    overlap: float = 0.75
     rms_displacement: float = 0.003
     limit_fraction: float = 0.8
     seed: int = 12345
     fade: float = 0.5
     settle: float = 1.0
-    knee: float = 0.0
+    knee: float = 1.0
 
     def validate(self, dt: float) -> IdentifyConfig:
         """Check every field at sample period ``dt`` [s]; return self."""

@@ -1,10 +1,12 @@
 """The TWR iteration: u_0 = H+ y_target, u_{k+1} = u_k + g H+ (y_target - y_k), every y_k a run of the rig.
 
 Time line of a drive (sample period of the target): ``pre_roll`` [s] of lead-in, then the target window (the
-target's n samples), then ``post_roll`` [s]. The error is taken on the target window only (zero outside it), the
-correction g H+ e is multiplied by the edge taper (``bands.edge_taper``: half-cosine from 0 at the first sample
-to 1 at the start of the window, and from 1 at its end to 0 at the last sample), so every drive starts and ends
-at rest and the inverse's non-causal part (drive before the response it causes) has the pre-roll to live in.
+target's n samples), then ``post_roll`` [s]. The error is taken on the target window; outside it, its first and
+last values are continued and faded to 0 by a half-cosine over ``error_fade`` [s] (a target cut off mid-motion
+would otherwise make the error a step, which the inverse turns into a broadband drive spike). The correction
+g H+ e is multiplied by the edge taper (``bands.edge_taper``: half-cosine from 0 at the first sample to 1 at the
+start of the window, and from 1 at its end to 0 at the last sample), so every drive starts and ends at rest and
+the inverse's non-causal part (drive before the response it causes) has the pre-roll to live in.
 Before each run the drive is checked against the actuator limits (``drive.fit_to_limits``): a drive that would
 take a post past ``limit_fraction`` of a limit is scaled down and the note names the post and the limit.
 
@@ -48,6 +50,7 @@ class TWRConfig:
     tolerance: float = 0.0
     pre_roll: float = 1.0
     post_roll: float = 1.0
+    error_fade: float = 0.2
     limit_fraction: float = 0.9
     drive_band: tuple[float, float] = (0.5, 20.0)
     drive_edge: float = 1.0
@@ -64,7 +67,7 @@ class TWRConfig:
             raise ParameterError("max_iterations", self.max_iterations, "an integer 1 .. 100")
         if not (np.isfinite(self.tolerance) and self.tolerance >= 0.0):
             raise ParameterError("tolerance", self.tolerance, ">= 0 (0: run every iteration)")
-        for name in ("pre_roll", "post_roll"):
+        for name in ("pre_roll", "post_roll", "error_fade"):
             v = getattr(self, name)
             if not (np.isfinite(v) and 0.0 <= v <= 60.0):
                 raise ParameterError(name, v, "0 .. 60 s")
@@ -167,6 +170,8 @@ def replicate(target: Target, vehicle, frf: FRF, config: TWRConfig | None = None
     total = n_pre + n + n_post
     win = slice(n_pre, n_pre + n)
     taper = edge_taper(total, n_pre, n_post)
+    fade_in = edge_taper(min(int(round(cfg.error_fade / dt)), n_pre), min(int(round(cfg.error_fade / dt)), n_pre), 0)
+    fade_out = edge_taper(min(int(round(cfg.error_fade / dt)), n_post), 0, min(int(round(cfg.error_fade / dt)), n_post))
     work = Path(work_dir)
     work.mkdir(parents=True, exist_ok=True)
     out = TWRResult(target, cfg, inv, n_pre=n_pre, n_post=n_post, dt=dt)
@@ -175,6 +180,8 @@ def replicate(target: Target, vehicle, frf: FRF, config: TWRConfig | None = None
     for k in range(cfg.max_iterations):
         e_ext = np.zeros((len(target.channels), total))
         e_ext[:, win] = err
+        e_ext[:, n_pre - fade_in.size:n_pre] = err[:, :1] * fade_in
+        e_ext[:, n_pre + n:n_pre + n + fade_out.size] = err[:, -1:] * fade_out
         du = inv.apply(e_ext, dt) * taper
         u_new, note = fit_to_limits(u + (1.0 if k == 0 else cfg.gain) * du, rig, dt, cfg.limit_fraction)
         if note is not None and log is not None:

@@ -115,7 +115,7 @@ def from_bag(path: str | Path, channels=DEFAULT_CHANNELS) -> Target:
     if len(s) < 2:
         raise ParameterError("target", str(path), "a bag with at least 2 sensor samples")
     dts = np.diff(s.t)
-    dt = float(np.median(dts))
+    dt = round(float(np.median(dts)), 12)  # stamps are integer ns: 0.001 s, not 0.0010000000000000009
     if np.max(np.abs(dts - dt)) > 1e-6 * max(dt, 1e-9) + 1e-9:
         raise ParameterError("target", f"{path}: sensor sample spacing {dts.min()}..{dts.max()} s",
                              "uniform sampling without gaps")
@@ -169,7 +169,7 @@ def from_csv(path: str | Path, channels=None) -> Target:
         raise ParameterError("target", f"{path}: rows of different lengths", f"{len(names) + 1} columns per row")
     t = data[:, 0]
     dts = np.diff(t)
-    dt = float(np.median(dts))
+    dt = round(float(np.median(dts)), 12)
     if not (dt > 0.0) or np.max(np.abs(dts - dt)) > 1e-6 * dt + 1e-12:
         raise ParameterError("target", f"{path}: t spacing {dts.min()}..{dts.max()} s", "uniform, increasing t")
     chans = check_channels(channels if channels is not None else names)

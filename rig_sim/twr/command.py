@@ -1,0 +1,134 @@
+"""``python -m rig_sim.cli twr``: replicate a target (bag or CSV) on the rig and write the drive, FRF, bags and report.
+
+    twr --target BAG_OR_CSV [--channels C ...] [--band 0.5 30] -o DIR [--vehicle FILE] [--frf FRF.npz]
+        [--iterations 8] [--tolerance 0] [--gain 1] [--method tikhonov|svd] [--beta 1e-3]
+        [--pre-roll 1] [--post-roll 1] [--set KEY=VALUE ...] [--no-bags]
+
+DIR gets: ``drive.csv`` (the best drive, ``config/tests/drives`` format) and ``drive.yaml`` (its rig test file:
+``batch --test DIR/drive.yaml`` replays it), ``frf.npz`` + ``frf.png`` (identified unless ``--frf``),
+``iterations/drive_XX.csv``, ``bags/iteration_XX`` (one rosbag2 MCAP bag per run), ``report.md``, ``report.json``,
+``convergence.png``, ``time_histories.png``. Exit status 0 when the last run's in-band error is at most
+``--tolerance`` (or no tolerance was asked), 1 otherwise, 2 on bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import shutil
+import sys
+import time
+from pathlib import Path
+
+import yaml
+
+from rig_sim.errors import ParameterError
+
+
+def add_parser(sub) -> argparse.ArgumentParser:
+    """Register the ``twr`` subcommand on an argparse subparsers object."""
+    p = sub.add_parser("twr", help="time waveform replication: iterate the post drives to reproduce a target",
+                       description=__doc__.split("\n\n")[0])
+    p.add_argument("--target", required=True, help="target: a bag (directory or .mcap) or a CSV 't [s], <channel> "
+                                                    "[<unit>], ...'")
+    p.add_argument("--channels", nargs="+", default=None,
+                   help="control channels (default: the CSV's columns; for a bag the four strut/shock "
+                        "accelerometers, both string pots and acc_cg)")
+    p.add_argument("--band", nargs=2, type=float, default=[0.5, 30.0], metavar=("F_LO", "F_HI"),
+                   help="control band [Hz] (default 0.5 30)")
+    p.add_argument("-o", "--output", required=True, help="output folder")
+    p.add_argument("--vehicle", help="vehicle YAML on the rig (default config/vehicles/logan.yaml)")
+    p.add_argument("--frf", help="use this stored FRF (.npz from an earlier twr run) instead of identifying")
+    p.add_argument("--iterations", type=int, default=8, help="maximum number of runs (default 8)")
+    p.add_argument("--tolerance", type=float, default=0.0,
+                   help="stop when every channel's in-band error <= this fraction (e.g. 0.005; default 0: all runs)")
+    p.add_argument("--gain", type=float, default=1.0, help="iteration gain g (0 < g <= 2, default 1)")
+    p.add_argument("--method", choices=("tikhonov", "svd"), default="tikhonov", help="regularised inverse")
+    p.add_argument("--beta", type=float, default=1e-3, help="regularisation, relative to the largest singular value")
+    p.add_argument("--pre-roll", type=float, default=1.0, help="lead-in before the target [s]")
+    p.add_argument("--post-roll", type=float, default=1.0, help="run-out after the target [s]")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a rig parameter of the runs (e.g. velocity_limit=1.5)")
+    p.add_argument("--no-bags", action="store_true", help="do not write a bag per iteration")
+    p.set_defaults(func=cmd_twr)
+    return p
+
+
+def write_drive_test(path: Path, spec, drive_name: str) -> Path:
+    """A rig parameters file (``config/tests`` layout) that replays the drive file ``drive_name`` (relative)."""
+    params = {"profile": "drive_file", "drive_file": drive_name, "duration": round(spec.duration, 9),
+              "start_delay": 0.0, "sample_period": spec.sample_period, "model": spec.model}
+    rig = yaml.safe_load(spec.parameters_yaml) if spec.parameters_yaml.strip() else {}
+    params.update(rig or {})
+    text = ("# Drive found by time waveform replication (python -m rig_sim.cli twr); replay: batch --test <this "
+            "file>\n" + yaml.safe_dump({"rig": {"ros__parameters": params}}, sort_keys=False))
+    path.write_text(text)
+    return path
+
+
+def cmd_twr(args) -> int:
+    """Run the ``twr`` subcommand (see the module doc)."""
+    from rig_sim.batch import write_run_bag
+    from rig_sim.model.params import load_vehicle
+    from rig_sim.rig.description import apply_overrides
+    from rig_sim.twr import identify, iterate, report, target
+
+    t_start = time.perf_counter()
+    out = Path(args.output)
+    if out.exists() and not out.is_dir():
+        raise ParameterError("-o", str(out), "a folder (it is a file)")
+    tg = target.load_target(args.target, args.channels)
+    vehicle = load_vehicle(args.vehicle)
+    base = iterate.base_spec(tg)
+    if args.set:
+        base = apply_overrides(base, args.set)
+    cfg = iterate.TWRConfig(band=tuple(args.band), method=args.method, beta=args.beta, gain=args.gain,
+                            max_iterations=args.iterations, tolerance=args.tolerance, pre_roll=args.pre_roll,
+                            post_roll=args.post_roll).validate(tg.dt)
+    out.mkdir(parents=True, exist_ok=True)
+    work = out / "iterations"
+    if args.frf:
+        frf = identify.FRF.load(args.frf)
+        print(f"twr: FRF from {args.frf}")
+    else:
+        t0 = time.perf_counter()
+        frf, _, note = identify.identify(vehicle, base, tg.channels, identify.IdentifyConfig(), work)
+        if note is not None:
+            print(f"twr: identification {note.message}")
+        print(f"twr: FRF identified ({frf.info['segments']} averages, {time.perf_counter() - t0:.1f} s)")
+    frf.save(out / "frf.npz")
+    frf.plot(out / "frf.png", cfg.band)
+    bags = out / "bags"
+
+    def on_iteration(it, res) -> None:
+        if not args.no_bags:
+            write_run_bag(res, bags / f"iteration_{it.index:02d}", overwrite=True)
+
+    res = iterate.replicate(tg, vehicle, frf, cfg, base, work, on_iteration, log=lambda s: print(f"twr: {s}"))
+    best = res.best
+    shutil.copyfile(best.drive_file, out / "drive.csv")
+    write_drive_test(out / "drive.yaml", dataclasses.replace(best.spec), "drive.csv")
+    extra = {"vehicle": args.vehicle or "config/vehicles/logan.yaml", "FRF": args.frf or "identified (frf.npz)",
+             "wall time [s]": f"{time.perf_counter() - t_start:.1f}"}
+    rep = report.write_report(res, out, extra)
+    print(f"twr: best iteration {best.index}: worst in-band error {100 * best.worst_in_band:.3f} %; "
+          f"wrote {out / 'drive.csv'}, {rep}")
+    last = res.iterations[-1]
+    return 0 if cfg.tolerance <= 0.0 or last.worst_in_band <= cfg.tolerance else 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Stand-alone entry (``python -m rig_sim.twr.command``)."""
+    parser = argparse.ArgumentParser(prog="twr")
+    sub = parser.add_subparsers(dest="command", required=True)
+    add_parser(sub)
+    args = parser.parse_args(["twr", *(argv if argv is not None else sys.argv[1:])])
+    try:
+        return args.func(args)
+    except ParameterError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
