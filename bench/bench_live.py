@@ -5,9 +5,13 @@ and the speed-up of the as-fast-as-possible mode (real_time_factor 0, back-press
 
     source tools/env.sh && python bench/bench_live.py [--duration 60] [--afap-duration 20] [--block-size 50]
 
-Latency: for each block of sensor frames, (time the listener received it) - (wall-clock time of the
-block's last sample, i.e. its stamp: the rig stamps sample 0 with the wall clock at the start of the
-test). So it includes the rig's release of the block (once its last sample is due), DDS twice and
+Every clock starts at the rig's test start stamp (``/rig/test`` ``start_stamp``: the wall clock of sample 0),
+never at the first message the listener receives. RTF: test time of the last actuator sample / (its receive
+time - start stamp). Latency: for each block of sensor frames, (time the listener received it) - (wall-clock
+time of the block's last sample: start stamp + index * 1 ms). The listener is one of the rig's consumers
+and the rig is started once the listener hears the suspension, so no block reaches it late by discovery; a
+run that receives nothing (the rig refused the test, a node died) reports NaN figures and why, exit 1.
+The latency includes the rig's release of the block (once its last sample is due), DDS twice and
 the suspension's integration. Targets on a 2-core machine: RTF 1.0 with 0 lost samples, all nodes
 together <= 1 core, p99 <= one block + 5 ms, as-fast-as-possible >= 3x real time.
 """
@@ -31,7 +35,7 @@ os.environ.setdefault("ROS_DOMAIN_ID", str(90 + os.getpid() % 10))
 import rclpy  # noqa: E402
 import rosproc  # noqa: E402
 
-from rig_interfaces.msg import ActuatorState, RigStatus, SensorFrame  # noqa: E402
+from rig_interfaces.msg import ActuatorState, Progress, RigStatus, SensorFrame, TestDescription  # noqa: E402
 from rig_sim.nodes import qos  # noqa: E402
 from rig_sim.nodes.convert import stamp_ns  # noqa: E402
 
@@ -47,53 +51,131 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / CLK_TCK
 
 
-def run(duration: float, rtf: float, block: int, record: bool, workdir: Path) -> dict:
-    """One live session; returns the measured figures."""
+#: name of the benchmark's listener node and the consumer name the rig waits for (``_present``: *_listener)
+LISTENER_NODE = "bench_listener"
+LISTENER_CONSUMER = "listener"
+
+
+def live_figures(start_ns: int | None, n_expected: int, period_ns: int, act_rx: list[tuple[int, int, int]],
+                 sensor_rx: list[tuple[int, int, int]]) -> dict:
+    """Figures of one live run from what the listener received; every clock starts at the rig's start stamp.
+
+    start_ns: the test's ``start_stamp`` [ns] (wall clock of sample 0, from ``/rig/test``), None if never seen;
+    act_rx / sensor_rx: (first_index, count, receive wall time [ns]) of each ActuatorState / SensorFrame block.
+    RTF = test time of the last actuator sample received / (its receive time - start stamp), so a listener that
+    discovers the rig late does not shorten the wall time (the former clock started at the first message
+    received). Latency of a block = receive time - stamp of its last sample (start + (first + count - 1) T).
+    Missing data gives NaN figures and ``lost`` = every sample, never an exception.
+    """
+    received = sum(c for _, c, _ in sensor_rx)
+    nan = float("nan")
+    out = {"expected": n_expected, "received": received, "lost": n_expected - received,
+           "actuator_received": sum(c for _, c, _ in act_rx), "wall_s": nan, "rtf": nan,
+           "latency_p50_ms": nan, "latency_p99_ms": nan, "latency_max_ms": nan, "first_block_delay_ms": nan,
+           "dds_p50_ms": nan, "dds_p99_ms": nan}
+    if start_ns is None:
+        return out
+
+    def due(first: int, count: int) -> int:
+        return start_ns + (first + count - 1) * period_ns
+
+    if act_rx:
+        first, count, rx = max(act_rx, key=lambda r: r[0] + r[1])
+        wall = (rx - start_ns) / 1e9
+        out["wall_s"] = wall
+        out["rtf"] = (first + count - 1) * period_ns / 1e9 / wall if wall > 0 else nan
+        f0, c0, rx0 = min(act_rx, key=lambda r: r[0])
+        out["first_block_delay_ms"] = (rx0 - due(f0, c0)) / 1e6
+    if sensor_rx:
+        lat = [(rx - due(first, count)) / 1e6 for first, count, rx in sensor_rx]
+        out["latency_p50_ms"] = float(np.percentile(lat, 50))
+        out["latency_p99_ms"] = float(np.percentile(lat, 99))
+        out["latency_max_ms"] = float(np.max(lat))
+    act_by_index = {first: rx for first, _, rx in act_rx}
+    act_to_sens = [(rx - act_by_index[first]) / 1e6 for first, _, rx in sensor_rx if first in act_by_index]
+    if act_to_sens:
+        out["dds_p50_ms"] = float(np.percentile(act_to_sens, 50))
+        out["dds_p99_ms"] = float(np.percentile(act_to_sens, 99))
+    return out
+
+
+def run(duration: float, rtf: float, block: int, record: bool, workdir: Path, rig_params: dict | None = None,
+        start_timeout: float = 90.0) -> dict:
+    """One live session; returns the measured figures (``error`` says why figures are missing, if they are).
+
+    The listener is one of the rig's consumers (the rig starts once it subscribes, and it reports progress
+    like the suspension, so it never holds up the as-fast-as-possible mode by being unknown), and the rig is
+    started only once the listener hears the suspension's sensor publisher: no block reaches it late
+    through discovery. rig_params: extra rig parameters (tests); start_timeout: give up [s] when no test
+    description arrives this long after the rig started.
+    """
     context = rclpy.Context()
     rclpy.init(context=context)
-    node = rclpy.create_node("bench_listener", context=context)
+    node = rclpy.create_node(LISTENER_NODE, context=context)
     executor = rclpy.executors.SingleThreadedExecutor(context=context)
     executor.add_node(node)
     sensor_rx: list[tuple[int, int, int]] = []  # (first_index, count, receive ns)
     act_rx: list[tuple[int, int, int]] = []
     status: list = []
-    start_ns: list[int] = []
-
-    def on_sensors(msg: SensorFrame) -> None:
-        sensor_rx.append((msg.first_index, msg.count, time.time_ns()))
-        if msg.first_index == 0:
-            start_ns.append(stamp_ns(msg.header.stamp))
-
-    node.create_subscription(SensorFrame, qos.TOPIC_SENSORS, on_sensors, qos.STREAM)
-    node.create_subscription(ActuatorState, qos.TOPIC_ACTUATOR,
-                             lambda m: act_rx.append((m.first_index, m.count, time.time_ns())), qos.STREAM)
-    node.create_subscription(RigStatus, qos.TOPIC_STATUS, status.append, qos.LATCHED)
+    tests: list = []
     tag = f"rtf{rtf:g}"
+    test_id = f"bench-{tag}"
+    progress_pub = node.create_publisher(Progress, qos.TOPIC_PROGRESS, qos.PROGRESS)
+
+    def on_actuator(msg: ActuatorState) -> None:
+        act_rx.append((msg.first_index, msg.count, time.time_ns()))
+        progress_pub.publish(Progress(consumer=LISTENER_CONSUMER, test_id=test_id,
+                                      next_index=msg.first_index + msg.count))
+
+    sensors_sub = node.create_subscription(
+        SensorFrame, qos.TOPIC_SENSORS, lambda m: sensor_rx.append((m.first_index, m.count, time.time_ns())),
+        qos.STREAM)
+    node.create_subscription(ActuatorState, qos.TOPIC_ACTUATOR, on_actuator, qos.STREAM)
+    node.create_subscription(RigStatus, qos.TOPIC_STATUS, status.append, qos.LATCHED)
+    node.create_subscription(TestDescription, qos.TOPIC_TEST, tests.append, qos.LATCHED)
     consumers = ["suspension", "recorder"] if record else ["suspension"]
     procs = {"suspension": rosproc.start("suspension", {}, log=workdir / f"{tag}-suspension.log")}
     if record:
         procs["recorder"] = rosproc.start("recorder", {"output": str(workdir / f"bag_{tag}"), "stop_on_finish": True},
                                           log=workdir / f"{tag}-recorder.log")
-    procs["rig"] = rosproc.start("rig", {"profile": "iso_shaping", "road_class": "C", "speed": 20.0,
-                                         "duration": duration, "start_delay": 0.5, "autostart": True,
-                                         "exit_on_finish": True, "real_time_factor": rtf, "block_size": block,
-                                         "consumers": consumers, "autostart_wait": 60.0, "test_id": f"bench-{tag}"},
-                                 log=workdir / f"{tag}-rig.log")
+    # the rig starts only once this listener hears the suspension (its own subscription to the rig is
+    # waited for by the rig: the listener is a consumer)
+    rosproc.spin_until(executor, lambda: sensors_sub.get_publisher_count() > 0, 30.0)
+    params = {"profile": "iso_shaping", "road_class": "C", "speed": 20.0, "duration": duration, "start_delay": 0.5,
+              "autostart": True, "exit_on_finish": True, "real_time_factor": rtf, "block_size": block,
+              "consumers": [*consumers, LISTENER_CONSUMER], "autostart_wait": 60.0, "test_id": test_id}
+    params.update(rig_params or {})
+    procs["rig"] = rosproc.start("rig", params, log=workdir / f"{tag}-rig.log")
     n_expected = int(round(duration / 0.001)) + 1
-    cpu0: dict[str, float] = {}
-    t_first = None
+    t_rig = time.monotonic()
+    cpu0 = {n: cpu_seconds(p.pid) for n, p in procs.items()}  # replaced at the test start
+    t_cpu0, cpu_listener0 = t_rig, time.process_time()
+    error = ""
+    started = False
+    rig_exit_t = None
     try:
-        deadline = time.monotonic() + 60 + 20 * duration
+        deadline = t_rig + start_timeout + 20 * duration
         while time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.01)
-            if t_first is None and act_rx:
-                t_first = time.monotonic()
+            now = time.monotonic()
+            if not started and tests:
+                started = True
                 cpu0 = {n: cpu_seconds(p.pid) for n, p in procs.items()}
-                cpu_listener0 = time.process_time()
-            done = any(s.state_name in ("finished", "fault") for s in status)
+                t_cpu0, cpu_listener0 = now, time.process_time()
+            if not started and now - t_rig > start_timeout:
+                error = f"no test description within {start_timeout:.0f} s of the rig's start"
+                break
+            done = any(s.state_name in ("finished", "fault") and s.test_id == test_id for s in status)
             if done and sum(c for _, c, _ in sensor_rx) >= n_expected:
                 break
-        t_last = time.monotonic()
+            if rig_exit_t is None and procs["rig"].poll() is not None:
+                rig_exit_t = now
+            if rig_exit_t is not None and now - rig_exit_t > 10.0:
+                error = f"the rig exited (code {procs['rig'].returncode}) and no more data arrived for 10 s"
+                break
+        else:
+            error = "timed out"
+        t_end = time.monotonic()
         cpu1 = {n: cpu_seconds(p.pid) for n, p in procs.items()}
         cpu_listener = time.process_time() - cpu_listener0
         if record:
@@ -104,33 +186,25 @@ def run(duration: float, rtf: float, block: int, record: bool, workdir: Path) ->
         executor.shutdown()
         node.destroy_node()
         rclpy.shutdown(context=context)
-    wall = t_last - t_first
-    received = sum(c for _, c, _ in sensor_rx)
-    lat = []
-    if start_ns:
-        s0 = start_ns[0]
-        lat = [(rx - (s0 + (first + count - 1) * 1_000_000)) / 1e6 for first, count, rx in sensor_rx]
-    act_to_sens = []
-    act_by_index = {first: rx for first, _, rx in act_rx}
-    for first, _, rx in sensor_rx:
-        if first in act_by_index:
-            act_to_sens.append((rx - act_by_index[first]) / 1e6)
-    out = {
-        "duration_s": duration, "rtf_set": rtf, "wall_s": wall, "rtf": duration / wall if wall > 0 else float("nan"),
-        "expected": n_expected, "received": received, "lost": n_expected - received,
-        "latency_p50_ms": float(np.percentile(lat, 50)) if lat else float("nan"),
-        "latency_p99_ms": float(np.percentile(lat, 99)) if lat else float("nan"),
-        "dds_p50_ms": float(np.percentile(act_to_sens, 50)) if act_to_sens else float("nan"),
-        "dds_p99_ms": float(np.percentile(act_to_sens, 99)) if act_to_sens else float("nan"),
-        "cpu": {n: (cpu1[n] - cpu0[n]) / wall for n in procs},
-        "cpu_listener": cpu_listener / wall,
+    start_ns = stamp_ns(tests[-1].start_stamp) if tests else None
+    out = live_figures(start_ns, n_expected, 1_000_000, act_rx, sensor_rx)
+    cpu_wall = t_end - t_cpu0
+    if not act_rx and not error:
+        error = "no ActuatorState received"
+    out.update({
+        "duration_s": duration, "rtf_set": rtf, "error": error,
+        "cpu": {n: (cpu1[n] - cpu0[n]) / cpu_wall if cpu_wall > 0 else float("nan") for n in procs},
+        "cpu_listener": cpu_listener / cpu_wall if cpu_wall > 0 else float("nan"),
         "status": status[-1].state_name if status else "?",
-    }
-    if record:
+    })
+    if record and (workdir / f"bag_{tag}").exists():
         from analysis.reader import open_bag
 
-        with open_bag(workdir / f"bag_{tag}") as bag:
-            out["recorded"] = len(bag.read("/suspension/sensors"))
+        try:
+            with open_bag(workdir / f"bag_{tag}") as bag:
+                out["recorded"] = len(bag.read("/suspension/sensors")) if "/suspension/sensors" in bag.topics else 0
+        except Exception as exc:  # a benchmark reports what it could not read
+            out["recorded"] = f"unreadable ({exc})"
     return out
 
 
@@ -151,16 +225,20 @@ def main() -> int:
           f"(target 1.0); status {rt['status']}")
     print(f"  lost       : {rt['lost']} of {rt['expected']} samples at the listener; recorded "
           f"{rt.get('recorded', '?')} (target 0 lost)")
-    print(f"  latency    : sample->output p50 {rt['latency_p50_ms']:.1f} ms, p99 {rt['latency_p99_ms']:.1f} ms "
-          f"(target p99 <= {block_ms + 5:.0f} ms); actuator->sensor msg p50 {rt['dds_p50_ms']:.1f} ms, "
-          f"p99 {rt['dds_p99_ms']:.1f} ms")
+    print(f"  latency    : sample->output p50 {rt['latency_p50_ms']:.1f} ms, p99 {rt['latency_p99_ms']:.1f} ms, "
+          f"max {rt['latency_max_ms']:.0f} ms (target p99 <= {block_ms + 5:.0f} ms); actuator->sensor msg p50 "
+          f"{rt['dds_p50_ms']:.1f} ms, p99 {rt['dds_p99_ms']:.1f} ms; first block {rt['first_block_delay_ms']:.1f} ms "
+          "after its last sample was due")
     total = sum(rt["cpu"].values())
     print("  CPU        : " + ", ".join(f"{n} {100 * c:.0f} %" for n, c in rt["cpu"].items())
           + f" = {100 * total:.0f} % of one core (target <= 100 %); listener {100 * rt['cpu_listener']:.0f} %")
     print(f"  AFAP       : {fast['duration_s']:.0f} s test in {fast['wall_s']:.2f} s -> {fast['rtf']:.2f}x real time "
           f"(target >= 3x); lost {fast['lost']}, recorded {fast.get('recorded', '?')}; CPU "
           + ", ".join(f"{n} {100 * c:.0f} %" for n, c in fast["cpu"].items()))
-    return 0
+    for name, r in (("real time", rt), ("AFAP", fast)):
+        if r["error"]:
+            print(f"  {name} run incomplete: {r['error']} (figures above are NaN where nothing arrived)")
+    return 1 if rt["error"] or fast["error"] else 0
 
 
 if __name__ == "__main__":
