@@ -3,7 +3,8 @@
 It turns a test description into per-post commands (``rig_sim.rig.profiles``), runs them through the
 actuator servos and limits (``rig_sim.rig.actuator``) and publishes blocks of consecutive samples on
 ``/rig/actuator_state``, the latched test description on ``/rig/test``, the latched status on
-``/rig/status`` and ``/clock``. Services: ``/rig/start_test``, ``/rig/stop``, ``/rig/abort``.
+``/rig/status`` (on every change and at 2 Hz while a test runs: elapsed, planned duration, %, margin to
+each limit, consumer progress) and ``/clock``. Services: ``/rig/start_test``, ``/rig/stop``, ``/rig/abort``.
 
 Timing: samples are produced on the sample grid of the test (1 kHz default) and stamped
 ``start_stamp + k * sample_period`` where ``start_stamp`` is the wall clock at the start of the test,
@@ -11,21 +12,25 @@ rounded to the millisecond (recorded in the test description). With ``real_time_
 are released when their last sample is due at that rate; with 0 the rig runs as fast as its
 consumers allow: it releases a block only when every consumer named in ``consumers`` has reported on
 ``/rig/progress`` that it has processed all but ``window_blocks`` blocks (back-pressure, no loss).
+
+Trust: every service and subscription callback refuses bad input with a reason (never raises); a consumer
+that reported progress and then stops (or leaves the DDS graph) is "lost" -- the rig says so in its status
+and log and aborts or continues by ``on_consumer_lost``; an ERROR on a consumer's diagnostics topic about
+this test (the recorder's disk full, the suspension's model blow-up) ends the test in FAULT with its reason.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 import sys
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import rclpy
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
-from rclpy.executors import ExternalShutdownException
+from diagnostic_msgs.msg import DiagnosticStatus
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
@@ -35,86 +40,138 @@ from rig_interfaces.srv import StartTest, StopTest
 from rig_sim import streams
 from rig_sim.errors import ParameterError
 from rig_sim.model.params import load_vehicle
-from rig_sim.nodes import qos
+from rig_sim.nodes import nodeutil, qos
 from rig_sim.nodes.convert import to_ros
+from rig_sim.nodes.nodeutil import Param
 from rig_sim.paths import config_dir
 from rig_sim.rig.actuator import ActuatorBank, ActuatorLimits, ServoParams
 from rig_sim.rig.description import MODELS, MODES, PROFILES, ROAD_CLASSES, SWEEP_TYPES, RigParameters, TestSpec
-from rig_sim.rig.profiles import command_track
+from rig_sim.rig.profiles import command_track, ramp_down
 
-STATE_NAMES = {RigStatus.IDLE: "idle", RigStatus.SETTLING: "settling", RigStatus.RUNNING: "running",
-               RigStatus.FINISHED: "finished", RigStatus.FAULT: "fault"}
 #: exit code of the rig when its (exit_on_finish) test ended in a fault
-EXIT_FAULT = 3
+EXIT_FAULT = nodeutil.EXIT_FAULT
+#: period of the status while a test runs [s] (2 Hz)
+STATUS_PERIOD = 0.5
+#: consumers' diagnostics topics the rig listens to (DiagnosticStatus; an ERROR about the running test ends it)
+DIAGNOSTICS_TOPICS = ("/suspension/diagnostics", "/recorder/diagnostics")
+ON_CONSUMER_LOST = ("abort", "continue")
 _SPEC = TestSpec()
 _RIG = RigParameters()
 
-#: (name, default, description [unit], range (lo, hi) or allowed strings). Test defaults come from TestSpec,
-#: rig defaults from RigParameters: one place for each default.
-TEST_PARAMETERS: list[tuple[str, Any, str, Any]] = [
-    ("profile", _SPEC.profile, "test profile", PROFILES),
-    ("mode", _SPEC.mode, "post phasing", MODES),
-    ("amplitude", _SPEC.amplitude, "displacement amplitude [m]", (-1.0, 1.0)),
-    ("frequency", _SPEC.frequency, "sine / sweep start / bounce frequency [Hz]", (0.0, 500.0)),
-    ("frequency_end", _SPEC.frequency_end, "sweep end frequency [Hz]", (0.0, 500.0)),
-    ("sweep_type", _SPEC.sweep_type, "sweep law", SWEEP_TYPES),
-    ("road_class", _SPEC.road_class, "ISO 8608 road class", ROAD_CLASSES),
-    ("speed", _SPEC.speed, "vehicle speed over the road [m/s]", (0.0, 100.0)),
-    ("coherence", _SPEC.coherence, "left/right road coherence [-]", (0.0, 1.0)),
-    ("seed", _SPEC.seed, "random seed of the road [-]", (0, 2**32 - 1)),
-    ("duration", _SPEC.duration, "test duration [s]", (0.001, 86400.0)),
-    ("start_delay", _SPEC.start_delay, "time at rest before the profile starts [s]", (0.0, 3600.0)),
-    ("sample_period", _SPEC.sample_period, "sample period [s] (0.001 = 1 kHz)", (1e-5, 0.1)),
-    ("drive_file", _SPEC.drive_file, "CSV of t, fl, fr, rl, rr [s, m] for profile drive_file", None),
-    ("model", _SPEC.model, "vehicle model the test is meant for", MODELS),
+#: Test defaults come from TestSpec, rig defaults from RigParameters: one place for each default.
+TEST_PARAMETERS: list[Param] = [
+    Param("profile", _SPEC.profile, "test profile", PROFILES),
+    Param("mode", _SPEC.mode, "post phasing", MODES),
+    Param("amplitude", _SPEC.amplitude, "displacement amplitude [m]", (-1.0, 1.0)),
+    Param("frequency", _SPEC.frequency, "sine / sweep start / bounce frequency [Hz]", (0.0, 500.0)),
+    Param("frequency_end", _SPEC.frequency_end, "sweep end frequency [Hz]", (0.0, 500.0)),
+    Param("sweep_type", _SPEC.sweep_type, "sweep law", SWEEP_TYPES),
+    Param("road_class", _SPEC.road_class, "ISO 8608 road class", ROAD_CLASSES),
+    Param("speed", _SPEC.speed, "vehicle speed over the road [m/s]", (0.0, 100.0)),
+    Param("coherence", _SPEC.coherence, "left/right road coherence [-]", (0.0, 1.0)),
+    Param("seed", _SPEC.seed, "random seed of the road [-]", (0, 2**32 - 1)),
+    Param("duration", _SPEC.duration, "test duration [s]", (0.001, 86400.0)),
+    Param("start_delay", _SPEC.start_delay, "time at rest before the profile starts [s]", (0.0, 3600.0)),
+    Param("sample_period", _SPEC.sample_period, "sample period [s] (0.001 = 1 kHz)", (1e-5, 0.1)),
+    Param("drive_file", _SPEC.drive_file, "CSV of t, fl, fr, rl, rr [s, m] for profile drive_file", None),
+    Param("model", _SPEC.model, "vehicle model the test is meant for", MODELS),
 ]
-RIG_PARAMETERS: list[tuple[str, Any, str, Any]] = [
-    ("servo_bandwidth", _RIG.servo_bandwidth, "post servo natural frequency [Hz]", (0.1, 1000.0)),
-    ("servo_damping", _RIG.servo_damping, "post servo damping ratio [-]", (0.01, 10.0)),
-    ("stroke_limit", _RIG.stroke_limit, "post stroke limit, |displacement| [m]", (1e-4, 2.0)),
-    ("velocity_limit", _RIG.velocity_limit, "post velocity limit [m/s]", (1e-4, 20.0)),
-    ("acceleration_limit", _RIG.acceleration_limit, "post acceleration limit [m/s^2]", (1e-3, 1e4)),
-    ("ramp_fraction", _RIG.ramp_fraction, "step ramp peak rates as a fraction of the limits [-]", (0.01, 1.0)),
-    ("taper", _RIG.taper, "fade-in of sine, sweep and roads [s]", (0.0, 100.0)),
-    ("psd_n_min", _RIG.psd_n_min, "lowest spatial frequency of the iso_psd road [cycles/m]", (1e-4, 10.0)),
-    ("psd_n_max", _RIG.psd_n_max, "highest spatial frequency of the iso_psd road [cycles/m]", (1e-3, 100.0)),
-    ("sensor_noise_acc", _RIG.sensor_noise_acc, "accelerometer noise std [m/s^2]", (0.0, 100.0)),
-    ("sensor_noise_disp", _RIG.sensor_noise_disp, "displacement sensor noise std [m]", (0.0, 1.0)),
-    ("sensor_bias_acc", _RIG.sensor_bias_acc, "accelerometer bias [m/s^2]", (-100.0, 100.0)),
-    ("sensor_bias_disp", _RIG.sensor_bias_disp, "displacement sensor bias [m]", (-1.0, 1.0)),
-    ("sensor_lowpass", _RIG.sensor_lowpass, "DAQ anti-alias low-pass cut-off [Hz], 0 = off", (0.0, 1e4)),
-    ("sensor_lowpass_order", _RIG.sensor_lowpass_order, "anti-alias filter order (1 or 2)", (1, 2)),
-    ("sensor_seed", _RIG.sensor_seed, "sensor noise seed, -1 = from the test seed", (-1, 2**31 - 1)),
+RIG_PARAMETERS: list[Param] = [
+    Param("servo_bandwidth", _RIG.servo_bandwidth, "post servo natural frequency [Hz]", (0.1, 1000.0)),
+    Param("servo_damping", _RIG.servo_damping, "post servo damping ratio [-]", (0.01, 10.0)),
+    Param("stroke_limit", _RIG.stroke_limit, "post stroke limit, |displacement| [m]", (1e-4, 2.0)),
+    Param("velocity_limit", _RIG.velocity_limit, "post velocity limit [m/s]", (1e-4, 20.0)),
+    Param("acceleration_limit", _RIG.acceleration_limit, "post acceleration limit [m/s^2]", (1e-3, 1e4)),
+    Param("ramp_fraction", _RIG.ramp_fraction, "step ramp peak rates as a fraction of the limits [-]", (0.01, 1.0)),
+    Param("taper", _RIG.taper, "fade-in of sine, sweep and roads [s]", (0.0, 100.0)),
+    Param("psd_n_min", _RIG.psd_n_min, "lowest spatial frequency of the iso_psd road [cycles/m]", (1e-4, 10.0)),
+    Param("psd_n_max", _RIG.psd_n_max, "highest spatial frequency of the iso_psd road [cycles/m]", (1e-3, 100.0)),
+    Param("sensor_noise_acc", _RIG.sensor_noise_acc, "accelerometer noise std [m/s^2]", (0.0, 100.0)),
+    Param("sensor_noise_disp", _RIG.sensor_noise_disp, "displacement sensor noise std [m]", (0.0, 1.0)),
+    Param("sensor_bias_acc", _RIG.sensor_bias_acc, "accelerometer bias [m/s^2]", (-100.0, 100.0)),
+    Param("sensor_bias_disp", _RIG.sensor_bias_disp, "displacement sensor bias [m]", (-1.0, 1.0)),
+    Param("sensor_lowpass", _RIG.sensor_lowpass, "DAQ anti-alias low-pass cut-off [Hz], 0 = off", (0.0, 1e4)),
+    Param("sensor_lowpass_order", _RIG.sensor_lowpass_order, "anti-alias filter order (1 or 2)", (1, 2)),
+    Param("sensor_seed", _RIG.sensor_seed, "sensor noise seed, -1 = from the test seed", (-1, 2**31 - 1)),
 ]
-NODE_PARAMETERS: list[tuple[str, Any, str, Any]] = [
-    ("block_size", 50, "samples per published message (1 = one message per sample)", (1, 10000)),
-    ("real_time_factor", 1.0, "test time / wall time; 0 = as fast as the consumers allow", (0.0, 1000.0)),
-    ("consumers", ["suspension"], "consumers whose /rig/progress gates the as-fast-as-possible mode", None),
-    ("window_blocks", 20, "blocks a consumer may lag behind in as-fast-as-possible mode", (1, 100000)),
-    ("autostart", False, "start the test described by the parameters when the node starts", None),
-    ("autostart_wait", 10.0, "autostart waits up to this long [s] for one subscriber of the actuator state per "
-     "consumer", (0.0, 3600.0)),
-    ("exit_on_finish", False, "shut the node down when the test has finished or faulted", None),
-    ("vehicle", "", "vehicle YAML (wheelbase for the road delay); empty = the Logan default", None),
-    ("test_id", "", "id of the autostarted test; empty = profile + start time", None),
+if hasattr(_RIG, "actuator"):  # servo or ideal posts (RigParameters.actuator)
+    from rig_sim.rig.description import ACTUATORS
+
+    RIG_PARAMETERS.append(Param("actuator", _RIG.actuator, "post dynamics: servo, or ideal (measured = commanded)",
+                                ACTUATORS))
+NODE_PARAMETERS: list[Param] = [
+    Param("block_size", 50, "samples per published message (1 = one message per sample) [-]", (1, 10000)),
+    Param("real_time_factor", 1.0, "test time / wall time [-]; 0 = as fast as the consumers allow", (0.0, 1000.0)),
+    Param("consumers", ["suspension"], "consumers (node names) that gate the start, the as-fast-as-possible mode "
+          "and are watched for loss", None),
+    Param("window_blocks", 20, "blocks a consumer may lag behind in as-fast-as-possible mode [-]", (1, 100000)),
+    Param("autostart", False, "start the test described by the parameters when the node starts", None),
+    Param("autostart_wait", 10.0, "autostart waits up to this long [s] for one subscriber of the actuator state per "
+          "consumer", (0.0, 3600.0)),
+    Param("exit_on_finish", False, "shut the node down when the test has finished or faulted", None),
+    Param("vehicle", "", "vehicle YAML (wheelbase for the road delay); empty = the Logan default", None),
+    Param("test_id", "", "id of the autostarted test; empty = profile + start time", None),
+    Param("on_consumer_lost", "abort", "what a lost consumer (no progress for consumer_timeout, or gone from the "
+          "graph) does to the running test", ON_CONSUMER_LOST),
+    Param("consumer_timeout", 3.0, "a consumer with work outstanding and no progress for this long is lost [s]",
+          (0.1, 3600.0)),
 ]
+ALL_PARAMETERS = TEST_PARAMETERS + RIG_PARAMETERS + NODE_PARAMETERS
+SUMMARY = __doc__.split("\n\n")[0]
 
 
-def _descriptor(name: str, default: Any, text: str, allowed: Any) -> ParameterDescriptor:
-    d = ParameterDescriptor(name=name, description=text)
-    if isinstance(allowed, tuple) and len(allowed) == 2 and not isinstance(allowed[0], str):
-        lo, hi = allowed
-        if isinstance(default, bool):
-            pass
-        elif isinstance(default, int):
-            d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=0)]
-            d.additional_constraints = f"integer in [{lo}, {hi}]"
-        else:
-            d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
-            d.additional_constraints = f"number in [{lo}, {hi}]"
-    elif isinstance(allowed, tuple):
-        d.additional_constraints = "one of: " + ", ".join(allowed)
-    return d
+@dataclass
+class RunningTest:
+    """The test the rig is running: its commands, posts, pacing and what the consumers reported."""
+
+    spec: TestSpec
+    rig: RigParameters
+    track: object  # rig_sim.rig.profiles.CommandTrack
+    bank: object  # rig_sim.rig.actuator.ActuatorBank
+    start_ns: int  # stamp of sample 0 [ns]
+    block: int  # samples per message [-]
+    rtf: float  # real-time factor [-], 0 = as fast as the consumers allow
+    wall0: float  # monotonic time of the start [s]
+    consumers: list[str]
+    window: int  # blocks a consumer may lag [-]
+    next: int = 0  # index of the next sample to publish [-]
+    finish_reason: str = ""
+    progress: dict[str, int] = field(default_factory=dict)  # consumer -> next index it expects [-]
+    progress_time: dict[str, float] = field(default_factory=dict)  # consumer -> monotonic time of its last report
+    in_graph: set[str] = field(default_factory=set)  # consumers seen subscribed during this test
+    lost: dict[str, str] = field(default_factory=dict)  # consumer -> why it is considered lost
+    peak_disp: float = 0.0  # largest |measured post displacement| so far [m]
+    peak_vel: float = 0.0  # [m/s]
+    peak_acc: float = 0.0  # [m/s^2]
+    decile: int = 0  # last 10 % step logged
+
+    @property
+    def n(self) -> int:
+        """Samples of the (possibly ramped-down) command track."""
+        return self.track.n
+
+    @property
+    def elapsed(self) -> float:
+        """Test time published so far [s]."""
+        return self.next * self.spec.sample_period
+
+    def margins(self) -> tuple[float, float, float]:
+        """Stroke [m], velocity [m/s], acceleration [m/s^2] limit minus the peak so far."""
+        return (self.rig.stroke_limit - self.peak_disp, self.rig.velocity_limit - self.peak_vel,
+                self.rig.acceleration_limit - self.peak_acc)
+
+    def gating(self) -> list[str]:
+        """Consumers whose progress gates the as-fast-as-possible mode (lost ones no longer do)."""
+        return [c for c in self.consumers if c not in self.lost]
+
+
+def _present(consumer: str, node_names: set[str]) -> bool:
+    """Whether a subscriber node name stands for ``consumer`` (``suspension``, ``test_listener`` for ``listener``)."""
+    return any(n == consumer or n.endswith("_" + consumer) for n in node_names)
+
+
+STATE_NAMES = {RigStatus.IDLE: "idle", RigStatus.SETTLING: "settling", RigStatus.RUNNING: "running",
+               RigStatus.FINISHED: "finished", RigStatus.FAULT: "fault"}
 
 
 class RigNode(Node):
@@ -122,82 +179,116 @@ class RigNode(Node):
 
     def __init__(self) -> None:
         super().__init__("rig")
-        self._choices: dict[str, tuple[str, ...]] = {}
-        for name, default, text, allowed in TEST_PARAMETERS + RIG_PARAMETERS + NODE_PARAMETERS:
-            self.declare_parameter(name, default, _descriptor(name, default, text, allowed))
-            if isinstance(allowed, tuple) and allowed and isinstance(allowed[0], str):
-                self._choices[name] = allowed
+        nodeutil.declare(self, ALL_PARAMETERS)
+        self._choices = {p.name: p.allowed for p in ALL_PARAMETERS
+                         if isinstance(p.allowed, tuple) and p.allowed and isinstance(p.allowed[0], str)}
+        nodeutil.check_choices(self, ALL_PARAMETERS)
         self.add_on_set_parameters_callback(self._check_parameters)
 
-        vehicle_file = self.get_parameter("vehicle").value or None
-        self._vehicle = load_vehicle(vehicle_file)
+        self._vehicle = load_vehicle(self.get_parameter("vehicle").value or None)
         self._pub_state = self.create_publisher(ActuatorState, qos.TOPIC_ACTUATOR, qos.STREAM)
         self._pub_test = self.create_publisher(TestDescription, qos.TOPIC_TEST, qos.LATCHED)
         self._pub_status = self.create_publisher(RigStatus, qos.TOPIC_STATUS, qos.LATCHED)
         self._pub_clock = self.create_publisher(Clock, qos.TOPIC_CLOCK, qos.CLOCK)
-        self.create_subscription(Progress, qos.TOPIC_PROGRESS, self._on_progress, qos.PROGRESS)
-        self.create_service(StartTest, qos.SERVICE_START, self._on_start)
-        self.create_service(StopTest, qos.SERVICE_STOP, self._on_stop)
-        self.create_service(StopTest, qos.SERVICE_ABORT, self._on_abort)
+        self.create_subscription(Progress, qos.TOPIC_PROGRESS,
+                                 nodeutil.guarded(self, "/rig/progress", self._on_progress), qos.PROGRESS)
+        for topic in DIAGNOSTICS_TOPICS:
+            self.create_subscription(DiagnosticStatus, topic,
+                                     nodeutil.guarded(self, topic, self._on_diagnostics), qos.PROGRESS)
+        self.create_service(StartTest, qos.SERVICE_START,
+                            nodeutil.guarded_service(self, "start_test", self._on_start, self._refuse_start))
+        self.create_service(StopTest, qos.SERVICE_STOP,
+                            nodeutil.guarded_service(self, "stop", self._on_stop, self._refuse_stop))
+        self.create_service(StopTest, qos.SERVICE_ABORT,
+                            nodeutil.guarded_service(self, "abort", self._on_abort, self._refuse_stop))
 
-        self._progress: dict[str, int] = {}
-        self._test: dict[str, Any] | None = None
+        self._test: RunningTest | None = None
         self._state = RigStatus.IDLE
         self._reason = "waiting for a test"
         self._test_id = ""
+        self._fault = ("", "")  # (post, limit) of the last limit fault
         self._timer = None
         self.finished = False
+        self.refused = False
         self._publish_status()
+        self.create_timer(STATUS_PERIOD, self._status_tick)
         if self.get_parameter("autostart").value:
             self._autostart_t0 = time.monotonic()
+            self._autostart_logged = -1.0
             self._autostart_timer = self.create_timer(0.05, self._autostart)
+
+    # -------------------------------------------------------------- consumers in the graph
+    def _subscriber_names(self, topic: str) -> set[str]:
+        return {i.node_name for i in self.get_subscriptions_info_by_topic(topic)}
 
     def _autostart(self) -> None:
         """Start the parameter-described test once every consumer subscribes (or the wait is over)."""
-        wanted = len(self.get_parameter("consumers").value)
+        consumers = list(self.get_parameter("consumers").value)
+        wanted = len(consumers)
         waited = time.monotonic() - self._autostart_t0
+        limit = self.get_parameter("autostart_wait").value
         # every consumer listens to the actuator stream and to the (latched) test description
         ready = min(self._pub_state.get_subscription_count(), self._pub_test.get_subscription_count())
-        if ready < wanted and waited < self.get_parameter("autostart_wait").value:
+        if ready < wanted and waited < limit:
+            if waited - self._autostart_logged >= 2.0 or self._autostart_logged < 0:
+                self._autostart_logged = waited
+                names = self._subscriber_names(qos.TOPIC_ACTUATOR) & self._subscriber_names(qos.TOPIC_TEST)
+                missing = [c for c in consumers if not _present(c, names)] or ["(a subscriber)"]
+                self.get_logger().info(f"waiting for consumers: missing {', '.join(missing)} ({ready} of {wanted}"
+                                       f" subscribed, {waited:.1f} s of {limit:.1f} s)")
             return
         self.destroy_timer(self._autostart_timer)
         if ready < wanted:
-            self.get_logger().warning(f"autostart: only {ready} of {wanted} consumers subscribed after {waited:.1f} s;"
-                                      " starting anyway")
+            self.get_logger().warning(f"autostart: only {ready} of {wanted} consumers subscribed after "
+                                      f"{waited:.1f} s; starting anyway")
         try:
             ok, message, _ = self.start(self._spec_from_parameters(self.get_parameter("test_id").value))
         except ParameterError as exc:
             ok, message = False, f"test refused: {exc}"
         if not ok:
             self.get_logger().error(message)
+            self.refused = True
             self.finished = True
 
-    # ------------------------------------------------------------------ parameters
+    # -------------------------------------------------------------- parameters
     def _check_parameters(self, params: list[Parameter]) -> SetParametersResult:
         for p in params:
             allowed = self._choices.get(p.name)
             if allowed is not None and p.value not in allowed:
                 return SetParametersResult(successful=False,
-                                           reason=f"{p.name}={p.value!r} is invalid: allowed one of {list(allowed)}")
+                                           reason=f"{p.name}={p.value!r} is invalid: allowed one of "
+                                                  f"{list(allowed)}")
             if p.name in ("block_size", "real_time_factor", "consumers", "window_blocks") and self._running():
                 return SetParametersResult(successful=False, reason=f"{p.name} cannot change while a test runs")
         return SetParametersResult(successful=True)
 
     def _spec_from_parameters(self, test_id: str = "") -> TestSpec:
-        data = {name: self.get_parameter(name).value for name, *_ in TEST_PARAMETERS}
-        rig = {name: self.get_parameter(name).value for name, *_ in RIG_PARAMETERS}
+        data = {p.name: self.get_parameter(p.name).value for p in TEST_PARAMETERS}
+        rig = {p.name: self.get_parameter(p.name).value for p in RIG_PARAMETERS}
         data["test_id"] = test_id
         data["parameters_yaml"] = RigParameters(**rig).to_yaml()
         return TestSpec.from_dict(data)
 
-    # ------------------------------------------------------------------ services
+    # -------------------------------------------------------------- services
+    @staticmethod
+    def _refuse_start(response: StartTest.Response, reason: str) -> StartTest.Response:
+        response.accepted, response.message, response.test_id = False, reason, ""
+        return response
+
+    @staticmethod
+    def _refuse_stop(response: StopTest.Response, reason: str) -> StopTest.Response:
+        response.success, response.message = False, reason
+        return response
+
     def _on_start(self, request: StartTest.Request, response: StartTest.Response) -> StartTest.Response:
         try:
             spec = self._spec_from_request(request.test)
         except ParameterError as exc:
-            response.accepted, response.message = False, f"test refused: {exc}"
-            return response
+            self.get_logger().warning(f"start_test refused: {exc}")
+            return self._refuse_start(response, f"test refused: {exc}")
         response.accepted, response.message, response.test_id = self.start(spec)
+        if not response.accepted:
+            self.get_logger().warning(f"start_test: {response.message}")
         return response
 
     def _spec_from_request(self, msg: TestDescription) -> TestSpec:
@@ -214,25 +305,43 @@ class RigNode(Node):
 
     def _on_stop(self, request: StopTest.Request, response: StopTest.Response) -> StopTest.Response:
         if not self._running():
-            response.success, response.message = False, f"no test is running (state {STATE_NAMES[self._state]})"
-            return response
-        self._ramp_down(request.reason or "stop requested")
+            return self._refuse_stop(response, f"no test is running (state {STATE_NAMES[self._state]})")
+        self.ramp_down(request.reason or "stop requested")
         response.success, response.message = True, "ramping the posts back to 0, then finished"
         return response
 
     def _on_abort(self, request: StopTest.Request, response: StopTest.Response) -> StopTest.Response:
         if not self._running():
-            response.success, response.message = False, f"no test is running (state {STATE_NAMES[self._state]})"
-            return response
+            return self._refuse_stop(response, f"no test is running (state {STATE_NAMES[self._state]})")
         self._end(RigStatus.FAULT, f"aborted: {request.reason or 'abort requested'}")
         response.success, response.message = True, "test aborted, posts frozen"
         return response
 
     def _on_progress(self, msg: Progress) -> None:
-        if self._test is not None and msg.test_id == self._test["spec"].test_id:
-            self._progress[msg.consumer] = max(self._progress.get(msg.consumer, 0), int(msg.next_index))
+        test = self._test
+        if test is None or msg.test_id != test.spec.test_id:
+            return  # progress of another test (a replay, an old consumer): not ours
+        c = str(msg.consumer)
+        test.progress[c] = max(test.progress.get(c, 0), int(msg.next_index))
+        test.progress_time[c] = time.monotonic()
+        if c in test.lost and self._running():  # a restarted consumer reports again
+            self.get_logger().info(f"test {test.spec.test_id}: consumer {c} is back (was lost: {test.lost.pop(c)})")
 
-    # ------------------------------------------------------------------ the test
+    def _on_diagnostics(self, msg: DiagnosticStatus) -> None:
+        """An ERROR of a consumer about this test (e.g. the recorder's disk is full) -> FAULT with its reason."""
+        if _level(msg.level) < _level(DiagnosticStatus.ERROR):
+            return
+        if not self._test_id or msg.hardware_id != self._test_id:
+            return  # about another test (or no test): not ours
+        reason = f"{msg.name}: {msg.message}"
+        if self._running():
+            self._end(RigStatus.FAULT, f"consumer error, test aborted: {reason}")
+        elif self._state != RigStatus.FAULT:
+            # the test had ended, but what it produced is not complete (e.g. the bag could not be written)
+            self._set_state(RigStatus.FAULT, f"consumer error after the test: {reason}")
+            self.get_logger().error(self._reason)
+
+    # -------------------------------------------------------------- the test
     def _running(self) -> bool:
         return self._state in (RigStatus.SETTLING, RigStatus.RUNNING)
 
@@ -259,29 +368,29 @@ class RigNode(Node):
         self._pub_test.publish(description)
         block = int(self.get_parameter("block_size").value)
         rtf = float(self.get_parameter("real_time_factor").value)
-        self._test = {"spec": spec, "track": track, "bank": bank, "start_ns": start_ns, "next": 0, "block": block,
-                      "rtf": rtf, "wall0": time.monotonic(), "consumers": list(self.get_parameter("consumers").value),
-                      "window": int(self.get_parameter("window_blocks").value)}
-        self._progress = {}
+        self._test = RunningTest(spec=spec, rig=rig, track=track, bank=bank, start_ns=start_ns, block=block,
+                                 rtf=rtf, wall0=time.monotonic(),
+                                 consumers=list(self.get_parameter("consumers").value),
+                                 window=int(self.get_parameter("window_blocks").value))
         self._test_id = spec.test_id
+        self._fault = ("", "")
         self._set_state(RigStatus.SETTLING if spec.start_delay > 0 else RigStatus.RUNNING,
                         f"test {spec.test_id} started: {spec.profile}, {spec.duration} s")
         period = min(max(block * spec.sample_period / rtf / 5.0, 0.001), 0.01) if rtf > 0 else 0.0005
         self._timer = self.create_timer(period, self._tick)
-        self.get_logger().info(f"test {spec.test_id}: {spec.profile} {spec.mode}, {track.n} samples, "
-                               f"block {block}, real-time factor {rtf or 'as fast as possible'}")
+        self.get_logger().info(f"test {spec.test_id} started: {spec.profile} {spec.mode}, {spec.duration} s, "
+                               f"{track.n} samples, block {block}, real-time factor "
+                               f"{rtf or 'as fast as possible'}, consumers {self._test.consumers}")
         return True, f"test {spec.test_id} started", spec.test_id
 
     def _tick(self) -> None:
         test = self._test
         if test is None or not self._running():
             return
-        spec = test["spec"]
-        n_total = test["track"].n
-        if test["rtf"] > 0:
+        if test.rtf > 0:
             # a block is released once its last sample is due at the real-time factor
-            due = min(int((time.monotonic() - test["wall0"]) * test["rtf"] / spec.sample_period) + 1, n_total)
-            while self._running() and (test["next"] + test["block"] <= due or (due == n_total > test["next"])):
+            due = min(int((time.monotonic() - test.wall0) * test.rtf / test.spec.sample_period) + 1, test.n)
+            while self._running() and (test.next + test.block <= due or (due == test.n > test.next)):
                 self._publish_block()
         else:
             for _ in range(8):  # a few blocks per tick, each gated by the consumers' progress
@@ -291,107 +400,180 @@ class RigNode(Node):
 
     def _consumers_ready(self) -> bool:
         test = self._test
-        lag = test["window"] * test["block"]
-        return all(self._progress.get(c, 0) >= test["next"] - lag for c in test["consumers"])
+        lag = test.window * test.block
+        return all(test.progress.get(c, 0) >= test.next - lag for c in test.gating())
 
     def _publish_block(self) -> int:
         """Run the posts through the next block of commands and publish it; return its sample count."""
         test = self._test
-        spec, track, i0 = test["spec"], test["track"], test["next"]
-        i1 = min(i0 + test["block"], track.n)
-        blk = test["bank"].step_block(track.displacement[:, i0:i1], track.velocity[:, i0:i1],
-                                      track.acceleration[:, i0:i1])
-        self._pub_state.publish(to_ros(ActuatorState(), streams.actuator_state_dict(blk, test["start_ns"])))
-        test["next"] = i0 + blk.count
-        last_ns = streams.sample_stamp_ns(test["start_ns"], test["next"] - 1, spec.sample_period)
+        spec, track, i0 = test.spec, test.track, test.next
+        i1 = min(i0 + test.block, track.n)
+        blk = test.bank.step_block(track.displacement[:, i0:i1], track.velocity[:, i0:i1],
+                                   track.acceleration[:, i0:i1])
+        self._pub_state.publish(to_ros(ActuatorState(), streams.actuator_state_dict(blk, test.start_ns)))
+        test.next = i0 + blk.count
+        if blk.count:
+            test.peak_disp = max(test.peak_disp, float(np.max(np.abs(blk.displacement))))
+            test.peak_vel = max(test.peak_vel, float(np.max(np.abs(blk.velocity))))
+            test.peak_acc = max(test.peak_acc, float(np.max(np.abs(blk.acceleration))))
+        last_ns = streams.sample_stamp_ns(test.start_ns, test.next - 1, spec.sample_period)
         clock = Clock()
         clock.clock.sec, clock.clock.nanosec = divmod(last_ns, 1_000_000_000)
         self._pub_clock.publish(clock)
         if blk.fault is not None:
             f = blk.fault
-            self._end(RigStatus.FAULT, f"limit breach, test aborted: {f.reason}", post=f.post.lower(), limit=f.limit)
-        elif test["next"] >= track.n:
-            self._end(RigStatus.FINISHED, test.get("finish_reason", f"test {spec.test_id} completed"))
-        elif self._state == RigStatus.SETTLING and test["next"] * spec.sample_period >= spec.start_delay:
-            self._set_state(RigStatus.RUNNING, f"test {spec.test_id} running")
+            self._fault = (f.post.lower(), f.limit)
+            self._end(RigStatus.FAULT, f"limit breach, test aborted: {f.reason}")
+        elif test.next >= track.n:
+            reason = test.finish_reason or f"test {spec.test_id} completed"
+            if test.lost:
+                reason += "; consumers lost: " + "; ".join(test.lost.values())
+            self._end(RigStatus.FINISHED, reason)
+        else:
+            if self._state == RigStatus.SETTLING and test.elapsed >= spec.start_delay:
+                self._set_state(RigStatus.RUNNING, f"test {spec.test_id} running")
+            self._log_decile()
         return blk.count
 
-    def _ramp_down(self, reason: str) -> None:
-        """Replace the rest of the command track by a quintic ramp from the current command to 0."""
+    def _log_decile(self) -> None:
         test = self._test
-        track, i = test["track"], test["next"]
-        if i >= track.n:
-            return
-        x0 = track.displacement[:, max(i - 1, 0)].copy()
-        rig = test["spec"].rig()
-        amp = float(np.max(np.abs(x0)))
-        # shortest quintic ramp within half the velocity and acceleration limits (peaks 1.875 A/T, 5.77 A/T^2)
-        t_ramp = max(1.875 * amp / (0.5 * rig.velocity_limit), math.sqrt(5.7735 * amp / (0.5 * rig.acceleration_limit)),
-                     10 * test["spec"].sample_period)
-        # then hold 0 for 10 servo time constants (1 / (2 pi f_n)), so the measured posts settle too
-        hold = 10.0 / (2.0 * math.pi * rig.servo_bandwidth)
-        n = int(math.ceil((t_ramp + hold) / test["spec"].sample_period)) + 1
-        s = np.minimum(np.arange(n) * test["spec"].sample_period / t_ramp, 1.0)
-        shape = 1.0 - (10 * s**3 - 15 * s**4 + 6 * s**5)
-        dshape = -(30 * s**2 - 60 * s**3 + 30 * s**4) / t_ramp
-        ddshape = -(60 * s - 180 * s**2 + 120 * s**3) / t_ramp**2
-        end = min(track.n, i + n)
-        m = end - i
-        track.displacement = track.displacement[:, :end].copy()
-        track.velocity = track.velocity[:, :end].copy()
-        track.acceleration = track.acceleration[:, :end].copy()
-        track.t = track.t[:end]
-        track.displacement[:, i:] = x0[:, None] * shape[None, :m]
-        track.velocity[:, i:] = x0[:, None] * dshape[None, :m]
-        track.acceleration[:, i:] = x0[:, None] * ddshape[None, :m]
-        test["finish_reason"] = f"stopped: {reason}"
+        decile = int(10 * test.next / max(test.n, 1))
+        if decile > test.decile:
+            test.decile = decile
+            s, v, a = test.margins()
+            self.get_logger().info(
+                f"test {test.spec.test_id}: {10 * decile} % ({test.elapsed:.1f} of {test.spec.duration:g} s); "
+                f"margins: stroke {s * 1e3:.1f} mm, velocity {v:.3f} m/s, acceleration {a:.1f} m/s^2")
 
-    def _end(self, state: int, reason: str, post: str = "", limit: str = "") -> None:
+    def ramp_down(self, reason: str) -> None:
+        """Replace the rest of the command track by a ramp of every post to 0 (``profiles.ramp_down``)."""
+        test = self._test
+        test.track = ramp_down(test.track, test.next, test.rig, test.spec.sample_period)
+        test.finish_reason = f"stopped: {reason}"
+        self.get_logger().info(f"test {test.spec.test_id}: stop requested ({reason}): ramping the posts to 0 "
+                               f"over {(test.n - test.next) * test.spec.sample_period:.2f} s")
+
+    def _end(self, state: int, reason: str) -> None:
         if self._timer is not None:
             self.destroy_timer(self._timer)
             self._timer = None
-        self._set_state(state, reason, post, limit)
-        level = self.get_logger().error if state == RigStatus.FAULT else self.get_logger().info
-        level(reason)
+        self._set_state(state, reason)
+        # one logging call site per severity (rclpy refuses a call site used at two severities)
+        if state == RigStatus.FAULT:
+            self.get_logger().error(f"test {self._test_id} ended in FAULT: {reason}")
+        else:
+            self.get_logger().info(f"test {self._test_id} ended: {reason}")
         if self.get_parameter("exit_on_finish").value:
             self.finished = True
 
-    # ------------------------------------------------------------------ status
-    def _set_state(self, state: int, reason: str, post: str = "", limit: str = "") -> None:
-        self._state, self._reason = state, reason
-        self._publish_status(post, limit)
+    def interrupt(self, signame: str) -> None:
+        """A SIGINT / SIGTERM: a running test ends in FAULT (posts frozen) with that reason."""
+        if self._running():
+            self._end(RigStatus.FAULT, f"aborted: the rig was stopped by {signame}")
 
-    def _publish_status(self, post: str = "", limit: str = "") -> None:
+    # -------------------------------------------------------------- consumer watch + 2 Hz status
+    def _status_tick(self) -> None:
+        if not self._running():
+            return
+        self._watch_consumers()
+        if self._running():
+            self._publish_status()
+
+    def _watch_consumers(self) -> None:
+        test = self._test
+        now = time.monotonic()
+        timeout = float(self.get_parameter("consumer_timeout").value)
+        names = self._subscriber_names(qos.TOPIC_ACTUATOR)
+        for c in test.consumers:
+            if c in test.lost:
+                continue
+            why = ""
+            if _present(c, names):
+                test.in_graph.add(c)
+            elif c in test.in_graph:
+                why = "left the DDS graph"
+            if not why and c in test.progress_time and test.progress.get(c, 0) < test.next \
+                    and now - test.progress_time[c] > timeout:
+                why = f"no progress for {now - test.progress_time[c]:.1f} s"
+            if why:
+                self._consumer_lost(c, f"{c} at sample {test.progress.get(c, 0)} ({why})")
+                if not self._running():
+                    return
+
+    def _consumer_lost(self, consumer: str, text: str) -> None:
+        test = self._test
+        test.lost[consumer] = text
+        action = self.get_parameter("on_consumer_lost").value
+        if action == "abort":
+            self._end(RigStatus.FAULT, f"consumer lost, test aborted (on_consumer_lost=abort): {text}")
+        else:
+            self.get_logger().warning(f"test {test.spec.test_id}: consumer lost, continuing "
+                                      f"(on_consumer_lost=continue): {text}")
+            self._set_state(self._state, f"test {test.spec.test_id} running; consumer lost: {text}")
+
+    # -------------------------------------------------------------- status
+    def _set_state(self, state: int, reason: str) -> None:
+        self._state, self._reason = state, reason
+        self._publish_status()
+
+    def _publish_status(self) -> None:
+        post, limit = self._fault if self._state == RigStatus.FAULT else ("", "")
         msg = RigStatus(state=self._state, state_name=STATE_NAMES[self._state], reason=self._reason,
                         test_id=self._test_id, fault_post=post, fault_limit=limit)
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.header.frame_id = "rig"
-        if self._test is not None:
-            msg.samples = int(self._test["next"])
-            msg.elapsed = self._test["next"] * self._test["spec"].sample_period
+        test = self._test
+        if test is not None:
+            msg.samples = int(test.next)
+            msg.elapsed = test.elapsed
+            msg.duration = float(test.spec.duration)
+            msg.percent = min(100.0, 100.0 * test.next / max(test.n, 1)) if not test.finish_reason else \
+                min(100.0, 100.0 * test.elapsed / max(test.spec.duration, 1e-12))
+            msg.stroke_margin, msg.velocity_margin, msg.acceleration_margin = test.margins()
+            msg.consumers = list(test.consumers)
+            msg.consumer_next_index = [int(test.progress.get(c, 0)) for c in test.consumers]
         self._pub_status.publish(msg)
+
+    @property
+    def state_name(self) -> str:
+        """Name of the current state (idle, settling, running, finished, fault)."""
+        return STATE_NAMES[self._state]
+
+
+
+def _level(value: object) -> int:
+    """DiagnosticStatus level (a bytes of length 1 in rclpy) -> int."""
+    return value[0] if isinstance(value, (bytes, bytearray)) else int(value)
 
 
 def main(args: list[str] | None = None) -> None:
-    """Entry point of ``ros2 run rig_sim rig``."""
-    rclpy.init(args=args)
-    node = RigNode()
+    """Entry point of ``ros2 run rig_sim rig``; exit codes in ``rig_sim.nodes.nodeutil``."""
+    nodeutil.exit_if_help("rig", SUMMARY, ALL_PARAMETERS, args)
+    nodeutil.install_signal_handlers()
+    if nodeutil.stop_requested():
+        sys.exit(nodeutil.EXIT_OK)  # stopped while starting up: nothing was started
+
+    nodeutil.init_ros(args)
+    node = nodeutil.create_node("rig", RigNode)
+    code = nodeutil.EXIT_OK
     try:
-        while rclpy.ok() and not node.finished:
+        nodeutil.spin_while(node, lambda: not node.finished)
+        if nodeutil.stop_requested():
+            node.interrupt("SIGINT" if nodeutil._Signals.received == 2 else "SIGTERM")
+        # let reliable subscribers fetch the last samples and the final status before leaving
+        deadline = time.monotonic() + (1.0 if node.finished else 0.3)
+        while rclpy.ok() and time.monotonic() < deadline and nodeutil._Signals.count < 2:
             rclpy.spin_once(node, timeout_sec=0.05)
-        if node.finished:
-            # let reliable subscribers fetch the last samples and the final status before leaving
-            deadline = time.monotonic() + 1.0
-            while rclpy.ok() and time.monotonic() < deadline:
-                rclpy.spin_once(node, timeout_sec=0.05)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        if nodeutil.stop_requested():
+            code = nodeutil.EXIT_OK  # stopped cleanly by a signal (the test, if any, ended in FAULT)
+        elif node.refused:
+            code = nodeutil.EXIT_USAGE
+        elif node.finished and node.state_name == "fault":
+            code = nodeutil.EXIT_FAULT
     finally:
-        faulted = node.finished and node._state == RigStatus.FAULT
         node.destroy_node()
         rclpy.try_shutdown()
-    if faulted:
-        sys.exit(EXIT_FAULT)
+    sys.exit(code)
 
 
 if __name__ == "__main__":

@@ -12,18 +12,25 @@ The test description (``/rig/test``, latched) selects the model ("full_vehicle" 
 sensor model; without one (a foreign source) the node's parameters do. A gap in the sample sequence is
 reported (log and counter) and bridged by linear interpolation of the post displacements, so the model
 stays on the time grid.
+
+Test identity: the node follows one test at a time (identified by its start stamp); blocks of another
+test (e.g. a player replaying an old bag into the same domain) are ignored with a warning until the
+followed test has ended (the rig says finished/fault) or its stream has been silent for ``switch_after``.
+Restart: a suspension started while a test runs recomputes the test from the start out of the stream's
+transient-local history but publishes only the samples from the index its predecessor had reached (the
+rig's status reports each consumer's progress), so no sample index is ever published twice.
 """
 
 from __future__ import annotations
 
 import collections
+import sys
 import time
+from dataclasses import dataclass
 
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from rig_interfaces.msg import ActuatorState, Progress, RigStatus, SensorFrame, SuspensionState, TestDescription
@@ -31,14 +38,43 @@ from rig_sim import streams
 from rig_sim.engine.run import make_chain
 from rig_sim.errors import ParameterError, SimulationError
 from rig_sim.model.params import load_vehicle
-from rig_sim.nodes import qos
+from rig_sim.nodes import nodeutil, qos
 from rig_sim.nodes.convert import from_ros, stamp_ns, to_ros
-from rig_sim.rig.description import TestSpec
+from rig_sim.nodes.nodeutil import Param
+from rig_sim.rig.description import MODELS, TestSpec
 
-#: gaps in the input sequence are reported here (and in the log)
+#: gaps, model blow-ups and foreign input are reported here (and in the log)
 TOPIC_DIAGNOSTICS = "/suspension/diagnostics"
-#: wait at most this long [s] for the test description of a new test before using the parameters
+#: wait at most this long [s] for the test description (and the rig's status) of a new test
 DESCRIPTION_WAIT = 2.0
+
+PARAMETERS: list[Param] = [
+    Param("vehicle", "", "vehicle YAML file; empty = the Logan default (config/vehicles/logan.yaml)", None),
+    Param("model", "full_vehicle", "model when no test description is received", MODELS),
+    Param("use_test_description", True, "take model and sensor model from /rig/test (false: from the parameters)",
+          None),
+    Param("exit_on_finish", False, "shut down once the rig reports the test finished or faulted and all input is "
+          "processed", None),
+    Param("switch_after", 1.0, "blocks of another test are taken only after the followed test ended or its stream "
+          "was silent this long [s]", (0.0, 3600.0)),
+]
+SUMMARY = __doc__.split("\n\n")[0]
+
+
+@dataclass
+class Run:
+    """The test the node follows: its model chain and where it is in the stream."""
+
+    spec: TestSpec
+    sim: object  # rig_sim.engine.Simulator
+    sensors: object  # rig_sim.engine.sensors.SensorModel
+    start_ns: int  # stamp of sample 0 [ns]
+    next: int  # index of the next sample expected [-]
+    publish_from: int = 0  # samples below this index were published by a predecessor: computed, not published
+    last_zr: np.ndarray | None = None  # post displacements of the last sample [m]
+    last_input: float = 0.0  # monotonic time of the last block [s]
+    processed: int = 0  # samples computed [-]
+    ended_logged: bool = False
 
 
 class SuspensionNode(Node):
@@ -46,31 +82,32 @@ class SuspensionNode(Node):
 
     def __init__(self) -> None:
         super().__init__("suspension")
-        self.declare_parameter("vehicle", "", ParameterDescriptor(
-            description="vehicle YAML file; empty = the Logan default (config/vehicles/logan.yaml)"))
-        self.declare_parameter("model", "full_vehicle", ParameterDescriptor(
-            description="model when no test description is received: full_vehicle or corner",
-            additional_constraints="one of: full_vehicle, corner"))
-        self.declare_parameter("use_test_description", True, ParameterDescriptor(
-            description="take model and sensor model from /rig/test (false: from the parameters)"))
-        self.declare_parameter("exit_on_finish", False, ParameterDescriptor(
-            description="shut down once the rig reports the test finished or faulted and all input is processed"))
+        nodeutil.declare(self, PARAMETERS)
+        nodeutil.check_choices(self, PARAMETERS)
         self._vehicle = load_vehicle(self.get_parameter("vehicle").value or None)
         self._pub_sensors = self.create_publisher(SensorFrame, qos.TOPIC_SENSORS, qos.STREAM)
         self._pub_state = self.create_publisher(SuspensionState, qos.TOPIC_STATE, qos.STREAM)
         self._pub_progress = self.create_publisher(Progress, qos.TOPIC_PROGRESS, qos.PROGRESS)
         self._pub_diag = self.create_publisher(DiagnosticStatus, TOPIC_DIAGNOSTICS, qos.PROGRESS)
-        self.create_subscription(TestDescription, qos.TOPIC_TEST, self._on_test, qos.LATCHED)
-        self.create_subscription(ActuatorState, qos.TOPIC_ACTUATOR, self._on_actuator, qos.STREAM)
-        self.create_subscription(RigStatus, qos.TOPIC_STATUS, self._on_status, qos.LATCHED)
+        self.create_subscription(TestDescription, qos.TOPIC_TEST,
+                                 nodeutil.guarded(self, qos.TOPIC_TEST, self._on_test), qos.LATCHED)
+        self.create_subscription(ActuatorState, qos.TOPIC_ACTUATOR,
+                                 nodeutil.guarded(self, qos.TOPIC_ACTUATOR, self._on_actuator), qos.STREAM)
+        self.create_subscription(RigStatus, qos.TOPIC_STATUS,
+                                 nodeutil.guarded(self, qos.TOPIC_STATUS, self._on_status), qos.LATCHED)
         self._descriptions: dict[int, TestSpec] = {}  # start stamp [ns] -> spec
+        self._status: dict[str, RigStatus] = {}  # test id -> the rig's last status about it
         self._pending: collections.deque = collections.deque()
-        self._run: dict | None = None
+        self._run: Run | None = None
+        self._foreign_warned: set[int] = set()
         self.gaps = 0
+        self.duplicates = 0
         self.finished = False
         self._rig_done_test = ""
-        self.create_timer(0.1, self._drain)
+        self._started_ns = time.time_ns()
+        self.create_timer(0.1, nodeutil.guarded(self, "timer", lambda: self._drain()))
 
+    # ------------------------------------------------------------------ inputs
     def _on_test(self, msg: TestDescription) -> None:
         data = from_ros(msg)
         start = stamp_ns(msg.start_stamp)
@@ -79,101 +116,184 @@ class SuspensionNode(Node):
             self._descriptions[start] = TestSpec.from_dict(data)
         except ParameterError as exc:
             self.get_logger().error(f"ignoring invalid test description {msg.test_id}: {exc}")
+            return
+        run = self._run
+        if run is not None and start != run.start_ns and not self._ended(run):
+            self.get_logger().warning(f"test description of {msg.test_id} received while following test "
+                                      f"{run.spec.test_id}: kept for later, the followed test goes on")
         self._drain()
 
     def _on_status(self, msg: RigStatus) -> None:
+        self._status[msg.test_id] = msg
+        run = self._run
         if msg.state in (RigStatus.FINISHED, RigStatus.FAULT):
+            if run is not None and msg.test_id != run.spec.test_id and not self._ended(run) and run.spec.test_id:
+                self.get_logger().warning(f"status '{msg.state_name}' of test {msg.test_id} ignored: following "
+                                          f"test {run.spec.test_id}")
+                return
             self._rig_done_test = msg.test_id
+            self._log_end()
 
     def _on_actuator(self, msg: ActuatorState) -> None:
         self._pending.append((time.monotonic(), msg))
         self._drain()
 
+    # ------------------------------------------------------------------ test identity
+    @staticmethod
+    def _start_of(msg: ActuatorState) -> int:
+        return stamp_ns(msg.header.stamp) - int(msg.first_index) * streams.period_ns(msg.sample_period)
+
+    def _ended(self, run: Run) -> bool:
+        """True when the followed test is over: the rig said so, or its stream was silent ``switch_after``."""
+        if run.spec.test_id and self._rig_done_test == run.spec.test_id:
+            return True
+        return time.monotonic() - run.last_input > float(self.get_parameter("switch_after").value)
+
     def _drain(self) -> None:
         while self._pending:
             arrived, msg = self._pending[0]
-            if msg.first_index == 0 or self._run is None:
-                if not self._begin(msg, waited=time.monotonic() - arrived):
-                    return  # waiting for the test description
+            start = self._start_of(msg)
+            run = self._run
+            if run is None or start != run.start_ns:
+                if run is not None and not self._ended(run):
+                    self._pending.popleft()
+                    if start not in self._foreign_warned:
+                        self._foreign_warned.add(start)
+                        self._report(DiagnosticStatus.WARN, "suspension: foreign input",
+                                     f"blocks of another test (start stamp {start} ns) ignored: following test "
+                                     f"{run.spec.test_id or '?'} (start stamp {run.start_ns} ns)", run.spec.test_id)
+                    continue
+                if not self._begin(msg, start, waited=time.monotonic() - arrived):
+                    return  # waiting for the test description / the rig's status
             self._pending.popleft()
             self._process(msg)
 
-    def _begin(self, msg: ActuatorState, waited: float) -> bool:
+    def _begin(self, msg: ActuatorState, start: int, waited: float) -> bool:
         """Set up a new run for the test whose sample ``msg.first_index`` this is; False = wait."""
-        start = stamp_ns(msg.header.stamp) - msg.first_index * streams.period_ns(msg.sample_period)
         spec = self._descriptions.get(start)
         if spec is None and self.get_parameter("use_test_description").value and waited < DESCRIPTION_WAIT:
             return False  # the 0.1 s timer retries
         if spec is None:
             spec = TestSpec(model=self.get_parameter("model").value, sample_period=msg.sample_period)
             self.get_logger().warning("no test description for this stream: using the node's parameters")
+        status = self._status.get(spec.test_id) if spec.test_id else None
+        fresh = status is not None and stamp_ns(status.header.stamp) >= self._started_ns
+        if spec.test_id and not fresh and waited < DESCRIPTION_WAIT:
+            # the rig's status (2 Hz while running) tells where a predecessor of this node had got to; one sent
+            # after this node started includes every progress report the predecessor made
+            return False
+        publish_from = 0
+        if status is not None and self.get_name() in status.consumers:
+            publish_from = int(status.consumer_next_index[list(status.consumers).index(self.get_name())])
         _, sim, sensors = make_chain(spec, self._vehicle)
-        self._run = {"spec": spec, "sim": sim, "sensors": sensors, "start_ns": start, "next": msg.first_index,
-                     "last_zr": None}
-        self.get_logger().info(f"test {spec.test_id or '?'}: {spec.model} model, sample period {msg.sample_period} s")
+        self._run = Run(spec=spec, sim=sim, sensors=sensors, start_ns=start, next=int(msg.first_index),
+                        publish_from=publish_from, last_input=time.monotonic())
+        self._foreign_warned.discard(start)
+        self.gaps = self.duplicates = 0
+        text = f"test {spec.test_id or '?'}: {spec.model} model, sample period {msg.sample_period} s"
+        if msg.first_index > 0:
+            text += (f"; joined at sample {msg.first_index} (the stream's history starts there): the model starts "
+                     "from rest at that sample")
+        if publish_from > 0:
+            text += (f"; samples before {publish_from} were published by a previous suspension: recomputed, "
+                     "not published again")
+        self.get_logger().info(text)
         return True
 
+    # ------------------------------------------------------------------ the model
     def _process(self, msg: ActuatorState) -> None:
         run = self._run
         data = from_ros(msg)
         _, first, period, disp, _ = streams.actuator_arrays(data)
-        if first != run["next"]:
+        run.last_input = time.monotonic()
+        if first < run.next:
+            self.duplicates += 1
+            if self.duplicates == 1:
+                self.get_logger().warning(f"duplicate block ignored: samples {first}..{first + disp.shape[1] - 1} "
+                                          f"were already processed (next expected {run.next})")
+            return
+        if first > run.next:
             self.gaps += 1
-            text = (f"gap in /rig/actuator_state: expected sample {run['next']}, got {first} "
-                    f"({first - run['next']} samples missing; gaps so far: {self.gaps})")
-            self.get_logger().error(text)
-            self._pub_diag.publish(DiagnosticStatus(
-                level=DiagnosticStatus.WARN, name="suspension: input sequence", message=text,
-                hardware_id=run["spec"].test_id,
-                values=[KeyValue(key="expected_index", value=str(run["next"])),
-                        KeyValue(key="received_index", value=str(first)),
-                        KeyValue(key="missing_samples", value=str(first - run["next"])),
-                        KeyValue(key="gaps", value=str(self.gaps))]))
-            if first > run["next"] and run["last_zr"] is not None:
+            text = (f"gap in /rig/actuator_state: expected sample {run.next}, got {first} "
+                    f"({first - run.next} samples missing; gaps so far: {self.gaps})")
+            self._report(DiagnosticStatus.WARN, "suspension: input sequence", text, run.spec.test_id,
+                         {"expected_index": run.next, "received_index": first, "missing_samples": first - run.next,
+                          "gaps": self.gaps})
+            if run.last_zr is not None:
                 self._bridge(run, first, disp[:, 0])
-            elif first < run["next"]:
-                return  # a duplicate / old block: ignore
+            run.next = first
         t = (first + np.arange(disp.shape[1])) * period
         try:
-            block = run["sim"].step_block(t, disp)
+            block = run.sim.step_block(t, disp)
         except SimulationError as exc:
             # never publish non-finite output: report, and stop this run (nothing already published is touched)
-            self.get_logger().fatal(str(exc))
-            self._pub_diag.publish(DiagnosticStatus(level=DiagnosticStatus.ERROR, name="suspension: model",
-                                                    message=str(exc), hardware_id=run["spec"].test_id))
+            self._report(DiagnosticStatus.ERROR, "suspension: model", str(exc), run.spec.test_id)
             self.finished = True
             return
-        channels = run["sensors"].process(block["channels"])
-        start = run["start_ns"]
-        self._pub_sensors.publish(to_ros(SensorFrame(), streams.sensor_frame_dict(start, first, period, channels)))
-        self._pub_state.publish(to_ros(SuspensionState(), streams.suspension_state_dict(start, first, period, block)))
-        run["next"] = first + disp.shape[1]
-        run["last_zr"] = disp[:, -1].copy()
-        self._pub_progress.publish(Progress(consumer="suspension", test_id=run["spec"].test_id,
-                                            next_index=run["next"]))
+        channels = run.sensors.process(block["channels"])
+        run.next = first + disp.shape[1]
+        run.last_zr = disp[:, -1].copy()
+        run.processed += disp.shape[1]
+        if first >= run.publish_from:
+            start = run.start_ns
+            self._pub_sensors.publish(to_ros(SensorFrame(), streams.sensor_frame_dict(start, first, period, channels)))
+            self._pub_state.publish(to_ros(SuspensionState(),
+                                           streams.suspension_state_dict(start, first, period, block)))
+        self._pub_progress.publish(Progress(consumer=self.get_name(), test_id=run.spec.test_id, next_index=run.next))
+        self._log_end()
 
-    def _bridge(self, run: dict, first: int, zr_next: np.ndarray) -> None:
+    def _bridge(self, run: Run, first: int, zr_next: np.ndarray) -> None:
         """Step the model through missing samples with post displacements interpolated linearly."""
-        n_missing = first - run["next"]
+        n_missing = first - run.next
         w = (np.arange(1, n_missing + 1) / (n_missing + 1))[None, :]
-        zr = run["last_zr"][:, None] * (1 - w) + zr_next[:, None] * w
-        t = (run["next"] + np.arange(n_missing)) * run["spec"].sample_period
-        bridged = run["sim"].step_block(t, zr)
-        run["sensors"].process(bridged["channels"])  # keep the sensor model's noise and filter on the grid
+        zr = run.last_zr[:, None] * (1 - w) + zr_next[:, None] * w
+        t = (run.next + np.arange(n_missing)) * run.spec.sample_period
+        bridged = run.sim.step_block(t, zr)
+        run.sensors.process(bridged["channels"])  # keep the sensor model's noise and filter on the grid
+
+    def _report(self, level: bytes, name: str, text: str, test_id: str, values: dict | None = None) -> None:
+        """Log and publish a DiagnosticStatus (``hardware_id`` = the test id)."""
+        if level == DiagnosticStatus.ERROR:
+            self.get_logger().error(text)
+        else:
+            self.get_logger().warning(text)
+        self._pub_diag.publish(DiagnosticStatus(level=level, name=name, message=text, hardware_id=test_id,
+                                                values=[KeyValue(key=k, value=str(v))
+                                                        for k, v in (values or {}).items()]))
+
+    def _log_end(self) -> None:
+        run = self._run
+        if run is None or run.ended_logged or not self.done():
+            return
+        run.ended_logged = True
+        status = self._status.get(run.spec.test_id)
+        self.get_logger().info(f"test {run.spec.test_id} ended ({status.state_name if status else 'rig done'}): "
+                               f"{run.processed} samples computed, published from sample {run.publish_from} to "
+                               f"{run.next - 1}, gaps {self.gaps}, duplicates ignored {self.duplicates}")
 
     def done(self) -> bool:
         """True once the rig has finished the current test and every received block is processed."""
-        return bool(self._run and self._rig_done_test == self._run["spec"].test_id and not self._pending)
+        run = self._run
+        if run is None or self._rig_done_test != run.spec.test_id or self._pending:
+            return False
+        status = self._status.get(run.spec.test_id)
+        silent = time.monotonic() - run.last_input > 2.0  # what is missing will not come
+        return status is None or run.next >= int(status.samples) or silent
 
 
 def main(args: list[str] | None = None) -> None:
-    """Entry point of ``ros2 run rig_sim suspension``."""
-    rclpy.init(args=args)
-    node = SuspensionNode()
+    """Entry point of ``ros2 run rig_sim suspension``; exit codes in ``rig_sim.nodes.nodeutil``."""
+    nodeutil.exit_if_help("suspension", SUMMARY, PARAMETERS, args)
+    nodeutil.install_signal_handlers()
+    if nodeutil.stop_requested():
+        sys.exit(nodeutil.EXIT_OK)
+    nodeutil.init_ros(args)
+    node = nodeutil.create_node("suspension", SuspensionNode)
     exit_on_finish = node.get_parameter("exit_on_finish").value
     quiet_since = None
+    code = nodeutil.EXIT_OK
     try:
-        while rclpy.ok() and not node.finished:
+        while rclpy.ok() and not node.finished and not nodeutil.stop_requested():
             rclpy.spin_once(node, timeout_sec=0.05)
             if exit_on_finish and node.done():
                 quiet_since = quiet_since or time.monotonic()
@@ -181,11 +301,15 @@ def main(args: list[str] | None = None) -> None:
                     break
             else:
                 quiet_since = None
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        if node.finished:  # the model blew up: let the diagnostics reach their subscribers
+            code = nodeutil.EXIT_FAULT
+            deadline = time.monotonic() + 0.5
+            while rclpy.ok() and time.monotonic() < deadline and not nodeutil.stop_requested():
+                rclpy.spin_once(node, timeout_sec=0.05)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
+    sys.exit(code)
 
 
 if __name__ == "__main__":

@@ -257,3 +257,35 @@ def command_track(spec: TestSpec, vehicle_or_wheelbase=2.63) -> CommandTrack:
         disp, vel, acc = drive_file_track(tau, spec.drive_file)
     return CommandTrack(t=t, displacement=np.ascontiguousarray(disp), velocity=np.ascontiguousarray(vel),
                         acceleration=np.ascontiguousarray(acc))
+
+
+def ramp_down(track: CommandTrack, index: int, rig: RigParameters, sample_period: float) -> CommandTrack:
+    """The track with everything from sample ``index`` on replaced by a quintic ramp of every post to 0.
+
+    The ramp starts at the command of sample ``index - 1`` (0 before the test), is the shortest quintic
+    (minimum-jerk) ramp whose peak velocity and acceleration stay within half the rig's velocity and
+    acceleration limits (at least 10 samples), and is followed by 10 servo time constants (1 / (2 pi f_n))
+    at 0 so the measured posts settle too. The track never gets longer than it was; samples before
+    ``index`` are unchanged. Returns a new track (``track`` is not modified). Units: m, m/s, m/s^2, s.
+    """
+    if not 0 <= index <= track.n:
+        raise ParameterError("index", index, f"a sample index in [0, {track.n}]")
+    if index >= track.n:
+        return track
+    x0 = track.displacement[:, index - 1].copy() if index > 0 else np.zeros(track.displacement.shape[0])
+    amp = float(np.max(np.abs(x0)))
+    t_ramp = max(_QUINTIC_PEAK_VEL * amp / (0.5 * rig.velocity_limit),
+                 math.sqrt(_QUINTIC_PEAK_ACC * amp / (0.5 * rig.acceleration_limit)), 10 * sample_period)
+    hold = 10.0 / (2.0 * math.pi * rig.servo_bandwidth)
+    n = int(math.ceil((t_ramp + hold) / sample_period)) + 1
+    s = np.minimum(np.arange(n) * sample_period / t_ramp, 1.0)
+    shape = 1.0 - (10 * s**3 - 15 * s**4 + 6 * s**5)
+    dshape = -(30 * s**2 - 60 * s**3 + 30 * s**4) / t_ramp
+    ddshape = -(60 * s - 180 * s**2 + 120 * s**3) / t_ramp**2
+    end = min(track.n, index + n)
+    m = end - index
+    disp, vel, acc = (a[:, :end].copy() for a in (track.displacement, track.velocity, track.acceleration))
+    disp[:, index:] = x0[:, None] * shape[None, :m]
+    vel[:, index:] = x0[:, None] * dshape[None, :m]
+    acc[:, index:] = x0[:, None] * ddshape[None, :m]
+    return CommandTrack(t=track.t[:end].copy(), displacement=disp, velocity=vel, acceleration=acc, posts=track.posts)

@@ -1,0 +1,205 @@
+"""Control and watch the live rig without the ``ros2`` CLI (it is not on PyPI, so not in the venv).
+
+    python -m rig_sim.ctl status                     # the rig's status (state, %, margins, consumers), once
+    python -m rig_sim.ctl status --watch             # ... every time it changes (2 Hz while a test runs)
+    python -m rig_sim.ctl start config/tests/sine.yaml [--set amplitude=0.02]
+    python -m rig_sim.ctl stop [--reason "operator"] # ramp the posts to 0, status finished
+    python -m rig_sim.ctl abort [--reason "..."]     # freeze the posts, status fault
+    python -m rig_sim.ctl echo /suspension/sensors [--count 5]
+
+Uses the environment's ``ROS_DOMAIN_ID`` / ``ROS_AUTOMATIC_DISCOVERY_RANGE`` like every node. Exit codes:
+0 done, 1 no answer (no rig / topic in this domain within ``--timeout``), 2 bad input or the request was refused.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from typing import Any
+
+import numpy as np
+
+from rig_sim.errors import ParameterError
+from rig_sim.nodes import nodeutil
+
+
+def format_status(msg: Any) -> str:
+    """One RigStatus as a few human-readable lines (units in the text)."""
+    lines = [f"rig: {msg.state_name}  test {msg.test_id or '-'}  {msg.reason}"]
+    if msg.duration > 0:
+        lines.append(f"  elapsed {msg.elapsed:.2f} of {msg.duration:g} s ({msg.percent:.0f} %), {msg.samples} samples")
+        lines.append(f"  margins: stroke {msg.stroke_margin * 1e3:.1f} mm, velocity {msg.velocity_margin:.3f} m/s, "
+                     f"acceleration {msg.acceleration_margin:.1f} m/s^2")
+    if msg.fault_post or msg.fault_limit:
+        lines.append(f"  fault: post {msg.fault_post or '-'}, limit {msg.fault_limit or '-'}")
+    if len(msg.consumers):
+        lines.append("  consumers: " + ", ".join(f"{c} at sample {i}" for c, i in zip(msg.consumers,
+                                                                                       msg.consumer_next_index)))
+    return "\n".join(lines)
+
+
+def format_message(data: dict[str, Any]) -> str:
+    """A decoded message dict as one line; long numeric arrays shortened to size, min and max."""
+
+    def short(v: Any) -> Any:
+        if isinstance(v, dict):
+            return {k: short(x) for k, x in v.items()}
+        if isinstance(v, np.ndarray):
+            if v.size <= 6:
+                return v.tolist()
+            return f"<{v.size} values, {np.min(v):.6g} .. {np.max(v):.6g}>"
+        if isinstance(v, (list, tuple)) and len(v) > 6:
+            return f"<{len(v)} items>"
+        return v
+
+    return str(short(data))
+
+
+class _Ctl:
+    """A short-lived ROS node for one command."""
+
+    def __init__(self) -> None:
+        import rclpy
+
+        nodeutil.init_ros(None)
+        self.rclpy = rclpy
+        self.node = rclpy.create_node("rig_ctl")
+
+    def spin_until(self, cond, timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        while not cond() and time.monotonic() < deadline and not nodeutil.stop_requested():
+            self.rclpy.spin_once(self.node, timeout_sec=0.05)
+        return bool(cond())
+
+    def call(self, srv_type: Any, name: str, request: Any, timeout: float) -> Any:
+        client = self.node.create_client(srv_type, name)
+        if not self.spin_until(client.service_is_ready, timeout):
+            return None
+        future = client.call_async(request)
+        self.spin_until(future.done, timeout)
+        return future.result() if future.done() else None
+
+    def close(self) -> None:
+        self.node.destroy_node()
+        self.rclpy.try_shutdown()
+
+
+def _status(ctl: _Ctl, args: argparse.Namespace) -> int:
+    from rig_interfaces.msg import RigStatus
+    from rig_sim.nodes import qos
+
+    got: list = []
+    ctl.node.create_subscription(RigStatus, qos.TOPIC_STATUS, got.append, qos.LATCHED)
+    if not ctl.spin_until(lambda: bool(got), args.timeout):
+        print(f"ctl: no rig status within {args.timeout} s (is the rig running, with the same ROS_DOMAIN_ID?)",
+              file=sys.stderr)
+        return 1
+    print(format_status(got[-1]), flush=True)
+    if args.watch:
+        shown = len(got)
+        while not nodeutil.stop_requested() and ctl.rclpy.ok():
+            ctl.rclpy.spin_once(ctl.node, timeout_sec=0.1)
+            for msg in got[shown:]:
+                print(format_status(msg), flush=True)
+            shown = len(got)
+    return 0
+
+
+def _start(ctl: _Ctl, args: argparse.Namespace) -> int:
+    from rig_interfaces.msg import TestDescription
+    from rig_interfaces.srv import StartTest
+    from rig_sim import streams
+    from rig_sim.nodes import qos
+    from rig_sim.nodes.convert import to_ros
+    from rig_sim.rig.description import apply_overrides, load_test
+
+    try:
+        spec = apply_overrides(load_test(args.file), args.set)
+    except ParameterError as exc:
+        print(f"ctl: error: {exc}", file=sys.stderr)
+        return 2
+    request = StartTest.Request(test=to_ros(TestDescription(), {**spec.to_dict(), "start_stamp": streams.time_dict(0)}))
+    answer = ctl.call(StartTest, qos.SERVICE_START, request, args.timeout)
+    if answer is None:
+        print(f"ctl: no answer from {qos.SERVICE_START} within {args.timeout} s (is the rig running?)", file=sys.stderr)
+        return 1
+    print(f"ctl: {answer.message}" + (f" (test id {answer.test_id})" if answer.test_id else ""), flush=True)
+    return 0 if answer.accepted else 2
+
+
+def _stop(ctl: _Ctl, args: argparse.Namespace) -> int:
+    from rig_interfaces.srv import StopTest
+    from rig_sim.nodes import qos
+
+    name = qos.SERVICE_STOP if args.command == "stop" else qos.SERVICE_ABORT
+    answer = ctl.call(StopTest, name, StopTest.Request(reason=args.reason), args.timeout)
+    if answer is None:
+        print(f"ctl: no answer from {name} within {args.timeout} s (is the rig running?)", file=sys.stderr)
+        return 1
+    print(f"ctl: {answer.message}", flush=True)
+    return 0 if answer.success else 2
+
+
+def _echo(ctl: _Ctl, args: argparse.Namespace) -> int:
+    from rclpy.qos import DurabilityPolicy
+
+    from rig_sim import topics
+    from rig_sim.nodes import qos
+    from rig_sim.nodes.convert import from_ros
+    from rig_sim.nodes.typeutil import message_class
+
+    types: list[str] = []
+
+    def found() -> bool:
+        types[:] = dict(ctl.node.get_topic_names_and_types()).get(args.topic, [])
+        return bool(types)
+
+    if not ctl.spin_until(found, args.timeout):
+        print(f"ctl: topic {args.topic} not seen within {args.timeout} s", file=sys.stderr)
+        return 1
+    infos = ctl.node.get_publishers_info_by_topic(args.topic)
+    latched = any(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
+    profile = qos.profile(topics.LATCHED_QOS if latched else {**topics.STREAM_QOS, "durability": "volatile"})
+    got: list = []
+    ctl.node.create_subscription(message_class(types[0]), args.topic, got.append, profile)
+    shown = 0
+    while not nodeutil.stop_requested() and ctl.rclpy.ok() and (args.count <= 0 or shown < args.count):
+        ctl.rclpy.spin_once(ctl.node, timeout_sec=0.1)
+        for msg in got[shown:]:
+            if args.count > 0 and shown >= args.count:
+                break
+            print(f"{args.topic} [{types[0]}] {format_message(from_ros(msg))}", flush=True)
+            shown += 1
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line of ``python -m rig_sim.ctl``."""
+    parser = argparse.ArgumentParser(prog="python -m rig_sim.ctl", description=__doc__.split("\n\n")[0],
+                                     epilog=__doc__.split("\n\n", 1)[1], formatter_class=argparse.RawTextHelpFormatter)
+    parser.add_argument("--timeout", type=float, default=10.0, help="wait this long [s] for the rig / topic "
+                        "(default 10)")
+    sub = parser.add_subparsers(dest="command", required=True)
+    st = sub.add_parser("status", help="print the rig's status")
+    st.add_argument("--watch", action="store_true", help="keep printing every status until Ctrl-C")
+    s = sub.add_parser("start", help="start the test of a test YAML file")
+    s.add_argument("file", help="test YAML file (config/tests/*.yaml)")
+    s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a test field")
+    for name in ("stop", "abort"):
+        p = sub.add_parser(name, help=f"{name} the running test")
+        p.add_argument("--reason", default=f"{name} requested by ctl", help="why (recorded in the rig status)")
+    e = sub.add_parser("echo", help="print the messages of a topic")
+    e.add_argument("topic", help="topic name, e.g. /rig/status or /suspension/sensors")
+    e.add_argument("--count", type=int, default=0, help="stop after this many messages (0 = until Ctrl-C)")
+    args = parser.parse_args(argv)
+    ctl = _Ctl()
+    try:
+        return {"status": _status, "start": _start, "stop": _stop, "abort": _stop, "echo": _echo}[args.command](
+            ctl, args)
+    finally:
+        ctl.close()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

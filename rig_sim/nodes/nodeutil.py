@@ -1,0 +1,229 @@
+"""Plumbing shared by every rig_sim executable: ``--help``, signals, guarded callbacks and exit codes.
+
+No rclpy import at module level: ``--help`` and the signal flag work before (and without) ROS.
+
+Exit codes of the executables (rig, suspension, recorder, player, session) -- README "When things go wrong":
+
+====  ======================================================================================
+0     ended normally: the test finished, the bag is closed, or a SIGINT / SIGTERM stopped it cleanly
+1     an unexpected error (see the log)
+2     bad command line or parameters (the message names the parameter and its allowed range)
+3     the test ended in a FAULT (limit breach, abort, a lost consumer, a consumer's I/O error)
+4     recorder: an I/O error (e.g. disk full); what was written before it is closed and readable
+130   a third SIGINT / SIGTERM while the clean shutdown of the first was still running (immediate exit)
+====  ======================================================================================
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import signal
+import sys
+import traceback
+from collections.abc import Callable, Sequence
+from typing import Any, NamedTuple
+
+EXIT_OK = 0
+EXIT_ERROR = 1
+EXIT_USAGE = 2
+EXIT_FAULT = 3
+EXIT_IO = 4
+EXIT_FORCED = 130
+#: exit code -> meaning (printed by ``--help``)
+EXIT_CODES = {
+    EXIT_OK: "ended normally (test finished / bag closed / stopped cleanly by SIGINT or SIGTERM)",
+    EXIT_ERROR: "unexpected error (see the log)",
+    EXIT_USAGE: "bad command line or parameter value",
+    EXIT_FAULT: "the test ended in a FAULT (limit, abort, lost consumer, consumer I/O error)",
+    EXIT_IO: "I/O error while writing the bag (recorder); what was written is closed and readable",
+    EXIT_FORCED: "a third SIGINT/SIGTERM during the clean shutdown: immediate exit",
+}
+
+
+# --------------------------------------------------------------------------------------------- --help
+class Param(NamedTuple):
+    """One ROS parameter of an executable: name, default, description with unit, allowed values.
+
+    allowed: ``(lo, hi)`` numeric range, a tuple of allowed strings, or None (free).
+    """
+
+    name: str
+    default: Any
+    text: str
+    allowed: Any = None
+
+    def allowed_text(self) -> str:
+        """The allowed values in words."""
+        a = self.allowed
+        if isinstance(a, tuple) and len(a) == 2 and not isinstance(a[0], str) and not isinstance(self.default, bool):
+            return f"[{a[0]}, {a[1]}]"
+        if isinstance(a, tuple) and a:
+            return "one of " + ", ".join(map(str, a))
+        if isinstance(self.default, bool):
+            return "true or false"
+        if isinstance(self.default, list):
+            return "list"
+        return "any"
+
+
+def help_text(prog: str, summary: str, params: Sequence[Param], exit_codes: bool = True) -> str:
+    """The ``--help`` text: usage, summary, one line per parameter (default, allowed values), exit codes."""
+    lines = [f"usage: {prog} [--help] [--ros-args -p NAME:=VALUE ... --params-file FILE.yaml]", "", summary.strip(),
+             "", "parameters (-p NAME:=VALUE):"]
+    width = max((len(p.name) for p in params), default=4)
+    for p in params:
+        default = repr(p.default) if isinstance(p.default, str) else str(p.default).lower() if isinstance(
+            p.default, bool) else str(p.default)
+        lines.append(f"  {p.name:<{width}}  {p.text}; default {default}; allowed {p.allowed_text()}")
+    if exit_codes:
+        lines += ["", "exit codes:"] + [f"  {code:>3}  {text}" for code, text in EXIT_CODES.items()]
+    return "\n".join(lines) + "\n"
+
+
+def wants_help(argv: Sequence[str] | None) -> bool:
+    """True when ``-h``/``--help`` is on the command line before any ``--ros-args``."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    if "--ros-args" in args:
+        args = args[:args.index("--ros-args")]
+    return "-h" in args or "--help" in args
+
+
+def exit_if_help(prog: str, summary: str, params: Sequence[Param], argv: Sequence[str] | None) -> None:
+    """Print :func:`help_text` and exit 0 when asked for help -- before ROS starts anything."""
+    if wants_help(argv):
+        sys.stdout.write(help_text(prog, summary, params))
+        sys.stdout.flush()
+        raise SystemExit(EXIT_OK)
+
+
+def descriptor(p: Param):
+    """The rclpy ParameterDescriptor of ``p`` (description, range or allowed strings)."""
+    from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+
+    d = ParameterDescriptor(name=p.name, description=p.text)
+    a = p.allowed
+    if isinstance(a, tuple) and len(a) == 2 and not isinstance(a[0], str) and not isinstance(p.default, bool):
+        lo, hi = a
+        if isinstance(p.default, int):
+            d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=0)]
+            d.additional_constraints = f"integer in [{lo}, {hi}]"
+        else:
+            d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
+            d.additional_constraints = f"number in [{lo}, {hi}]"
+    elif isinstance(a, tuple) and a:
+        d.additional_constraints = "one of: " + ", ".join(map(str, a))
+    return d
+
+
+def declare(node: Any, params: Sequence[Param]) -> None:
+    """Declare every parameter of ``params`` on ``node``; values outside a string choice are refused at set time."""
+    for p in params:
+        node.declare_parameter(p.name, p.default, descriptor(p))
+
+
+def check_choices(node: Any, params: Sequence[Param]) -> None:
+    """Raise ``ParameterError`` when a string parameter's value is not one of its allowed strings."""
+    from rig_sim.errors import ParameterError
+
+    for p in params:
+        if isinstance(p.allowed, tuple) and p.allowed and isinstance(p.allowed[0], str):
+            value = node.get_parameter(p.name).value
+            if value not in p.allowed:
+                raise ParameterError(p.name, value, f"one of {list(p.allowed)}")
+
+
+# --------------------------------------------------------------------------------------------- signals
+class _Signals:
+    """SIGINT / SIGTERM only set a flag: the main loop ends at its next turn and cleans up (no traceback)."""
+
+    received: int | None = None
+    count: int = 0
+
+
+def _on_signal(signum: int, _frame: object) -> None:
+    _Signals.received = signum
+    _Signals.count += 1
+    if _Signals.count >= 3:  # the user insists: leave now
+        os._exit(EXIT_FORCED)
+
+
+def install_signal_handlers() -> None:
+    """Route SIGINT and SIGTERM to the stop flag (call before ``rclpy.init(signal_handler_options=NO)``)."""
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, _on_signal)
+
+
+def stop_requested() -> bool:
+    """True once a SIGINT or SIGTERM has arrived."""
+    return _Signals.received is not None
+
+
+def init_ros(args: Sequence[str] | None) -> None:
+    """``rclpy.init`` without rclpy's own signal handlers (ours only set the stop flag)."""
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    install_signal_handlers()
+    rclpy.init(args=None if args is None else list(args), signal_handler_options=SignalHandlerOptions.NO)
+
+
+def create_node(prog: str, factory: Callable[[], Any], usage_errors: tuple[type[BaseException], ...] = ()) -> Any:
+    """``factory()``; a bad parameter (out of range, wrong type, not allowed) -> one line on stderr, exit 2."""
+    import rclpy
+    from rclpy.exceptions import ParameterException
+
+    try:
+        return factory()
+    except (ParameterException, ValueError, OSError, *usage_errors) as exc:
+        text = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        sys.stderr.write(f"{prog}: error: {text}\n")
+        rclpy.try_shutdown()
+        raise SystemExit(EXIT_USAGE) from None
+
+
+def spin_while(node: Any, keep_going: Callable[[], bool], timeout: float = 0.05) -> None:
+    """Spin ``node`` while ``keep_going()``, ROS is up and no stop signal has arrived."""
+    import rclpy
+
+    while rclpy.ok() and not stop_requested() and keep_going():
+        rclpy.spin_once(node, timeout_sec=timeout)
+
+
+# --------------------------------------------------------------------------------------------- guards
+def guarded(node: Any, what: str, callback: Callable[..., None]) -> Callable[..., None]:
+    """A subscription (or timer) callback that logs (ERROR) and drops what it cannot handle instead of dying."""
+
+    @functools.wraps(callback)
+    def run(*msg: Any) -> None:
+        try:
+            callback(*msg)
+        except Exception as exc:  # any client may send anything: never let it kill the node
+            node.get_logger().error(f"{what}: message ignored, it could not be handled: {type(exc).__name__}: {exc}"
+                                    f" ({_where(exc)})")
+
+    return run
+
+
+def guarded_service(node: Any, what: str, callback: Callable[[Any, Any], Any],
+                    refuse: Callable[[Any, str], Any]) -> Callable[[Any, Any], Any]:
+    """A service callback that answers ``refuse(response, reason)`` to a request it cannot handle."""
+
+    @functools.wraps(callback)
+    def run(request: Any, response: Any) -> Any:
+        try:
+            return callback(request, response)
+        except Exception as exc:  # a bad request is refused with a reason, never raised
+            reason = f"{what}: request refused: {type(exc).__name__}: {exc}"
+            node.get_logger().error(f"{reason} ({_where(exc)})")
+            return refuse(response, reason)
+
+    return run
+
+
+def _where(exc: BaseException) -> str:
+    tb = traceback.extract_tb(exc.__traceback__)
+    if not tb:
+        return "no traceback"
+    f = tb[-1]
+    return f"at {os.path.basename(f.filename)}:{f.lineno}"
