@@ -27,7 +27,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 
 from analysis.reader import open_bag
-from rig_sim.bag import BagWriter, cdr, typesys
+from rig_sim.bag import BagWriter, serde, typesys
 
 STORE = typesys.typestore()
 TYPES = {
@@ -45,7 +45,7 @@ def _blocks(msgtype: str, n_samples: int, block: int) -> list[dict]:
         n = min(block, n_samples - first)
 
         def fill(t: str, n: int = n) -> dict:
-            d = cdr.zero_message(t)
+            d = serde.zero_message(t)
             for name, desc in STORE.fielddefs[t][1]:
                 if desc[0] == 2:
                     d[name] = fill(desc[1], n)
@@ -54,7 +54,7 @@ def _blocks(msgtype: str, n_samples: int, block: int) -> list[dict]:
             return d
 
         m = fill(msgtype)
-        m.update(header=cdr.header(round(first * DT * 1e9), "vehicle"), first_index=first, sample_period=DT, count=n)
+        m.update(header=serde.header(round(first * DT * 1e9), "vehicle"), first_index=first, sample_period=DT, count=n)
         out.append(m)
     return out
 

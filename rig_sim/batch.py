@@ -20,8 +20,8 @@ from pathlib import Path
 from typing import Any
 
 from rig_sim import streams, topics
-from rig_sim.bag import cdr
 from rig_sim.bag import qos as bag_qos
+from rig_sim.bag import serde
 from rig_sim.bag.writer import BagWriter
 from rig_sim.engine.run import RunResult, run_test
 from rig_sim.errors import ParameterError, SimulationError
@@ -40,7 +40,7 @@ def _block(d: Mapping[str, Any], sl: slice) -> dict[str, Any]:
 def status_dict(state: str, reason: str, test_id: str, ns: int, samples: int, sample_period: float,
                 post: str = "", limit: str = "") -> dict[str, Any]:
     """RigStatus fields (the live rig's progress fields -- duration, percent, margins, consumers -- left at 0)."""
-    return {**cdr.zero_message("rig_interfaces/msg/RigStatus"),
+    return {**serde.zero_message("rig_interfaces/msg/RigStatus"),
             "header": streams.header_dict(ns, "rig"), "state": _STATES[state], "state_name": state, "reason": reason,
             "test_id": test_id, "fault_post": post, "fault_limit": limit, "elapsed": samples * sample_period,
             "samples": samples}
@@ -61,7 +61,7 @@ def write_run_bag(result: RunResult, path: str | Path, start_ns: int = 0, block_
     with BagWriter(path, overwrite=overwrite, compression=compression) as bag:
         for name, (msgtype, q) in topics.RECORDED.items():
             if name in wanted:
-                bag.add_topic(name, msgtype, [bag_qos.Qos(**q)])
+                bag.add_topic(name, msgtype, [bag_qos.offered(q)])
         desc = {**spec.to_dict(), "start_stamp": streams.time_dict(start_ns)}
         bag.write_metadata("rig_sim.test", streams.metadata_record(desc))
         for name, record in (metadata or {}).items():
@@ -135,6 +135,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--start-stamp", type=int, default=None,
                         help="stamp of sample 0 [ns] (default: now, rounded to the ms, like the live rig)")
     parser.add_argument("--overwrite", action="store_true", help="replace an existing bag")
+    parser.add_argument("--no-summary", action="store_true",
+                        help="skip the one-page test summary (default: written to <output>_summary/summary.html)")
     args = parser.parse_args(argv)
     try:
         spec = apply_overrides(load_test(args.test), args.set)
@@ -155,6 +157,10 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{path}: {result.n} samples ({result.status}{': ' + result.reason if result.reason else ''}), "
           f"simulated in {t1 - t0:.2f} s ({result.n * spec.sample_period / (t1 - t0):.1f}x real time), "
           f"written in {t2 - t1:.2f} s")
+    if not args.no_summary:
+        from analysis.summary import run_after_test
+
+        run_after_test(path)
     return 0 if result.status == "finished" else 1
 
 

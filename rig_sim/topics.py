@@ -23,11 +23,20 @@ SERVICE_START = "/rig/start_test"
 SERVICE_STOP = "/rig/stop"
 SERVICE_ABORT = "/rig/abort"
 
-#: QoS as rmw names: (history, depth, reliability, durability)
-STREAM_QOS = {"history": "keep_last", "depth": 1000, "reliability": "reliable", "durability": "transient_local"}
-LATCHED_QOS = {"history": "keep_last", "depth": 1, "reliability": "reliable", "durability": "transient_local"}
-CLOCK_QOS = {"history": "keep_last", "depth": 10, "reliability": "reliable", "durability": "volatile"}
-PROGRESS_QOS = {"history": "keep_last", "depth": 100, "reliability": "reliable", "durability": "volatile"}
+#: THE QoS table, rmw names (history, depth, reliability, durability). ``rig_sim.nodes.qos`` converts an entry to
+#: an rclpy profile, ``rig_sim.bag.qos.offered`` to what rosbag2 records of a publisher offering it. "default" is
+#: rclpy's default publisher profile (topics not in RECORDED).
+QOS = {
+    "stream": {"history": "keep_last", "depth": 1000, "reliability": "reliable", "durability": "transient_local"},
+    "latched": {"history": "keep_last", "depth": 1, "reliability": "reliable", "durability": "transient_local"},
+    "clock": {"history": "keep_last", "depth": 10, "reliability": "reliable", "durability": "volatile"},
+    "progress": {"history": "keep_last", "depth": 100, "reliability": "reliable", "durability": "volatile"},
+    "default": {"history": "keep_last", "depth": 10, "reliability": "reliable", "durability": "volatile"},
+}
+STREAM_QOS = QOS["stream"]
+LATCHED_QOS = QOS["latched"]
+CLOCK_QOS = QOS["clock"]
+PROGRESS_QOS = QOS["progress"]
 
 #: recorded topics: name -> (type, QoS)
 RECORDED = {

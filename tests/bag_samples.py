@@ -7,7 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from rig_sim.bag import LATCHED, BagWriter, cdr, typesys
+from rig_sim import topics
+from rig_sim.bag import BagWriter, qos, serde, typesys
 
 STORE = typesys.typestore()
 SENSOR = "rig_interfaces/msg/SensorFrame"
@@ -47,14 +48,14 @@ def block(msgtype: str, first: int, n: int) -> dict:
 
     msg = fill(msgtype, "")
     msg.update(
-        header=cdr.header(T0_NS + round(first * DT * 1e9), "vehicle"), first_index=first, sample_period=DT, count=n
+        header=serde.header(T0_NS + round(first * DT * 1e9), "vehicle"), first_index=first, sample_period=DT, count=n
     )
     return msg
 
 
 def sample_test_description() -> dict:
     """A TestDescription dict (fields not set here keep their zero value)."""
-    msg = cdr.zero_message("rig_interfaces/msg/TestDescription")
+    msg = serde.zero_message("rig_interfaces/msg/TestDescription")
     msg.update(
         {
             "test_id": "step-20261212T200000",
@@ -82,7 +83,7 @@ def sample_test_description() -> dict:
 def write_sample_bag(path: Path, blocks: int = 20, n: int = 100, **writer_kw: object) -> BagWriter:
     """Write a bag with ``blocks`` blocks of ``n`` samples on each stream topic, /rig/test and metadata."""
     with BagWriter(path, **writer_kw) as w:
-        w.add_topic("/rig/test", "rig_interfaces/msg/TestDescription", LATCHED)
+        w.add_topic("/rig/test", "rig_interfaces/msg/TestDescription", qos.offered(topics.QOS["latched"]))
         w.write_message("/rig/test", sample_test_description(), T0_NS)
         for topic, typ in TOPICS.items():
             w.add_topic(topic, typ)

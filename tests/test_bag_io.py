@@ -21,7 +21,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 from bag_samples import TOPICS, block, sample_test_description, value, write_sample_bag
 
 from analysis.reader import BagError, BagWarning, open_bag
-from rig_sim.bag import BagExistsError, BagWriter, cdr, typesys
+from rig_sim.bag import BagExistsError, BagWriter, serde, typesys
 
 N, BLOCKS = 100, 20
 
@@ -79,7 +79,8 @@ def test_rosbags_reads_our_bag_with_the_bag_schemas(bag: Path) -> None:
     with AnyReader([bag]) as reader:  # types from the schemas stored in the bag, not from our typestore
         conns = {c.topic: c for c in reader.connections}
         assert {t: conns[t].msgtype for t in TOPICS} == TOPICS
-        assert conns["/rig/test"].ext.offered_qos_profiles[0].depth == 1
+        offered = conns["/rig/test"].ext.offered_qos_profiles[0]  # as rosbag2 records it from the Jazzy graph
+        assert offered.depth == 0 and offered.durability.name == "TRANSIENT_LOCAL"
         seen = dict.fromkeys(TOPICS, 0)
         for conn, _, raw in reader.messages():
             msg = reader.deserialize(raw, conn.msgtype)
@@ -254,7 +255,7 @@ def test_bag_written_by_rosbags_with_a_foreign_type(tmp_path: Path) -> None:
             w.write(
                 frames,
                 (b + 1) * 10**8,
-                cdr.encode("rig_interfaces/msg/SensorFrame", block("rig_interfaces/msg/SensorFrame", b * N, N)),
+                serde.encode("rig_interfaces/msg/SensorFrame", block("rig_interfaces/msg/SensorFrame", b * N, N)),
             )
     with open_bag(path) as bag:
         assert bag.topics["/imu"].type == "sensor_msgs/msg/Imu" and bag.topics["/imu"].count == 50

@@ -9,14 +9,22 @@ rosbag2 stores the QoS profiles a topic's publishers offered, twice:
 Policies are the lower-case rmw names (``keep_last``, ``reliable``, ``transient_local``, ...), durations
 ``{sec, nsec}``; ``RMW_DURATION_INFINITE`` is ``{sec: 9223372036, nsec: 854775807}``, which is what
 rmw_fastrtps reports for an unset deadline / lifespan / lease duration.
+
+The profiles themselves are in one table, :data:`rig_sim.topics.QOS`; this module only converts them.
+rosbag2 records what the DDS graph reports for each publisher, and on Jazzy (rmw_fastrtps) the graph
+reports ``history: unknown``, ``depth: 0`` (discovery does not carry them) with the offered reliability,
+durability, deadline, lifespan and liveliness: :func:`offered` gives that record for a profile of the table.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
+from functools import lru_cache
 
 import yaml
+
+from rig_sim import topics
 
 INFINITE: tuple[int, int] = (9223372036, 854775807)
 """RMW_DURATION_INFINITE as (sec, nsec)."""
@@ -70,12 +78,21 @@ class Qos:
         }
 
 
-#: Streams (blocks, /clock): reliable, volatile, keep last 10 (rclpy's default publisher profile).
-STREAM = Qos()
-#: Latched topics (/rig/test, /rig/status): reliable, transient local, keep last 1.
-LATCHED = Qos(depth=1, durability="transient_local")
-
 QosLike = Qos | Mapping
+
+
+def offered(spec: Mapping) -> Qos:
+    """The profile rosbag2 records for a publisher offering ``spec`` (a :data:`rig_sim.topics.QOS` entry).
+
+    History and depth are what the Jazzy graph reports for any publisher (``unknown``, 0); the rest is ``spec``.
+    """
+    return Qos(history="unknown", depth=0, reliability=spec["reliability"], durability=spec["durability"])
+
+
+def offered_for(topic: str) -> Qos:
+    """:func:`offered` of ``topic``'s profile in :data:`rig_sim.topics.RECORDED` (else rclpy's default profile)."""
+    spec = topics.RECORDED[topic][1] if topic in topics.RECORDED else topics.QOS["default"]
+    return offered(spec)
 
 
 def normalise(profiles: Sequence[QosLike] | QosLike | None) -> list[dict]:
@@ -99,4 +116,12 @@ def to_yaml_text(profiles: list[dict]) -> str:
     """YAML text of the profile list, as stored in the MCAP channel metadata (``""`` for none)."""
     if not profiles:
         return ""
-    return yaml.safe_dump(profiles, sort_keys=False, default_flow_style=False)
+    return _yaml_text(repr(profiles))
+
+
+@lru_cache(maxsize=256)
+def _yaml_text(key: str) -> str:
+    """The dump of a profile list given by its repr (profiles repeat: campaigns write the same ones 1000s of times)."""
+    import ast
+
+    return yaml.safe_dump(ast.literal_eval(key), sort_keys=False, default_flow_style=False)

@@ -5,9 +5,16 @@ file ``<name>_0.mcap`` written with the ``mcap`` library the way rosbag2's MCAP 
 it: profile ``ros2``; one schema per type (encoding ``ros2msg``, full definition text); one channel per
 topic (message encoding ``cdr``, channel metadata ``offered_qos_profiles`` (YAML text) and
 ``topic_type_hash`` (RIHS01)); message ``log_time`` = receive time, ``publish_time`` = send time [ns];
-at close a metadata record ``rosbag2`` with key ``serialized_metadata`` (the bag metadata as YAML).
-Chunks are compressed (zstd by default) and carry message indexes; the summary section holds
-repeated schemas/channels, statistics, chunk and metadata indexes.
+at open and again at close a metadata record ``rosbag2`` with key ``serialized_metadata`` (the bag metadata
+as YAML; rosbag2's ``update_metadata`` runs at open and close). Chunks are compressed and carry message
+indexes; the summary section holds repeated schemas/channels, statistics, chunk and metadata indexes.
+
+Compression (``compression=``): ``"zstd"`` (level :data:`ZSTD_LEVEL`), ``"zstd:<level>"`` (any zstd level,
+negative ones are faster still), ``"lz4"`` or ``"none"``. The default level is the fastest of the normal
+levels: on campaign bags level 1 writes in about half the time of level 3 for a ratio within 2 %
+(``bench/bench_bag.py`` prints the figures). The mcap writer has no level option, so its ``zstandard``
+module reference is replaced by :class:`_ZstdAtLevel`, which compresses at the level of the writer in
+progress (a thread-local value; level 3, zstandard's own default, when no BagWriter is calling).
 
 Crash safety: the MCAP file is written through an unbuffered file object, and the mcap writer only
 writes whole records (the header at start, then each chunk with its message indexes when the chunk is
@@ -15,9 +22,9 @@ full, metadata records, the summary at close). So every finished chunk is in the
 hands as soon as it is finished and survives a SIGKILL of the process (``fsync=True`` also makes it
 survive a power cut). A chunk is finished when it reaches ``chunk_size`` bytes (uncompressed) or, for
 slow topics, when ``flush_interval`` seconds have passed since the last one. ``metadata.yaml`` is
-written at open and on every ``add_topic`` (atomically, via rename), so the directory is a bag even
-after a SIGKILL (with zero counts: readers must count from the MCAP file), and rewritten with the
-final counts at close.
+written at open (atomically, via rename), so the directory is a bag even after a SIGKILL (without topics
+and with zero counts: readers must take the topics and counts from the MCAP file, as ours does), and
+rewritten with the topics and final counts at close -- as rosbag2 does.
 """
 
 from __future__ import annotations
@@ -31,20 +38,67 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Self
 
+import mcap.writer
 import numpy as np
 import yaml
+import zstandard
 from mcap.writer import LIBRARY_IDENTIFIER as MCAP_LIBRARY
 from mcap.writer import CompressionType, IndexType
 from mcap.writer import Writer as McapWriter
 
-from rig_sim.bag import cdr, qos, typesys
+from rig_sim.bag import qos, serde, typesys
 
 ROS_DISTRO = "jazzy"
 METADATA_VERSION = 9
 LIBRARY = f"rig_sim.bag; {MCAP_LIBRARY}"
 #: libyaml's emitter when available (same text as yaml.SafeDumper, ~3x faster; campaigns write thousands of bags)
 _DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
-_COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE, "": None}
+_COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
+#: zstd level of ``compression="zstd"`` (measured: bench/bench_bag.py)
+ZSTD_LEVEL = 1
+
+
+class _ZstdAtLevel:
+    """Stands in for the ``zstandard`` module inside ``mcap.writer``: ``compress`` at the calling writer's level."""
+
+    def __init__(self) -> None:
+        self.local = threading.local()
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(zstandard, name)
+
+    def compress(self, data: bytes, level: int | None = None) -> bytes:
+        lvl = getattr(self.local, "level", 3) if level is None else level
+        cache = self.local.__dict__.setdefault("compressors", {})
+        comp = cache.get(lvl)
+        if comp is None:
+            comp = cache[lvl] = zstandard.ZstdCompressor(level=lvl)
+        return comp.compress(data)
+
+
+_ZSTD = _ZstdAtLevel()
+mcap.writer.zstandard = _ZSTD  # type: ignore[assignment]
+
+
+def parse_compression(spec: str) -> tuple[str, int]:
+    """``"zstd"``, ``"zstd:<level>"``, ``"lz4"``, ``"none"`` -> (method, zstd level).
+
+    Raises:
+        ValueError: naming the allowed values.
+    """
+    method, _, level = str(spec).partition(":")
+    allowed = "allowed 'zstd', 'zstd:<level>' (-7..22), 'lz4', 'none'"
+    if method not in _COMPRESSION or (level and method != "zstd"):
+        raise ValueError(f"compression={spec!r} is invalid: {allowed}")
+    if not level:
+        return method, ZSTD_LEVEL
+    try:
+        lvl = int(level)
+    except ValueError:
+        raise ValueError(f"compression={spec!r} is invalid: {allowed}") from None
+    if not -7 <= lvl <= 22:
+        raise ValueError(f"compression={spec!r} is invalid: {allowed}")
+    return method, lvl
 
 
 class BagExistsError(FileExistsError):
@@ -88,8 +142,8 @@ class _DirectFile:
 
 
 @dataclass
-class TopicInfo:
-    """A topic of a bag being written."""
+class WrittenTopic:
+    """A topic of a bag being written (the reader's is :class:`rig_sim.bag.reader.TopicInfo`)."""
 
     name: str
     msgtype: str
@@ -105,7 +159,8 @@ class BagWriter:
     Args:
         path: bag directory to create; the MCAP file is ``<path>/<path.name>_0.mcap``.
         chunk_size: uncompressed chunk size [bytes] at which a chunk is compressed and written.
-        compression: chunk compression, ``"zstd"`` (default), ``"lz4"`` or ``"none"``.
+        compression: chunk compression: ``"zstd"`` (default, level :data:`ZSTD_LEVEL`), ``"zstd:<level>"``,
+            ``"lz4"`` or ``"none"``.
         flush_interval: finish the current chunk when this many seconds [s] (monotonic clock) have passed
             since the last chunk was written, so a slow recording loses at most that much on a crash;
             ``None`` disables.
@@ -131,8 +186,7 @@ class BagWriter:
         ros_distro: str = ROS_DISTRO,
     ) -> None:
         self.path = Path(path)
-        if compression not in _COMPRESSION or compression == "":
-            raise ValueError(f"compression={compression!r} is invalid: allowed 'zstd', 'lz4', 'none'")
+        method, self.zstd_level = parse_compression(compression)
         if chunk_size <= 0:
             raise ValueError(f"chunk_size={chunk_size!r} is invalid: allowed > 0 bytes")
         if self.path.exists():
@@ -150,7 +204,7 @@ class BagWriter:
         self.flush_interval = flush_interval
         self.custom_data = dict(custom_data) if custom_data else {}
         self.ros_distro = ros_distro
-        self.topics: dict[str, TopicInfo] = {}
+        self.topics: dict[str, WrittenTopic] = {}
         self._schemas: dict[str, int] = {}
         self._lock = threading.Lock()
         self._start = 2**63 - 1
@@ -161,7 +215,7 @@ class BagWriter:
         self._writer = McapWriter(
             self._file,  # type: ignore[arg-type]
             chunk_size=chunk_size,
-            compression=_COMPRESSION[compression],
+            compression=_COMPRESSION[method],
             index_types=IndexType.ALL,
             repeat_channels=True,
             repeat_schemas=True,
@@ -170,9 +224,9 @@ class BagWriter:
             use_summary_offsets=True,
         )
         self._writer.start(profile="ros2", library=LIBRARY)
+        self._write_bag_metadata()
         self._last_pos = self._file.pos
         self._last_chunk_time = time.monotonic()
-        self._write_metadata_yaml()
 
     # ------------------------------------------------------------------ context manager
     def __enter__(self) -> Self:
@@ -197,8 +251,8 @@ class BagWriter:
         Args:
             name: topic name, e.g. ``/suspension/sensors``.
             msgtype: ``pkg/msg/Type`` (``pkg/Type`` accepted).
-            qos_profiles: offered QoS profile(s) (:class:`rig_sim.bag.qos.Qos` or maps); default
-                :data:`rig_sim.bag.qos.STREAM`.
+            qos_profiles: offered QoS profile(s) (:class:`rig_sim.bag.qos.Qos` or maps); default: as rosbag2
+                records an offer of the topic's profile in :data:`rig_sim.topics.QOS` (:func:`qos.offered_for`).
             schema_text: full definition text for a type that is not ours nor a Jazzy standard type.
             schema_encoding: encoding of ``schema_text`` (``ros2msg`` or ``ros2idl``).
             type_hash: RIHS01 hash (computed for known types; ``""`` if unknown).
@@ -225,15 +279,14 @@ class BagWriter:
                 self._schemas[msgtype] = self._writer.register_schema(
                     name=msgtype, encoding=schema_encoding, data=schema_text.encode()
                 )
-            profiles = qos.normalise(qos.STREAM if qos_profiles is None else qos_profiles)
+            profiles = qos.normalise(qos.offered_for(name) if qos_profiles is None else qos_profiles)
             channel_id = self._writer.register_channel(
                 topic=name,
                 message_encoding="cdr",
                 schema_id=self._schemas[msgtype],
                 metadata={"offered_qos_profiles": qos.to_yaml_text(profiles), "topic_type_hash": type_hash},
             )
-            self.topics[name] = TopicInfo(name, msgtype, channel_id, profiles, type_hash)
-            self._write_metadata_yaml()
+            self.topics[name] = WrittenTopic(name, msgtype, channel_id, profiles, type_hash)
             return channel_id
 
     # ------------------------------------------------------------------ messages
@@ -249,7 +302,7 @@ class BagWriter:
 
         Args:
             topic: a topic registered with :meth:`add_topic`.
-            data: the CDR bytes, as received from DDS or from :mod:`rig_sim.bag.cdr`.
+            data: the CDR bytes, as received from DDS or from :mod:`rig_sim.bag.serde`.
             log_time_ns: receive time [ns] (rosbag2's ``recv_timestamp``; MCAP ``log_time``).
             publish_time_ns: send time [ns] (default: ``log_time_ns``).
             sequence: publisher sequence number (0 if unknown).
@@ -265,6 +318,7 @@ class BagWriter:
         pub = log_time_ns if publish_time_ns is None else int(publish_time_ns)
         with self._lock:
             self._check_open()
+            _ZSTD.local.level = self.zstd_level
             self._writer.add_message(
                 channel_id=info.channel_id, log_time=log_time_ns, data=data, publish_time=pub, sequence=sequence
             )
@@ -277,17 +331,18 @@ class BagWriter:
     def write_message(
         self, topic: str, msg: Mapping[str, Any], log_time_ns: int, publish_time_ns: int | None = None
     ) -> None:
-        """Encode ``msg`` (dict, see :mod:`rig_sim.bag.cdr`) with the topic's type and write it."""
+        """Encode ``msg`` (dict, see :mod:`rig_sim.bag.serde`) with the topic's type and write it."""
         info = self.topics.get(topic)
         if info is None:
             raise KeyError(f"topic {topic!r} was not added to bag {self.path} (add_topic first)")
-        self.write(topic, cdr.encode(info.msgtype, msg), log_time_ns, publish_time_ns)  # type: ignore[arg-type]
+        self.write(topic, serde.encode(info.msgtype, msg), log_time_ns, publish_time_ns)
 
     def _maybe_flush_by_time(self) -> None:
         if self._file.pos != self._last_pos:  # the mcap writer just wrote a chunk
             self._last_pos = self._file.pos
             self._last_chunk_time = time.monotonic()
         elif self.flush_interval is not None and time.monotonic() - self._last_chunk_time > self.flush_interval:
+            _ZSTD.local.level = self.zstd_level
             self._writer.flush()
             self._last_pos = self._file.pos
             self._last_chunk_time = time.monotonic()
@@ -296,6 +351,7 @@ class BagWriter:
         """Finish the chunk in progress and hand it to the OS (fsync too if ``fsync``)."""
         with self._lock:
             self._check_open()
+            _ZSTD.local.level = self.zstd_level
             self._writer.flush()
             self._last_pos = self._file.pos
             self._last_chunk_time = time.monotonic()
@@ -311,6 +367,7 @@ class BagWriter:
         record = {str(k): v if isinstance(v, str) else _yaml_text(v) for k, v in data.items()}
         with self._lock:
             self._check_open()
+            _ZSTD.local.level = self.zstd_level
             self._writer.flush()  # keep the record after the data written so far
             self._writer.add_metadata(name, record)
             self._last_pos = self._file.pos
@@ -354,13 +411,15 @@ class BagWriter:
             "ros_distro": self.ros_distro,
         }
 
-    def _write_metadata_yaml(self) -> None:
-        text = yaml.dump(
-            {"rosbag2_bagfile_information": self.bag_metadata()}, Dumper=_DUMPER, sort_keys=False,
-            default_flow_style=False,
-        )
+    def _write_bag_metadata(self) -> None:
+        """The ``rosbag2`` metadata record and ``metadata.yaml`` (same map, dumped once) for the current state."""
+        text = yaml.dump(self.bag_metadata(), Dumper=_DUMPER, sort_keys=False, default_flow_style=False)
+        self._writer.add_metadata("rosbag2", {"serialized_metadata": text})
+        # metadata.yaml is the same map under one key: the same text indented (block style, no multi-line scalars
+        # but quoted ones, whose continuation indentation is free) -- one YAML dump instead of two
+        nested = "rosbag2_bagfile_information:\n" + "".join("  " + line for line in text.splitlines(keepends=True))
         tmp = self.path / "metadata.yaml.tmp"
-        tmp.write_text(text, encoding="utf-8")
+        tmp.write_text(nested, encoding="utf-8")
         os.replace(tmp, self.path / "metadata.yaml")
 
     # ------------------------------------------------------------------ close
@@ -379,12 +438,11 @@ class BagWriter:
             if self._closed:
                 return
             self._closed = True
+            _ZSTD.local.level = self.zstd_level
             self._writer.flush()
-            serialized = yaml.dump(self.bag_metadata(), Dumper=_DUMPER, sort_keys=False, default_flow_style=False)
-            self._writer.add_metadata("rosbag2", {"serialized_metadata": serialized})
+            self._write_bag_metadata()
             self._writer.finish()
             self._file.close()
-            self._write_metadata_yaml()
 
 
 def _plain(value: Any) -> Any:
