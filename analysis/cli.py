@@ -29,10 +29,12 @@ from .campaign import (
     CampaignError,
     collect_metrics,
     load_campaign,
+    load_dir_campaign,
     read_metrics_csv,
     read_run,
     run_campaign,
 )
+from .campaign.collect import LEAD_COLUMNS
 
 __all__ = ["campaign_report", "main", "overall_bootstrap", "sobol_results"]
 
@@ -42,23 +44,19 @@ def _err(msg: str) -> None:
 
 
 def _load_dir_campaign(d: Path) -> Campaign | None:
-    import yaml
-
-    p = d / "campaign.yaml"
-    if not p.exists():
-        return None
-    doc = {k: v for k, v in (yaml.safe_load(p.read_text(encoding="utf-8")) or {}).items() if k != "fingerprint"}
-    c = Campaign.from_dict(doc, str(p))
-    src = d / "campaign_source.yaml"
-    c.text = src.read_text(encoding="utf-8") if src.exists() else p.read_text(encoding="utf-8")
-    return c
+    return load_dir_campaign(d)
 
 
-def _xy(d: Path, c: Campaign | None, outputs: Sequence[str] | None = None):
-    """metrics.csv -> X (paper input order where names match), Y (paper output order), names, run ids, index."""
+def _xy(d: Path, c: Campaign | None, outputs: Sequence[str] | None = None, road: int | None = 0):
+    """metrics.csv -> X (paper input order where names match), Y (paper output order), names, run ids, index;
+    ``road``: only the runs of that road realisation (None: every row)."""
     header, cols, ids = read_metrics_csv(d / "metrics.csv")
+    if road is not None and "road" in cols:
+        m = cols["road"] == road
+        cols = {k: v[m] for k, v in cols.items()}
+        ids = [i for i, k in zip(ids, m) if k]
     first_metric = next((i for i, h in enumerate(header) if h.startswith(("rms_", "peak_", "awz_"))), len(header))
-    params = [h for h in header[4:first_metric]]
+    params = [h for h in header[len(LEAD_COLUMNS):first_metric]]
     if c is not None:
         params = [p for p in c.names if p in cols]
     lut = P.resolve_names(params, P.INPUTS, None)
@@ -129,9 +127,11 @@ def overall_bootstrap(X: np.ndarray, Y: np.ndarray, names_in: Sequence[str], B: 
 
 
 def campaign_report(d: str | Path, sobol_dir: str | Path | None = None, n_boot: int = 1000,
-                    out: str | Path | None = None, log=print) -> Path:
+                    out: str | Path | None = None, log=print, variant_dir: str | Path | None = None) -> Path:
     """Tables (DIR/report/tables/*.csv|md) and one HTML report (DIR/report/report.html) of a campaign directory
-    with metrics.csv; Sobol results from ``sobol_dir`` (or DIR/sobol if present). Returns the HTML path."""
+    with metrics.csv; Sobol results from ``sobol_dir`` (or DIR/sobol if present); the road-realisation tables;
+    with ``variant_dir`` (the same design on the same roads, e.g. servo posts) the difference per cell. Returns the
+    HTML path."""
     from . import stats as S
     from .report import analyse, build_report, write_tables
 
@@ -139,14 +139,29 @@ def campaign_report(d: str | Path, sobol_dir: str | Path | None = None, n_boot: 
     c = _load_dir_campaign(d)
     X, Y, names_in, names_out, ids, _index = _xy(d, c)
     Xf, Yf, keep = S.drop_nonfinite(X, Y)
+    if Xf.shape[0] < 4:
+        raise CampaignError(f"{d}: {Xf.shape[0]} finished runs with finite outputs; the report needs at least 4")
     notes = []
+    from .roads import road_tables, variant_table
+
+    roads = road_tables(d, B=n_boot, seed=0)
+    road_extra = {"pcc_roads": roads.to_table(), "overall_roads": roads.ranking_table()}
+    if variant_dir is not None:
+        vc = _load_dir_campaign(Path(variant_dir))
+        road_extra["variant_compare"] = variant_table(roads, road_tables(variant_dir, B=n_boot, seed=0),
+                                                      c.name if c else d.name, vc.name if vc else str(variant_dir))
+    if roads.roads > 1:
+        notes.append(f"Road realisations: the campaign ran the same design on R = {roads.roads} independent roads "
+                     "(common random numbers within a road). The single-road tables below are those of road 1; "
+                     "the road-realisation tables (mean PCC over roads, SD and min-max across roads beside the "
+                     "one-road Fisher CI, the Overall ranking per road and bootstrap) are at the end.")
     if (~keep).any():
         notes.append(f"{int((~keep).sum())} of {keep.size} runs failed or have non-finite outputs and are left "
                      "out of the statistics (listed in failures.csv / metrics.csv).")
     a = analyse(Xf, Yf, names_in, names_out, n_boot=n_boot, seed=0)
     rep = d / "report" if out is None else Path(out)
     ob = overall_bootstrap(Xf, Yf, names_in, B=n_boot, seed=0)
-    write_tables(rep / "tables", {**a.tables(), "overall_bootstrap": ob})
+    write_tables(rep / "tables", {**a.tables(), "overall_bootstrap": ob, **road_extra})
     # Fig 7: one run's time histories, read from its bag
     th = None
     window = None
@@ -175,15 +190,19 @@ def campaign_report(d: str | Path, sobol_dir: str | Path | None = None, n_boot: 
     if c:
         notes.insert(0, f"Campaign {c.name}: {c.n_runs} runs, sampler {c.sampler}, seed {c.seed}; test "
                         f"{c.test.get('profile')} road class {c.test.get('road_class')} at {c.test.get('speed')} m/s, "
-                        f"model {c.test.get('model')}, duration {c.test.get('duration')} s, transient {c.transient} s "
+                        f"model {c.test.get('model')}, posts {c.actuator}, {c.roads} road(s) (seeds {c.road_seeds()}), "
+                        f"duration {c.test.get('duration')} s, transient {c.transient} s "
                         f"discarded (window [{c.transient}, {c.test.get('duration')}] s).")
     html = build_report(rep / "report.html", Xf, Yf, names_in, names_out, units=units,
                         campaign_text=c.text if c else None, campaign_name=c.name if c else d.name, seeds=seeds,
                         n_boot=n_boot, time_history=th, window=window, sobol=sob, sobol_conv=conv, notes=notes,
                         analysis=a, title=f"Sensitivity analysis: {c.name if c else d.name}",
-                        extra_tables=[ob])
+                        extra_tables=[ob, *road_extra.values()])
     log(a.importance.to_table().to_markdown(".3f"))
     log(ob.to_markdown(".3f"))
+    for t in road_extra.values():
+        if t is not road_extra["pcc_roads"]:
+            log(t.to_markdown(".3f"))
     if a.agreement is not None:
         log(a.agreement.to_table().to_markdown(".3f"))
     return html
@@ -191,7 +210,7 @@ def campaign_report(d: str | Path, sobol_dir: str | Path | None = None, n_boot: 
 
 # ----------------------------------------------------------------------------------------------------------------------
 def _cmd_campaign(args) -> int:
-    c = load_campaign(args.campaign, args.n, args.seed)
+    c = load_campaign(args.campaign, args.n, args.seed, args.roads)
     r = run_campaign(c, args.output, workers=args.workers, scheduler=args.scheduler, limit=args.limit,
                      progress=not args.quiet)
     print(r.summary())
@@ -202,7 +221,7 @@ def _cmd_campaign(args) -> int:
 
 def _cmd_metrics(args) -> int:
     m = collect_metrics(args.dir, args.params, workers=args.workers, transient=args.transient,
-                        progress=not args.quiet)
+                        progress=not args.quiet, from_bags=getattr(args, "from_bags", False))
     print(f"{m.csv_path}: {len(m.rows)} rows ({len(m.errors)} unreadable bags) in {m.wall_s:.1f} s"
           + (f"; {m.parquet_path}" if m.parquet_path else ""))
     for p, e in m.errors:
@@ -211,13 +230,13 @@ def _cmd_metrics(args) -> int:
 
 
 def _cmd_report(args) -> int:
-    html = campaign_report(args.dir, args.sobol, n_boot=args.n_boot)
+    html = campaign_report(args.dir, args.sobol, n_boot=args.n_boot, variant_dir=args.variant)
     print(f"report: {html}")
     return 0
 
 
 def _cmd_sobol(args) -> int:
-    c = load_campaign(args.campaign, args.n, args.seed)
+    c = load_campaign(args.campaign, args.n, args.seed, args.roads)
     if c.sampler != "saltelli":
         raise CampaignError(f"{args.campaign}: sampler must be saltelli for the sobol command")
     r = run_campaign(c, args.output, workers=args.workers, scheduler=args.scheduler, progress=not args.quiet)
@@ -253,6 +272,7 @@ def _parser() -> argparse.ArgumentParser:
         p.add_argument("-o", "--output", required=out_required, help="campaign directory (created; resumed)")
         p.add_argument("--n", type=int, default=None, help="override N")
         p.add_argument("--seed", type=int, default=None, help="override the design seed")
+        p.add_argument("--roads", type=int, default=None, help="override R, the road realisations")
         p.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
         p.add_argument("--scheduler", default=None, help="Dask scheduler address (tcp://host:8786) instead")
         p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -265,6 +285,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("dir")
     p.add_argument("--params", default=None, help="CSV of run_id + parameters for bags without metadata")
     p.add_argument("--transient", type=float, default=None, help="seconds discarded (default: the campaign's)")
+    p.add_argument("--from-bags", action="store_true", help="re-read every kept bag instead of the rows the "
+                   "campaign workers read from the bags")
     p.add_argument("--workers", type=int, default=None)
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(fn=_cmd_metrics)
@@ -272,6 +294,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("dir")
     p.add_argument("--sobol", default=None, help="a Sobol campaign directory to include")
     p.add_argument("--n-boot", type=int, default=1000, help="bootstrap resamples for SRC/SRRC CIs")
+    p.add_argument("--variant", default=None, help="a campaign directory of the same design and roads (e.g. servo "
+                   "posts) whose PCC difference the report shows")
     p.set_defaults(fn=_cmd_report)
     p = sub.add_parser("sobol", help="Sobol indices on their own Saltelli design")
     run_opts(p)

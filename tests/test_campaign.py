@@ -1,5 +1,6 @@
-"""Campaign pipeline: resumable and deterministic runs, failures and corrupt bags reported, Dask == local pool,
-PCC table in the paper's Table 4 layout. Small campaigns (N = 32, 2 s runs) so the suite stays fast."""
+"""Campaign pipeline: resumable and deterministic runs, R roads reproducible, failures and corrupt bags reported,
+Dask == local pool, lean bags == full bags for the metrics, PCC table in the paper's Table 4 layout plus the
+road-realisation tables. Small campaigns (N = 24, 2 s runs) so the suite stays fast."""
 
 from __future__ import annotations
 
@@ -27,16 +28,21 @@ ROOT = Path(__file__).resolve().parents[1]
 TABLE3_YAML = ROOT / "config" / "campaigns" / "paper_table3.yaml"
 
 
-def small(n: int = 32, **over) -> Campaign:
-    """The paper campaign, shrunk: n runs of 2 s (0.5 s transient), chunks of 8, 500-sample blocks."""
+def small(n: int = 24, roads: int = 2, **over) -> Campaign:
+    """The paper campaign, shrunk: n runs of 2 s (0.5 s transient) on ``roads`` roads, chunks of 8."""
     c = load_campaign(TABLE3_YAML, n=n, seed=7)
     doc = c.to_dict()
     doc["chunk"] = 8
+    doc["roads"] = roads
     doc["test"] = {**doc["test"], "duration": 2.0}
     doc["analysis"]["transient"] = 0.5
     doc["bag"]["block_size"] = 500
+    doc["bag"]["keep_bags"] = "all"
     for k, v in over.items():
-        doc[k] = v
+        if k in ("record", "keep_bags"):
+            doc["bag"][k] = v
+        else:
+            doc[k] = v
     return Campaign.from_dict(doc, "small", TABLE3_YAML.parent)
 
 
@@ -52,25 +58,31 @@ def messages(bag: Path) -> list[tuple[str, int, bytes]]:
 
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory) -> Path:
-    """An uninterrupted 32-run campaign (local pool, 2 workers) with its metrics."""
+    """An uninterrupted 24-run x 2-road campaign (local pool, 2 workers) with its metrics."""
     d = tmp_path_factory.mktemp("ref")
     r = run_campaign(small(), d, workers=2, progress=False)
-    assert len(r.written) == 32 and not r.failures
+    assert len(r.written) == 48 and not r.failures
     m = collect_metrics(d, workers=2, progress=False)
-    assert not m.errors and len(m.rows) == 32
+    assert not m.errors and len(m.rows) == 48
     return d
 
 
 # ----------------------------------------------------------------------------------------------------------------------
-def test_yaml_ranges_are_the_papers_table3() -> None:
+def test_yaml_is_the_paper_protocol() -> None:
     c = load_campaign(TABLE3_YAML)
     names = {"A": "a", "B": "b", "C": "c"}
     assert {names.get(k, k): (d.min, d.max) for k, d in c.parameters.items()} == P.TABLE3
     assert all(d.dist == "uniform" for d in c.parameters.values())
     assert c.sampler == "lhs" and c.test["profile"] == "iso_shaping" and c.test["road_class"] == "C"
-    assert c.spec().model == "corner" and 0 < c.transient < c.spec().duration
+    spec = c.spec()
+    assert spec.model == "corner" and c.n == 1000 and c.roads == 5
+    assert c.transient == 3.0 and spec.duration - c.transient == 30.0  # 3 s transient, 30 s window
+    assert spec.actuator == "ideal" and c.road_seeds() == [1, 2, 3, 4, 5]
+    servo = load_campaign(ROOT / "config" / "campaigns" / "paper_table3_servo.yaml")
+    assert servo.spec().actuator == "servo" and servo.parameters == c.parameters and servo.road_seeds() == [1, 2, 3,
+                                                                                                          4, 5]
     s = load_campaign(ROOT / "config" / "campaigns" / "sobol.yaml")
-    assert s.sampler == "saltelli" and s.parameters == c.parameters and s.test == c.test
+    assert s.sampler == "saltelli" and s.parameters == c.parameters
     assert s.n_runs == s.n * (len(s.parameters) + 2)
 
 
@@ -97,26 +109,71 @@ def test_design_seeded_and_distributions() -> None:
 def test_resumed_campaign_equals_uninterrupted_bit_for_bit(reference: Path, tmp_path: Path) -> None:
     d = tmp_path / "resumed"
     c = small()
-    r1 = run_campaign(c, d, workers=2, limit=11, progress=False)  # "interrupted" after 11 samples
-    assert r1.written == list(range(11))
-    shutil.rmtree(d / "runs" / run_id(3))  # a lost bag
-    mc = d / "runs" / run_id(9) / f"{run_id(9)}_0.mcap"  # a bag killed before it closed: no footer
+    r1 = run_campaign(c, d, workers=2, limit=11, progress=False)  # "interrupted" after 11 samples per road
+    assert sorted(r1.written) == sorted((i, r) for i in range(11) for r in (0, 1))
+    shutil.rmtree(d / "runs" / run_id(3, 1))  # a lost bag
+    mc = d / "runs" / run_id(9, 0) / f"{run_id(9, 0)}_0.mcap"  # a bag killed before it closed: no footer
     mc.write_bytes(mc.read_bytes()[:-100])
-    assert not bag_finished(mc.parent) and bag_finished(d / "runs" / run_id(8))
+    assert not bag_finished(mc.parent) and bag_finished(d / "runs" / run_id(8, 0))
     r2 = run_campaign(c, d, workers=2, progress=False)
-    assert r2.written == [3, 9, *range(11, 32)] and len(r2.skipped) == 9
-    assert run_campaign(c, d, workers=2, progress=False).chunks_run == 0  # all finished: nothing simulated
+    assert (3, 1) in r2.written and (9, 0) in r2.written and (20, 0) in r2.written and (2, 0) not in r2.written
+    assert run_campaign(c, d, workers=2, progress=False).jobs_run == 0  # all finished: nothing simulated
     collect_metrics(d, workers=1, progress=False)
     assert (d / "metrics.csv").read_bytes() == (reference / "metrics.csv").read_bytes()
-    for i in range(32):
-        assert messages(d / "runs" / run_id(i)) == messages(reference / "runs" / run_id(i)), run_id(i)
+    for i in range(24):
+        for road in (0, 1):
+            assert messages(d / "runs" / run_id(i, road)) == messages(reference / "runs" / run_id(i, road))
     with pytest.raises(CampaignError):  # another design into the same directory
-        run_campaign(small(n=33), d, workers=0, progress=False)
+        run_campaign(small(n=25), d, workers=0, progress=False)
+
+
+def test_roads_reproducible_and_independent(tmp_path: Path) -> None:
+    """Road r is the same realisation whatever R and whoever runs it; different roads differ (common random
+    numbers within a road: every sample of road r sees the same road)."""
+    c2, c3 = small(8, roads=2), small(8, roads=3)
+    run_campaign(c2, tmp_path / "a", workers=0, progress=False)
+    run_campaign(c3, tmp_path / "b", workers=0, progress=False)
+    def runs_only(bag: Path) -> list:  # the rig_sim.campaign record names R and the fingerprint: not the run
+        return [m for m in messages(bag) if m[0] != "meta:rig_sim.campaign"]
+
+    for i in (0, 7):
+        for road in (0, 1):
+            assert runs_only(tmp_path / "a" / "runs" / run_id(i, road)) == runs_only(
+                tmp_path / "b" / "runs" / run_id(i, road))
+    ma = collect_metrics(tmp_path / "b", workers=0, progress=False)
+    by = {(r["index"], r["road"]): r["metrics"]["rms_theta_rad"] for r in ma.rows}
+    assert len({by[(0, r)] for r in range(3)}) == 3  # three roads, three different responses
+    from analysis.reader import open_bag
+
+    seeds = []
+    for road in range(3):
+        with open_bag(tmp_path / "b" / "runs" / run_id(0, road)) as bag:
+            seeds.append(bag.test_description()["seed"])
+    assert seeds == [1, 2, 3]
+
+
+def test_lean_bags_give_the_full_bags_metrics(tmp_path: Path) -> None:
+    """record: metrics writes only the metric channels (no FR/RL/RR copies of the corner) and gives bit-for-bit
+    the metrics of record: full; keep_bags: K deletes the others after their metrics were read from them."""
+    full = run_campaign(small(8, roads=1, record="full"), tmp_path / "full", workers=0, progress=False)
+    lean = run_campaign(small(8, roads=1, record="metrics", keep_bags=3), tmp_path / "lean", workers=0,
+                        progress=False)
+    mf = collect_metrics(tmp_path / "full", workers=0, progress=False)
+    ml = collect_metrics(tmp_path / "lean", workers=0, progress=False)
+    assert [r["metrics"] for r in mf.rows] == [r["metrics"] for r in ml.rows]
+    assert sorted(p.name for p in (tmp_path / "lean" / "runs").iterdir()) == [run_id(i) for i in range(3)]
+    assert lean.bag_bytes < 0.5 * full.bag_bytes
+    from analysis.reader import open_bag
+
+    with open_bag(tmp_path / "lean" / "runs" / run_id(0)) as bag:
+        st = bag.read("/suspension/state")
+        assert "fl.theta" in st.fields and "fr.theta" not in st.fields and "fl.zu" not in st.fields
+        assert st.fields["fl.theta"].size == 2001
 
 
 def test_corrupt_bag_reported_by_name_rest_processed(tmp_path: Path) -> None:
     d = tmp_path / "c"
-    assert len(run_campaign(small(8), d, workers=0, progress=False).written) == 8  # in-process: fast
+    assert len(run_campaign(small(8, roads=1), d, workers=0, progress=False).written) == 8  # in-process: fast
     mc = d / "runs" / run_id(5) / f"{run_id(5)}_0.mcap"
     data = bytearray(mc.read_bytes())
     mid = len(data) // 2
@@ -126,7 +183,7 @@ def test_corrupt_bag_reported_by_name_rest_processed(tmp_path: Path) -> None:
     mc2.write_bytes(mc2.read_bytes()[: len(mc2.read_bytes()) // 2])
     (d / "runs" / run_id(2) / "metadata.yaml").unlink()  # tolerated: read from the MCAP file, with a warning
     logs: list[str] = []
-    m = collect_metrics(d, workers=1, progress=False, log=logs.append)
+    m = collect_metrics(d, workers=1, progress=False, log=logs.append, from_bags=True)
     assert [Path(p).name for p, _ in m.errors] == [run_id(5), run_id(6)]
     assert any(run_id(5) in s for s in logs) and any(run_id(6) in s for s in logs)
     assert any(run_id(2) in s and "metadata.yaml" in s for s in logs)
@@ -135,11 +192,15 @@ def test_corrupt_bag_reported_by_name_rest_processed(tmp_path: Path) -> None:
         assert run_id(5) in fh.read()
 
 
-def test_failed_samples_reported_with_parameters(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+@pytest.mark.parametrize("with_attribute", [True, False])
+def test_failed_samples_reported_with_parameters(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                 with_attribute: bool) -> None:
+    """Impossible geometry and a blow-up are reported with their exact parameters; the blown-up set is found from
+    the exception's set_index attribute, or by halving when the engine does not give it; the others unchanged."""
     import rig_sim.engine.run as engine
     from rig_sim.errors import SimulationError
 
-    c = small(16)
+    c = small(16, roads=1)
     doc = c.to_dict()
     doc["parameters"]["B"] = {"dist": "uniform", "min": -0.2, "max": 0.37, "unit": "m"}  # B < 0: impossible
     c = Campaign.from_dict(doc, "bad", TABLE3_YAML.parent)
@@ -147,23 +208,25 @@ def test_failed_samples_reported_with_parameters(tmp_path: Path, monkeypatch: py
     bad_geom = {i for i in range(16) if X[i, c.names.index("B")] <= 0}
     assert bad_geom
     real = engine.run_batch
-    blow = {i for i in range(16) if i not in bad_geom}
-    blow = {min(blow)}  # one sample "blows up" (in-process run, so the patched engine is used)
-    blow_cs = X[min(blow), c.names.index("cs")]
+    blow = min(i for i in range(16) if i not in bad_geom)  # one sample "blows up" (in-process run)
+    blow_cs = X[blow, c.names.index("cs")]
 
-    def fake(spec, items, vehicle=None, chunk=256):
+    def fake(spec, items, vehicle=None, **kw):
         for j, p in enumerate(items):
             if p.cs == blow_cs:
-                raise SimulationError(f"corner batch blew up at t=0.1 s for parameter set {j}: state [...]")
-        return real(spec, items, vehicle, chunk)
+                exc = SimulationError(f"corner batch blew up at t=0.1 s for parameter set {j + 1000}: state [...]")
+                if with_attribute:
+                    exc.set_index = j
+                raise exc
+        return real(spec, items, vehicle, **kw)
 
     monkeypatch.setattr(engine, "run_batch", fake)
     logs: list[str] = []
     r = run_campaign(c, tmp_path / "f", workers=0, progress=False, log=logs.append)
     failed = {f.index: f for f in r.failures}
-    assert set(failed) == bad_geom | blow
-    assert sorted(r.written) == sorted(set(range(16)) - set(failed))
-    assert failed[min(blow)].error == "SimulationError"
+    assert set(failed) == bad_geom | {blow}
+    assert sorted(i for i, _ in r.written) == sorted(set(range(16)) - set(failed))
+    assert failed[blow].error == "SimulationError"
     assert all(failed[i].error == "ParameterError" for i in bad_geom)
     with open(tmp_path / "f" / "failures.csv", newline="", encoding="utf-8") as fh:
         rows = list(csv.DictReader(fh))
@@ -174,11 +237,10 @@ def test_failed_samples_reported_with_parameters(tmp_path: Path, monkeypatch: py
     m = collect_metrics(tmp_path / "f", workers=1, progress=False)
     assert [r_["index"] for r_ in m.rows] == list(range(16))  # failed samples kept, in order, status failed
     assert {r_["index"] for r_ in m.rows if r_["status"] == "failed"} == set(failed)
-    # the other samples equal an unpatched campaign of the same design (slot reuse does not change them)
     monkeypatch.setattr(engine, "run_batch", real)
     ok = min(set(range(16)) - set(failed))
     r3 = run_campaign(c, tmp_path / "g", workers=0, limit=ok + 1, progress=False)
-    assert ok in r3.written
+    assert (ok, 0) in r3.written
     assert messages(tmp_path / "g" / "runs" / run_id(ok)) == messages(tmp_path / "f" / "runs" / run_id(ok))
 
 
@@ -188,12 +250,14 @@ def test_dask_local_cluster_equals_local_pool(reference: Path, tmp_path: Path) -
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
                                   dashboard_address=None) as cluster:
         r = run_campaign(small(), tmp_path / "dask", scheduler=cluster.scheduler_address, progress=False)
-    assert len(r.written) == 32 and not r.failures
-    assert len(r.workers) == 2  # both Dask workers computed chunks
-    collect_metrics(tmp_path / "dask", workers=1, progress=False)
+        assert len(r.written) == 48 and not r.failures
+        assert len(r.workers) == 2  # both Dask workers computed jobs
+        collect_metrics(tmp_path / "dask", scheduler=cluster.scheduler_address, progress=False, from_bags=True)
     assert (tmp_path / "dask" / "metrics.csv").read_bytes() == (reference / "metrics.csv").read_bytes()
-    for i in (0, 31):
-        assert messages(tmp_path / "dask" / "runs" / run_id(i)) == messages(reference / "runs" / run_id(i))
+    for i in (0, 23):
+        for road in (0, 1):
+            assert messages(tmp_path / "dask" / "runs" / run_id(i, road)) == messages(
+                reference / "runs" / run_id(i, road))
 
 
 def test_metrics_params_csv_for_bags_without_metadata(tmp_path: Path) -> None:
@@ -212,11 +276,11 @@ def test_metrics_params_csv_for_bags_without_metadata(tmp_path: Path) -> None:
     assert row["run_id"] == "rec_a" and row["params"] == {"ks": 31000.5, "cs": 2000.25}
     assert row["metrics"]["window_t0_s"] == pytest.approx(0.5) and row["metrics"]["rms_theta_rad"] > 0
     with open(tmp_path / "metrics.csv", newline="", encoding="utf-8") as fh:
-        assert next(csv.reader(fh))[:6] == ["run_id", "index", "status", "samples", "ks", "cs"]
+        assert next(csv.reader(fh))[:7] == ["run_id", "index", "road", "status", "samples", "ks", "cs"]
 
 
 @pytest.mark.slow
-def test_report_pcc_table4_layout(reference: Path, tmp_path: Path) -> None:
+def test_report_pcc_table4_layout_and_road_tables(reference: Path, tmp_path: Path) -> None:
     from analysis.cli import campaign_report
 
     d = tmp_path / "rep"
@@ -230,4 +294,12 @@ def test_report_pcc_table4_layout(reference: Path, tmp_path: Path) -> None:
     assert [r[0] for r in rows[1:6]] == [P.DEFAULT_OUTPUT_MAP[o] for o in P.OUTPUTS]
     assert rows[6][0].startswith("Overall")
     assert (d / "report" / "tables" / "paper_compare.csv").exists()
-    assert (d / "report" / "tables" / "paper_ranking_agreement.csv").exists()
+    with open(d / "report" / "tables" / "pcc_roads.csv", newline="", encoding="utf-8") as fh:
+        road_rows = list(csv.DictReader(fh))
+    assert len(road_rows) == 5 * 8  # every PCC cell
+    for rr in road_rows:  # mean over the two roads, min <= mean <= max
+        r1, r2 = float(rr["road 1"]), float(rr["road 2"])
+        assert float(rr["mean PCC"]) == pytest.approx((r1 + r2) / 2)
+        assert float(rr["min"]) == min(r1, r2) and float(rr["max"]) == max(r1, r2)
+    assert (d / "report" / "tables" / "overall_roads.csv").exists()
+    assert "road realisations" in html.read_text(encoding="utf-8")

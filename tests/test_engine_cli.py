@@ -27,7 +27,7 @@ def test_run_writes_csv_and_png(tmp_path, capsys):
     assert rc == 0
     out = json.loads(capsys.readouterr().out)
     assert out["status"] == "finished" and out["samples"] == 1501
-    assert out["step"]["peak_theta"] > 0
+    assert out["step"]["peak_theta_rad"] > 0 and out["step"]["command_final_m"] == pytest.approx(0.0125)
     with open(tmp_path / "step.csv") as fh:
         rows = list(csv.reader(fh))
     header, data = rows[0], np.array(rows[1:], dtype=float)

@@ -9,3 +9,5 @@ name: paper_table3_sobol
 sampler: saltelli              # requires uniform parameters (SALib bounds)
 n: 128                         # base points -> 128 x (8 + 2) = 1280 runs
 seed: 20170602
+
+roads: 1                       # Sobol on one road realisation (1280 runs); the road spread is the paper campaign's

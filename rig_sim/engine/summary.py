@@ -1,4 +1,7 @@
-"""Scalar summaries of a run for the docs table and the CLI: step-test peaks and settling, road RMS values."""
+"""Scalar summaries of a run for the docs table and the CLI: step-test peaks and settling, road RMS values.
+
+Every key carries its SI unit as a suffix (``_m``, ``_m_s2``, ``_rad``, ``_s``; ``_ratio`` for dimensionless).
+"""
 
 from __future__ import annotations
 
@@ -10,34 +13,39 @@ from rig_sim.engine.run import RunResult
 def step_metrics(result: RunResult, band: float = 0.02) -> dict[str, float]:
     """Heave-step metrics of corner FL (and the body CG accelerometer).
 
-    peak_zs_ddot [m/s^2]: max |sprung acceleration| at the FL strut; peak_acc_cg [m/s^2]; peak_theta [rad]:
-    max |control-arm angle|; settling_time [s]: time from the start of the step until zs stays within
-    ``band`` * amplitude of its final value; overshoot [-]: (max zs - final) / amplitude.
+    peak_zs_ddot_m_s2: max |sprung acceleration| at the FL strut; peak_acc_cg_m_s2; peak_theta_rad: max
+    |control-arm angle|; settling_time_s: time from the start of the step until zs stays within ``band`` *
+    amplitude of the **commanded** final value (the step amplitude: the static response of a heave step on a
+    linear suspension is the post displacement, and the command does not depend on the test length, whereas
+    ``zs`` at the end of a finite test is still converging); overshoot_ratio: (max zs - commanded) / amplitude;
+    final_zs_m: zs at the end of the test; command_final_m: the commanded final displacement of post FL.
     """
     spec = result.spec
     fl = result.suspension["fl"]
     zs = fl["zs"]
     t = result.t - spec.start_delay
-    final = float(zs[-1])
+    final = float(result.command.displacement[0, -1]) if result.command is not None else float(spec.amplitude)
     amp = abs(spec.amplitude) if spec.amplitude else 1.0
     outside = np.nonzero(np.abs(zs - final) > band * amp)[0]
     settle = float(t[outside[-1] + 1]) if outside.size and outside[-1] + 1 < t.size else float("nan")
     if not outside.size:
         settle = 0.0
     return {
-        "peak_zs_ddot": float(np.max(np.abs(fl["zs_ddot"]))),
-        "peak_acc_cg": float(np.max(np.abs(result.sensors["acc_cg"]))),
-        "peak_theta": float(np.max(np.abs(fl["theta"]))),
-        "settling_time": settle,
-        "overshoot": float((np.max(zs) - final) / amp),
-        "final_zs": final,
+        "peak_zs_ddot_m_s2": float(np.max(np.abs(fl["zs_ddot"]))),
+        "peak_acc_cg_m_s2": float(np.max(np.abs(result.sensors["acc_cg"]))),
+        "peak_theta_rad": float(np.max(np.abs(fl["theta"]))),
+        "settling_time_s": settle,
+        "overshoot_ratio": float((np.max(zs) - final) / amp),
+        "final_zs_m": float(zs[-1]),
+        "command_final_m": final,
     }
 
 
 def rms_metrics(result: RunResult, skip: float = 2.0) -> dict[str, float]:
     """RMS values over the run after ``start_delay + taper + skip`` [s] (transient discarded).
 
-    zs_ddot, theta, d (FL corner) and the DAQ accelerations acc_cg, acc_seat [SI], plus post FL displacement.
+    zs_ddot [m/s^2], theta [rad], d [m] (FL corner) and the DAQ accelerations acc_cg, acc_seat [m/s^2], plus post
+    FL displacement [m] and the duration used [s].
     """
     spec = result.spec
     t0 = spec.start_delay + spec.rig().taper + skip
@@ -48,7 +56,7 @@ def rms_metrics(result: RunResult, skip: float = 2.0) -> dict[str, float]:
         return float(np.sqrt(np.mean(np.asarray(x)[m] ** 2)))
 
     return {
-        "rms_zs_ddot": rms(fl["zs_ddot"]), "rms_theta": rms(fl["theta"]), "rms_d": rms(fl["d"] - fl["d"][0]),
-        "rms_acc_cg": rms(result.sensors["acc_cg"]), "rms_acc_seat": rms(result.sensors["acc_seat"]),
-        "rms_post_fl": rms(result.actuator["displacement"][0]), "duration_used": float(result.t[-1] - t0),
+        "rms_zs_ddot_m_s2": rms(fl["zs_ddot"]), "rms_theta_rad": rms(fl["theta"]), "rms_d_m": rms(fl["d"] - fl["d"][0]),
+        "rms_acc_cg_m_s2": rms(result.sensors["acc_cg"]), "rms_acc_seat_m_s2": rms(result.sensors["acc_seat"]),
+        "rms_post_fl_m": rms(result.actuator["displacement"][0]), "duration_used_s": float(result.t[-1] - t0),
     }

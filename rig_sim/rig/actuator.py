@@ -9,6 +9,11 @@ A limit breach (|displacement| > stroke, |velocity| > velocity limit, |accelerat
 measured) is a fault: the sample gets the limit's flag bit plus FLAG_FAULT (bits of ``PostBlock.msg``), the
 block ends at that sample, ``ActuatorBlock.fault`` says which post and limit, and the bank refuses to go on
 until ``reset()``. Nothing is ever clipped.
+
+Ideal posts (``RigParameters.actuator = "ideal"``, ``ServoParams.actuator``): the same bank, limits and flags,
+but the measured displacement, velocity and acceleration are the commanded ones -- the road at the tyre, as in
+the paper's model (no servo between the road and the tyre). Chosen per test and recorded in its description
+(``parameters_yaml``), so ``run_test`` and ``run_batch`` need no special case.
 """
 
 from __future__ import annotations
@@ -20,7 +25,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from rig_sim.errors import ParameterError
-from rig_sim.rig.description import RigParameters
+from rig_sim.rig.description import ACTUATORS, RigParameters
 
 POSTS = ("FL", "FR", "RL", "RR")
 FLAG_NONE = 0
@@ -52,11 +57,13 @@ class ActuatorLimits:
 
 @dataclass(frozen=True)
 class ServoParams:
-    """Post servo: ``bandwidth`` [Hz] natural frequency, ``damping`` [-] ratio, ``sample_period`` [s]."""
+    """Post servo: ``bandwidth`` [Hz] natural frequency, ``damping`` [-] ratio, ``sample_period`` [s];
+    ``actuator`` ``servo`` (this servo) or ``ideal`` (measured = commanded motion, see the module doc)."""
 
     bandwidth: float = RigParameters.servo_bandwidth
     damping: float = RigParameters.servo_damping
     sample_period: float = 0.001
+    actuator: str = RigParameters.actuator
 
     def __post_init__(self) -> None:
         for name in ("bandwidth", "damping", "sample_period"):
@@ -65,11 +72,13 @@ class ServoParams:
                 raise ParameterError(f"servo.{name}", v, "a finite number > 0")
         if self.bandwidth >= 0.5 / self.sample_period:
             raise ParameterError("servo.bandwidth", self.bandwidth, f"< Nyquist {0.5 / self.sample_period} Hz")
+        if self.actuator not in ACTUATORS:
+            raise ParameterError("servo.actuator", self.actuator, f"one of {list(ACTUATORS)}")
 
     @classmethod
     def from_rig(cls, rig: RigParameters, sample_period: float) -> ServoParams:
-        """The servo of ``RigParameters`` at ``sample_period`` [s]."""
-        return cls(rig.servo_bandwidth, rig.servo_damping, sample_period)
+        """The servo of ``RigParameters`` at ``sample_period`` [s] (``rig.actuator`` servo or ideal)."""
+        return cls(rig.servo_bandwidth, rig.servo_damping, sample_period, rig.actuator)
 
     def discrete(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Exact FOH discretisation: x_k = Phi x_{k-1} + G0 u_{k-1} + G1 (u_k - u_{k-1}), x = [y, y'].
@@ -176,12 +185,13 @@ class ActuatorBank:
             raise ParameterError("cmd_disp", "non-finite", "finite displacements")
         cv = np.zeros_like(u) if cmd_vel is None else np.asarray(cmd_vel, dtype=float)
         ca = np.zeros_like(u) if cmd_acc is None else np.asarray(cmd_acc, dtype=float)
+        if self.servo.actuator == "ideal":  # the road at the tyre: measured = commanded
+            return self._finish_block(u, cv, ca, u.copy(), cv.copy(), ca.copy())
         p00, p01, p10, p11 = (float(self._phi[i, j]) for i in (0, 1) for j in (0, 1))
         g00, g01 = float(self._g0[0]), float(self._g0[1])
         g10, g11 = float(self._g1[0]), float(self._g1[1])
         wn = 2.0 * math.pi * self.servo.bandwidth
         wn2, c2 = wn * wn, 2.0 * self.servo.damping * wn
-        lim = self.limits
         # The recursion on plain floats, post by post (numpy's per-call overhead dominates a (4,) state): the
         # operations of the former all-posts numpy step element by element in the same order, so the same
         # bits. Then the measured acceleration and the limits over the whole block at once; a breach ends the
@@ -208,6 +218,13 @@ class ActuatorBank:
         ys = np.array(rows_y, dtype=float).reshape(4, n)
         vs = np.array(rows_v, dtype=float).reshape(4, n)
         acs = wn2 * (u - ys) - c2 * vs
+        return self._finish_block(u, cv, ca, ys, vs, acs)
+
+    def _finish_block(self, u: np.ndarray, cv: np.ndarray, ca: np.ndarray, ys: np.ndarray, vs: np.ndarray,
+                      acs: np.ndarray) -> ActuatorBlock:
+        """Limits over the measured block (4, n) [m, m/s, m/s^2]; the block ends at the first breach."""
+        n = u.shape[1]
+        lim = self.limits
         flags = np.zeros((4, n), dtype=np.uint8)
         fault = None
         count = n

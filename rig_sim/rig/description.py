@@ -25,6 +25,7 @@ MODES = ("heave", "pitch", "roll", "warp")
 SWEEP_TYPES = ("log", "linear")
 ROAD_CLASSES = ("A", "B", "C", "D", "E", "F", "G", "H")
 MODELS = ("full_vehicle", "corner")
+ACTUATORS = ("servo", "ideal")
 MAX_SAMPLES = 50_000_000  # refuse tests that would need more than this many samples (memory guard)
 
 
@@ -69,6 +70,8 @@ class RigParameters:
     sensor_bias_acc [m/s^2], sensor_bias_disp [m]: constant offset of the DAQ channels.
     sensor_lowpass [Hz]: anti-alias low-pass cut-off (0: off); sensor_lowpass_order: 1 or 2 (Butterworth).
     sensor_seed: seed of the sensor noise (-1: derived from the test seed).
+    actuator: post dynamics, ``servo`` (the 2nd-order servo above: a real rig) or ``ideal`` (the measured post
+    motion is the commanded one, i.e. the road at the tyre, as in the paper's model); the limits apply to both.
     """
 
     servo_bandwidth: float = 30.0
@@ -87,6 +90,7 @@ class RigParameters:
     sensor_lowpass: float = 0.0
     sensor_lowpass_order: int = 2
     sensor_seed: int = -1
+    actuator: str = "servo"
 
     def validate(self) -> RigParameters:
         """Raise ``ParameterError`` (field ``parameters_yaml.<name>``) for any bad value; return self."""
@@ -108,6 +112,8 @@ class RigParameters:
             raise ParameterError(p + "sensor_lowpass_order", self.sensor_lowpass_order, "1 or 2")
         if not isinstance(self.sensor_seed, int) or self.sensor_seed < -1:
             raise ParameterError(p + "sensor_seed", self.sensor_seed, "an integer >= -1")
+        if self.actuator not in ACTUATORS:
+            raise ParameterError(p + "actuator", self.actuator, f"one of {list(ACTUATORS)}")
         return self
 
     @classmethod
@@ -174,6 +180,12 @@ class TestSpec:
     def rig(self) -> RigParameters:
         """The rig parameters: defaults overridden by ``parameters_yaml``."""
         return RigParameters.from_yaml(self.parameters_yaml)
+
+    @property
+    def actuator(self) -> str:
+        """Post dynamics of the test, ``servo`` or ``ideal`` (``RigParameters.actuator``, recorded in
+        ``parameters_yaml`` of the test description)."""
+        return self.rig().actuator
 
     def validate(self) -> TestSpec:
         """Check every field; raise ``ParameterError`` naming field, value and what is allowed. Return self."""
