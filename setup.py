@@ -42,6 +42,7 @@ setup(
             "player = rig_sim.nodes.player_node:main",
             "session = rig_sim.nodes.session:main",
             "batch = rig_sim.batch:main",
+            "foxglove = rig_sim.nodes.foxglove_node:main",
         ],
     },
 )

@@ -7,6 +7,7 @@
     python -m analysis sobol config/campaigns/sobol.yaml -o DIR2
     python -m analysis all config/campaigns/paper_table3.yaml -o DIR
     python -m analysis unblock BAG OUT     (one message per sample, for dashboards)
+    python -m analysis summary BAG [-o DIR] (one test: HTML page, PNGs, summary.json, spectra CSV)
 
 Exit codes: 0 success; 1 finished with failed samples or unreadable bags (reported, the rest processed);
 2 invalid input (campaign file, directory).
@@ -305,6 +306,11 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("dst", help="bag directory to create")
     p.add_argument("--overwrite", action="store_true")
     p.set_defaults(fn=_cmd_unblock)
+    p = sub.add_parser("summary", help="one test's summary page from its bag: statistics, PSDs, transmissibility, "
+                       "ISO 2631-1 comfort, step metrics (HTML + PNG + summary.json + CSV)")
+    p.add_argument("bag", help="bag directory or .mcap file")
+    p.add_argument("-o", "--output", default=None, help="output directory (default <BAG>_summary)")
+    p.set_defaults(fn=_cmd_summary)
     p = sub.add_parser("all", help="campaign -> metrics -> report")
     run_opts(p)
     p.add_argument("--limit", type=int, default=None)
@@ -312,6 +318,12 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--n-boot", type=int, default=1000)
     p.set_defaults(fn=_cmd_all)
     return ap
+
+
+def _cmd_summary(args: argparse.Namespace) -> int:
+    from .summary import cmd_summary
+
+    return cmd_summary(args)
 
 
 def _cmd_unblock(args: argparse.Namespace) -> int:

@@ -23,6 +23,7 @@ from .stats import CorrTable
 __all__ = [
     "DPI",
     "convergence_plot",
+    "new_figure",
     "output_boxplots",
     "pair_scatter",
     "pcc_bars",
@@ -46,6 +47,11 @@ def _fig(w: float, h: float, layout: str | None = "constrained") -> Figure:
         fig = Figure(figsize=(w, h), dpi=DPI, layout=layout)
     FigureCanvasAgg(fig)
     return fig
+
+
+def new_figure(w: float, h: float) -> Figure:
+    """An empty figure ``w`` x ``h`` inches with this module's style and constrained layout (no pyplot state)."""
+    return _fig(w, h)
 
 
 def save(fig: Figure, path: str | Path | None) -> Figure:

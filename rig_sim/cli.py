@@ -164,6 +164,13 @@ def cmd_run(args) -> int:
     plot_run(result, png_path)
     summary = _summary(result)
     summary["csv"], summary["png"] = str(csv_path), str(png_path)
+    if not args.no_summary:  # the test's bag and its one-page summary (analysis.summary), as after a live session
+        from analysis.summary import run_after_test
+        from rig_sim.batch import write_run_bag
+
+        bag = write_run_bag(result, outdir / f"{stem}_bag", block_size=args.block_size, overwrite=True)
+        page = run_after_test(bag, outdir / f"{stem}_summary", log=lambda m: print(m, file=sys.stderr))
+        summary["bag"], summary["summary_html"] = str(bag), str(page) if page else None
     if args.json:
         print(json.dumps(summary, indent=2, default=lambda o: None if isinstance(o, float) and math.isnan(o) else o))
     else:
@@ -172,6 +179,8 @@ def cmd_run(args) -> int:
             for name, val in summary.get(k, {}).items():
                 print(f"  {name:>16} = {val:.6g}")
         print(f"  wrote {csv_path} and {png_path}")
+        if summary.get("summary_html"):
+            print(f"  summary: {summary['summary_html']} (bag {summary['bag']})")
     return 0 if result.status == "finished" else 3
 
 
@@ -189,6 +198,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--vehicle", help="vehicle YAML (default config/vehicles/logan.yaml)")
     r.add_argument("--block-size", type=int, default=100, help="samples per block (result does not depend on it)")
     r.add_argument("--json", action="store_true", help="print the summary as JSON")
+    r.add_argument("--no-summary", action="store_true",
+                   help="skip the bag + one-page summary (DIR/<test>_bag, DIR/<test>_summary/summary.html)")
     r.set_defaults(func=cmd_run)
     return p
 

@@ -36,7 +36,8 @@ def _executable(name: str) -> list[str]:
     here = Path(sys.argv[0]).resolve().parent
     if (here / name).is_file() and os.access(here / name, os.X_OK):
         return [str(here / name)]
-    module = {"rig": "rig_node", "suspension": "suspension_node", "recorder": "recorder_node"}[name]
+    module = {"rig": "rig_node", "suspension": "suspension_node", "recorder": "recorder_node",
+              "foxglove": "foxglove_node"}[name]
     return [sys.executable, "-m", f"rig_sim.nodes.{module}"]
 
 
@@ -58,6 +59,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--block-size", type=int, default=50, help="samples per message")
     parser.add_argument("--real-time-factor", type=float, default=1.0, help="1 = real time, 0 = as fast as possible")
     parser.add_argument("--vehicle", default="", help="vehicle YAML (default: the Logan)")
+    parser.add_argument("--foxglove", nargs="?", type=int, const=8765, default=None, metavar="PORT",
+                        help="also start the foxglove node: live view on ws://127.0.0.1:PORT (default 8765)")
+    parser.add_argument("--no-summary", action="store_true",
+                        help="skip the one-page test summary written after the bag is closed")
     args = parser.parse_args(argv)
     try:
         spec = apply_overrides(load_test(args.test), args.set)
@@ -90,6 +95,8 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGINT, forward)
     signal.signal(signal.SIGTERM, forward)
     vehicle = ["-p", f"vehicle:={args.vehicle}"] if args.vehicle else []
+    if args.foxglove is not None:
+        launch("foxglove", ["-p", f"port:={args.foxglove}"])
     launch("suspension", ["-p", "exit_on_finish:=true", *vehicle])
     if not args.no_record:
         launch("recorder", ["-p", f"output:={bag}", "-p", "stop_on_finish:=true"])
@@ -111,6 +118,10 @@ def main(argv: list[str] | None = None) -> int:
                 p.kill()
     codes = {n: p.returncode for n, p in procs.items()}
     print(f"session: exit codes {codes}" + ("" if args.no_record else f"; bag: {bag}"), flush=True)
+    if not args.no_record and not args.no_summary and codes.get("recorder") == 0:
+        from analysis.summary import run_after_test
+
+        run_after_test(bag, log=lambda m: print(f"session: {m}", flush=True))
     if rig_code == EXIT_FAULT:
         print("session: the test ended in a FAULT (see rig.log)", file=sys.stderr)
         return EXIT_FAULT

@@ -1,0 +1,151 @@
+"""Figures of the one-test summary (:mod:`analysis.summary`): time histories, PSDs, transmissibility, step.
+
+Each function returns (PNG bytes, alt text); the alt text says what the figure shows and its main numbers.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .figures import new_figure, png_bytes
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .summary import TestSummary
+
+__all__ = ["all_figures", "frf_figure", "psd_figure", "step_figure", "time_figure"]
+
+_POSTS = ("fl", "fr", "rl", "rr")
+
+
+def time_figure(s: TestSummary) -> tuple[bytes, str]:
+    """Post displacements (measured and commanded FL), body accelerometers, string pots."""
+    t = s.arrays["t"]
+    n = s.arrays["n"]
+    act = s.arrays["streams"]["/rig/actuator_state"].fields
+    sen = s.arrays["streams"]["/suspension/sensors"].fields
+    fig = new_figure(10, 7.5)
+    ax = fig.subplots(3, 1, sharex=True)
+    for p in _POSTS:
+        ax[0].plot(t, 1e3 * act[f"{p}.displacement"][:n], lw=0.9, label=f"post {p.upper()}")
+    ax[0].plot(t, 1e3 * act["fl.command_displacement"][:n], "k:", lw=0.9, label="commanded FL")
+    ax[0].set_ylabel("post displacement [mm]")
+    for name in ("acc_cg", "acc_seat", "acc_strut_fl", "acc_shock_rl"):
+        if name in sen:
+            ax[1].plot(t, sen[name][:n], lw=0.8, label=name)
+    ax[1].set_ylabel("acceleration [m/s²]")
+    for name in ("disp_strut_fl", "disp_strut_fr"):
+        if name in sen:
+            ax[2].plot(t, 1e3 * (sen[name][:n] - sen[name][0]), lw=0.9, label=name)
+    ax[2].set_ylabel("string pot change [mm]")
+    ax[2].set_xlabel("time since the first sample [s]")
+    for a in ax:
+        a.grid(True, alpha=0.3)
+        a.legend(loc="upper right", fontsize=8)
+    ax[0].set_title(f"{s.test.get('test_id', '')}: {s.test.get('profile', '')} / {s.test.get('mode', '')} — "
+                    f"{s.final_state}")
+    pk = {c["channel"]: c["peak"] for c in s.channels}
+    alt = (f"Time histories over {s.duration_s:.1f} s: four post displacements (peak FL "
+           f"{1e3 * pk.get('fl.displacement', float('nan')):.2f} mm) with the FL command, body accelerations "
+           f"(peak acc_cg {pk.get('acc_cg', float('nan')):.3g} m/s²) and the two string pots.")
+    return png_bytes(fig), alt
+
+
+def psd_figure(s: TestSummary) -> tuple[bytes, str]:
+    """PSD of post displacement (top) and of the responses (bottom), log-log."""
+    psds = s.arrays["psd"]
+    fig = new_figure(10, 7)
+    ax = fig.subplots(2, 1, sharex=True)
+    fmax = 0.0
+    for label, (f, p, unit) in psds.items():
+        a = ax[0] if label.startswith("post") or label.startswith("disp") else ax[1]
+        m = (f > 0) & (p > 0)
+        if m.any():
+            a.loglog(f[m], p[m], lw=0.9, label=f"{label} [{unit}]")
+            fmax = max(fmax, float(f[m][-1]))
+    ax[0].set_ylabel("displacement PSD [m²/Hz]")
+    ax[1].set_ylabel("acceleration PSD [(m/s²)²/Hz]")
+    ax[1].set_xlabel("frequency [Hz]")
+    for a in ax:
+        a.grid(True, which="both", alpha=0.3)
+        if a.get_legend_handles_labels()[0]:
+            a.legend(fontsize=8)
+    alt = (f"Welch power spectral densities (log-log, up to {fmax:.0f} Hz) of the FL and RL post displacements and "
+           f"string pot (top) and of the CG, seat, FL strut-top and FL hub accelerations (bottom).")
+    return png_bytes(fig), alt
+
+
+def frf_figure(s: TestSummary) -> tuple[bytes, str]:
+    """|H|, phase and coherence of every transmissibility path, resonances marked."""
+    frfs = s.arrays["frf"]
+    fig = new_figure(10, 9)
+    ax = fig.subplots(3, 1, sharex=True)
+    colors = {}
+    for k, (label, fr) in enumerate(frfs.items()):
+        v = fr.valid
+        mag = np.where(v, fr.magnitude, np.nan)
+        line, = ax[0].semilogy(fr.f, mag, lw=1.0, label=label)
+        colors[label] = line.get_color()
+        ax[1].plot(fr.f, np.where(v, fr.phase_deg, np.nan), lw=1.0, color=line.get_color())
+        ax[2].plot(fr.f_coh, fr.coherence, lw=0.8, color=line.get_color())
+        del k
+    for r in s.resonances:
+        c = colors.get(r["path"], "k")
+        ax[0].axvline(r["fn"], color=c, ls="--", lw=0.8)
+        ax[0].plot([r["f_peak"]], [r["peak"]], "o", color=c, ms=5)
+        ax[0].annotate(f"{r['label']} fn {r['fn']:.2f} Hz", (r["fn"], r["peak"]), textcoords="offset points",
+                       xytext=(4, 6), fontsize=7, color=c)
+    fmax = max((float(fr.f[fr.valid][-1]) for fr in frfs.values() if fr.valid.any()), default=25.0)
+    ax[0].set_xscale("log")
+    ax[0].set_xlim(0.3, min(1.3 * fmax, s.sample_rate_hz / 2))
+    ax[0].set_ylabel("|H| = z_out / z_post [-]")
+    ax[1].set_ylabel("phase [deg]")
+    ax[2].set_ylabel("coherence [-]")
+    ax[2].set_ylim(0, 1.05)
+    ax[2].set_xlabel("frequency [Hz]")
+    for a in ax:
+        a.grid(True, which="both", alpha=0.3)
+    if frfs:
+        ax[0].legend(fontsize=7)
+    res = "; ".join(f"{r['label']} {r['fn']:.2f} Hz ({r['path'].split(' -> ')[1]})" for r in s.resonances)
+    alt = (f"Transmissibility |H1| (log scale), phase and coherence from the posts to body CG, seat, FL hub, FL strut "
+           f"top and RL shock top; resonances marked by dashed lines: {res or 'none identified'}.")
+    return png_bytes(fig), alt
+
+
+def step_figure(s: TestSummary) -> tuple[bytes, str]:
+    """Step responses normalised by the commanded step, with the settling band."""
+    t = s.arrays["t"]
+    n = s.arrays["n"]
+    act = s.arrays["streams"]["/rig/actuator_state"].fields
+    st = s.arrays["streams"].get("/suspension/state")
+    fig = new_figure(10, 4.5)
+    ax = fig.subplots(1, 1)
+    cmd = act["fl.command_displacement"][:n]
+    step = float(cmd[-1] - cmd[0]) or 1.0
+    ax.plot(t, (cmd - cmd[0]) / step, "k:", lw=1, label="commanded FL")
+    ax.plot(t, (act["fl.displacement"][:n] - cmd[0]) / step, lw=1, label="post FL")
+    if st is not None and "heave" in st.fields:
+        ax.plot(t, (st.fields["heave"][:n] - cmd[0]) / step, lw=1, label="body heave (CG)")
+    band = s.step[0]["band"] if s.step else 0.02
+    ax.axhspan(1 - band, 1 + band, color="0.85", label=f"±{100 * band:g} % band")
+    ax.set_xlabel("time since the first sample [s]")
+    ax.set_ylabel("response / commanded step [-]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    body = next((r for r in s.step if r["response"].startswith("body heave")), None)
+    alt = (f"Step responses normalised by the commanded {1e3 * step:.1f} mm step: command, FL post and body heave"
+           + (f" (overshoot {100 * body['overshoot']:.1f} %, settling {body['settling_time']:.2f} s)" if body else "")
+           + f", with the ±{100 * band:g} % settling band.")
+    return png_bytes(fig), alt
+
+
+def all_figures(s: TestSummary) -> dict[str, tuple[bytes, str]]:
+    """name -> (PNG, alt text) of every figure that applies to ``s``."""
+    out: dict[str, Any] = {"time": time_figure(s), "psd": psd_figure(s)}
+    if s.arrays["frf"]:
+        out["frf"] = frf_figure(s)
+    if s.step:
+        out["step"] = step_figure(s)
+    return out

@@ -1,0 +1,209 @@
+"""The one-test summary (analysis.summary) on bags written by the batch engine, checked against the model.
+
+The analysis reads only the bag; these tests compare what it finds with the linearised model
+(``rig_sim.cli modes``) and with the time series themselves (Parseval, step values).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from analysis import spectra as SP
+from analysis.summary import summarize, write_summary
+from rig_sim.batch import write_run_bag
+from rig_sim.cli import modes_table
+from rig_sim.engine.run import run_test
+from rig_sim.model.params import load_vehicle
+from rig_sim.paths import config_dir
+from rig_sim.rig.description import apply_overrides, load_test
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _bag(tmp: Path, test: str, sets: list[str], name: str) -> Path:
+    spec = apply_overrides(load_test(config_dir() / "tests" / test), sets)
+    return write_run_bag(run_test(spec, load_vehicle(None)), tmp / name, start_ns=1_700_000_000_000_000_000)
+
+
+@pytest.fixture(scope="module")
+def sweep_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    # heave log sweep 0.5 -> 20 Hz over 60 s, 2 mm (config/tests/sweep.yaml, longer)
+    return _bag(tmp_path_factory.mktemp("sweep"), "sweep.yaml", ["duration=60"], "sweep")
+
+
+@pytest.fixture(scope="module")
+def sweep_summary(sweep_bag: Path):
+    return summarize(sweep_bag)
+
+
+@pytest.fixture(scope="module")
+def model_fn() -> dict[str, float]:
+    rows = modes_table(load_vehicle(None))["full_vehicle"]
+    return {r["dominant"] + f"@{r['fn_hz']:.3f}": r["fn_hz"] for r in rows}
+
+
+def _nearest(fn: float, model: dict[str, float]) -> tuple[float, float]:
+    m = min(model.values(), key=lambda v: abs(v - fn))
+    return m, abs(fn - m) / m
+
+
+def test_sweep_resonances_within_2_percent_of_the_model_modes(sweep_summary, model_fn: dict[str, float]) -> None:
+    s = sweep_summary
+    res = {(r["path"], r["label"]): r for r in s.resonances}
+    modes = sorted(model_fn.values())
+    front_body, rear_body = modes[0], modes[2]  # 1.22 Hz (theta_FL-dominated), 1.43 Hz (z-dominated)
+    front_hop = max(v for v in modes if v < 20)  # 16.0 Hz
+    strut = res[("post FL -> strut top FL (acc_strut_fl)", "body")]
+    shock = res[("post RL -> shock top RL (acc_shock_rl)", "body")]
+    hub = res[("post FL -> hub FL (acc_hub_fl)", "wheel hop")]
+    assert abs(strut["fn"] - front_body) / front_body < 0.02, (strut, front_body)
+    assert abs(shock["fn"] - rear_body) / rear_body < 0.02, (shock, rear_body)
+    assert abs(hub["fn"] - front_hop) / front_hop < 0.02, (hub, front_hop)
+    # body accelerometers: both body modes, each within 2 % of a model mode
+    for path in ("post FL -> body CG (acc_cg)", "post FL -> seat (acc_seat)"):
+        found = sorted(r["fn"] for (p, _), r in res.items() if p == path)
+        assert len(found) == 2, (path, found)
+        for fn, target in zip(found, (front_body, rear_body), strict=True):
+            assert abs(fn - target) / target < 0.02, (path, fn, target)
+    # every marked resonance is a model mode within 2 %, and |H| really peaks near it (below fn: damping)
+    for r in s.resonances:
+        _, err = _nearest(r["fn"], model_fn)
+        assert err < 0.02, r
+        assert 0.8 * r["fn"] < r["f_peak"] < 1.05 * r["fn"], r
+        assert r["coherence"] > 0.9
+    # damping from the fit: the model's (0.159 front body, 0.209 wheel hop) within 0.02
+    assert abs(strut["zeta"] - 0.157) < 0.02 and abs(hub["zeta"] - 0.209) < 0.02
+
+
+def test_transmissibility_near_one_at_low_frequency_and_falls_above_the_wheel_hop(sweep_summary) -> None:
+    s = sweep_summary
+    fr = s.arrays["frf"]["post FL -> body CG (acc_cg)"]
+    lo = fr.valid & (fr.f > 0.55) & (fr.f < 0.6)
+    assert lo.any()
+    # below the body modes the body follows the posts, a little amplified: a 1.22 Hz mode with zeta 0.16 gives
+    # |T| = 1.27 at 0.57 Hz
+    assert np.all((fr.magnitude[lo] > 1.1) & (fr.magnitude[lo] < 1.4)), fr.magnitude[lo]
+    hi = fr.valid & (fr.f > 17) & (fr.f < 19)
+    assert np.all(fr.magnitude[hi] < 0.1)  # isolated above the wheel hop
+
+
+def test_psd_integral_equals_variance_parseval(tmp_path: Path) -> None:
+    bag = _bag(tmp_path, "iso_road.yaml", ["duration=30"], "road")
+    page = write_summary(bag, tmp_path / "out")
+    with (page.parent / "psd.csv").open() as fh:
+        rows = list(csv.reader(fh))
+    header, data = rows[0], np.array(rows[1:], dtype=float)
+    f = data[:, 0]
+    s = summarize(bag)
+    sensors = s.arrays["streams"]["/suspension/sensors"].fields
+    posts = s.arrays["streams"]["/rig/actuator_state"].fields
+    series = {"post FL displacement": posts["fl.displacement"], "acc_cg": sensors["acc_cg"],
+              "acc_seat": sensors["acc_seat"], "acc_hub_fl": sensors["acc_hub_fl"],
+              "disp_strut_fl": sensors["disp_strut_fl"]}
+    checked = 0
+    for j, name in enumerate(header[1:], start=1):
+        label = name.split(" [")[0]
+        if label not in series:
+            continue
+        x = series[label]
+        integral = np.sum(data[:, j]) * (f[1] - f[0])  # the rectangle rule: the discrete Parseval sum
+        var = np.var(x)
+        assert abs(integral - var) / var < 0.01, (label, integral, var)
+        checked += 1
+    assert checked == 5
+
+
+def test_psd_of_a_sine_has_its_power_at_the_sine() -> None:
+    fs, n = 1000.0, 60_000
+    t = np.arange(n) / fs
+    x = 0.003 * np.sin(2 * np.pi * 2.5 * t)
+    f, p = SP.psd(x, fs)
+    assert abs(f[np.argmax(p)] - 2.5) < 0.13
+    assert np.sum(p) * (f[1] - f[0]) == pytest.approx(0.003**2 / 2, rel=0.01)
+
+
+def test_step_metrics_against_the_commanded_value(tmp_path: Path) -> None:
+    bag = _bag(tmp_path, "step.yaml", ["duration=4"], "step")
+    s = summarize(bag)
+    by = {r["response"]: r for r in s.step}
+    spec = load_test(config_dir() / "tests" / "step.yaml")
+    post = by["post FL displacement"]
+    assert post["target"] - post["initial"] == pytest.approx(spec.amplitude)
+    assert post["t_step"] == pytest.approx(spec.start_delay, abs=2e-3)
+    assert abs(post["steady_error"]) < 0.01 and post["overshoot"] < 0.05  # the servo tracks the command
+    body = by["body heave (CG)"]
+    assert 0.05 < body["overshoot"] < 1.0  # an underdamped body (zeta ~ 0.2) overshoots
+    assert abs(body["steady_error"]) < 0.02  # and settles on the commanded height
+    assert body["rise_time"] > post["rise_time"]
+    assert 1 / 1.43 < body["settling_time"] < 3.5  # longer than one body period, within the record
+    # independently from the series: body overshoot = (max heave - command) / step
+    st = s.arrays["streams"]["/suspension/state"].fields["heave"]
+    assert body["overshoot"] == pytest.approx((st.max() - spec.amplitude) / spec.amplitude, rel=1e-9)
+
+
+def test_page_json_and_csv_contents(tmp_path: Path, sweep_bag: Path, sweep_summary) -> None:
+    page = write_summary(sweep_bag, tmp_path / "sum")
+    d = json.loads((page.parent / "summary.json").read_text())
+    chans = {c["channel"]: c for c in d["channels"]}
+    assert len(chans) == 4 + 7 + 2 + 2 + 4
+    assert chans["acc_seat"]["unit"] == "m/s^2" and chans["fl.displacement"]["unit"] == "m"
+    assert chans["fl.theta"]["unit"] == "rad" and chans["disp_strut_fl"]["unit"] == "m"
+    x = sweep_summary.arrays["streams"]["/suspension/sensors"].fields["acc_seat"]
+    dev = x - x[0]
+    assert chans["acc_seat"]["peak"] == pytest.approx(np.max(np.abs(dev)))
+    assert chans["acc_seat"]["rms"] == pytest.approx(np.sqrt(np.mean(dev**2)))
+    assert chans["acc_seat"]["crest_factor"] == pytest.approx(np.max(np.abs(dev)) / np.sqrt(np.mean(dev**2)))
+    assert d["comfort"]["aw_rms_m_s2"] > 0 and d["comfort"]["band"] == SP.comfort_band(d["comfort"]["aw_rms_m_s2"])
+    assert d["final_state"] == "finished" and d["fault"] is None
+    text = page.read_text()
+    assert "http://" not in text and "https://" not in text  # self-contained
+    alts = re.findall(r'<img alt="([^"]*)"', text)
+    assert len(alts) == 3 and all(len(a) > 40 and a != "figure" for a in alts)
+    for name in ("time.png", "psd.png", "frf.png", "psd.csv", "transmissibility.csv"):
+        assert (page.parent / name).stat().st_size > 1000
+
+
+def test_fault_is_reported_with_its_reason(tmp_path: Path) -> None:
+    bag = _bag(tmp_path, "sine.yaml", ["velocity_limit=0.05"], "fault")
+    d = summarize(bag).to_dict()
+    assert d["final_state"] == "fault"
+    assert "velocity" in d["fault"]["reason"] and d["fault"]["limit"] == "velocity"
+    page = write_summary(bag, tmp_path / "out")
+    assert "FAULT: " in page.read_text()
+
+
+def test_comfort_bands_iso2631_annex_c() -> None:
+    assert SP.comfort_band(0.2) == "not uncomfortable"
+    assert SP.comfort_band(0.55) == "a little uncomfortable / fairly uncomfortable"
+    assert SP.comfort_band(3.0) == "extremely uncomfortable"
+
+
+def test_cli_summary_and_bad_bag(tmp_path: Path, sweep_bag: Path) -> None:
+    r = subprocess.run([sys.executable, "-m", "analysis", "summary", str(sweep_bag), "-o", str(tmp_path / "o")],
+                       capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert f"summary: {tmp_path / 'o' / 'summary.html'}" in r.stdout
+    assert "acc_seat" in r.stdout and "m/s^2" in r.stdout
+    assert not re.search(r"(?m)^\s*\|", r.stdout) and "---" not in r.stdout  # aligned text, no markdown table
+    r = subprocess.run([sys.executable, "-m", "analysis", "summary", str(tmp_path / "nope")],
+                       capture_output=True, text=True, cwd=ROOT, timeout=60)
+    assert r.returncode == 2 and "Traceback" not in r.stderr and "no such bag" in r.stderr
+
+
+def test_batch_writes_the_summary_unless_told_not_to(tmp_path: Path) -> None:
+    from rig_sim.batch import main
+
+    assert main(["--test", str(config_dir() / "tests" / "step.yaml"), "--set", "duration=2", "-o",
+                 str(tmp_path / "b")]) == 0
+    assert (tmp_path / "b_summary" / "summary.html").exists()
+    assert main(["--test", str(config_dir() / "tests" / "step.yaml"), "--set", "duration=2", "-o",
+                 str(tmp_path / "c"), "--no-summary"]) == 0
+    assert not (tmp_path / "c_summary").exists()
