@@ -315,3 +315,138 @@ def test_rosbag2_like_file_with_unknown_schema(tmp_path: Path) -> None:
         shutil.copy(path / "recorded_0.mcap", tmp_path / "x.mcap")
         with AnyReader([path / "recorded_0.mcap"]) as r:
             list(r.messages())
+
+
+# ------------------------------------------------------------------ issue 10: libraries, duplicates, corruption
+def _streams(path: Path) -> dict:
+    with open_bag(path) as bag:
+        out = {}
+        for topic, s in bag.read_many().items():
+            out[topic] = (s.t_ns.tolist(), s.index.tolist(), {k: v.tolist() for k, v in s.fields.items()})
+        return out
+
+
+def test_bag_written_by_rosbags_reads_equal_to_ours(bag: Path, tmp_path: Path) -> None:
+    """The same messages written by rosbags' rosbag2 MCAP writer (another implementation) read back equal."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    store = typesys.typestore()
+    path = tmp_path / "by_rosbags"
+    with open_bag(bag) as ours, Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        conns = {t: w.add_connection(t, i.type, typestore=store) for t, i in ours.topics.items()}
+        for topic, log_time, _, data in ours.raw_messages(list(ours.topics)):
+            obj = store.deserialize_cdr(data, ours.topics[topic].type)  # re-encoded by rosbags' own serializer
+            w.write(conns[topic], log_time, bytes(store.serialize_cdr(obj, ours.topics[topic].type)))
+    theirs = _streams(path)  # rosbags writes metadata.yaml too (ros_distro "rosbags")
+    assert theirs == _streams(bag) and len(theirs) == 4  # three block streams and /rig/test
+    with open_bag(path) as b, open_bag(bag) as o:
+        assert repr(b.test_description()) == repr(o.test_description())
+        counts = {t: (i.type, i.count) for t, i in o.topics.items()}
+        assert {t: (i.type, i.count) for t, i in b.topics.items()} == counts
+
+
+def test_clean_bag_reads_without_warning(bag: Path) -> None:
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", BagWarning)
+        _check_streams(bag)
+
+
+def test_empty_type_decodes(tmp_path: Path) -> None:
+    """std_msgs/msg/Empty as rosbag2 writes it: schema encoding ros2msg with 0 bytes -> a type without fields."""
+    path = tmp_path / "empty.mcap"
+    with open(path, "wb") as f:
+        w = McapWriter(f)
+        w.start(profile="ros2", library="libmcap 1.4.0")
+        sid = w.register_schema("std_msgs/msg/Empty", "ros2msg", b"")
+        cid = w.register_channel("/heartbeat", "cdr", sid)
+        for i in range(4):
+            w.add_message(cid, i * 10**9, b"\x00\x01\x00\x00\x00", i * 10**9)
+        w.finish()
+    with open_bag(path) as bag:
+        assert bag.topics["/heartbeat"].type == "std_msgs/msg/Empty"
+        assert [r.msg for r in bag.read_messages("/heartbeat")] == [{}] * 4
+        s = bag.read_many()["/heartbeat"]  # not skipped
+        assert len(s) == 4 and s.fields == {} and list(s.t_ns) == [0, 10**9, 2 * 10**9, 3 * 10**9]
+
+
+def test_duplicated_chunk_is_read_once(bag: Path) -> None:
+    mcap_file = _mcap(bag)
+    with open(mcap_file, "rb") as f:
+        chunks = sorted(make_reader(f).get_summary().chunk_indexes, key=lambda c: c.chunk_start_offset)
+    c = chunks[1]
+    data = mcap_file.read_bytes()
+    copy = data[c.chunk_start_offset : c.chunk_start_offset + c.chunk_length + c.message_index_length]
+    at = chunks[3].chunk_start_offset
+    reference = _streams(bag)
+    mcap_file.write_bytes(data[:at] + copy + data[at:])
+    with pytest.warns(BagWarning, match=rf"chunk at offset {at} is an exact copy of the chunk at offset "
+                                        rf"{c.chunk_start_offset}"):
+        assert _streams(bag) == reference
+
+
+def test_republished_blocks_are_removed_with_a_warning(tmp_path: Path) -> None:
+    """A publisher that restarts and sends blocks again: each sample index once (the first), count and range warned."""
+    path = tmp_path / "restart"
+    typ = TOPICS["/suspension/sensors"]
+    with BagWriter(path, chunk_size=4096) as w:
+        w.add_topic("/suspension/sensors", typ)
+        for b in [0, 1, 2, 3, 2, 3, 4]:  # blocks 2 and 3 sent twice, later (another log time)
+            first = block(typ, b * N, N)
+            w.write_message("/suspension/sensors", first, 10**9 + len(w.topics) * 0 + b * 10**8 + w.message_count)
+    with pytest.warns(BagWarning, match=rf"/suspension/sensors: {2 * N} duplicate samples \(sample indices "
+                                        rf"{2 * N}\.\.{4 * N - 1}\) removed"):
+        with open_bag(path) as b:
+            s = b.read("/suspension/sensors")
+    np.testing.assert_array_equal(s.index, np.arange(5 * N))
+    np.testing.assert_array_equal(s["acc_seat"], value("acc_seat", np.arange(5 * N)))
+    assert s.blocks == 7
+
+
+def test_mid_file_corruption_is_an_error_not_a_truncation(bag: Path) -> None:
+    mcap_file = _mcap(bag)
+    with open(mcap_file, "rb") as f:
+        chunks = sorted(make_reader(f).get_summary().chunk_indexes, key=lambda c: c.chunk_start_offset)
+    data = bytearray(mcap_file.read_bytes())
+    mid = chunks[2]
+    pos = mid.chunk_start_offset + mid.chunk_length - 20  # inside the compressed records of a complete chunk
+    data[pos] ^= 0x10
+    mcap_file.write_bytes(bytes(data))
+    for strict in (False, True):
+        with pytest.raises(BagError, match=rf"chunk at offset {mid.chunk_start_offset}.*(CRC|decompress)"):
+            open_bag(bag, strict=strict)
+    # the same damage in the last chunk of an unfinished file (nothing after it): the tail is skipped, with a warning
+    data[pos] ^= 0x10  # undo
+    last = chunks[-1]
+    cut = bytearray(data[: last.chunk_start_offset + last.chunk_length])
+    cut[last.chunk_start_offset + last.chunk_length - 20] ^= 0x10
+    mcap_file.write_bytes(bytes(cut))
+    with pytest.warns(BagWarning, match="last record of an unfinished file"):
+        with open_bag(bag) as b:
+            assert 0 < b.read("/suspension/sensors").blocks < BLOCKS  # all but the damaged last chunk's blocks
+
+
+def test_compression_levels_and_errors(tmp_path: Path) -> None:
+    from rig_sim.bag.writer import ZSTD_LEVEL, parse_compression
+
+    assert parse_compression("zstd") == ("zstd", ZSTD_LEVEL) and parse_compression("zstd:9") == ("zstd", 9)
+    for bad in ("zstd:99", "lz4:1", "gzip", "zstd:x"):
+        with pytest.raises(ValueError, match="allowed 'zstd'"):
+            BagWriter(tmp_path / bad.replace(":", "_"), compression=bad)
+    sizes = {}
+    for spec in ("zstd:1", "zstd:19"):
+        write_sample_bag(tmp_path / spec.replace(":", "_"), 5, N, compression=spec)
+        sizes[spec] = _mcap(tmp_path / spec.replace(":", "_")).stat().st_size
+        _check_streams(tmp_path / spec.replace(":", "_"), blocks=5)
+    assert sizes["zstd:19"] < sizes["zstd:1"]  # the level reaches the compressor
+
+
+def test_metadata_written_at_open_and_close(bag: Path) -> None:
+    with open(_mcap(bag), "rb") as f:
+        records = [m for m in make_reader(f).iter_metadata() if m.name == "rosbag2"]
+    assert len(records) == 2  # as rosbag2: update_metadata at open and at close
+    first, last = (yaml.safe_load(r.metadata["serialized_metadata"]) for r in records)
+    assert first["message_count"] == 0 and last["message_count"] == 1 + 3 * BLOCKS
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta == last

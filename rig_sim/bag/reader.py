@@ -49,6 +49,7 @@ import mmap
 import os
 import re
 import warnings
+import zlib
 from collections import defaultdict
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
@@ -167,10 +168,11 @@ class _Exact:
     (A plain file returns a short read at the end, which the mcap records would take as data.)
     """
 
-    def __init__(self, buf: Any, pos: int = 0, end: int | None = None) -> None:
+    def __init__(self, buf: Any, pos: int = 0, end: int | None = None, crc: bool = False) -> None:
         self.buf = buf
         self.pos = pos
         self.end = len(buf) if end is None else end
+        self.crc: int | None = 0 if crc else None  # CRC32 of every byte read so far
 
     def read(self, n: int = -1) -> bytes:
         if n < 0:
@@ -181,6 +183,8 @@ class _Exact:
             raise EndOfFile()
         out = bytes(self.buf[self.pos : stop])
         self.pos = stop
+        if self.crc is not None:
+            self.crc = zlib.crc32(out, self.crc)
         return out
 
 
@@ -332,12 +336,14 @@ class _Scanner:
 
     def run(self) -> None:
         f = self.f
-        src = _Exact(f.buf)
+        src = _Exact(f.buf, crc=True)
         last_end = 0
+        crc_before = crc_after = 0
         try:
             reader = StreamReader(src, emit_chunks=True, record_size_limit=None)
             for rec in reader.records:
                 start, last_end = last_end or 8, src.pos
+                crc_before, crc_after = crc_after, src.crc
                 if isinstance(rec, (MessageIndex, ChunkIndex)):
                     self.chunk_indexes += isinstance(rec, ChunkIndex)
                     continue
@@ -365,6 +371,9 @@ class _Scanner:
                 elif isinstance(rec, DataEnd):
                     self.in_summary = True
                     self.data_end = True
+                    if rec.data_section_crc and rec.data_section_crc != (crc_before if start > 8 else 0):
+                        _warn(f"{f.path}: the data section fails its CRC (Data End record): the file was changed "
+                              "after it was written; what is read may differ from what was recorded")
                 elif isinstance(rec, Statistics):
                     f.statistics = rec
                     self.in_summary = True
@@ -409,10 +418,13 @@ class _Scanner:
             _warn(f"{f.path}: channels refer to schemas {sorted(late_s)} before their Schema record ({_MUST_SCHEMA})")
         if not f.complete:
             return
-        if self.chunk_indexes and self.chunk_channels and self.summary_channels | self.summary_schemas:
+        if self.chunk_indexes and self.chunk_channels:
             missing = sorted(c for c in self.chunk_channels - self.summary_channels if c in f.channels)
-            if missing:
-                _warn(f"{f.path}: channels {missing} are not in the summary ({_MUST_INDEXED}); read from the chunks")
+            used = {f.channels[c].schema_id for c in self.chunk_channels if c in f.channels}
+            missing_s = sorted(s for s in used - self.summary_schemas if s)
+            if missing or missing_s:
+                _warn(f"{f.path}: channels {missing} / schemas {missing_s} are not in the summary ({_MUST_INDEXED}); "
+                      "read from the chunks")
         stats = f.statistics
         if stats is not None and stats.channel_message_counts:
             missing = sorted(set(stats.channel_message_counts) - self.summary_channels)

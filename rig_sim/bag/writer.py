@@ -222,6 +222,7 @@ class BagWriter:
             use_chunking=True,
             use_statistics=True,
             use_summary_offsets=True,
+            enable_data_crcs=True,  # the Data End CRC: the reader detects changed non-chunk records too
         )
         self._writer.start(profile="ros2", library=LIBRARY)
         self._write_bag_metadata()
