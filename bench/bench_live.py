@@ -8,8 +8,8 @@ and the speed-up of the as-fast-as-possible mode (real_time_factor 0, back-press
 Every clock starts at the rig's test start stamp (``/rig/test`` ``start_stamp``: the wall clock of sample 0),
 never at the first message the listener receives. RTF: test time of the last actuator sample / (its receive
 time - start stamp). Latency: for each block of sensor frames, (time the listener received it) - (wall-clock
-time of the block's last sample: start stamp + index * 1 ms). The listener is one of the rig's consumers
-and the rig is started once the listener hears the suspension, so no block reaches it late by discovery; a
+time of the block's last sample: start stamp + index * 1 ms). The test is started (``/rig/start_test``) only
+once the listener is matched with the rig and the suspension, so no block reaches it late by discovery; a
 run that receives nothing (the rig refused the test, a node died) reports NaN figures and why, exit 1.
 The latency includes the rig's release of the block (once its last sample is due), DDS twice and
 the suspension's integration. Targets on a 2-core machine: RTF 1.0 with 0 lost samples, all nodes
@@ -35,7 +35,8 @@ os.environ.setdefault("ROS_DOMAIN_ID", str(90 + os.getpid() % 10))
 import rclpy  # noqa: E402
 import rosproc  # noqa: E402
 
-from rig_interfaces.msg import ActuatorState, Progress, RigStatus, SensorFrame, TestDescription  # noqa: E402
+from rig_interfaces.msg import ActuatorState, RigStatus, SensorFrame, TestDescription  # noqa: E402
+from rig_interfaces.srv import StartTest  # noqa: E402
 from rig_sim.nodes import qos  # noqa: E402
 from rig_sim.nodes.convert import stamp_ns  # noqa: E402
 
@@ -51,9 +52,8 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / CLK_TCK
 
 
-#: name of the benchmark's listener node and the consumer name the rig waits for (``_present``: *_listener)
+#: name of the benchmark's listener node
 LISTENER_NODE = "bench_listener"
-LISTENER_CONSUMER = "listener"
 
 
 def live_figures(start_ns: int | None, n_expected: int, period_ns: int, act_rx: list[tuple[int, int, int]],
@@ -103,11 +103,11 @@ def run(duration: float, rtf: float, block: int, record: bool, workdir: Path, ri
         start_timeout: float = 90.0) -> dict:
     """One live session; returns the measured figures (``error`` says why figures are missing, if they are).
 
-    The listener is one of the rig's consumers (the rig starts once it subscribes, and it reports progress
-    like the suspension, so it never holds up the as-fast-as-possible mode by being unknown), and the rig is
-    started only once the listener hears the suspension's sensor publisher: no block reaches it late
-    through discovery. rig_params: extra rig parameters (tests); start_timeout: give up [s] when no test
-    description arrives this long after the rig started.
+    The test is started through ``/rig/start_test`` only once the listener is matched with the rig's and the
+    suspension's publishers and every consumer has subscribed to the actuator stream: no block reaches the
+    listener late through discovery, and the listener is not one of the rig's consumers (it never gates the
+    as-fast-as-possible mode). rig_params: extra rig parameters (tests); start_timeout: give up [s] when the
+    chain is not matched this long after the rig started.
     """
     context = rclpy.Context()
     rclpy.init(context=context)
@@ -120,30 +120,21 @@ def run(duration: float, rtf: float, block: int, record: bool, workdir: Path, ri
     tests: list = []
     tag = f"rtf{rtf:g}"
     test_id = f"bench-{tag}"
-    progress_pub = node.create_publisher(Progress, qos.TOPIC_PROGRESS, qos.PROGRESS)
-
-    def on_actuator(msg: ActuatorState) -> None:
-        act_rx.append((msg.first_index, msg.count, time.time_ns()))
-        progress_pub.publish(Progress(consumer=LISTENER_CONSUMER, test_id=test_id,
-                                      next_index=msg.first_index + msg.count))
-
-    sensors_sub = node.create_subscription(
-        SensorFrame, qos.TOPIC_SENSORS, lambda m: sensor_rx.append((m.first_index, m.count, time.time_ns())),
-        qos.STREAM)
-    node.create_subscription(ActuatorState, qos.TOPIC_ACTUATOR, on_actuator, qos.STREAM)
-    node.create_subscription(RigStatus, qos.TOPIC_STATUS, status.append, qos.LATCHED)
-    node.create_subscription(TestDescription, qos.TOPIC_TEST, tests.append, qos.LATCHED)
+    subs = [node.create_subscription(SensorFrame, qos.TOPIC_SENSORS,
+                                     lambda m: sensor_rx.append((m.first_index, m.count, time.time_ns())), qos.STREAM),
+            node.create_subscription(ActuatorState, qos.TOPIC_ACTUATOR,
+                                     lambda m: act_rx.append((m.first_index, m.count, time.time_ns())), qos.STREAM),
+            node.create_subscription(RigStatus, qos.TOPIC_STATUS, status.append, qos.LATCHED),
+            node.create_subscription(TestDescription, qos.TOPIC_TEST, tests.append, qos.LATCHED)]
+    client = node.create_client(StartTest, qos.SERVICE_START)
     consumers = ["suspension", "recorder"] if record else ["suspension"]
     procs = {"suspension": rosproc.start("suspension", {}, log=workdir / f"{tag}-suspension.log")}
     if record:
         procs["recorder"] = rosproc.start("recorder", {"output": str(workdir / f"bag_{tag}"), "stop_on_finish": True},
                                           log=workdir / f"{tag}-recorder.log")
-    # the rig starts only once this listener hears the suspension (its own subscription to the rig is
-    # waited for by the rig: the listener is a consumer)
-    rosproc.spin_until(executor, lambda: sensors_sub.get_publisher_count() > 0, 30.0)
     params = {"profile": "iso_shaping", "road_class": "C", "speed": 20.0, "duration": duration, "start_delay": 0.5,
-              "autostart": True, "exit_on_finish": True, "real_time_factor": rtf, "block_size": block,
-              "consumers": [*consumers, LISTENER_CONSUMER], "autostart_wait": 60.0, "test_id": test_id}
+              "autostart": False, "exit_on_finish": True, "real_time_factor": rtf, "block_size": block,
+              "consumers": consumers, "test_id": test_id}
     params.update(rig_params or {})
     procs["rig"] = rosproc.start("rig", params, log=workdir / f"{tag}-rig.log")
     n_expected = int(round(duration / 0.001)) + 1
@@ -153,28 +144,50 @@ def run(duration: float, rtf: float, block: int, record: bool, workdir: Path, ri
     error = ""
     started = False
     rig_exit_t = None
+    n_rx, last_rx_t = 0, t_rig
     try:
+        # start only once the whole chain is matched: the listener hears the rig and the suspension, every
+        # consumer (and the listener) subscribes to the actuator stream, the start service is up
+        matched = rosproc.spin_until(
+            executor, lambda: (all(s.get_publisher_count() > 0 for s in subs)
+                               and node.count_subscribers(qos.TOPIC_ACTUATOR) >= len(consumers) + 1
+                               and client.service_is_ready()) or procs["rig"].poll() is not None, start_timeout)
+        if not matched or procs["rig"].poll() is not None:
+            error = (f"the rig exited (code {procs['rig'].returncode}) before the test started"
+                     if procs["rig"].poll() is not None else f"the chain was not matched within {start_timeout:.0f} s")
+        else:
+            request = StartTest.Request()
+            request.test.test_id = test_id  # every other field left empty: the rig's parameters
+            future = client.call_async(request)
+            rosproc.spin_until(executor, future.done, 30.0)
+            reply = future.result() if future.done() else None
+            if reply is None or not reply.accepted:
+                error = f"start refused: {reply.message}" if reply is not None else "no reply from /rig/start_test"
+        t_request = time.monotonic()
         deadline = t_rig + start_timeout + 20 * duration
-        while time.monotonic() < deadline:
+        while not error and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.01)
             now = time.monotonic()
             if not started and tests:
                 started = True
                 cpu0 = {n: cpu_seconds(p.pid) for n, p in procs.items()}
                 t_cpu0, cpu_listener0 = now, time.process_time()
-            if not started and now - t_rig > start_timeout:
-                error = f"no test description within {start_timeout:.0f} s of the rig's start"
+            if not started and now - t_request > 30.0:
+                error = "no test description within 30 s of the accepted start request"
                 break
             done = any(s.state_name in ("finished", "fault") and s.test_id == test_id for s in status)
             if done and sum(c for _, c, _ in sensor_rx) >= n_expected:
                 break
             if rig_exit_t is None and procs["rig"].poll() is not None:
                 rig_exit_t = now
-            if rig_exit_t is not None and now - rig_exit_t > 10.0:
-                error = f"the rig exited (code {procs['rig'].returncode}) and no more data arrived for 10 s"
+            received = len(act_rx) + len(sensor_rx)
+            if received != n_rx:
+                n_rx, last_rx_t = received, now
+            if rig_exit_t is not None and now - max(rig_exit_t, last_rx_t) > 30.0:
+                error = f"the rig exited (code {procs['rig'].returncode}) and no more data arrived for 30 s"
                 break
         else:
-            error = "timed out"
+            error = error or "timed out"
         t_end = time.monotonic()
         cpu1 = {n: cpu_seconds(p.pid) for n, p in procs.items()}
         cpu_listener = time.process_time() - cpu_listener0

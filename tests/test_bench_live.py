@@ -64,9 +64,10 @@ def test_no_actuator_state_gives_nan_figures_not_an_exception(bench_live):
 
 @pytest.mark.dds
 def test_run_without_any_actuator_state_reports_why(bench_live, tmp_path):
-    """The rig never starts a test (autostart off): formerly ``UnboundLocalError`` after 60 + 20 d seconds."""
-    res = bench_live.run(2.0, 1.0, 50, False, tmp_path, rig_params={"autostart": False}, start_timeout=5.0)
-    assert res["error"], res
+    """The rig refuses the test (start_delay >= duration): formerly ``UnboundLocalError: cpu_listener0`` after
+    waiting 60 + 20 d seconds; now the reason, at once."""
+    res = bench_live.run(2.0, 1.0, 50, False, tmp_path, rig_params={"start_delay": 3.0}, start_timeout=60.0)
+    assert "start_delay" in res["error"], res
     assert res["lost"] == res["expected"] == 2001 and res["received"] == 0
     assert math.isnan(res["rtf"]) and math.isnan(res["latency_p99_ms"])
 
@@ -76,7 +77,7 @@ def test_short_real_time_run_measures_from_the_start_stamp(bench_live, tmp_path)
     res = bench_live.run(3.0, 1.0, 50, False, tmp_path, start_timeout=60.0)
     assert res["error"] == "", res
     assert res["status"] == "finished" and res["lost"] == 0
-    # the rig waited for the listener (a consumer): the first block arrives about when it is due,
+    # the test started once the listener was matched: the first block arrives about when it is due,
     # and 3 s of real-time test take 3 s from the start stamp
     assert res["first_block_delay_ms"] < 500.0, res
     assert 2.95 < res["wall_s"] < 3.6 and 0.85 < res["rtf"] <= 1.01, res
