@@ -3,7 +3,8 @@
 A control band (f_lo, f_hi) [Hz] is controlled with full weight inside; outside it the weight falls to 0 by
 a half-cosine over ``edge`` octaves (f_lo / 2**edge .. f_lo and f_hi .. f_hi * 2**edge), so the drive has no
 sharp spectral edge (a brick-wall inverse would ring over the whole record). The error measures use the
-brick-wall band [f_lo, f_hi] itself: inside it the controller acts with full weight.
+band [f_lo, f_hi] itself (inside it the controller acts with full weight): by FFT for the responses
+(``band_filter``, ``band_energy``), by a zero-phase Butterworth filter for the drive (``bandpass``).
 """
 
 from __future__ import annotations
@@ -58,8 +59,32 @@ def band_filter(x: np.ndarray, dt: float, band: tuple[float, float] | None) -> n
     return np.fft.irfft(X, n, axis=-1)
 
 
+#: Order of the Butterworth band-pass of the drive error (zero phase: the magnitude is applied twice).
+FILTER_ORDER = 4
+
+
+def bandpass(x: np.ndarray, dt: float, band: tuple[float, float] | None, order: int = FILTER_ORDER,
+             pad: float = 3.0) -> np.ndarray:
+    """Zero-phase Butterworth band-pass of ``x`` (..., n) sampled every ``dt`` [s] (``scipy.signal.sosfiltfilt``,
+    ``order`` per pass, odd extension over ``pad`` [s] at the ends); a high-pass if f_hi is at or above Nyquist.
+    Its end transients last about a second at 0.5 Hz: leave the ends out of any measure."""
+    from scipy import signal
+
+    x = np.asarray(x, dtype=float)
+    if band is None:
+        return x.copy()
+    fs = 1.0 / dt
+    if band[1] >= 0.5 * fs:
+        sos = signal.butter(order, band[0], btype="highpass", fs=fs, output="sos")
+    else:
+        sos = signal.butter(order, band, btype="bandpass", fs=fs, output="sos")
+    padlen = min(int(round(pad / dt)), x.shape[-1] - 1)
+    return signal.sosfiltfilt(sos, x, axis=-1, padtype="odd", padlen=padlen)
+
+
 def band_energy(x: np.ndarray, dt: float, band: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
-    """Sum of |X(f)|^2 (one-sided, Parseval weights) inside and outside the brick-wall band, per row of ``x``."""
+    """Sum of |X(f)|^2 (one-sided, Parseval weights) inside and outside the band by FFT, per row of ``x`` (sum x^2 =
+    (inside + outside) / n); used for channel scales, not for the error measures."""
     x = np.asarray(x, dtype=float)
     n = x.shape[-1]
     f = np.fft.rfftfreq(n, dt)

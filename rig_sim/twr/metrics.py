@@ -6,8 +6,14 @@
 - ``floor``: RMS(target outside the control band) / RMS(target) -- the full-band error a perfect controller in
   that band still leaves (it puts no energy outside the band);
 - ``trac``: time response assurance criterion (y_t . y)^2 / ((y_t . y_t)(y . y)), full band and in band;
-- ``drive_error``: per post, RMS(found - true) / RMS(true), both band-passed (default 0.5-20 Hz) with ``edge``
-  seconds at each end left out.
+- ``drive_error``: per post, RMS(BP(found) - BP(true)) / RMS(BP(true)), BP a zero-phase Butterworth band-pass
+  (default 0.5-20 Hz, ``bands.bandpass``), with ``edge`` seconds at each end left out (its end transients).
+
+The response measures split the target window's spectrum by FFT (exact: in-band^2 + floor^2 = 1 for the target);
+the record is not periodic, so its end discontinuities leak a little out-of-band error into the band -- the
+in-band figure errs on the high side. The drive measure cannot do that: a road drive has far more content
+below 0.5 Hz than the drive found in a 0.5 Hz band, and its leakage would swamp the band; a time-domain filter
+with the edges left out does not leak.
 """
 
 from __future__ import annotations
@@ -16,7 +22,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from rig_sim.twr.bands import band_energy, band_filter
+from rig_sim.twr.bands import band_energy, band_filter, bandpass
 
 
 def trac(target: np.ndarray, response: np.ndarray) -> np.ndarray:
@@ -72,8 +78,8 @@ def drive_error(found: np.ndarray, true: np.ndarray, dt: float, band: tuple[floa
                 edge: float = 1.0) -> np.ndarray:
     """Per post: RMS(found - true) / RMS(true), both band-passed over the whole record, then ``edge`` [s] left out at
     each end. ``found``, ``true`` (4, n) [m] on the same time grid."""
-    a = band_filter(found, dt, band)
-    b = band_filter(true, dt, band)
+    a = bandpass(found, dt, band)
+    b = bandpass(true, dt, band)
     k = int(round(edge / dt))
     sl = slice(k, a.shape[-1] - k if k else None)
     d = a[..., sl] - b[..., sl]

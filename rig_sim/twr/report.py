@@ -131,8 +131,8 @@ def write_report(res: TWRResult, out_dir: str | Path, extra: dict | None = None)
         lines += ["", f"Drive error against the true drive ({cfg.drive_band[0]:g}-{cfg.drive_band[1]:g} Hz, "
                       f"{cfg.drive_edge:g} s edges left out), iteration {last.index}: "
                   + ", ".join(f"{p} {100 * e:.2f} %" for p, e in zip(("FL", "FR", "RL", "RR"), last.drive_error))]
-    lines += ["", "Floor: the target's RMS outside the brick-wall band / its RMS (full-band error of a perfect "
-                  "in-band controller; the cosine edges act a little beyond the band).", "",
+    lines += ["", "Floor: the target's RMS outside the control band / its RMS (full-band error of a perfect "
+                  "in-band controller; the cosine edges act a little beyond the band, so it can be undercut).", "",
               "![time histories](time_histories.png)", ""]
     p = out / "report.md"
     p.write_text("\n".join(lines))

@@ -1,0 +1,135 @@
+"""Time waveform replication demo (issue 14, docs/twr.md): prints the figures, asserts nothing.
+
+Target: the full vehicle's response to the ISO class C road test (config/tests/iso_road.yaml: 20 m/s, 20 s,
+wheelbase delay), control channels the four strut/shock accelerometers, both string pots and acc_cg.
+
+  A  FRF identified on the same vehicle; 8 runs in the 0.5-30 Hz band
+  B  FRF identified on a vehicle with +10 % body mass and pitch/roll inertia and -20 % damper rates (front and
+     rear), the iteration run on the nominal vehicle (the one that made the target); 6 runs
+  C  stretch: the wider band 0.1-60 Hz with the FRF of A; 8 runs
+
+Wall times are measured per phase (target run, identification, each iteration; no bags written here: the CLI
+writes one per run, its cost is printed at the end). ``python bench/bench_twr.py [--quick]``.
+"""
+
+from __future__ import annotations
+
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from rig_sim.engine.run import run_test
+from rig_sim.model.params import load_vehicle
+from rig_sim.paths import config_dir
+from rig_sim.rig.description import load_test
+from rig_sim.twr import identify, iterate, target
+
+
+def perturbed(v):
+    """+10 % body mass (total mass raised by 10 % of the sprung mass) and pitch/roll inertia, -20 % dampers."""
+    return v.replace(mass=v.mass + 0.1 * v.body_mass, inertia_pitch=1.1 * v.inertia_pitch,
+                     inertia_roll=1.1 * v.inertia_roll, front=v.front.replace(ms=1.1 * v.front.ms, cs=0.8 * v.front.cs),
+                     rear=v.rear.replace(ms=1.1 * v.rear.ms, cs=0.8 * v.rear.cs))
+
+
+def table(name: str, res: iterate.TWRResult, times: list[float]) -> None:
+    """Print the per-iteration and per-channel figures of one case."""
+    print(f"\n== {name}: band {res.config.band[0]:g}-{res.config.band[1]:g} Hz")
+    print(f"{'run':>4} {'worst in-band %':>16} {'worst full %':>13} {'min TRAC':>9} {'min TRAC in-band':>17} "
+          f"{'max drive err %':>16} {'wall s':>7}")
+    for it, dt in zip(res.iterations, times):
+        de = "-" if it.drive_error is None else f"{100 * float(np.max(it.drive_error)):.2f}"
+        print(f"{it.index:>4} {100 * it.worst_in_band:16.3f} {100 * it.worst_full_band:13.2f} {it.min_trac:9.5f} "
+              f"{min(m.trac_in_band for m in it.metrics):17.6f} {de:>16} {dt:7.2f}")
+    last = res.iterations[-1]
+    print(f"{'channel':>14} {'in-band % per run':>40}  {'full %':>7} {'floor %':>8} {'TRAC':>8}")
+    for i, c in enumerate(res.target.channels):
+        m = last.metrics[i]
+        runs = " ".join(f"{100 * it.metrics[i].in_band:.3f}" for it in res.iterations)
+        print(f"{c:>14} {runs:>40}  {100 * m.full_band:7.2f} {100 * m.floor:8.2f} {m.trac:8.5f}")
+    if last.drive_error is not None:
+        print("drive error (0.5-20 Hz, 1 s edges out) per post, last run: "
+              + ", ".join(f"{p} {100 * e:.2f} %" for p, e in zip(("FL", "FR", "RL", "RR"), last.drive_error)))
+    for it in res.iterations:
+        if it.limit is not None:
+            print(f"  run {it.index}: {it.limit.message}")
+
+
+def first_run(res: iterate.TWRResult, tol: float) -> int | None:
+    """Index of the first run whose worst in-band error <= tol."""
+    return next((it.index for it in res.iterations if it.worst_in_band <= tol), None)
+
+
+def run_case(tg, vehicle, frf, cfg, work) -> tuple[iterate.TWRResult, list[float]]:
+    times: list[float] = []
+    t = [time.perf_counter()]
+
+    def tick(_it, _res) -> None:
+        now = time.perf_counter()
+        times.append(now - t[0])
+        t[0] = now
+
+    return iterate.replicate(tg, vehicle, frf, cfg, work_dir=work, on_iteration=tick), times
+
+
+def main() -> None:
+    quick = "--quick" in sys.argv
+    v = load_vehicle()
+    work = Path(tempfile.mkdtemp(prefix="bench_twr_"))
+    spec = load_test(config_dir() / "tests" / "iso_road.yaml")
+    t0 = time.perf_counter()
+    tg = target.from_run(run_test(spec, v))
+    t_target = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    frf, _, note = identify.identify(v, iterate.base_spec(tg), tg.channels, identify.IdentifyConfig(), work / "a")
+    t_id = time.perf_counter() - t0
+    print(f"target run {t_target:.2f} s ({tg.n} samples); identification {t_id:.2f} s "
+          f"({frf.info['segments']} Welch averages of {frf.info['nperseg']} samples, df {frf.f[1]:.4f} Hz)"
+          + (f"; {note.message}" if note else ""))
+    m = (frf.f >= 0.5) & (frf.f <= 30.0)
+    print(f"FRF 0.5-30 Hz: multiple coherence min {np.min(frf.coherence[m]):.4f}, condition number "
+          f"median {np.median(frf.cond[m]):.1f} max {np.max(frf.cond[m]):.1f}")
+
+    res_a, times_a = run_case(tg, v, frf, iterate.TWRConfig(max_iterations=8), work / "a")
+    table("A: FRF of the same vehicle", res_a, times_a)
+    k1, k05 = first_run(res_a, 0.01), first_run(res_a, 0.005)
+    runs1 = None if k1 is None else k1 + 1
+    runs05 = None if k05 is None else k05 + 1
+    print(f"A: <= 1 % in-band on every channel after {runs1} runs, <= 0.5 % after {runs05} runs")
+    if k05 is not None:
+        demo = t_target + t_id + sum(times_a[:k05 + 1])
+        print(f"A: demo wall time to <= 0.5 % (target + identification + {k05 + 1} runs): {demo:.2f} s")
+    print(f"A: wall time of all 8 runs + target + identification: {t_target + t_id + sum(times_a):.2f} s")
+    if quick:
+        return
+
+    t0 = time.perf_counter()
+    frf_b, _, _ = identify.identify(perturbed(v), iterate.base_spec(tg), tg.channels, identify.IdentifyConfig(),
+                                    work / "b")
+    t_idb = time.perf_counter() - t0
+    res_b, times_b = run_case(tg, v, frf_b, iterate.TWRConfig(max_iterations=6), work / "b")
+    table("B: FRF of the +10 % mass/inertia, -20 % damper vehicle", res_b, times_b)
+    kb = first_run(res_b, 0.01)
+    print(f"B: identification {t_idb:.2f} s; <= 1 % in-band on every channel after "
+          f"{None if kb is None else kb + 1} runs")
+
+    res_c, times_c = run_case(tg, v, frf, iterate.TWRConfig(band=(0.1, 60.0), max_iterations=8), work / "c")
+    table("C (stretch): band 0.1-60 Hz, FRF of A", res_c, times_c)
+    best = min(res_c.iterations, key=lambda it: it.worst_full_band)
+    print(f"C: best worst-channel full-band error {100 * best.worst_full_band:.2f} % (run {best.index}); "
+          f"A's best {100 * min(it.worst_full_band for it in res_a.iterations):.2f} %")
+
+    from rig_sim.batch import write_run_bag
+
+    _, r = __import__("rig_sim.twr.drive", fromlist=["run_drive"]).run_drive(
+        res_a.best.drive, iterate.base_spec(tg), v, work / "bag_drive.csv")
+    t0 = time.perf_counter()
+    write_run_bag(r, work / "bag", overwrite=True)
+    print(f"\nbag of one run (CLI, per iteration): {time.perf_counter() - t0:.2f} s")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,262 @@
+"""Time waveform replication (rig_sim.twr): bands, metrics, H1 FRF, regularised inverse, limits, target files,
+and the whole iteration on the full vehicle (a short ISO road record; the full demo is bench/bench_twr.py)."""
+
+from __future__ import annotations
+
+import itertools
+import json
+
+import numpy as np
+import pytest
+from scipy import signal
+
+from rig_sim.errors import ParameterError
+from rig_sim.rig.description import RigParameters, TestSpec, load_test
+from rig_sim.rig.profiles import load_drive_file
+from rig_sim.twr import bands, drive, identify, inverse, iterate, metrics, target
+
+DT = 0.001
+
+
+# ------------------------------------------------------------------------------------------ bands, metrics
+def test_band_weight_and_tapers():
+    f = np.linspace(0.0, 200.0, 200_001)
+    w = bands.band_weight(f, (0.5, 30.0), edge=1.0)
+    assert np.all(w[(f >= 0.5) & (f <= 30.0)] == 1.0)
+    assert np.all(w[(f <= 0.25) | (f >= 60.0)] == 0.0)
+    assert np.max(np.abs(np.diff(w))) < 0.01  # no step anywhere
+    assert 0.0 < bands.band_weight(np.array([45.0]), (0.5, 30.0))[0] < 1.0
+    t = bands.edge_taper(1000, 100, 50)
+    assert t[0] == 0.0 and abs(t[-1]) < 1e-12 and np.all(t[100:950] == 1.0)
+    with pytest.raises(ParameterError, match="band"):
+        bands.check_band((30.0, 0.5))
+
+
+def test_metrics_exact_cases():
+    rng = np.random.default_rng(3)
+    x = rng.standard_normal((2, 4096))
+    names = ("a", "b")
+    perfect = metrics.channel_metrics(names, x, x, DT, (1.0, 100.0))
+    assert all(m.in_band == 0.0 and m.full_band == 0.0 and m.trac == pytest.approx(1.0) for m in perfect)
+    # a response that is the target's in-band part exactly: in-band error 0, full-band error = the floor
+    y = bands.band_filter(x, DT, (1.0, 100.0))
+    ms = metrics.channel_metrics(names, x, y, DT, (1.0, 100.0))
+    for m in ms:
+        assert m.in_band < 1e-12 and m.trac_in_band == pytest.approx(1.0)
+        assert m.full_band == pytest.approx(m.floor, rel=1e-9)
+        assert m.floor == pytest.approx(np.sqrt(1.0 - 99.0 / 500.0), rel=0.05)  # white noise: 99 of 500 Hz in band
+    assert metrics.trac(x[0], 3.0 * x[0])[0] == pytest.approx(1.0)
+    assert metrics.trac(x[0], x[1])[0] < 0.01
+    u = rng.standard_normal((4, 8000))
+    assert np.allclose(metrics.drive_error(1.1 * u, u, DT, (0.5, 20.0), 1.0), 0.1)
+    # a large difference below the band does not leak into the drive error (an FFT brick wall would)
+    t = np.arange(20_000) * DT
+    true = np.vstack([np.sin(2 * np.pi * 3.0 * t + k) for k in range(4)]) * 1e-3
+    found = true + 0.002 * np.sin(2 * np.pi * 0.13 * t)  # twice the in-band amplitude, at 0.13 Hz
+    assert np.max(metrics.drive_error(found, true, DT, (0.5, 20.0), 1.0)) < 0.005
+    brick = bands.band_filter(found - true, DT, (0.5, 20.0))[:, 1000:-1000]
+    assert np.sqrt(np.mean(brick**2)) > 0.01 * np.sqrt(np.mean(true**2))  # what an FFT brick wall would report
+
+
+# ------------------------------------------------------------------------------------------ FRF and inverse
+def _linear_system(u: np.ndarray):
+    """Three outputs of four inputs through known 2nd-order filters (discrete, exact frequency responses)."""
+    b1, a1 = signal.butter(2, 8.0, fs=1 / DT)
+    b2, a2 = signal.butter(2, 25.0, fs=1 / DT)
+    gains = np.array([[1.0, 0.5, -0.2, 0.1], [0.3, -1.0, 0.4, 0.2], [0.2, 0.1, 0.7, -0.9]])
+    y = np.vstack([signal.lfilter(b1, a1, gains[0] @ u), signal.lfilter(b2, a2, gains[1] @ u),
+                   signal.lfilter(b1, a1, signal.lfilter(b2, a2, gains[2] @ u))])
+
+    def true_H(f):
+        _, h1 = signal.freqz(b1, a1, worN=f, fs=1 / DT)
+        _, h2 = signal.freqz(b2, a2, worN=f, fs=1 / DT)
+        return np.stack([h1[:, None] * gains[0], h2[:, None] * gains[1], (h1 * h2)[:, None] * gains[2]], axis=1)
+
+    return y, true_H
+
+
+def test_h1_frf_of_a_known_mimo_system():
+    rng = np.random.default_rng(1)
+    u = rng.standard_normal((4, 200_000)) * 1e-3
+    y, true_H = _linear_system(u)
+    frf = identify.estimate_frf(u, y, DT, 2048, 0.5, ("c1", "c2", "c3"), (1.0, 40.0))
+    m = (frf.f >= 1.0) & (frf.f <= 40.0)
+    Ht = true_H(frf.f[m])
+    err = np.abs(frf.H[m] - Ht) / np.abs(Ht).max(axis=(1, 2), keepdims=True)
+    assert np.max(err) < 0.02
+    assert np.min(frf.coherence[m]) > 0.99
+    w = frf.weights
+    assert np.allclose(frf.cond[m], identify.condition_numbers(Ht, w), rtol=0.05)
+    # a channel that is pure noise has no coherence
+    y2 = np.vstack([y, rng.standard_normal(u.shape[1])])
+    frf2 = identify.estimate_frf(u, y2, DT, 2048, 0.5, ("c1", "c2", "c3", "n"))
+    assert np.mean(frf2.coherence[m, 3]) < 0.05 and np.max(frf2.coherence[m, 3]) < 0.15  # bias ~ 4 / averages
+
+
+def test_pseudo_inverse_least_squares_and_band():
+    rng = np.random.default_rng(2)
+    f = np.linspace(0.0, 100.0, 201)
+    H = rng.standard_normal((f.size, 7, 4)) + 1j * rng.standard_normal((f.size, 7, 4))
+    frf = identify.FRF(f, H, np.ones((f.size, 7)), identify.condition_numbers(H, np.ones(7)), np.ones(7),
+                       target.DEFAULT_CHANNELS, DT)
+    inv = inverse.pseudo_inverse(frf, (5.0, 30.0), method="tikhonov", beta=1e-6)
+    inb = (f >= 5.0) & (f <= 30.0)
+    eye = np.einsum("fpc,fcq->fpq", inv.Hinv, H)
+    assert np.allclose(eye[inb], np.eye(4), atol=1e-8)  # left inverse of a tall H: least squares
+    assert np.all(inv.Hinv[(f < 2.5) | (f > 60.0)] == 0.0)  # nothing outside the band and its edges
+    lstsq = np.linalg.lstsq(H[40], np.ones(7), rcond=None)[0]
+    assert np.allclose(inv.Hinv[40] @ np.ones(7), lstsq, atol=1e-8)
+    # SVD truncation drops the weak direction of a nearly rank-3 H; Tikhonov damps it
+    Hs = H.copy()
+    Hs[:, :, 3] = Hs[:, :, 2] + 1e-6 * Hs[:, :, 3]
+    frf_s = identify.FRF(f, Hs, frf.coherence, frf.cond, np.ones(7), frf.channels, DT)
+    for method in ("svd", "tikhonov"):
+        inv_s = inverse.pseudo_inverse(frf_s, (5.0, 30.0), method=method, beta=1e-3)
+        assert np.max(np.abs(inv_s.Hinv[inb])) < 1e3  # no 1e6 blow-up
+    with pytest.raises(ParameterError, match="method"):
+        inverse.pseudo_inverse(frf, method="magic")
+
+
+def test_inverse_apply_recovers_a_band_limited_input():
+    rng = np.random.default_rng(4)
+    n = 40_000
+    u = bands.band_filter(rng.standard_normal((4, n)) * 1e-3, DT, (2.0, 20.0)) * bands.edge_taper(n, 2000, 2000)
+    y, true_H = _linear_system(u)
+    f = np.fft.rfftfreq(8192, DT)
+    frf = identify.FRF(f, true_H(f), np.ones((f.size, 3)), np.ones(f.size), np.ones(3), ("c1", "c2", "c3"), DT)
+    inv = inverse.pseudo_inverse(frf, (1.0, 40.0), method="tikhonov", beta=0.0)
+    u_hat = inv.apply(y, DT)
+    # 3 outputs, 4 inputs: the minimum-norm drive reproduces the outputs, not the drive
+    y_hat, _ = _linear_system(u_hat)
+    sl = slice(3000, n - 3000)
+    assert np.sqrt(np.mean((y_hat[:, sl] - y[:, sl]) ** 2)) < 0.01 * np.sqrt(np.mean(y[:, sl] ** 2))
+
+
+# ------------------------------------------------------------------------------------------ drives, targets
+def test_limit_scaling_names_the_limit(tmp_path):
+    rig = RigParameters()
+    t = np.arange(5000) * DT
+    small = 0.002 * np.sin(2 * np.pi * 2.0 * t)[None, :].repeat(4, 0) * bands.edge_taper(5000, 500, 500)
+    same, note = drive.fit_to_limits(small, rig, DT, 0.9)
+    assert note is None and same is small
+    big = small.copy()
+    big[2] = 0.015 * np.sin(2 * np.pi * 20.0 * t) * bands.edge_taper(5000, 500, 500)  # ~240 m/s^2 on RL
+    scaled, note = drive.fit_to_limits(big, rig, DT, 0.9)
+    assert note is not None and note.post == "RL" and note.limit == "acceleration"
+    assert "RL acceleration" in note.message and note.scale < 1.0
+    _, _, a = drive.servo_response(scaled, rig, DT)
+    assert np.max(np.abs(a)) == pytest.approx(0.9 * rig.acceleration_limit, rel=1e-6)
+    p = drive.write_drive_file(tmp_path / "d.csv", scaled, DT)
+    tf, zf = load_drive_file(p)  # the rig's own loader accepts it
+    assert np.allclose(zf, scaled, atol=1e-14) and tf[1] == pytest.approx(DT)
+
+
+def test_target_csv_round_trip_units_and_errors(tmp_path):
+    rng = np.random.default_rng(5)
+    tg = target.Target(("acc_cg", "disp_strut_fl"), rng.standard_normal((2, 500)) * [[1.0], [0.01]], DT)
+    back = target.from_csv(target.write_csv(tg, tmp_path / "t.csv"))
+    assert back.channels == tg.channels and back.dt == DT and np.allclose(back.data, tg.data, rtol=1e-11)
+    (tmp_path / "g.csv").write_text("t [s],acc_cg [g],disp_strut_fl [mm]\n"
+                                    + "\n".join(f"{k * DT},{0.1},{2.0}" for k in range(100)))
+    g = target.load_target(tmp_path / "g.csv")
+    assert g.data[0, 0] == pytest.approx(0.1 * 9.80665) and g.data[1, 0] == pytest.approx(0.002)
+    (tmp_path / "bad.csv").write_text("t [s],acc_cg\n0,1\n0.001,2\n0.002,3\n")
+    with pytest.raises(ParameterError, match="name \\[unit\\]"):
+        target.from_csv(tmp_path / "bad.csv")
+    (tmp_path / "bad2.csv").write_text("t [s],acc_cg [furlong]\n0,1\n0.001,2\n0.002,3\n")
+    with pytest.raises(ParameterError, match="unit of acc_cg"):
+        target.from_csv(tmp_path / "bad2.csv")
+    with pytest.raises(ParameterError, match="channels"):
+        target.check_channels(["acc_nose"])
+
+
+# ------------------------------------------------------------------------------------------ the whole loop
+@pytest.fixture(scope="module")
+def short_demo(tmp_path_factory):
+    """A 6 s ISO class C target from the full vehicle, an FRF from 60 s of random drives, four runs."""
+    from rig_sim.engine.run import run_test
+    from rig_sim.model.params import load_vehicle
+    from rig_sim.paths import config_dir
+
+    work = tmp_path_factory.mktemp("twr")
+    vehicle = load_vehicle()
+    spec = load_test(config_dir() / "tests" / "iso_road.yaml").replace(duration=6.0)
+    tg = target.from_run(run_test(spec, vehicle))
+    cfg = identify.IdentifyConfig()  # the defaults: 60 s, 16384-sample segments
+    frf, id_run, _note = identify.identify(vehicle, iterate.base_spec(tg), tg.channels, cfg, work)
+    res = iterate.replicate(tg, vehicle, frf, iterate.TWRConfig(max_iterations=4), work_dir=work)
+    return tg, frf, id_run, res, work
+
+
+def test_identification_of_the_vehicle(short_demo):
+    _, frf, id_run, _, _ = short_demo
+    assert id_run.status == "finished"
+    cmd = id_run.actuator["command_displacement"]
+    c = np.corrcoef(cmd[:, 1000:])
+    assert np.max(np.abs(c - np.eye(4))) < 0.15  # uncorrelated posts
+    m = (frf.f >= 2.0) & (frf.f <= 30.0)
+    assert np.min(frf.coherence[m]) > 0.98  # noise-free, nearly linear: coherence ~ 1
+    assert np.all(np.isfinite(frf.cond[m])) and np.max(frf.cond[m]) < 100.0
+    # a front post moves its own string pot far more than the other side's at wheel hop
+    k = np.argmin(np.abs(frf.f - 12.0))
+    i_fl = frf.channels.index("disp_strut_fl")
+    assert abs(frf.H[k, i_fl, 0]) > 3.0 * abs(frf.H[k, i_fl, 1])
+
+
+def test_frf_store_and_plot(short_demo, tmp_path):
+    _, frf, _, _, _ = short_demo
+    back = identify.FRF.load(frf.save(tmp_path / "frf.npz"))
+    assert np.array_equal(back.H, frf.H) and back.channels == frf.channels
+    assert back.info == json.loads(json.dumps(frf.info))
+    assert frf.plot(tmp_path / "frf.png", (0.5, 30.0)).stat().st_size > 20_000
+    sub = frf.select(["acc_cg", "disp_strut_fl"])
+    assert np.array_equal(sub.H[:, 0], frf.H[:, frf.channels.index("acc_cg")])
+
+
+def test_iteration_converges_on_the_full_vehicle(short_demo):
+    _, _, _, res, _ = short_demo
+    worst = [it.worst_in_band for it in res.iterations]
+    assert worst[0] < 0.3  # u0 = H+ y_target already close
+    assert all(b < a for a, b in itertools.pairwise(worst))  # every run better
+    assert worst[-1] < 0.02 and worst[-1] < worst[0] / 5.0  # short record; the 20 s demo: bench/bench_twr.py
+    last = res.iterations[-1]
+    assert min(m.trac_in_band for m in last.metrics) > 0.999
+    # outside the band the drive adds nothing the target lacks: full-band error within floor + in-band error
+    assert all(m.full_band <= m.floor + m.in_band + 0.005 for m in last.metrics)
+    assert max(m.full_band for m in last.metrics) > 3.0 * worst[-1]  # and the floor is what remains
+    assert np.max(last.drive_error) < 0.15  # the found drive is the road's, in 0.5-20 Hz
+    u = last.drive
+    assert np.all(u[:, 0] == 0.0) and np.all(np.abs(u[:, -1]) < 1e-12)  # starts and ends at rest
+
+
+def test_cli_twr_on_a_csv_target(short_demo, tmp_path, capsys):
+    from analysis.reader import open_bag
+    from rig_sim.cli import main
+
+    tg, frf, _, _, _ = short_demo
+    csv = target.write_csv(tg, tmp_path / "target.csv")
+    frf_path = frf.save(tmp_path / "frf_in.npz")
+    out = tmp_path / "out"
+    rc = main(["twr", "--target", str(csv), "--frf", str(frf_path), "--iterations", "2", "-o", str(out)])
+    assert rc == 0
+    assert "iteration 1" in capsys.readouterr().out
+    for name in ("drive.csv", "drive.yaml", "frf.npz", "frf.png", "report.md", "report.json", "convergence.png"):
+        assert (out / name).is_file(), name
+    replay = load_test(out / "drive.yaml")
+    assert replay.profile == "drive_file" and replay.start_delay == 0.0
+    tf, zf = load_drive_file(out / "drive.csv")
+    assert zf.shape[0] == 4 and tf.size == round(replay.duration / replay.sample_period) + 1
+    with open_bag(out / "bags" / "iteration_01") as bag:
+        s = bag.read("/suspension/sensors")
+    assert len(s) == tf.size
+    assert "| acc_cg |" in (out / "report.md").read_text()
+    # bad input: one line, exit 2
+    assert main(["twr", "--target", str(csv), "--band", "30", "0.5", "-o", str(tmp_path / "x")]) == 2
+    assert "band" in capsys.readouterr().err
+
+
+def test_base_spec_keeps_the_rig():
+    spec = TestSpec(parameters_yaml="velocity_limit: 1.5\n")
+    tg = target.Target(("acc_cg",), np.zeros((1, 100)), 0.002, spec=spec)
+    b = iterate.base_spec(tg)
+    assert b.sample_period == 0.002 and b.rig().velocity_limit == 1.5 and b.profile == "drive_file"
