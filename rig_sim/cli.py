@@ -201,6 +201,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--no-summary", action="store_true",
                    help="skip the bag + one-page summary (DIR/<test>_bag, DIR/<test>_summary/summary.html)")
     r.set_defaults(func=cmd_run)
+    from rig_sim.twr.command import add_parser as add_twr_parser  # time waveform replication (docs/twr.md)
+
+    add_twr_parser(sub)
     return p
 
 
