@@ -1,11 +1,16 @@
-"""Wall time of a whole sensitivity campaign, split into simulate / write / read+metrics / statistics (+ report).
+"""Wall time of whole sensitivity campaigns, end to end, split by phase: the paper protocol
+(``config/campaigns/paper_table3.yaml``: N = 1000 LHS samples of Table 3 on R = 5 class C roads, 33 s each with
+a 3 s transient, ideal posts, lean bags) and the former single-road 10 s protocol
+(``paper_table3_r1_10s.yaml``), one after the other in the same run.
 
-Default: the paper campaign (config/campaigns/paper_table3.yaml: N = 1000 LHS samples of Table 3, 10 s class C
-road at 20 m/s, corner model, 2 s transient) on every core. Simulation and bag writing run in the same worker
-processes (each worker simulates a chunk with ``run_batch`` and writes its bags), so their wall time is one
-phase; the per-worker sums of the two are printed beside it.
+Phases: campaign (the workers simulate a (chunk, road) with ``run_batch``, write each run's bag, read it back for
+its metrics and delete it unless kept -- one parallel phase; the per-worker sums of its three parts are printed
+and the wall time is split in their proportion), collect (parts -> metrics.csv), statistics (PCC, Spearman,
+PRCC, SRC/SRRC with B = 1000, road-realisation tables), report (figures, HTML). Also the bytes of bags written
+and left on disk.
 
-Run: ``python bench/bench_campaign.py [--n 1000] [--workers W] [--chunk C] [--out DIR] [--keep] [--report]``.
+Run: ``python bench/bench_campaign.py [--n 1000] [--workers W] [--only paper|old] [--out DIR] [--keep]``.
+Targets (issue 13): paper protocol <= 90 s, former protocol <= 15 s on the 2-core machine.
 """
 
 from __future__ import annotations
@@ -20,66 +25,76 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from analysis import stats as S  # noqa: E402
 from analysis.campaign import collect_metrics, load_campaign, run_campaign  # noqa: E402
-from analysis.cli import _xy, campaign_report  # noqa: E402
-from analysis.report import analyse  # noqa: E402
+
+PROTOCOLS = {
+    "paper": (ROOT / "config" / "campaigns" / "paper_table3.yaml", 90.0),
+    "old": (ROOT / "config" / "campaigns" / "paper_table3_r1_10s.yaml", 15.0),
+}
+
+
+def _du(path: Path) -> int:
+    return sum(p.stat().st_size for p in path.rglob("*") if p.is_file())
+
+
+def bench(name: str, n: int, workers: int | None, out: Path) -> list[tuple[str, float, str]]:
+    """One protocol end to end into ``out``; returns (phase, wall [s], note) rows."""
+    from analysis.cli import campaign_report
+
+    path, target = PROTOCOLS[name]
+    c = load_campaign(path, n=n)
+    spec = c.spec()
+    if out.exists():
+        shutil.rmtree(out)
+    print(f"\n== {name}: {c.name}: N = {c.n_runs} x R = {c.roads} roads, {c.sampler}, chunk {c.chunk}; {spec.profile} "
+          f"class {spec.road_class} at {spec.speed} m/s, {spec.duration} s at {1 / spec.sample_period:.0f} Hz, "
+          f"transient {c.transient} s, posts {c.actuator}; bags: record {c.record}, keep {c.keep_bags}, "
+          f"{c.block_size}-sample blocks, {c.compression}; out {out}")
+    t0 = time.perf_counter()
+    r = run_campaign(c, out, workers=workers, progress=False)
+    t1 = time.perf_counter()
+    m = collect_metrics(out, workers=workers, progress=False)
+    t2 = time.perf_counter()
+    campaign_report(out, log=lambda s: None)
+    t3 = time.perf_counter()
+    parts = r.simulate_s + r.write_s + r.metrics_s
+    wall = t1 - t0
+    steps = r.n_runs * spec.n_samples
+    print(r.summary())
+    print(f"{len(m.rows)} metric rows, {len(m.errors)} unreadable bags; bags written {r.bag_bytes / 1e6:.0f} MB, "
+          f"left on disk {_du(out / 'runs') / 1e6:.0f} MB; whole directory {_du(out) / 1e6:.0f} MB; "
+          f"{steps:.3g} sample-steps ({steps / max(wall * r.simulate_s / max(parts, 1e-9), 1e-9):.3g} per s of "
+          "the simulate share)")
+    return [
+        (f"{name}: campaign (parallel)", wall, f"per-worker sums over {len(r.workers)} workers: simulate "
+         f"{r.simulate_s:.1f} s, write {r.write_s:.1f} s, read back + metrics {r.metrics_s:.1f} s"),
+        ("  of which simulate (est.)", wall * r.simulate_s / max(parts, 1e-9), "run_batch"),
+        ("  of which write bags (est.)", wall * r.write_s / max(parts, 1e-9), "write_run_bag"),
+        ("  of which read + metrics (est.)", wall * r.metrics_s / max(parts, 1e-9), "reader + metrics_row"),
+        (f"{name}: collect", t2 - t1, "parts -> metrics.csv"),
+        (f"{name}: statistics + report", t3 - t2, "PCC ... SRRC (B = 1000), road tables, figures, HTML"),
+        (f"{name}: total", t3 - t0, f"target <= {target:.0f} s"),
+    ]
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run the benchmark; print a table of phase wall times [s]."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--campaign", default=str(ROOT / "config" / "campaigns" / "paper_table3.yaml"))
     ap.add_argument("--n", type=int, default=1000)
     ap.add_argument("--workers", type=int, default=None)
-    ap.add_argument("--chunk", type=int, default=None, help="override the campaign's chunk (sets per run_batch)")
-    ap.add_argument("--out", default=None, help="campaign directory (default: a temporary one, removed)")
-    ap.add_argument("--keep", action="store_true", help="keep the temporary directory")
-    ap.add_argument("--report", action="store_true", help="also time the HTML report (figures)")
+    ap.add_argument("--only", choices=sorted(PROTOCOLS), default=None)
+    ap.add_argument("--out", default=None, help="parent directory (default: a temporary one, removed)")
+    ap.add_argument("--keep", action="store_true", help="keep the campaign directories")
     args = ap.parse_args(argv)
-    c = load_campaign(args.campaign, n=args.n)
-    if args.chunk:
-        c.chunk = args.chunk
-    out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="bench_campaign_"))
-    if (out / "runs").exists():
-        shutil.rmtree(out)
-    spec = c.spec()
-    print(f"campaign {c.name}: N = {c.n_runs}, {c.sampler}, seed {c.seed}, chunk {c.chunk}; {spec.profile} class "
-          f"{spec.road_class} at {spec.speed} m/s, {spec.duration} s at {1 / spec.sample_period:.0f} Hz, transient "
-          f"{c.transient} s; bags: {c.block_size}-sample blocks, {c.compression}, topics {c.topics}; out {out}")
-    t0 = time.perf_counter()
-    r = run_campaign(c, out, workers=args.workers, progress=True)
-    t1 = time.perf_counter()
-    m = collect_metrics(out, workers=args.workers, progress=True)
-    t2 = time.perf_counter()
-    X, Y, names_in, names_out, _ids, _index = _xy(out, c)
-    Xf, Yf, _keep = S.drop_nonfinite(X, Y)
-    analyse(Xf, Yf, names_in, names_out, n_boot=1000, seed=0)
-    t3 = time.perf_counter()
-    t4 = t3
-    if args.report:
-        campaign_report(out, log=lambda s: None)
-        t4 = time.perf_counter()
-    size = sum(p.stat().st_size for p in (out / "runs").rglob("*") if p.is_file())
-    nw = len(r.workers)
-    print(f"\n{r.summary()}\n{len(m.rows)} metric rows, {len(m.errors)} unreadable bags; bags {size / 1e6:.0f} MB "
-          f"({size / max(len(r.written), 1) / 1e6:.2f} MB per run)")
-    rows = [
-        ("simulate + write (parallel)", t1 - t0,
-         f"per-worker sums: simulate {r.simulate_s:.1f} s, write {r.write_s:.1f} s over {nw} workers"),
-        ("  of which simulate (est.)", (t1 - t0) * r.simulate_s / max(r.simulate_s + r.write_s, 1e-9), "run_batch"),
-        ("  of which write (est.)", (t1 - t0) * r.write_s / max(r.simulate_s + r.write_s, 1e-9), "write_run_bag"),
-        ("read + metrics", t2 - t1, "analysis.reader + metrics_row, process pool"),
-        ("statistics", t3 - t2, "PCC, Spearman, PRCC, SRC/SRRC (B = 1000), convergence"),
-    ]
-    if args.report:
-        rows.append(("report (figures, HTML)", t4 - t3, "build_report"))
-    rows.append(("total", t4 - t0, "target <= 180 s on 2 cores"))
-    print(f"\n{'phase':32s} {'wall [s]':>9s}  note")
+    base = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="bench_campaign_"))
+    rows = []
+    for name in ([args.only] if args.only else ["old", "paper"]):
+        rows += bench(name, args.n, args.workers, base / name)
+    print(f"\n{'phase':34s} {'wall [s]':>9s}  note")
     for name, t, note in rows:
-        print(f"{name:32s} {t:9.1f}  {note}")
+        print(f"{name:34s} {t:9.1f}  {note}")
     if not args.out and not args.keep:
-        shutil.rmtree(out, ignore_errors=True)
+        shutil.rmtree(base, ignore_errors=True)
     return 0
 
 

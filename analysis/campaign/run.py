@@ -29,6 +29,7 @@ import os
 import shutil
 import socket
 import sys
+import tempfile
 import time
 from collections.abc import Callable
 from concurrent.futures import as_completed
@@ -156,6 +157,18 @@ def _simulate(spec, items: list, vehicle, chunk: int, valid: list[bool], fail: C
                 cands = half
         return cands[0] if cands else None
 
+    if "on_fault" in inspect.signature(engine.run_batch).parameters and any(valid):
+        # the engine reports every blown-up set at once (BatchResult.faults, each a SimulationError with its
+        # set_index); the other sets are unaffected (each set is integrated on its own)
+        good = [i for i, v in enumerate(valid) if v]
+        filler = items[good[0]]
+        batch = engine.run_batch(spec, [it if v else filler for it, v in zip(items, valid)], vehicle,
+                                 on_fault="keep", **_run_batch_kwargs(engine.run_batch, chunk, channels))
+        for i, exc in sorted(getattr(batch, "faults", {}).items()):
+            if valid[i]:
+                fail(i, "SimulationError", str(exc))
+                valid[i] = False
+        return batch if any(valid) else None
     while True:
         good = [i for i, ok in enumerate(valid) if ok]
         if not good:
@@ -252,7 +265,6 @@ def _lean(res, want: dict[str, set[str]]):
 def run_job(job: Job) -> JobReport:
     """Simulate one (chunk, road), write its bags, read each back for its metrics, delete the bags not kept
     (top-level, so process pools and Dask can ship it)."""
-    from rig_sim.batch import write_run_bag
     from rig_sim.errors import ParameterError
     from rig_sim.model.corner import MacphersonCorner
 
@@ -295,6 +307,35 @@ def run_job(job: Job) -> JobReport:
     out_rows: list[dict[str, Any]] = []
     write_s = metrics_s = 0.0
     nbytes = 0
+    scratch = Path(tempfile.mkdtemp(prefix="rig_sim_campaign_", dir=_scratch_root(Path(job.out_dir))))
+    try:
+        _write_and_read(c, job, spec0, seed, names, rows, valid, batch, want, topics, campaign_rec, runs, scratch,
+                        out_rows, timings := [0.0, 0.0, 0])
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+    write_s, metrics_s, nbytes = timings
+    return JobReport(job.chunk_index, job.road, out_rows, [failures[k] for k in sorted(failures)], t1 - t0, write_s,
+                     metrics_s, int(batch.t.size) if batch is not None else 0,
+                     f"{socket.gethostname()}:{os.getpid()}", nbytes)
+
+
+def _scratch_root(out: Path) -> Path:
+    """Where the bags that are not kept live between writing and reading back: ``$RIG_SIM_SCRATCH``, else
+    ``/dev/shm`` (RAM: no disk metadata cost per bag; measured 4 ms per unlink on this machine's disk), else
+    ``DIR/scratch``."""
+    for cand in (os.environ.get("RIG_SIM_SCRATCH"), "/dev/shm"):
+        if cand and os.path.isdir(cand) and os.access(cand, os.W_OK):
+            return Path(cand)
+    (out / "scratch").mkdir(parents=True, exist_ok=True)
+    return out / "scratch"
+
+
+def _write_and_read(c: Campaign, job: Job, spec0, seed: int, names: list[str], rows: np.ndarray, valid: list[bool],
+                    batch, want, topics, campaign_rec, runs: Path, scratch: Path, out_rows: list, timings: list
+                    ) -> None:
+    """Write each run's bag (kept: DIR/runs, else scratch), read it back for its metrics, delete the scratch."""
+    from rig_sim.batch import write_run_bag
+
     for idx in job.write:
         j = idx - job.first
         if not valid[j] or batch is None:
@@ -304,23 +345,21 @@ def run_job(job: Job) -> JobReport:
         spec = dataclasses.replace(spec0, test_id=f"{c.name}/{rid}")
         res = _as_run(batch, j, spec, want)
         sample_rec = {"run_id": rid, "index": idx, "road": job.road, "road_seed": seed, "campaign": c.name,
-                      **params_of(j)}
-        path = write_run_bag(res, runs / rid, c.start_stamp, c.block_size, include=topics,
+                      **{nm: float(v) for nm, v in zip(names, rows[j])}}
+        kept = c.kept(idx)
+        path = write_run_bag(res, (runs if kept else scratch) / rid, c.start_stamp, c.block_size, include=topics,
                              metadata={SAMPLE_RECORD: sample_rec, CAMPAIGN_RECORD: campaign_rec}, overwrite=True,
                              compression=c.compression)
         tb = time.perf_counter()
-        nbytes += sum(f.stat().st_size for f in Path(path).iterdir())
+        timings[2] += sum(f.stat().st_size for f in Path(path).iterdir())
         r = read_run(Path(path), c.channels, c.transient)
         for w in r.pop("warnings", []):
             print(f"metrics: {path}: {w}", file=sys.stderr)
         out_rows.append(r)
-        if not c.kept(idx):
+        if not kept:
             shutil.rmtree(path)
-        write_s += tb - ta
-        metrics_s += time.perf_counter() - tb
-    return JobReport(job.chunk_index, job.road, out_rows, [failures[k] for k in sorted(failures)], t1 - t0, write_s,
-                     metrics_s, int(batch.t.size) if batch is not None else 0,
-                     f"{socket.gethostname()}:{os.getpid()}", nbytes)
+        timings[0] += tb - ta
+        timings[1] += time.perf_counter() - tb
 
 
 # ----------------------------------------------------------------------------------------------------------------------
