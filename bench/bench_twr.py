@@ -6,7 +6,8 @@ wheelbase delay), control channels the four strut/shock accelerometers, both str
   A  FRF identified on the same vehicle; 8 runs in the 0.5-30 Hz band
   B  FRF identified on a vehicle with +10 % body mass and pitch/roll inertia and -20 % damper rates (front and
      rear), the iteration run on the nominal vehicle (the one that made the target); 6 runs
-  C  stretch: the wider band 0.1-60 Hz with the FRF of A; 8 runs
+  C  stretch: the wider band 0.1-30 Hz with the FRF of A; 8 runs
+  D  stretch: 0.1-60 Hz (the drive then needs the road's content up to ~100 Hz: the acceleration limit); 4 runs
 
 Wall times are measured per phase (target run, identification, each iteration; no bags written here: the CLI
 writes one per run, its cost is printed at the end). ``python bench/bench_twr.py [--quick]``.
@@ -116,11 +117,13 @@ def main() -> None:
     print(f"B: identification {t_idb:.2f} s; <= 1 % in-band on every channel after "
           f"{None if kb is None else kb + 1} runs")
 
-    res_c, times_c = run_case(tg, v, frf, iterate.TWRConfig(band=(0.1, 60.0), max_iterations=8), work / "c")
-    table("C (stretch): band 0.1-60 Hz, FRF of A", res_c, times_c)
+    res_c, times_c = run_case(tg, v, frf, iterate.TWRConfig(band=(0.1, 30.0), max_iterations=8), work / "c")
+    table("C (stretch): band 0.1-30 Hz, FRF of A", res_c, times_c)
     best = min(res_c.iterations, key=lambda it: it.worst_full_band)
     print(f"C: best worst-channel full-band error {100 * best.worst_full_band:.2f} % (run {best.index}); "
           f"A's best {100 * min(it.worst_full_band for it in res_a.iterations):.2f} %")
+    res_d, times_d = run_case(tg, v, frf, iterate.TWRConfig(band=(0.1, 60.0), max_iterations=4), work / "d")
+    table("D (stretch): band 0.1-60 Hz, FRF of A", res_d, times_d)
 
     from rig_sim.batch import write_run_bag
 
