@@ -1,8 +1,8 @@
-"""Fast paths proven equal to plain ones: block-vectorised outputs, plain-float RK4, the ActuatorBank recursion.
+"""Fast paths proven equal to plain ones: block-vectorised outputs, the compiled RK4 loop, the ActuatorBank recursion.
 
-Each fast path is checked two ways: bit for bit against the one-sample path it replaces (what block-split
-invariance rests on), and to 1e-12 against a plain reference transcription kept here, written from the
-model equations with a generic 3x3 solve, so that a shared mistake in both package paths would still show.
+Each fast path is checked two ways: bit for bit against the one-sample path (what block-split invariance rests
+on), and to 1e-12 against the plain reference transcription (tests/oracle_models.py, written from the model
+equations with a generic solve), so that a shared mistake in both package paths would still show.
 """
 
 from __future__ import annotations
@@ -10,10 +10,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import oracle_models as oracle
 import pytest
 
 from rig_sim.engine import CHANNELS, Simulator
-from rig_sim.engine.simulator import SERIES_MIN_SAMPLES
 from rig_sim.model.corner import MacphersonCorner
 from rig_sim.model.full_vehicle import FullVehicle
 from rig_sim.model.params import load_vehicle
@@ -35,79 +35,8 @@ NAMES = ("FL", "FR", "RL", "RR")
 
 # ----------------------------------------------------------------------------- plain reference transcriptions
 def ref_full_vehicle(fv: FullVehicle, x, zr):
-    """xdot (14,) and the outputs dict of one sample, from the equations in full_vehicle.py's doc."""
-    x = [float(v) for v in x]
-    zr = [float(v) for v in zr]
-    c = fv.front_corner
-    rear = fv.vehicle.rear
-    if fv.locked:
-        x[1] = x[2] = x[8] = x[9] = 0.0
-    z, p, r, zd, pd, rd = x[0], x[1], x[2], x[7], x[8], x[9]
-    M = np.diag(np.array(fv.inertia, dtype=float))
-    rhs = np.zeros(3)
-    per = []
-    for i in range(4):
-        lx, ly = fv.lever[i]
-        J = np.array([1.0, lx, ly])
-        zc, zcd = z + lx * p + ly * r, zd + lx * pd + ly * rd
-        q, qd = x[3 + i], x[10 + i]
-        if fv.kinds[i] == "geometry":
-            beta = q - c.theta0
-            lth = math.sqrt(c.A**2 + c.B**2 - 2 * c.A * c.B * math.cos(c.alpha + c.theta0 - q))
-            dl = -2 * c.A * c.B * math.sin(c.alpha + c.theta0 - q) / (2 * lth)
-            Z = zc + c.C * (math.sin(beta) + math.sin(c.theta0)) - zr[i]
-            Q1 = c.mu * c.C * math.sin(beta) * qd**2 - c.kt * Z
-            Q2 = -c.ks * (lth - c.l0) * dl - c.cs * dl**2 * qd - c.kt * c.C * math.cos(beta) * Z
-            M += c.mu * math.sin(beta) ** 2 * np.outer(J, J)
-            rhs += (Q1 - math.cos(beta) * Q2 / c.C) * J
-            per.append(("g", zc, q, qd, beta, Q2, lth, dl, Z))
-        else:
-            G = rear.ks * (q - zc) + rear.cs * (qd - zcd)
-            rhs += G * J
-            per.append(("l", zc, q, qd, (-G - rear.kt * (q - zr[i])) / rear.mu))
-    qb = np.linalg.solve(M, rhs) if not fv.locked else np.array([rhs[0] / M[0, 0], 0.0, 0.0])
-    qdd = list(qb)
-    corners = {}
-    for i, name in enumerate(NAMES):
-        lx, ly = fv.lever[i]
-        acc = qb[0] + lx * qb[1] + ly * qb[2]
-        kind, zc, q, qd = per[i][:4]
-        if kind == "g":
-            beta, Q2, lth, dl, Z = per[i][4:]
-            thdd = (Q2 - c.mu * c.C * math.cos(beta) * acc) / (c.mu * c.C**2)
-            qdd.append(thdd)
-            rel = c.C * (math.sin(beta) + math.sin(c.theta0))
-            camber, caster, kingpin = c.kinematics.angles(q)
-            corners[name] = {"zs": zc, "theta": q, "theta_dot": qd, "theta_ddot": thdd, "zu": zc + rel,
-                             "strut_length_change": lth - c.l0, "strut_length_rate": dl * qd, "d": -rel,
-                             "v": -c.C * math.cos(beta) * qd, "camber": camber, "caster": caster,
-                             "kingpin": kingpin, "zs_ddot": acc,
-                             "zu_ddot": acc + c.C * (math.cos(beta) * thdd - math.sin(beta) * qd**2),
-                             "tyre_force": -c.kt * Z}
-        else:
-            zudd = per[i][4]
-            qdd.append(zudd)
-            zcd = zcd_of(fv, x, i)
-            corners[name] = {"zs": zc, "zu": q, "strut_length_change": zc - q, "d": zc - q, "v": zcd - qd,
-                             "strut_length_rate": zcd - qd, "zs_ddot": acc, "zu_ddot": zudd,
-                             "tyre_force": rear.kt * (zr[i] - q), "theta": 0.0, "camber": 0.0}
-    sensors = {}
-    for sname, s in fv.vehicle.sensors.items():
-        if s.quantity == "displacement":
-            sensors[sname] = corners[s.corner]["d"]
-        elif s.body == "unsprung":
-            sensors[sname] = corners[s.corner]["zu_ddot"]
-        else:
-            sensors[sname] = qb[0] + (s.x - fv.x_s) * qb[1] + (s.y - fv.y_s) * qb[2]
-    lxg, lyg = fv.vehicle.cg_x - fv.x_s, fv.vehicle.cg_y - fv.y_s
-    out = {"heave": z + lxg * p + lyg * r, "pitch": p, "roll": r, "heave_ddot": qb[0] + lxg * qb[1] + lyg * qb[2],
-           "corners": corners, "sensors": sensors}
-    return np.array(x[7:] + qdd), out
-
-
-def zcd_of(fv, x, i):
-    lx, ly = fv.lever[i]
-    return x[7] + lx * x[8] + ly * x[9]
+    """xdot (14,) and the outputs dict of one sample, from the oracle (tests/oracle_models.py)."""
+    return oracle.vehicle(fv.vehicle, x, zr, fv.constraint)
 
 
 def ref_actuator(bank: ActuatorBank, u: np.ndarray):
@@ -172,19 +101,15 @@ def test_full_vehicle_vectorised_outputs_do_not_depend_on_the_block_length():
 
 
 @pytest.mark.parametrize("constraint", [None, "heave", "quarter"])
-def test_xdot_list_is_derivatives_bit_for_bit(constraint):
+def test_series_derivatives_equal_one_sample_derivatives_bit_for_bit(constraint):
     fv = FullVehicle(VEHICLE, constraint)
     X, U = _states(50, seed=3)
+    whole = fv.derivatives(X, U)
     for k in range(50):
-        xs, us = X[:, k].tolist(), U[:, k].tolist()
-        fast = fv.xdot_list(xs, us)
-        assert fast == FullVehicle.xdot_list(fv, xs, us)  # the unrolled free-vehicle path == the generic loop
-        _, qdd, _, _ = fv._evaluate(X[:, k], U[:, k])  # the one-sample evaluation the outputs use
-        assert fast[7:] == qdd
-        np.testing.assert_array_equal(fv.derivatives(X[:, k], U[:, k]), np.array(fast))
-        kk, h = X[:, (k + 1) % 50].tolist(), 0.0005
-        stage = (X[:, k] + h * X[:, (k + 1) % 50]).tolist()  # numpy's x + h * k
-        assert fv.xdot_stage(xs, kk, h, us) == FullVehicle.xdot_list(fv, stage, us)
+        one = fv.derivatives(X[:, k], U[:, k])
+        np.testing.assert_array_equal(whole[:, k], one)
+        xdot, _ = ref_full_vehicle(fv, X[:, k], U[:, k])
+        np.testing.assert_allclose(one, xdot, rtol=1e-12, atol=1e-12)
 
 
 # ----------------------------------------------------------------------------- corner
@@ -198,10 +123,7 @@ def test_corner_time_series_outputs_equal_one_sample_bit_for_bit():
         one = c.outputs(X[:, k], float(zr[k]))
         for f, v in one.items():
             assert block[f][k] == v, f
-        assert c.xdot_list(X[:, k].tolist(), float(zr[k])) == c.derivatives(X[:, k], float(zr[k])).tolist()
-        kk = X[:, (k + 1) % 60]
-        assert c.xdot_stage(X[:, k].tolist(), kk.tolist(), 5e-4, float(zr[k])) == \
-            c.derivatives(X[:, k] + 5e-4 * kk, float(zr[k])).tolist()
+        np.testing.assert_array_equal(c.derivatives(X, zr)[:, k], c.derivatives(X[:, k], float(zr[k])))
     # the parameter-batch path (numpy ufuncs) agrees to rounding
     from rig_sim.model.params import CornerParams
 
@@ -240,7 +162,7 @@ def test_simulator_fast_path_equals_generic_path_bit_for_bit(model, substeps):
     slow = Simulator(VEHICLE, model=model, substeps=substeps)
     slow.plant = _Generic(slow.plant)
     slow._fast = False
-    sizes = [1, SERIES_MIN_SAMPLES - 1, SERIES_MIN_SAMPLES, 50, 140, 200]
+    sizes = [1, 9, 10, 50, 140, 200]
     i = 0
     for m in sizes:
         a = fast.step_block(t[i:i + m], zr[:, i:i + m])

@@ -2,6 +2,6 @@
 
 from rig_sim.engine.run import BatchResult, RunResult, run_batch, run_test
 from rig_sim.engine.sensors import CHANNELS, SensorModel
-from rig_sim.engine.simulator import Simulator
+from rig_sim.engine.simulator import BlowUp, Simulator
 
-__all__ = ["CHANNELS", "BatchResult", "RunResult", "SensorModel", "Simulator", "run_batch", "run_test"]
+__all__ = ["CHANNELS", "BatchResult", "BlowUp", "RunResult", "SensorModel", "Simulator", "run_batch", "run_test"]

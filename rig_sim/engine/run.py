@@ -1,5 +1,6 @@
 """Offline runs: ``run_test(spec, vehicle)`` (one test, the very same ActuatorBank/Simulator/SensorModel chain the
-live nodes use, block by block) and ``run_batch(spec, corner_params)`` (Monte Carlo of the corner model).
+live nodes use, block by block) and ``run_batch`` (Monte Carlo over parameter sets of the corner or the full
+vehicle, compiled; the same integration loop as the Simulator, rig_sim/engine/kernel.py).
 
 Chain per block: command track -> ``ActuatorBank.step_block`` (servo + limits; a fault ends the test at the
 fault sample) -> measured post displacement -> ``Simulator.step_block`` -> ``SensorModel.process``.
@@ -11,10 +12,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from rig_sim.engine.integrator import advance
+from rig_sim.engine import kernel
 from rig_sim.engine.sensors import CHANNELS, SensorModel
 from rig_sim.engine.simulator import BODY_FIELDS, CORNER_EXTRA, CORNER_FIELDS, CORNERS, Simulator
-from rig_sim.errors import ParameterError, SimulationError
+from rig_sim.errors import ParameterError
 from rig_sim.rig.actuator import ActuatorBank, ActuatorFault, ActuatorLimits, ServoParams
 from rig_sim.rig.description import TestSpec
 from rig_sim.rig.profiles import CommandTrack, command_track
@@ -54,7 +55,7 @@ class RunResult:
 def make_chain(spec: TestSpec, vehicle) -> tuple[ActuatorBank, Simulator, SensorModel]:
     """The ActuatorBank, Simulator and SensorModel of a test (what the rig and suspension nodes build)."""
     rig = spec.rig()
-    bank = ActuatorBank(ActuatorLimits.from_rig(rig), ServoParams.from_rig(rig, spec.sample_period))
+    bank = _bank_only(spec)[0]
     sim = Simulator(vehicle, model=spec.model, dt=spec.sample_period)
     sensors = SensorModel.from_rig(rig, spec.seed, spec.sample_period)
     return bank, sim, sensors
@@ -99,67 +100,200 @@ def run_test(spec: TestSpec, vehicle, block_size: int = 100) -> RunResult:
 # ------------------------------------------------------------------------------------------------ batch
 @dataclass
 class BatchResult:
-    """Corner-model Monte Carlo: t (n,); post (4, n) measured post displacement (shared); outputs name -> (N, n)
-    (the ``MacphersonCorner.outputs`` keys); state (4, N, n)."""
+    """N parameter sets of one model on one test.
+
+    t (n,) [s]; post (4, n) measured post displacements [m] of set 0 (``posts`` (G, 4, n) and ``post_index``
+    (N,) when sets differ in wheelbase, hence in their road inputs); outputs: channel -> (N, n) (corner: the
+    ``MacphersonCorner.outputs`` keys; full vehicle: ``FullVehicle.output_names``), only the requested
+    channels; state (n_states, N, n) or None (not requested); fault: the actuator fault that truncated the
+    test (``ActuatorFault``) or None; faults: set index -> ``BlowUp`` of the sets stopped by a numerical blow-up
+    (``on_fault="keep"``; their outputs are 0 from that sample on); bytes_per_set_sample: bytes stored per set
+    and sample (8 per channel, 8 per state if stored).
+    """
 
     t: np.ndarray
     post: np.ndarray
     outputs: dict[str, np.ndarray]
-    state: np.ndarray
+    state: np.ndarray | None
     fault: ActuatorFault | None = None
     chunk: int = field(default=256)
+    model: str = "corner"
+    channels: tuple[str, ...] = ()
+    faults: dict = field(default_factory=dict)
+    bytes_per_set_sample: int = 0
+    posts: np.ndarray | None = None
+    post_index: np.ndarray | None = None
 
 
-def run_batch(spec: TestSpec, corner_params_batch, vehicle=None, chunk: int = 256) -> BatchResult:
-    """The corner model over N parameter sets at once (state (4, N)), driven by post FL's measured displacement.
+#: refuse a batch whose stored outputs would exceed this many bytes (``max_bytes``) unless told otherwise
+MAX_BATCH_BYTES = 2 * 1024**3
 
-    ``corner_params_batch``: a list of ``CornerParams`` or one stacked ``CornerParams`` (fields (N,)).
-    Determinism: parameter sets are processed in fixed chunks of ``chunk`` (by parameter index, the last chunk
-    padded with copies of its last set), so every set is always computed in arrays of the same length and
-    its result does not depend on the rest of the batch (measured: 5 us per set and sample with chunk 256, about
-    27x faster per set than a single ``run_test`` of the corner). The actuator is the same ``ActuatorBank`` as
-    ``run_test``; a fault truncates the batch at the fault sample.
+
+def _posts(spec: TestSpec, wheelbase_or_vehicle) -> tuple[np.ndarray, np.ndarray, ActuatorFault | None]:
+    """(t, measured post displacement (4, n), fault) of the test through the rig's ActuatorBank (as run_test)."""
+    track = command_track(spec, wheelbase_or_vehicle)
+    bank, _, _ = _bank_only(spec)
+    ab = bank.step_block(track.displacement, track.velocity, track.acceleration)
+    return ab.t, np.ascontiguousarray(ab.displacement, dtype=float), ab.fault
+
+
+def _bank_only(spec: TestSpec) -> tuple[ActuatorBank, None, None]:
+    rig = spec.rig()
+    return ActuatorBank(ActuatorLimits.from_rig(rig), ServoParams.from_rig(rig, spec.sample_period)), None, None
+
+
+def _corner_vectors(items: list, vehicle) -> np.ndarray:
+    """(N, corner_eqs.N_PARAMS) of CornerParams items (validated at once); each row is derived on its own by
+    ``corner_eqs.corner_derive`` (scalar code), so it does not depend on N or on the other rows."""
+    from rig_sim.model import corner_eqs as ceq
+    from rig_sim.model.kinematics import default_kinematics
+    from rig_sim.model.params import CornerParams
+
+    fields = ceq.RAW_FIELDS[:10]
+    cols = {f: np.array([float(getattr(p, f)) for p in items]) for f in fields}
+    CornerParams(**cols).validate()
+    kin = getattr(vehicle, "kinematics", None)
+    kins = [kin] * len(items) if kin is not None else [default_kinematics(p) for p in items]
+    raw = np.empty((len(items), ceq.N_RAW))
+    for i, f in enumerate(fields):
+        raw[:, i] = cols[f]
+    raw[:, ceq.R_TOP_MOUNT_X] = [float(k.top_mount_x) for k in kins]
+    raw[:, ceq.R_STATIC_CAMBER] = [float(k.static_camber) for k in kins]
+    return ceq.corner_derive_many(raw)
+
+
+def run_batch(spec: TestSpec, corner_params_batch=None, vehicle=None, chunk: int = 256, *, vehicles=None,
+              channels=None, state: bool | None = None, threads: int = 1, on_fault: str = "raise",
+              max_bytes: int = MAX_BATCH_BYTES) -> BatchResult:
+    """One model over N parameter sets, compiled (``rig_sim.engine.kernel``), driven by the rig's measured posts.
+
+    Corner (the default): ``corner_params_batch`` a list of ``CornerParams`` or one stacked ``CornerParams``
+    (fields (N,)); driven by post FL; ``vehicle`` (``VehicleParams`` or a wheelbase [m], default 2.63) gives
+    the road's wheelbase and the kinematics data. Full vehicle: ``vehicles`` a list of ``VehicleParams`` (any
+    field may differ per set; sets whose wheelbase differs get their own road inputs).
+
+    ``channels``: the outputs to store (names of ``BatchResult.outputs``); None = all. ``state``: store the
+    states too (default: only when ``channels`` is None). Memory: 8 bytes per stored channel (and per state)
+    per set and sample; more than ``max_bytes`` is refused with a ParameterError. ``threads``: sets run on
+    this many threads in units of ``chunk`` sets. Determinism: a set's result is bit for bit the same whatever
+    N, the order of the sets, ``chunk`` and ``threads`` (each set is integrated on its own, the same loop as
+    the live Simulator, so a set also equals its ``run_test`` bit for bit).
+
+    A numerical blow-up (non-finite state or |x_i| > 1e3) of a set: ``on_fault="raise"`` raises ``BlowUp``
+    for the lowest such set (attributes ``set_index``, ``t``, ``state``, ``sample``); ``"keep"`` returns the
+    result with ``faults`` filled. An actuator fault truncates the whole batch at the fault sample (``fault``).
     """
-    from rig_sim.model.corner import MacphersonCorner
+    from rig_sim.engine.simulator import BlowUp
+    from rig_sim.model import corner_eqs as ceq
     from rig_sim.model.params import CornerParams
 
     spec.validate()
     if not (isinstance(chunk, int) and chunk >= 1):
         raise ParameterError("chunk", chunk, "an integer >= 1")
-    if isinstance(corner_params_batch, CornerParams):
-        size = corner_params_batch.batch_size
-        items = [corner_params_batch] if size is None else [corner_params_batch.item(i) for i in range(size)]
+    if not (isinstance(threads, int) and threads >= 1):
+        raise ParameterError("threads", threads, "an integer >= 1")
+    if on_fault not in ("raise", "keep"):
+        raise ParameterError("on_fault", on_fault, "'raise' or 'keep'")
+    if vehicles is not None:
+        model = "full_vehicle"
+        items = list(vehicles)
+        if not items:
+            raise ParameterError("vehicles", vehicles, "at least one VehicleParams")
+        D, names, groups, posts, t, fault = _vehicle_batch(spec, items)
     else:
-        items = list(corner_params_batch)
-    if not items:
-        raise ParameterError("corner_params_batch", corner_params_batch, "at least one CornerParams")
-    wheelbase = vehicle if vehicle is not None else 2.63
-    track = command_track(spec, wheelbase)
-    rig = spec.rig()
-    bank = ActuatorBank(ActuatorLimits.from_rig(rig), ServoParams.from_rig(rig, spec.sample_period))
-    ab = bank.step_block(track.displacement, track.velocity, track.acceleration)
-    zr = ab.displacement[0]
-    n = zr.size
-    kin = getattr(vehicle, "kinematics", None) if vehicle is not None and not isinstance(vehicle, float) else None
-    n_sets = len(items)
-    outputs: dict[str, np.ndarray] = {}
-    state = np.empty((4, n_sets, n))
-    for c0 in range(0, n_sets, chunk):
-        part = items[c0:c0 + chunk]
-        padded = part + [part[-1]] * (chunk - len(part))
-        plant = MacphersonCorner(CornerParams.stack(padded), kin)
-        x = np.zeros((4, chunk))
-        for k in range(n):
-            if k:
-                x = advance(plant.derivatives, x, zr[k - 1], zr[k], spec.sample_period)
-                if not (np.all(np.isfinite(x)) and float(np.max(np.abs(x))) <= 1e3):
-                    bad = int(np.argmax(~np.isfinite(x).all(axis=0) | (np.abs(x).max(axis=0) > 1e3)))
-                    raise SimulationError(f"corner batch blew up at t={ab.t[k]:.6f} s for parameter set "
-                                          f"{c0 + bad}: state {x[:, bad]}")
-            state[:, c0:c0 + len(part), k] = x[:, :len(part)]
-            o = plant.outputs(x, zr[k])
-            for name, val in o.items():
-                if name not in outputs:
-                    outputs[name] = np.empty((n_sets, n))
-                outputs[name][c0:c0 + len(part), k] = np.broadcast_to(val, (chunk,))[:len(part)]
-    return BatchResult(t=ab.t, post=ab.displacement, outputs=outputs, state=state, fault=ab.fault, chunk=chunk)
+        model = "corner"
+        if isinstance(corner_params_batch, CornerParams):
+            size = corner_params_batch.batch_size
+            items = [corner_params_batch] if size is None else [corner_params_batch.item(i) for i in range(size)]
+        else:
+            items = list(corner_params_batch) if corner_params_batch is not None else []
+        if not items:
+            raise ParameterError("corner_params_batch", corner_params_batch, "at least one CornerParams")
+        D = _corner_vectors(items, vehicle)
+        names = ceq.OUTPUTS
+        t, post, fault = _posts(spec, vehicle if vehicle is not None else 2.63)
+        posts, groups = post[None], np.zeros(len(items), dtype=np.int64)
+    chans = tuple(names) if channels is None else tuple(channels)
+    unknown = [c for c in chans if c not in names]
+    if unknown or len(set(chans)) != len(chans):
+        raise ParameterError("channels", unknown or chans, f"distinct names among {list(names)}")
+    keep_state = channels is None if state is None else bool(state)
+    n_sets, n = len(items), t.size
+    ns = kernel.n_states(model)
+    per = 8 * (len(chans) + (ns if keep_state else 0))
+    if n_sets * n * per > max_bytes:
+        raise ParameterError("channels", chans, f"at most max_bytes={max_bytes} B of results: {n_sets} sets x {n} "
+                             f"samples x {per} B per set-sample = {n_sets * n * per} B; store fewer channels "
+                             f"(state=False) or run fewer sets per call")
+    sel = np.array([names.index(c) for c in chans], dtype=np.int64)
+    angles = any(c.split(".")[-1] in ceq.ANGLE_OUTPUTS for c in chans)
+    Y = np.empty((n_sets, len(chans), n))
+    S = np.empty((n_sets, ns, n)) if keep_state else np.empty((1, ns, 1))
+    fault_k = np.full(n_sets, -1, dtype=np.int64)
+    fault_x = np.zeros((n_sets, ns))
+    kmodel = kernel.model_tag(model)
+    ranges = [(a, min(a + chunk, n_sets)) for a in range(0, n_sets, chunk)]
+    # sets of one road-input group run together (their posts are one array)
+    jobs = []
+    for g in range(posts.shape[0]):
+        idx = np.flatnonzero(groups == g)
+        if idx.size == 0:
+            continue
+        contiguous = idx.size == idx[-1] - idx[0] + 1
+        if not contiguous:
+            raise ParameterError("vehicles", "wheelbase groups", "sets of equal wheelbase next to each other")
+        for a, b in ranges:
+            lo, hi = max(a, int(idx[0])), min(b, int(idx[-1]) + 1)
+            if lo < hi:
+                jobs.append((g, lo, hi))
+    dt, bound = spec.sample_period, 1e3
+
+    def work(job: tuple[int, int, int]) -> None:
+        g, lo, hi = job
+        kernel.simulate_sets(kmodel, D, posts[g, :, :n], dt, 1, bound, sel, angles, Y, S, keep_state, lo, hi,
+                             fault_k, fault_x)
+
+    if threads == 1 or len(jobs) == 1:
+        for j in jobs:
+            work(j)
+    else:
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(max_workers=threads) as ex:
+            list(ex.map(work, jobs))
+    faults = {}
+    for s_i in np.flatnonzero(fault_k >= 0):
+        k = int(fault_k[s_i])
+        faults[int(s_i)] = BlowUp(model, float(t[k]), k, fault_x[s_i].copy(), set_index=int(s_i))
+    if faults and on_fault == "raise":
+        raise faults[min(faults)]
+    outputs = {c: Y[:, j, :] for j, c in enumerate(chans)}
+    st = np.moveaxis(S, 1, 0) if keep_state else None
+    multi = posts.shape[0] > 1
+    return BatchResult(t=t, post=posts[int(groups[0])], outputs=outputs, state=st, fault=fault, chunk=chunk,
+                       model=model, channels=chans, faults=faults, bytes_per_set_sample=per,
+                       posts=posts if multi else None, post_index=groups if multi else None)
+
+
+def _vehicle_batch(spec: TestSpec, items: list) -> tuple:
+    """(D (N, P), output names, road group per set (N,), posts (G, 4, n), t, fault) of full-vehicle sets."""
+    from rig_sim.model.full_vehicle import FullVehicle
+
+    plants = [FullVehicle(v) for v in items]
+    names = plants[0].output_names
+    for i, p in enumerate(plants):
+        if p.output_names != names:
+            raise ParameterError(f"vehicles[{i}].sensors", list(p.sensor_names), f"the sensors of vehicles[0]: "
+                                 f"{list(plants[0].sensor_names)}")
+    D = np.ascontiguousarray(np.concatenate([p.vector for p in plants], axis=0))
+    wbs: list[float] = []
+    groups = np.empty(len(items), dtype=np.int64)
+    for i, v in enumerate(items):
+        if v.wheelbase not in wbs:
+            wbs.append(v.wheelbase)
+        groups[i] = wbs.index(v.wheelbase)
+    runs = [_posts(spec, wb) for wb in wbs]
+    n = min(r[0].size for r in runs)
+    posts = np.ascontiguousarray(np.stack([r[1][:, :n] for r in runs]))
+    fault = next((r[2] for r in runs if r[2] is not None), None)
+    return D, names, groups, posts, runs[0][0][:n], fault

@@ -21,9 +21,13 @@ import math
 
 import numpy as np
 
+from rig_sim.engine import kernel
 from rig_sim.engine.integrator import advance
 from rig_sim.engine.sensors import ideal_channels
 from rig_sim.errors import ParameterError, SimulationError
+from rig_sim.model.corner_eqs import N_OUTPUTS as N_CORNER_OUTPUTS
+from rig_sim.model.corner_eqs import OUTPUTS as CORNER_OUTPUTS
+from rig_sim.model.vehicle_eqs import BODY_OUTPUTS, VY_CORNER, VY_SENSOR
 
 CORNERS = ("fl", "fr", "rl", "rr")
 #: CornerState.msg float fields, plus the accelerations the DAQ needs.
@@ -34,44 +38,27 @@ CORNER_FIELDS = (
 CORNER_EXTRA = ("zs_ddot", "zu_ddot")
 BODY_FIELDS = ("heave", "pitch", "roll")
 MODELS = ("full_vehicle", "corner")
-#: Blocks shorter than this use the one-sample outputs per sample: a vectorised evaluation costs ~0.8 ms of
-#: numpy call overhead whatever n, one sample ~80 us (both give the same bits; docs/performance.md).
-SERIES_MIN_SAMPLES = 10
+CORNER_INDEX = {f: i for i, f in enumerate(CORNER_OUTPUTS)}
+VEHICLE_INDEX = {f: i for i, f in enumerate(BODY_OUTPUTS)}
+class BlowUp(SimulationError):
+    """A non-finite or runaway state stopped a simulation. Attributes: ``model``; ``t`` [s] and ``sample`` (index)
+    of the first bad sample; ``state`` (n_states,) there; ``set_index`` (the parameter set of a batch, None for
+    the live Simulator); ``post`` (4,) the post input at that sample [m] (None if unknown)."""
 
+    def __init__(self, model: str, t: float, sample: int, state: np.ndarray, set_index: int | None = None,
+                 post: np.ndarray | None = None) -> None:
+        self.model, self.t, self.sample, self.set_index = model, float(t), int(sample), set_index
+        self.state = np.asarray(state, dtype=float)
+        self.post = None if post is None else np.asarray(post, dtype=float)
+        where = "" if set_index is None else f" for parameter set {set_index}"
+        msg = (f"simulation ({model}) blew up at t={self.t:.6f} s (sample {self.sample}){where}: "
+               f"state {np.array2string(self.state, precision=4)}")
+        if self.post is not None:
+            msg += f", post input {np.array2string(self.post, precision=4)}"
+        super().__init__(msg)
 
-def _advance_list(f, g, x: list, u0, u1, dt: float, substeps: int, scalar_u: bool) -> list:
-    """``integrator.advance`` on Python lists (u a float if ``scalar_u`` else a list): the same operations on
-    each element in the same order as the numpy version, hence the same bits."""
-    if substeps == 1:
-        return _rk4_list(f, g, x, u0, u1, dt, scalar_u)
-    h = dt / substeps
-    du = u1 - u0 if scalar_u else [b - a for a, b in zip(u0, u1)]
-    for j in range(substeps):
-        if j:
-            c = j / substeps
-            ua = u0 + c * du if scalar_u else [a + c * d for a, d in zip(u0, du)]
-        else:
-            ua = u0
-        if j + 1 < substeps:
-            c = (j + 1) / substeps
-            ub = u0 + c * du if scalar_u else [a + c * d for a, d in zip(u0, du)]
-        else:
-            ub = u1
-        x = _rk4_list(f, g, x, ua, ub, h, scalar_u)
-    return x
-
-
-def _rk4_list(f, g, x: list, u0, u1, dt: float, scalar_u: bool) -> list:
-    """``integrator.rk4_step`` on Python lists (see ``_advance_list``); f(x, u) = xdot, g(x, k, h, u) =
-    f(x + h k, u)."""
-    um = 0.5 * (u0 + u1) if scalar_u else [0.5 * (a + b) for a, b in zip(u0, u1)]
-    h2 = 0.5 * dt
-    k1 = f(x, u0)
-    k2 = g(x, k1, h2, um)
-    k3 = g(x, k2, h2, um)
-    k4 = g(x, k3, dt, u1)
-    c = dt / 6.0
-    return [a + c * (b1 + 2.0 * b2 + 2.0 * b3 + b4) for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
+    def __reduce__(self):  # picklable across process pools (the attributes, not the text)
+        return (BlowUp, (self.model, self.t, self.sample, self.state, self.set_index, self.post))
 
 
 class Simulator:
@@ -107,13 +94,19 @@ class Simulator:
 
             self.plant = FullVehicle(vehicle)
         self.n_states = int(self.plant.n_states)
-        # fast path: the package's models (plain-float RK4 + block-vectorised outputs); any other plant object
+        # the package's models run in the compiled loop (rig_sim.engine.kernel.simulate); any other plant object
         # (tests) goes through the generic per-sample path
         from rig_sim.model.corner import MacphersonCorner
         from rig_sim.model.full_vehicle import FullVehicle
 
         self._fast = (isinstance(self.plant, FullVehicle) and model == "full_vehicle") or (
             isinstance(self.plant, MacphersonCorner) and model == "corner" and not self.plant.batch_size)
+        if self._fast:
+            self._kmodel = kernel.model_tag(model)
+            self._d = np.ascontiguousarray(
+                (self.plant.vectors if model == "corner" else self.plant.vector)[0], dtype=float)
+            self._ny = kernel.n_outputs(model, self._d)
+            self._sel = np.arange(self._ny, dtype=np.int64)
         self.reset()
 
     def reset(self, x0: np.ndarray | None = None) -> None:
@@ -157,58 +150,48 @@ class Simulator:
         self.index += n
         return block
 
-    def _blown_up(self, t: float, k: int, x, zr_col) -> SimulationError:
-        return SimulationError(
-            f"simulation ({self.model}) blew up at t={t:.6f} s (sample {self.index + k}): "
-            f"state {np.array2string(np.asarray(x, dtype=float), precision=4)}, "
-            f"post input {np.array2string(np.asarray(zr_col), precision=4)}"
-        )
+    def _blown_up(self, t: float, k: int, x, zr_col) -> BlowUp:
+        return BlowUp(self.model, t, self.index + k, np.asarray(x, dtype=float), post=np.asarray(zr_col))
 
     # ------------------------------------------------------------------ fast path (the package's models)
     def _step_fast(self, t: np.ndarray, zr: np.ndarray, n: int) -> dict:
-        """RK4 on plain Python floats sample by sample (``plant.xdot_list``), then the outputs once for the
-        whole block, vectorised over the n samples (``plant.outputs`` of (n_states, n) states).
+        """The compiled loop (``kernel.simulate``) over the block: states and every output of each sample.
 
-        Bit for bit the generic path: the list RK4 performs the numpy RK4's operations element by element in
-        the same order, and the vectorised outputs are element-by-element transcriptions of the one-sample
-        formulas (libm transcendentals), so neither the states nor the outputs depend on the block split.
+        Bit for bit the generic path (the loop performs ``integrator.advance``'s operations in the same order
+        and the outputs are the one-sample evaluation), so nothing depends on the block split.
         """
-        corner = self.model == "corner"
-        us = zr[0].tolist() if corner else zr.T.tolist()
-        f, g = self.plant.xdot_list, self.plant.xdot_stage
-        dt, sub, bound = self.dt, self.substeps, self.max_abs_state
-        x = self.x.tolist()
-        up = self._u_prev
-        rows = []
-        for k in range(n):
-            uk = us[k]
-            if up is not None:
-                x = _advance_list(f, g, x, up, uk, dt, sub, corner)
-                if not (max(map(abs, x)) <= bound and math.isfinite(sum(x))):
-                    raise self._blown_up(float(t[k]), k, x, zr[:, k])
-            rows.append(x)
-            up = uk
-        self.x, self._u_prev = np.array(x, dtype=float), up
-        states = np.array(rows, dtype=float).T.copy() if n else np.empty((self.n_states, 0))
-        if n < SERIES_MIN_SAMPLES:  # tiny blocks: the one-sample outputs (same bits, less numpy overhead)
-            samples = [self.plant.outputs(states[:, k], us[k]) for k in range(n)]
-            block = self._collect(samples, n)
-        elif corner:
-            o = self.plant.outputs(states, zr[0].copy())
-            c = {f: np.array(o[f], dtype=float).reshape(n) for f in CORNER_FIELDS + CORNER_EXTRA}
-            c["geometry_model"] = True
-            block = {"heave": c["zs"].copy(), "pitch": np.zeros(n), "roll": np.zeros(n)}
+        x = self.x.copy()
+        up = np.zeros(4) if self._u_prev is None else np.array(self._u_prev, dtype=float)
+        Y = np.empty((self._ny, n))
+        states = np.empty((self.n_states, n))
+        U = np.ascontiguousarray(zr, dtype=float)
+        k = kernel.simulate(self._kmodel, self._d, x, up, self._u_prev is not None, U, self.dt, self.substeps,
+                            self.max_abs_state, self._sel, True, Y, states, True)
+        if k >= 0:
+            raise self._blown_up(float(t[k]), k, x, zr[:, k])
+        self.x = x
+        if n:
+            self._u_prev = up
+        return self._block_of(Y, states, n)
+
+    def _block_of(self, Y: np.ndarray, states: np.ndarray, n: int) -> dict:
+        """The ``step_block`` layout of the compiled outputs Y (n_outputs, n)."""
+        if self.model == "corner":
+            c = {f: Y[CORNER_INDEX[f]] for f in CORNER_FIELDS + CORNER_EXTRA}
+            block: dict = {"heave": c["zs"].copy(), "pitch": np.zeros(n), "roll": np.zeros(n)}
             for name in CORNERS:
-                block[name] = {k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in c.items()}
-        else:
-            o = self.plant.outputs(states, zr)
-            block = {f: np.array(o[f], dtype=float).reshape(n) for f in BODY_FIELDS}
-            for name in CORNERS:
-                src = o["corners"][name.upper()]
-                d = {f: np.array(src[f], dtype=float).reshape(n) for f in CORNER_FIELDS + CORNER_EXTRA}
-                d["geometry_model"] = bool(src["geometry_model"])
+                d = {k: v.copy() for k, v in c.items()}
+                d["geometry_model"] = True
                 block[name] = d
-            block["sensor_acc"] = {k: np.array(v, dtype=float).reshape(n) for k, v in o["sensors"].items()}
+        else:
+            block = {f: Y[VEHICLE_INDEX[f]] for f in BODY_FIELDS}
+            kinds = self.plant.kinds
+            for i, name in enumerate(CORNERS):
+                o = VY_CORNER + i * N_CORNER_OUTPUTS
+                d = {f: Y[o + CORNER_INDEX[f]] for f in CORNER_FIELDS + CORNER_EXTRA}
+                d["geometry_model"] = kinds[i] == "geometry"
+                block[name] = d
+            block["sensor_acc"] = {s: Y[VY_SENSOR + j] for j, s in enumerate(self.plant.sensor_names)}
         block["state"] = states
         return block
 

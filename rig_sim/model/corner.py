@@ -26,12 +26,11 @@ D1 = C (ms + mu sin^2 beta), D2 = mu C^2 (ms + mu sin^2 beta).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from rig_sim.errors import ParameterError
-from rig_sim.model.kinematics import MacphersonKinematics, elementwise
+from rig_sim.model import corner_eqs as eq
+from rig_sim.model.kinematics import MacphersonKinematics
 from rig_sim.model.params import CornerParams, KinematicsParams
 
 
@@ -55,18 +54,15 @@ class MacphersonCorner:
                                                        f(params.kt))
         self.A, self.B, self.C = f(params.A), f(params.B), f(params.C)
         self.alpha, self.theta0 = f(params.alpha), f(params.theta0)
-        self.a = self.A**2 + self.B**2
-        self.b = 2.0 * self.A * self.B
-        self.phi = self.alpha + self.theta0
-        self.l0 = np.sqrt(self.a - self.b * np.cos(self.phi))
-        self.sin0 = np.sin(self.theta0)
-        self.cos0 = np.cos(self.theta0)
-        # l'(0): strut length change per unit arm rotation at equilibrium [m/rad] (negative: bump shortens)
-        self.dl0 = -self.b * np.sin(self.phi) / (2.0 * self.l0)
-        if not self.batch_size:
-            self.l0, self.sin0 = float(self.l0), float(self.sin0)
-            self.cos0, self.dl0 = float(self.cos0), float(self.dl0)
         self.kinematics = MacphersonKinematics(params, kinematics)
+        #: parameter vectors of the compiled equations (rig_sim.model.corner_eqs), one row per set: (N or 1, P)
+        self.vectors = self.kinematics.vectors
+        d = self.vectors.T
+        pick = (lambda col: d[col].copy()) if self.batch_size else (lambda col: float(d[col][0]))
+        self.a, self.b, self.phi = pick(eq.P_A2), pick(eq.P_B2), pick(eq.P_PHI)
+        self.l0, self.sin0, self.cos0 = pick(eq.P_L0), pick(eq.P_SIN0), pick(eq.P_COS0)
+        # l'(0): strut length change per unit arm rotation at equilibrium [m/rad] (negative: bump shortens)
+        self.dl0 = pick(eq.P_DL0)
 
     # ------------------------------------------------------------------ geometry helpers
     @property
@@ -110,101 +106,40 @@ class MacphersonCorner:
             raise ParameterError("x", x.shape, f"shape (4, {self.batch_size}) for this batch")
         return x
 
-    def _acc(self, zs, th, thd, zr, cos, sin, sqrt) -> tuple:
-        """Eqs 20-22 as implemented (docs/model.md): (zs_ddot, theta_ddot, Z, l - l0, l', cos beta, sin beta).
-
-        Written once; ``cos``/``sin``/``sqrt`` select the arithmetic: ``math`` for the scalar hot path,
-        ``elementwise(math.*)`` for a time series (every sample then equals the one-sample result bit for bit),
-        numpy for batches of parameter sets.
-        """
-        beta = th - self.theta0
-        cb, sb = cos(beta), sin(beta)
-        arg = self.phi - th
-        lth = sqrt(self.a - self.b * cos(arg))
-        dl = -self.b * sin(arg) / (2.0 * lth)
-        C, mu = self.C, self.mu
-        Z = zs + C * (sb + self.sin0) - zr
-        q1 = mu * C * sb * thd * thd - self.kt * Z
-        q2 = -self.ks * (lth - self.l0) * dl - self.cs * dl * dl * thd - self.kt * C * cb * Z
-        den = self.ms + mu * sb * sb
-        zsdd = (C * q1 - cb * q2) / (C * den)
-        thdd = ((self.ms + mu) * q2 - mu * C * cb * q1) / (mu * C * C * den)
-        return zsdd, thdd, Z, lth - self.l0, dl, cb, sb
-
-    def _scalar_acc(self, zs: float, zsd: float, th: float, thd: float, zr: float) -> tuple:
-        """Fast scalar path (plain floats): see ``_acc``."""
-        return self._acc(zs, th, thd, zr, math.cos, math.sin, math.sqrt)
-
-    def _series_acc(self, x: np.ndarray, zr) -> tuple:
-        """``_acc`` over a time series x (4, n) of one parameter set, zr scalar or (n,), transcendentals element
-        by element so that every sample equals the one-sample result bit for bit."""
-        return self._acc(x[0], x[2], x[3], zr, lambda v: elementwise(math.cos, v),
-                         lambda v: elementwise(math.sin, v), np.sqrt)
-
-    def xdot_list(self, xs: list, zr: float) -> list:
-        """``derivatives`` on plain floats (scalar params): xs a list of 4 floats -> list of 4 (hot path of the
-        Simulator's RK4; the same operations as ``derivatives``, bit for bit)."""
-        zs, zsd, th, thd = xs
-        zsdd, thdd, *_ = self._scalar_acc(zs, zsd, th, thd, zr)
-        return [zsd, zsdd, thd, thdd]
-
-    def xdot_stage(self, x: list, k: list, h: float, zr: float) -> list:
-        """``xdot_list(x + h k, zr)`` (an RK4 stage), the stage state built inline."""
-        zsd, thd = x[1] + h * k[1], x[3] + h * k[3]
-        zsdd, thdd, *_ = self._scalar_acc(x[0] + h * k[0], zsd, x[2] + h * k[2], thd, zr)
-        return [zsd, zsdd, thd, thdd]
-
-    def _vector_acc(self, x: np.ndarray, zr) -> tuple:
-        """``_acc`` with numpy over (4, N) batches of parameter sets."""
-        return self._acc(x[0], x[2], x[3], zr, np.cos, np.sin, np.sqrt)
+    def _evaluate(self, x, zr, angles: bool = True) -> tuple:
+        """(xdot (4, n), outputs (15, n), one_sample) of the compiled equations (``corner_eqs.corner_eval``) for
+        a state (4,), a time series (4, n) of this corner, or (4, N) with batch params (column i: set i)."""
+        one = getattr(x, "ndim", 1) == 1 and np.ndim(zr) == 0 and not self.batch_size
+        x = self._check_x(x)
+        X = x.reshape(4, -1)
+        n = max(X.shape[1], np.size(zr), self.batch_size or 1)
+        X = np.ascontiguousarray(np.broadcast_to(X, (4, n)))
+        ZR = np.ascontiguousarray(np.broadcast_to(np.asarray(zr, dtype=float).reshape(-1), (n,)))
+        D = self.vectors if not self.batch_size else np.ascontiguousarray(
+            np.broadcast_to(self.vectors, (n, eq.N_PARAMS)))
+        XD, Y = eq.corner_eval_many(D, X, ZR, angles)
+        return XD, Y, one
 
     def derivatives(self, x: np.ndarray, zr: float | np.ndarray = 0.0) -> np.ndarray:
         """xdot = f(x, zr) (Eq. 19) for x of shape (4,) or (4, N); zr [m] scalar or (N,)."""
-        if self._scalar and isinstance(zr, (float, int)) and getattr(x, "ndim", 1) == 1:
-            zs, zsd, th, thd = x.tolist() if isinstance(x, np.ndarray) else (float(v) for v in x)
-            zsdd, thdd, *_ = self._scalar_acc(zs, zsd, th, thd, zr)
-            return np.array((zsd, zsdd, thd, thdd))
-        x = self._check_x(x)
-        zsdd, thdd, *_ = self._vector_acc(x, zr)
-        return np.stack(np.broadcast_arrays(x[1], zsdd, x[3], thdd))
+        XD, _, one = self._evaluate(x, zr, angles=False)
+        return XD[:, 0] if one else XD
 
     def outputs(self, x: np.ndarray, zr: float | np.ndarray = 0.0) -> dict[str, float | np.ndarray]:
         """Physical outputs (SI, SuspensionState signs): see the module doc and docs/model.md.
 
         x (4,) (floats out), (4, N) with batch params (N sets), or (4, n) with scalar params (a time series:
-        evaluated with the one-sample formulas element by element, bit for bit equal to n one-sample calls).
+        every sample is the one-sample evaluation, bit for bit).
 
-        Keys: zs, theta, theta_dot, theta_ddot [rad/s^2], zu (ball joint q vertical displacement) [m],
-        strut_length_change [m, + extension], strut_length_rate [m/s], d = zs - zu [m], v = d_dot [m/s],
-        camber, caster, kingpin [rad], zs_ddot, zu_ddot [m/s^2], tyre_force (change of the vertical tyre load
-        from static, + more compression) [N].
+        Keys (``corner_eqs.OUTPUTS``): zs, theta, theta_dot, theta_ddot [rad/s^2], zu (ball joint q vertical
+        displacement) [m], strut_length_change [m, + extension], strut_length_rate [m/s], d = zs - zu [m],
+        v = d_dot [m/s], camber, caster, kingpin [rad], zs_ddot, zu_ddot [m/s^2], tyre_force (change of the
+        vertical tyre load from static, + more compression) [N].
         """
-        if self._scalar and isinstance(zr, (float, int)) and getattr(x, "ndim", 1) == 1:
-            zs, zsd, th, thd = x.tolist() if isinstance(x, np.ndarray) else (float(v) for v in x)
-            zsdd, thdd, Z, dlen, dl, cb, sb = self._scalar_acc(zs, zsd, th, thd, zr)
-        elif self._scalar and np.ndim(x) == 2:  # time series (4, n): the scalar formulas element by element
-            x = self._check_x(x)
-            zs, zsd, th, thd = x[0], x[1], x[2], x[3]
-            zsdd, thdd, Z, dlen, dl, cb, sb = self._series_acc(x, np.asarray(zr, dtype=float))
-        else:
-            x = self._check_x(x)
-            zs, zsd, th, thd = x[0], x[1], x[2], x[3]
-            zsdd, thdd, Z, dlen, dl, cb, sb = self._vector_acc(x, zr)
-        C = self.C
-        rel = C * (sb + self.sin0)  # zu - zs
-        if self._scalar and np.ndim(x) == 2:
-            camber, caster, kingpin = self.kinematics._angles_cs(cb, sb)
-        else:
-            camber, caster, kingpin = self.kinematics.angles(th)
-        return {
-            "zs": zs, "theta": th, "theta_dot": thd, "theta_ddot": thdd,
-            "zu": zs + rel,
-            "strut_length_change": dlen, "strut_length_rate": dl * thd,
-            "d": -rel, "v": -C * cb * thd,
-            "camber": camber, "caster": caster, "kingpin": kingpin,
-            "zs_ddot": zsdd, "zu_ddot": zsdd + C * (cb * thdd - sb * thd * thd),
-            "tyre_force": -self.kt * Z,
-        }
+        _, Y, one = self._evaluate(x, zr)
+        if one:
+            return {name: float(Y[i, 0]) for i, name in enumerate(eq.OUTPUTS)}
+        return {name: Y[i] for i, name in enumerate(eq.OUTPUTS)}
 
     def energy(self, x: np.ndarray, zr: float | np.ndarray = 0.0) -> float | np.ndarray:
         """Mechanical energy T + V [J] (Appendix T and V) about static equilibrium."""

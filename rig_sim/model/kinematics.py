@@ -30,23 +30,10 @@ import math
 
 import numpy as np
 
+from rig_sim.model import corner_eqs as eq
 from rig_sim.model.params import CornerParams, KinematicsParams
 
 DEFAULT_CASTER = math.radians(4.0)
-
-
-def elementwise(f, *arrays) -> np.ndarray:
-    """``f`` (a scalar ``math`` function) applied element by element to 1-D float arrays.
-
-    Used instead of the numpy ufunc (np.cos, np.arctan2, ...) for time series of one parameter set: numpy's
-    float64 transcendentals take SIMD code paths (AVX-512 here) whose last bit can depend on the array length
-    and on the element's position, and differ from libm; ``math`` gives every sample exactly the value of the
-    scalar, one-sample path, so a result never depends on how samples are grouped into blocks.
-    """
-    if len(arrays) == 1:
-        a = arrays[0]
-        return np.fromiter(map(f, a.tolist()), float, a.size)
-    return np.fromiter(map(f, *(a.tolist() for a in arrays)), float, arrays[0].size)
 
 
 def default_kinematics(params: CornerParams, caster: float = DEFAULT_CASTER) -> KinematicsParams:
@@ -68,14 +55,12 @@ class MacphersonKinematics:
     def __init__(self, params: CornerParams, kin: KinematicsParams | None = None) -> None:
         self.params = params
         self.kin = kin if kin is not None else default_kinematics(params)
-        A, alpha = params.A, params.alpha
+        #: parameter vectors of the compiled corner equations (N or 1, corner_eqs.N_PARAMS)
+        self.vectors = corner_vectors(params, self.kin)
+        d = self.vectors.T
+        pick = (lambda col: d[col].copy()) if self.vectors.shape[0] > 1 else (lambda col: float(d[col][0]))
         self._wx = self.kin.top_mount_x
-        self._wy = A * np.cos(alpha)
-        self._wz = A * np.sin(alpha)
-        th0 = params.theta0
-        self._sigma0 = np.arctan2(params.B * np.cos(th0) - self._wy, self._wz + params.B * np.sin(th0))
-        if np.ndim(self._sigma0) == 0:
-            self._wy, self._wz, self._sigma0 = float(self._wy), float(self._wz), float(self._sigma0)
+        self._wy, self._wz, self._sigma0 = pick(eq.P_WY), pick(eq.P_WZ), pick(eq.P_SIGMA0)
 
     def hard_points(self, theta: float | np.ndarray = 0.0, zs: float | np.ndarray = 0.0) -> dict[str, np.ndarray]:
         """Positions [m] of o, w, p, q in the corner frame (origin at the static pivot position), body at zs."""
@@ -88,38 +73,28 @@ class MacphersonKinematics:
         return {"o": o, "w": w, "p": pp, "q": q}
 
     def angles(self, theta: float | np.ndarray, zs: float | np.ndarray = 0.0) -> tuple:
-        """(camber, caster, kingpin) [rad] at arm angle theta [rad]; zs [m] has no effect (body translates)."""
-        p = self.params
-        if np.ndim(theta) == 0 and np.ndim(p.C) == 0:
-            beta = float(theta) - float(p.theta0)
-            cb, sb = math.cos(beta), math.sin(beta)
-            qy, qz = p.C * cb, p.C * sb
-            dz = self._wz - qz
-            kingpin = math.atan2(qy - self._wy, dz)
-            caster = math.atan2(self._wx, dz)
-            sigma = math.atan2(p.B * cb - self._wy, self._wz - p.B * sb)
-            camber = self.kin.static_camber - (sigma - self._sigma0)
-            return camber, caster, kingpin
-        if np.ndim(p.C) == 0 and np.ndim(theta) == 1:  # a time series of one corner: libm, as the scalar path
-            beta = np.asarray(theta, dtype=float) - float(p.theta0)
-            return self._angles_cs(elementwise(math.cos, beta), elementwise(math.sin, beta))
-        beta = np.asarray(theta) - p.theta0
-        cb, sb = np.cos(beta), np.sin(beta)
-        dz = self._wz - p.C * sb
-        kingpin = np.arctan2(p.C * cb - self._wy, dz)
-        caster = np.arctan2(self._wx + 0.0 * dz, dz)
-        sigma = np.arctan2(p.B * cb - self._wy, self._wz - p.B * sb)
-        camber = self.kin.static_camber - (sigma - self._sigma0)
-        return camber, caster, kingpin
+        """(camber, caster, kingpin) [rad] at arm angle theta [rad]; zs [m] has no effect (body translates).
 
-    def _angles_cs(self, cb: np.ndarray, sb: np.ndarray) -> tuple:
-        """(camber, caster, kingpin) of a time series from cos/sin(beta) (n,), scalar params: the scalar path's
-        operations element by element (``elementwise`` atan2), so bit for bit the one-sample result."""
-        p = self.params
-        C, B = float(p.C), float(p.B)
-        dz = self._wz - C * sb
-        kingpin = elementwise(math.atan2, C * cb - self._wy, dz)
-        caster = elementwise(math.atan2, np.full(cb.size, float(self._wx)), dz)
-        sigma = elementwise(math.atan2, B * cb - self._wy, self._wz - B * sb)
-        camber = self.kin.static_camber - (sigma - self._sigma0)
-        return camber, caster, kingpin
+        The compiled ``corner_eqs.geometry_angles`` (the outputs use the same function): floats for a float
+        theta and one parameter set, else arrays (theta (n,), one set or n sets).
+        """
+        one = np.ndim(theta) == 0 and self.vectors.shape[0] == 1
+        th = np.asarray(theta, dtype=float).reshape(-1)
+        n = max(th.size, self.vectors.shape[0])
+        th = np.ascontiguousarray(np.broadcast_to(th, (n,)))
+        D = self.vectors if self.vectors.shape[0] == 1 else np.ascontiguousarray(
+            np.broadcast_to(self.vectors, (n, eq.N_PARAMS)))
+        out = eq.angles_many(D, th)
+        if one:
+            return float(out[0, 0]), float(out[1, 0]), float(out[2, 0])
+        return out[0], out[1], out[2]
+
+
+def corner_vectors(params: CornerParams, kin: KinematicsParams) -> np.ndarray:
+    """Parameter vectors (N or 1, corner_eqs.N_PARAMS) of the compiled corner equations: the raw fields
+    (``corner_eqs.RAW_FIELDS``; CornerParams then KinematicsParams) and their derived constants."""
+    cols = [np.asarray(getattr(params, f) if hasattr(params, f) else getattr(kin, f), dtype=float).reshape(-1)
+            for f in eq.RAW_FIELDS]
+    n = max(c.size for c in cols)
+    raw = np.ascontiguousarray(np.stack([np.broadcast_to(c, (n,)) for c in cols], axis=1))
+    return eq.corner_derive_many(raw)

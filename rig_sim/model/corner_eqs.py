@@ -1,0 +1,252 @@
+"""The paper's modified-geometry Macpherson corner, written once and compiled (numba ``njit(cache=True)``).
+
+Every consumer of the corner's equations calls these functions: the scalar ``MacphersonCorner`` methods, the
+live ``Simulator`` (per block), ``run_test`` and ``run_batch`` (rig_sim/engine/kernel.py), and the front
+corners of the full vehicle (rig_sim/model/vehicle_eqs.py). The plain-Python transcription of the same
+equations is tests/oracle_models.py; tests/test_model_oracle.py proves both agree to 1e-12.
+
+Parameters travel as one float64 vector ``d`` per parameter set, laid out by the named indices ``P_*`` below:
+the raw ``CornerParams`` and ``KinematicsParams`` fields (``R_*``, SI units) followed by the constants derived
+from them once by :func:`corner_derive` (static strut length, trig of theta0, strut top position, ...).
+Intermediates of one evaluation are named entries ``W_*`` of a work vector, never positional tuples.
+
+No fastmath: IEEE operations in source order (no reassociation, no FMA contraction), libm transcendentals, so
+the result of a parameter set never depends on what else is computed with it (batch size, threads, blocks).
+Equations: see rig_sim/model/corner.py's module doc and docs/model.md.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+# ---------------------------------------------------------------------------------- raw parameters (SI units)
+R_MS = 0  # sprung mass of the corner [kg]
+R_MU = 1  # unsprung mass [kg]
+R_KS = 2  # strut spring rate [N/m]
+R_CS = 3  # strut damping [N s/m]
+R_KT = 4  # tyre rate [N/m]
+R_A = 5  # pivot o to strut top w [m]
+R_B = 6  # pivot o to strut/arm point p [m]
+R_C = 7  # pivot o to ball joint q (arm length) [m]
+R_ALPHA = 8  # angle of o-w above the horizontal [rad]
+R_THETA0 = 9  # static arm angle below the horizontal [rad]
+R_TOP_MOUNT_X = 10  # strut top mount rearward of q [m] (caster)
+R_STATIC_CAMBER = 11  # [rad]
+N_RAW = 12
+#: CornerParams field -> raw index (the KinematicsParams fields follow)
+RAW_FIELDS = ("ms", "mu", "ks", "cs", "kt", "A", "B", "C", "alpha", "theta0", "top_mount_x", "static_camber")
+
+# ---------------------------------------------------------------------------------- derived constants
+P_A2 = 12  # a = A^2 + B^2 [m^2] (Eq. 7)
+P_B2 = 13  # b = 2 A B [m^2]
+P_PHI = 14  # phi = alpha + theta0 [rad] (Eq. 8)
+P_L0 = 15  # static strut length l(0) [m]
+P_SIN0 = 16  # sin(theta0)
+P_COS0 = 17  # cos(theta0)
+P_DL0 = 18  # l'(0) [m/rad]
+P_WY = 19  # strut top w, outboard of o [m]
+P_WZ = 20  # strut top w, above o [m]
+P_SIGMA0 = 21  # static front-view strut inclination [rad]
+P_COSA = 22  # cos(alpha)
+P_SINA = 23  # sin(alpha)
+N_PARAMS = 24
+
+# ---------------------------------------------------------------------------------- intermediates of one evaluation
+W_Z = 0  # tyre deflection zq - zr [m] (+ compression is negative: Z < 0 pushes up)
+W_DLEN = 1  # strut length change l - l0 [m]
+W_DL = 2  # l'(theta) [m/rad]
+W_CB = 3  # cos(beta), beta = theta - theta0
+W_SB = 4  # sin(beta)
+W_Q2 = 5  # generalised force Q2 on theta [N m]
+N_WORK = 6
+
+# ---------------------------------------------------------------------------------- outputs (MacphersonCorner.outputs)
+OUTPUTS = ("zs", "theta", "theta_dot", "theta_ddot", "zu", "strut_length_change", "strut_length_rate", "d", "v",
+           "camber", "caster", "kingpin", "zs_ddot", "zu_ddot", "tyre_force")
+Y_ZS, Y_THETA, Y_THETA_DOT, Y_THETA_DDOT, Y_ZU, Y_DLEN, Y_DLEN_RATE, Y_D, Y_V = range(9)
+Y_CAMBER, Y_CASTER, Y_KINGPIN, Y_ZS_DDOT, Y_ZU_DDOT, Y_TYRE = range(9, 15)
+N_OUTPUTS = 15
+#: outputs that need the kinematic angles (three atan2; skipped when none of them is stored)
+ANGLE_OUTPUTS = ("camber", "caster", "kingpin")
+
+
+@njit(cache=True, error_model="numpy")
+def corner_derive(raw: np.ndarray, d: np.ndarray) -> None:
+    """Fill ``d`` (N_PARAMS,) from ``raw`` (N_RAW,): the raw fields, then the derived constants ``P_*``."""
+    for i in range(N_RAW):
+        d[i] = raw[i]
+    A, B = raw[R_A], raw[R_B]
+    alpha, th0 = raw[R_ALPHA], raw[R_THETA0]
+    d[P_A2] = A * A + B * B
+    d[P_B2] = 2.0 * A * B
+    d[P_PHI] = alpha + th0
+    d[P_COSA] = math.cos(alpha)
+    d[P_SINA] = math.sin(alpha)
+    d[P_SIN0] = math.sin(th0)
+    d[P_COS0] = math.cos(th0)
+    # the static strut length and lever exactly as strut() gives them at theta = 0, so that x = 0 is an
+    # equilibrium to the last bit
+    l0, dl0 = strut(d, math.cos(-th0), math.sin(-th0))
+    d[P_L0] = l0
+    d[P_DL0] = dl0
+    wy = A * d[P_COSA]
+    wz = A * d[P_SINA]
+    d[P_WY] = wy
+    d[P_WZ] = wz
+    d[P_SIGMA0] = math.atan2(B * math.cos(th0) - wy, wz + B * math.sin(th0))
+
+
+@njit(cache=True, error_model="numpy")
+def corner_derive_many(raw: np.ndarray) -> np.ndarray:
+    """``corner_derive`` for every row of ``raw`` (N, N_RAW) -> (N, N_PARAMS)."""
+    out = np.empty((raw.shape[0], N_PARAMS))
+    for i in range(raw.shape[0]):
+        corner_derive(raw[i], out[i])
+    return out
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def strut(d: np.ndarray, cb: float, sb: float) -> tuple:
+    """(l, l') of the strut w-p [m, m/rad] from cos/sin(beta) (Eqs 7, 11): l = sqrt(a - b cos(phi - theta)),
+    l' = -b sin(phi - theta) / (2 l), with phi - theta = alpha - beta, so its cosine and sine come from those of
+    alpha (constants) and beta (already needed): two libm calls per evaluation, not four."""
+    ca, sa = d[P_COSA], d[P_SINA]
+    cos_arg = ca * cb + sa * sb  # cos(alpha - beta)
+    sin_arg = sa * cb - ca * sb  # sin(alpha - beta)
+    b = d[P_B2]
+    lth = math.sqrt(d[P_A2] - b * cos_arg)
+    return lth, -b * sin_arg / (2.0 * lth)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def geometry_forces(d: np.ndarray, zs: float, th: float, thd: float, zr: float, w: np.ndarray, o: int) -> float:
+    """Generalised forces of one geometry corner (Eqs 5-16): returns Q1 [N]; fills w[o + W_*] (Q2 in W_Q2).
+
+    zs: body vertical displacement at the strut top [m]; th, thd: arm angle [rad] and rate [rad/s]; zr: post
+    displacement [m]. Q1 = mu C sin(beta) thd^2 - kt Z, Q2 = -ks (l - l0) l' - cs l'^2 thd - kt C cos(beta) Z.
+    """
+    mu, ks, cs, kt, C = d[R_MU], d[R_KS], d[R_CS], d[R_KT], d[R_C]
+    beta = th - d[R_THETA0]
+    cb = math.cos(beta)
+    sb = math.sin(beta)
+    lth, dl = strut(d, cb, sb)
+    Z = zs + C * (sb + d[P_SIN0]) - zr
+    q1 = mu * C * sb * thd * thd - kt * Z
+    w[o + W_Q2] = -ks * (lth - d[P_L0]) * dl - cs * dl * dl * thd - kt * C * cb * Z
+    w[o + W_Z] = Z
+    w[o + W_DLEN] = lth - d[P_L0]
+    w[o + W_DL] = dl
+    w[o + W_CB] = cb
+    w[o + W_SB] = sb
+    return q1
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def corner_eval(d: np.ndarray, x: np.ndarray, u: np.ndarray, xd: np.ndarray, w: np.ndarray) -> None:
+    """xdot (Eq. 19) of the stand-alone corner into ``xd`` (4,): x = [zs, zs_dot, theta, theta_dot], u[0] = zr
+    (post FL) [m]; intermediates into ``w``. zs_ddot = (C Q1 - cb Q2) / (C den), theta_ddot = ((ms + mu) Q2 -
+    mu C cb Q1) / (mu C^2 den), den = ms + mu sin^2(beta) (Eqs 20-22)."""
+    ms, mu, C = d[R_MS], d[R_MU], d[R_C]
+    q1 = geometry_forces(d, x[0], x[2], x[3], u[0], w, 0)
+    q2, cb, sb = w[W_Q2], w[W_CB], w[W_SB]
+    den = ms + mu * sb * sb
+    xd[0] = x[1]
+    xd[1] = (C * q1 - cb * q2) / (C * den)
+    xd[2] = x[3]
+    xd[3] = ((ms + mu) * q2 - mu * C * cb * q1) / (mu * C * C * den)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def geometry_angles(d: np.ndarray, cb: float, sb: float) -> tuple:
+    """(camber, caster, kingpin) [rad] from cos/sin(beta) (rig_sim/model/kinematics.py's doc): kingpin =
+    atan2(q_y - w_y, w_z - q_z), caster = atan2(w_x, w_z - q_z), camber = static_camber - (sigma - sigma0)."""
+    C, B = d[R_C], d[R_B]
+    wy, wz = d[P_WY], d[P_WZ]
+    dz = wz - C * sb
+    kingpin = math.atan2(C * cb - wy, dz)
+    caster = math.atan2(d[R_TOP_MOUNT_X], dz)
+    sigma = math.atan2(B * cb - wy, wz - B * sb)
+    camber = d[R_STATIC_CAMBER] - (sigma - d[P_SIGMA0])
+    return camber, caster, kingpin
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def geometry_outputs(d: np.ndarray, zs: float, th: float, thd: float, thdd: float, zsdd: float, w: np.ndarray,
+                     wo: int, y: np.ndarray, o: int, angles: bool) -> None:
+    """The 15 corner outputs (``OUTPUTS``) of a geometry corner into y[o:o + 15] (SuspensionState signs), from
+    the intermediates w[wo + W_*] of ``geometry_forces``; zs [m] and zsdd [m/s^2] of the body at the strut top."""
+    C = d[R_C]
+    cb, sb = w[wo + W_CB], w[wo + W_SB]
+    rel = C * (sb + d[P_SIN0])  # zu - zs
+    y[o + Y_ZS] = zs
+    y[o + Y_THETA] = th
+    y[o + Y_THETA_DOT] = thd
+    y[o + Y_THETA_DDOT] = thdd
+    y[o + Y_ZU] = zs + rel
+    y[o + Y_DLEN] = w[wo + W_DLEN]
+    y[o + Y_DLEN_RATE] = w[wo + W_DL] * thd
+    y[o + Y_D] = -rel
+    y[o + Y_V] = -C * cb * thd
+    if angles:
+        camber, caster, kingpin = geometry_angles(d, cb, sb)
+        y[o + Y_CAMBER] = camber
+        y[o + Y_CASTER] = caster
+        y[o + Y_KINGPIN] = kingpin
+    else:
+        y[o + Y_CAMBER] = 0.0
+        y[o + Y_CASTER] = 0.0
+        y[o + Y_KINGPIN] = 0.0
+    y[o + Y_ZS_DDOT] = zsdd
+    y[o + Y_ZU_DDOT] = zsdd + C * (cb * thdd - sb * thd * thd)
+    y[o + Y_TYRE] = -d[R_KT] * w[wo + W_Z]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def corner_outputs(d: np.ndarray, x: np.ndarray, xd: np.ndarray, w: np.ndarray, y: np.ndarray, angles: bool) -> None:
+    """Outputs (``OUTPUTS``) of the stand-alone corner into y (15,), from ``corner_eval``'s xd and w."""
+    geometry_outputs(d, x[0], x[2], x[3], xd[3], xd[1], w, 0, y, 0, angles)
+
+
+# ---------------------------------------------------------------------------------- vectorised wrappers
+@njit(cache=True, error_model="numpy")
+def corner_eval_many(D: np.ndarray, X: np.ndarray, ZR: np.ndarray, angles: bool) -> tuple:
+    """Per column k: parameters D[k or 0] (rows (N, N_PARAMS) or (1, N_PARAMS)), state X[:, k], post ZR[k]:
+    -> (xdot (4, n), outputs (15, n)). Each column is exactly the one-sample evaluation."""
+    n = X.shape[1]
+    XD = np.empty((4, n))
+    Y = np.empty((N_OUTPUTS, n))
+    x = np.empty(4)
+    xd = np.empty(4)
+    u = np.zeros(4)
+    w = np.empty(N_WORK)
+    y = np.empty(N_OUTPUTS)
+    for k in range(n):
+        d = D[k] if D.shape[0] > 1 else D[0]
+        for i in range(4):
+            x[i] = X[i, k]
+        u[0] = ZR[k]
+        corner_eval(d, x, u, xd, w)
+        corner_outputs(d, x, xd, w, y, angles)
+        for i in range(4):
+            XD[i, k] = xd[i]
+        for i in range(N_OUTPUTS):
+            Y[i, k] = y[i]
+    return XD, Y
+
+
+@njit(cache=True, error_model="numpy")
+def angles_many(D: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """(3, n) camber, caster, kingpin [rad] at arm angles theta (n,) with parameters D[k or 0]."""
+    n = theta.shape[0]
+    out = np.empty((3, n))
+    for k in range(n):
+        d = D[k] if D.shape[0] > 1 else D[0]
+        beta = theta[k] - d[R_THETA0]
+        camber, caster, kingpin = geometry_angles(d, math.cos(beta), math.sin(beta))
+        out[0, k] = camber
+        out[1, k] = caster
+        out[2, k] = kingpin
+    return out
