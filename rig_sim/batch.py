@@ -139,6 +139,10 @@ def main(argv: list[str] | None = None) -> int:
                         help="skip the one-page test summary (default: written to <output>_summary/summary.html)")
     args = parser.parse_args(argv)
     try:
+        if args.block_size < 1:
+            raise ParameterError("--block-size", args.block_size, "an integer >= 1 (samples per message)")
+        if args.start_stamp is not None and args.start_stamp < 0:
+            raise ParameterError("--start-stamp", args.start_stamp, "an integer >= 0 [ns]")
         spec = apply_overrides(load_test(args.test), args.set)
         if not spec.test_id:
             spec = dataclasses.replace(spec, test_id=f"{spec.profile}-batch")

@@ -30,6 +30,8 @@ BAD_TEST_FILES = {
     "empty": (b"", ("empty",)),
     "only_comments": (b"# a test file somebody forgot to fill\n\n", ("empty",)),
     "bad_parameters_yaml": (b"parameters_yaml: '[1,2'\n", ("parameters_yaml", "syntax error")),
+    "empty_ros_parameters": (b"# a params file with nothing in it\nrig:\n  ros__parameters:\n",
+                             ("ros__parameters", "empty")),
 }
 
 
@@ -150,3 +152,14 @@ def test_executable_prints_one_line_not_a_traceback(tmp_path, tool):
     assert proc.returncode == 2, proc.stderr
     _one_line_error(proc.stderr, "tagged.yaml", "tag")
     assert "pwned" not in proc.stdout
+
+
+@pytest.mark.parametrize("args, words", [(["--block-size", "0"], ("--block-size", ">= 1")),
+                                         (["--block-size", "-5"], ("--block-size", ">= 1")),
+                                         (["--start-stamp", "-5"], ("--start-stamp", ">= 0"))])
+def test_batch_bad_numbers(tmp_path, capsys, args, words):
+    """--block-size 0 raised ValueError from range(), -5 wrote a bag without samples, a negative stamp raised."""
+    out = tmp_path / "bag"
+    assert batch.main([*args, "-o", str(out)]) == 2
+    _one_line_error(capsys.readouterr().err, *words)
+    assert not out.exists()

@@ -300,7 +300,10 @@ def unwrap_ros_parameters(data: dict, where: str = "test file") -> dict:
         return data
     if set(data) != {node} or "ros__parameters" not in data[node]:
         raise ParameterError(where, sorted(data), f"a ROS parameters file with one node '{node}: ros__parameters:'")
-    params = dict(data[node]["ros__parameters"] or {})
+    if data[node]["ros__parameters"] is None:  # an empty block: never run the default test by accident
+        raise ParameterError(f"{where}: {node}.ros__parameters", None, "at least one parameter; the block is empty "
+                                                                        "(write '{}' to run every default)")
+    params = dict(data[node]["ros__parameters"])
     rig_fields = {f.name for f in fields(RigParameters)}
     out: dict = {k: v for k, v in params.items() if k not in rig_fields and k not in RIG_NODE_ONLY}
     rig = {k: v for k, v in params.items() if k in rig_fields}
