@@ -152,6 +152,18 @@ def install_signal_handlers() -> None:
     """Route SIGINT and SIGTERM to the stop flag (call before ``rclpy.init(signal_handler_options=NO)``)."""
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _on_signal)
+    # ``session`` starts its children with these signals blocked, so one that arrives while the interpreter is
+    # still starting stays pending (no traceback from site.py or an import); it is delivered here, to the flag
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
+
+
+#: the signals that stop an executable cleanly
+STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+
+
+def block_stop_signals() -> None:
+    """``preexec_fn`` of a child: SIGINT / SIGTERM stay pending until it installs its handlers (see above)."""
+    signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
 
 
 def stop_requested() -> bool:

@@ -25,10 +25,17 @@ from typing import Any
 import yaml
 
 from rig_sim.errors import ParameterError
+from rig_sim.nodes import nodeutil
 from rig_sim.paths import config_dir
 from rig_sim.rig.description import TestSpec, apply_overrides, load_test
 
-EXIT_FAULT = 3
+EXIT_FAULT = nodeutil.EXIT_FAULT
+#: children that install the stop flag (rig_sim.nodes.nodeutil) and so may start with the stop signals blocked
+_OUR_NODES = ("rig", "suspension", "recorder", "player")
+_EPILOG = ("defaults: --test config/tests/step.yaml, --output bags/<test>_<date>, --block-size 50 [samples], "
+           "--real-time-factor 1.0 [-] (0 = as fast as possible), --vehicle the Logan.\n"
+           "Ctrl-C / SIGTERM: forwarded once to every process; each ends cleanly (the bag is closed).\n\nexit codes:\n"
+           + "\n".join(f"  {code:>3}  {text}" for code, text in nodeutil.EXIT_CODES.items() if code != 130))
 
 
 def _executable(name: str) -> list[str]:
@@ -51,7 +58,8 @@ def rig_parameters(spec: TestSpec, extra: dict[str, Any]) -> dict[str, Any]:
 
 def main(argv: list[str] | None = None) -> int:
     """Command line of ``session``."""
-    parser = argparse.ArgumentParser(prog="session", description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(prog="session", description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.RawDescriptionHelpFormatter, epilog=_EPILOG)
     parser.add_argument("--test", default=str(config_dir() / "tests" / "step.yaml"), help="test YAML file")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a test field")
     parser.add_argument("--output", default=None, help="bag directory (default bags/<test>_<date>)")
@@ -64,6 +72,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-summary", action="store_true",
                         help="skip the one-page test summary written after the bag is closed")
     args = parser.parse_args(argv)
+    nodeutil.install_signal_handlers()  # until the processes run: a signal only sets the stop flag
     try:
         spec = apply_overrides(load_test(args.test), args.set)
     except ParameterError as exc:
@@ -83,15 +92,24 @@ def main(argv: list[str] | None = None) -> int:
     procs: dict[str, subprocess.Popen] = {}
 
     def launch(name: str, ros_args: list[str]) -> None:
+        if nodeutil.stop_requested():
+            return  # stopped while starting up: start nothing more
         out = open(logs / f"{name}.log", "w")
+        # own process group: a terminal's Ctrl-C reaches the children once, through ``forward``, not twice
+        # our nodes start with SIGINT/SIGTERM blocked: a forwarded signal waits until they can end cleanly
         procs[name] = subprocess.Popen([*_executable(name), "--ros-args", *ros_args], stdout=out,
-                                       stderr=subprocess.STDOUT)
+                                       stderr=subprocess.STDOUT, start_new_session=True,
+                                       preexec_fn=nodeutil.block_stop_signals if name in _OUR_NODES else None)
 
     def forward(signum: int, _frame: object) -> None:
+        nodeutil._on_signal(signum, _frame)
         for p in procs.values():
             if p.poll() is None:
                 p.send_signal(signum)
 
+    if nodeutil.stop_requested():
+        print("session: stopped before anything was started", file=sys.stderr)
+        return nodeutil.EXIT_OK
     signal.signal(signal.SIGINT, forward)
     signal.signal(signal.SIGTERM, forward)
     vehicle = ["-p", f"vehicle:={args.vehicle}"] if args.vehicle else []
@@ -103,7 +121,7 @@ def main(argv: list[str] | None = None) -> int:
     launch("rig", ["--params-file", str(params_file)])
     print(f"session: {spec.profile} test '{spec.test_id}' ({spec.duration} s) on rig + suspension"
           f"{'' if args.no_record else ' + recorder'}; logs in {logs}", flush=True)
-    rig_code = procs["rig"].wait()
+    rig_code = procs["rig"].wait() if "rig" in procs else 0
     deadline = time.monotonic() + 30.0
     for name in ("recorder", "suspension"):
         p = procs.get(name)
@@ -125,6 +143,12 @@ def main(argv: list[str] | None = None) -> int:
     if rig_code == EXIT_FAULT:
         print("session: the test ended in a FAULT (see rig.log)", file=sys.stderr)
         return EXIT_FAULT
+    if codes.get("recorder") == nodeutil.EXIT_IO:
+        print("session: the recorder hit an I/O error (see recorder.log)", file=sys.stderr)
+        return nodeutil.EXIT_IO
+    if nodeutil.stop_requested():
+        print("session: stopped by a signal; every process ended cleanly" if all(c == 0 for c in codes.values())
+              else "session: stopped by a signal", flush=True)
     return 0 if all(c == 0 for c in codes.values()) else 1
 
 
