@@ -1,185 +1,177 @@
-"""Bag write/read throughput: our path (100-sample blocks, fast CDR, BagWriter, analysis.reader) beside
-rosbags (one message per sample, typestore serialize/deserialize, rosbags' rosbag2 Writer / AnyReader).
+"""Bag write + read on campaign-like bags: this code beside main's (before issue 10), and beside zstd's own speed.
 
-A *sample* is all channels of one time step of a stream (one 1 kHz SensorFrame sample = 9 channels;
-one SuspensionState sample = 51 channels). Both sides write zstd-compressed MCAP chunks and read back
-to per-channel numpy arrays. Message objects / dicts are built before the clock starts on both sides.
+A *campaign-like bag* is what ``analysis campaign`` writes per run (config/campaigns/paper_table3.yaml's bag
+settings): one 10 s test at 1 kHz (corner model, class C road at 20 m/s), topics /rig/test, /rig/status,
+/suspension/sensors, /suspension/state in blocks of 1000 samples, written by ``rig_sim.batch.write_run_bag``
+and read back as the metrics do (``open_bag(path, strict=True).read_many()``).
 
-Run: ``python bench/bench_bag.py [--seconds 20]``.
+*Main's code* is taken from git (``--old``, default the last commit before issue 10): its ``rig_sim/bag/*.py``
+and ``analysis/reader.py`` are written by ``git show`` into a temporary directory as the package
+``old_rig_sim_bag`` (imports renamed) and ``write_run_bag`` is pointed at its writer for the old runs; nothing
+of it is in the package. Fair: both sides run the same number of repeats, interleaved (old, new, old, new...),
+on the same RunResult; the medians are compared.
+
+*The limit*: the uncompressed chunk bytes of the new bag, compressed (and decompressed) chunk by chunk by
+``zstandard`` at the writer's level -- the time no writer can beat. Write MB/s and read MB/s are the same
+uncompressed bytes over the whole write (incl. serialisation, metadata, the file) or read (incl. decoding
+into per-sample arrays). A table of zstd levels on the same bytes justifies the default level.
+
+Run: ``python bench/bench_bag.py [--repeats 15] [--old <commit>] [--compression zstd]``.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import shutil
+import statistics
+import subprocess
 import sys
 import tempfile
 import time
+import types
 import warnings
-from collections.abc import Callable
 from pathlib import Path
 
-import numpy as np
+import zstandard
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
 
-from rosbags.highlevel import AnyReader
-from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
+from mcap.records import Chunk  # noqa: E402
+from mcap.stream_reader import StreamReader  # noqa: E402
 
-from analysis.reader import open_bag
-from rig_sim.bag import BagWriter, serde, typesys
+import rig_sim.batch as batch  # noqa: E402
+from rig_sim.bag.reader import _decompress, open_bag  # noqa: E402
+from rig_sim.bag.writer import parse_compression  # noqa: E402
+from rig_sim.engine.run import run_test  # noqa: E402
+from rig_sim.model.params import load_vehicle  # noqa: E402
+from rig_sim.rig.description import TestSpec  # noqa: E402
 
-STORE = typesys.typestore()
-TYPES = {
-    "/suspension/sensors": "rig_interfaces/msg/SensorFrame",
-    "/suspension/state": "rig_interfaces/msg/SuspensionState",
-}
-DT = 1e-3
-
-
-def _blocks(msgtype: str, n_samples: int, block: int) -> list[dict]:
-    """Message dicts of ``block`` samples each covering ``n_samples`` samples of random data."""
-    rng = np.random.default_rng(0)
-    out = []
-    for first in range(0, n_samples, block):
-        n = min(block, n_samples - first)
-
-        def fill(t: str, n: int = n) -> dict:
-            d = serde.zero_message(t)
-            for name, desc in STORE.fielddefs[t][1]:
-                if desc[0] == 2:
-                    d[name] = fill(desc[1], n)
-                elif desc[0] == 4:
-                    d[name] = rng.normal(size=n)
-            return d
-
-        m = fill(msgtype)
-        m.update(header=serde.header(round(first * DT * 1e9), "vehicle"), first_index=first, sample_period=DT, count=n)
-        out.append(m)
-    return out
+OLD_COMMIT = "ba73c4a"  # main before issue 10 (cdr.py codec + hand MCAP scanner)
+OLD_FILES = ["rig_sim/bag/__init__.py", "rig_sim/bag/cdr.py", "rig_sim/bag/qos.py", "rig_sim/bag/typesys.py",
+             "rig_sim/bag/writer.py"]
+TOPICS = ["/rig/test", "/rig/status", "/suspension/sensors", "/suspension/state"]
+BLOCK = 1000
 
 
-def _to_rosbags(msgtype: str, msg: dict) -> object:
-    kwargs = {}
-    for name, desc in STORE.fielddefs[msgtype][1]:
-        v = msg[name]
-        kwargs[name] = _to_rosbags(desc[1], v) if desc[0] == 2 else v
-    return STORE.types[msgtype](**kwargs)
+def load_old(commit: str, tmp: Path) -> types.SimpleNamespace:
+    """main's bag writer and reader as the package ``old_rig_sim_bag`` in ``tmp`` (from ``git show``)."""
+    pkg = tmp / "old_rig_sim_bag"
+    pkg.mkdir()
+    for name in [*OLD_FILES, "analysis/reader.py"]:
+        text = subprocess.run(["git", "-C", str(ROOT), "show", f"{commit}:{name}"], check=True, capture_output=True,
+                              text=True).stdout
+        out = pkg / ("reader.py" if name == "analysis/reader.py" else Path(name).name)
+        out.write_text(text.replace("rig_sim.bag", "old_rig_sim_bag"))
+    sys.path.insert(0, str(tmp))
+    writer = importlib.import_module("old_rig_sim_bag.writer")
+    qos = importlib.import_module("old_rig_sim_bag.qos")
+    return types.SimpleNamespace(writer=writer, reader=importlib.import_module("old_rig_sim_bag.reader"),
+                                 cdr=importlib.import_module("old_rig_sim_bag.cdr"), qos=qos)
 
 
-def _timed(fn: Callable[[], object], repeat: int = 3) -> float:
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
+def write_bag(result, path: Path, compression: str, old: types.SimpleNamespace | None) -> None:
+    """``write_run_bag`` of the campaign settings, with this code or (``old``) main's writer."""
+    saved = batch.BagWriter, batch.bag_qos, batch.serde
+    if old is not None:  # main's write_run_bag: its BagWriter, Qos(**table) and cdr codec
+        batch.BagWriter = old.writer.BagWriter
+        batch.bag_qos = types.SimpleNamespace(offered=lambda q: old.qos.Qos(**q))
+        batch.serde = old.cdr
+    try:
+        batch.write_run_bag(result, path, 10**18, BLOCK, include=TOPICS, compression=compression)
+    finally:
+        batch.BagWriter, batch.bag_qos, batch.serde = saved
 
 
-def bench_topic(topic: str, msgtype: str, n_samples: int, workdir: Path) -> list[tuple[str, float, float, int]]:
-    """Return rows (path, write [samples/s], read [samples/s], bag size [bytes])."""
-    rows = []
-    for label, block in (("ours, blocks of 100", 100), ("ours, blocks of 1", 1)):
-        msgs = _blocks(msgtype, n_samples, block)
-        path = workdir / f"ours_{block}"
-        logs = [round((m["first_index"] + m["count"]) * DT * 1e9) for m in msgs]
-
-        def write(path: Path = path, msgs: list = msgs, logs: list = logs) -> None:
-            shutil.rmtree(path, ignore_errors=True)
-            with BagWriter(path) as w:
-                w.add_topic(topic, msgtype)
-                for m, log in zip(msgs, logs, strict=True):
-                    w.write_message(topic, m, log)
-
-        def read(path: Path = path) -> None:
-            with open_bag(path) as bag:
-                s = bag.read(topic)
-            assert len(s) == n_samples
-
-        tw = _timed(write)
-        tr = _timed(read)
-        size = sum(f.stat().st_size for f in path.iterdir())
-        rows.append((label, n_samples / tw, n_samples / tr, size))
-
-    objs = [_to_rosbags(msgtype, m) for m in _blocks(msgtype, n_samples, 1)]
-    path = workdir / "rosbags"
-
-    def write_rosbags() -> None:
-        shutil.rmtree(path, ignore_errors=True)
-        w = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
-        w.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
-        with w:
-            conn = w.add_connection(topic, msgtype, typestore=STORE)
-            for k, obj in enumerate(objs):
-                w.write(conn, round((k + 1) * DT * 1e9), bytes(STORE.serialize_cdr(obj, msgtype)))
-
-    names = [n for n, d in STORE.fielddefs[msgtype][1] if d[0] == 4]
-    nested = [(n, d[1]) for n, d in STORE.fielddefs[msgtype][1] if d[0] == 2 and n != "header"]
-
-    def read_rosbags() -> None:
-        cols: dict[str, list] = {}
-        t: list[float] = []
-        with AnyReader([path]) as reader:
-            for conn, _, raw in reader.messages():
-                msg = reader.deserialize(raw, conn.msgtype)
-                t.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
-                for n in names:
-                    cols.setdefault(n, []).append(getattr(msg, n)[0])
-                for n, sub in nested:
-                    part = getattr(msg, n)
-                    for f, d in STORE.fielddefs[sub][1]:
-                        if d[0] == 4:
-                            cols.setdefault(f"{n}.{f}", []).append(getattr(part, f)[0])
-        arrays = {k: np.asarray(v) for k, v in cols.items()}
-        assert len(t) == n_samples and all(len(a) == n_samples for a in arrays.values())
-
-    tw = _timed(write_rosbags, 1)
-    tr = _timed(read_rosbags, 1)
-    size = sum(f.stat().st_size for f in path.iterdir())
-    rows.append(("rosbags, 1 msg/sample", n_samples / tw, n_samples / tr, size))
-    return rows
+def read_bag(path: Path, old: types.SimpleNamespace | None) -> int:
+    opener = old.reader.open_bag if old is not None else open_bag
+    with opener(path, strict=True) as bag:
+        streams = bag.read_many(list(bag.topics))
+    return sum(len(s) for s in streams.values())
 
 
-def bench_cdr(msgtype: str) -> tuple[float, float, float, float]:
-    """Encode/decode time per sample [us]: ours (100-sample block) vs rosbags (1-sample message)."""
-    block = _blocks(msgtype, 100, 100)[0]
-    single = _to_rosbags(msgtype, _blocks(msgtype, 1, 1)[0])
-    enc, dec = cdr.default_codec().encoder(msgtype), cdr.default_codec().decoder(msgtype)
-    data = enc(block)
-    raw = bytes(STORE.serialize_cdr(single, msgtype))
-    reps = 2000
-    ours_enc = _timed(lambda: [enc(block) for _ in range(reps)]) / reps / 100 * 1e6
-    ours_dec = _timed(lambda: [dec(data) for _ in range(reps)]) / reps / 100 * 1e6
-    theirs_enc = _timed(lambda: [STORE.serialize_cdr(single, msgtype) for _ in range(reps)]) / reps * 1e6
-    theirs_dec = _timed(lambda: [STORE.deserialize_cdr(raw, msgtype) for _ in range(reps)]) / reps * 1e6
-    return ours_enc, ours_dec, theirs_enc, theirs_dec
+def chunk_bytes(path: Path) -> list[bytes]:
+    """The uncompressed records of every chunk of the bag's MCAP file."""
+    mcap_file = next(path.glob("*.mcap"))
+    with open(mcap_file, "rb") as fh:
+        return [_decompress(mcap_file, r, 0) for r in StreamReader(fh, emit_chunks=True).records
+                if isinstance(r, Chunk)]
+
+
+def timed(fn) -> float:
+    """CPU time [s] of ``fn()`` (this process: the 2 cores are shared, wall time swings with the neighbours' load)."""
+    t0 = time.process_time()
+    fn()
+    return time.process_time() - t0
+
+
+def zstd_speeds(chunks: list[bytes], level: int, repeats: int) -> tuple[float, float, float]:
+    """(compress MB/s, decompress MB/s, ratio) of zstandard on ``chunks`` at ``level`` (median of repeats)."""
+    comp = zstandard.ZstdCompressor(level=level)
+    total = sum(len(c) for c in chunks)
+    packed = [comp.compress(c) for c in chunks]
+    dec = zstandard.ZstdDecompressor()
+    tc = statistics.median(timed(lambda: [comp.compress(c) for c in chunks]) for _ in range(repeats))
+    td = statistics.median(timed(lambda: [dec.decompress(p) for p in packed]) for _ in range(repeats))
+    return total / tc / 1e6, total / td / 1e6, total / sum(len(p) for p in packed)
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
-    parser.add_argument("--seconds", type=float, default=20.0, help="recording length at 1 kHz [s]")
-    args = parser.parse_args()
-    n_samples = round(args.seconds / DT)
+    ap = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
+    ap.add_argument("--repeats", type=int, default=15, help="runs of each side (the same for both)")
+    ap.add_argument("--old", default=OLD_COMMIT, help="git commit of main's code to compare with")
+    ap.add_argument("--compression", default="zstd", help="bag compression of the new side (main: zstd level 3)")
+    ap.add_argument("--seconds", type=float, default=10.0, help="test duration [s] (campaign: 10 s)")
+    args = ap.parse_args()
     warnings.simplefilter("ignore")
-    print(f"bag throughput, {n_samples} samples at 1 kHz per stream ({args.seconds:g} s), zstd chunks")
-    print(f"{'stream':<22}{'path':<24}{'write [samples/s]':>19}{'read [samples/s]':>18}{'bag [kB]':>10}")
-    ratios = []
-    with tempfile.TemporaryDirectory(prefix="bench_bag_") as tmp:
-        for topic, msgtype in TYPES.items():
-            rows = bench_topic(topic, msgtype, n_samples, Path(tmp))
-            for label, w, r, size in rows:
-                print(f"{msgtype.split('/')[-1]:<22}{label:<24}{w:>19,.0f}{r:>18,.0f}{size / 1000:>10,.0f}")
-            ours, theirs = rows[0], rows[-1]
-            ratios.append((msgtype, ours[1] / theirs[1], ours[2] / theirs[2]))
-    print()
-    for msgtype, rw, rr in ratios:
-        ok = "ok" if min(rw, rr) >= 5 else "BELOW TARGET"
-        print(f"{msgtype.split('/')[-1]}: ours/rosbags  write x{rw:.1f}  read x{rr:.1f}  (target >= 5x: {ok})")
-    print()
-    print(f"{'CDR per sample [us]':<22}{'ours enc':>10}{'ours dec':>10}{'rosbags enc':>13}{'rosbags dec':>13}")
-    for msgtype in TYPES.values():
-        e, d, te, td = bench_cdr(msgtype)
-        print(f"{msgtype.split('/')[-1]:<22}{e:>10.3f}{d:>10.3f}{te:>13.2f}{td:>13.2f}")
+    spec = TestSpec(test_id="bench", profile="iso_shaping", road_class="C", speed=20.0, duration=args.seconds,
+                    start_delay=0.0, model="corner", seed=1)
+    result = run_test(spec, load_vehicle())
+    method, level = parse_compression(args.compression)
+    with tempfile.TemporaryDirectory(prefix="bench_bag_") as tmpdir:
+        tmp = Path(tmpdir)
+        old = load_old(args.old, tmp)
+        times: dict[str, list[float]] = {"old write": [], "new write": [], "old read": [], "new read": []}
+        samples = {}
+        for i in range(args.repeats):
+            for side, o in (("old", old), ("new", None)) if i % 2 == 0 else (("new", None), ("old", old)):
+                path = tmp / f"{side}_bag_{i}"  # a new bag each time, as a campaign writes them
+                spec_c = method if o is not None else args.compression
+                times[f"{side} write"].append(timed(lambda p=path, o=o, c=spec_c: write_bag(result, p, c, o)))
+                t0 = time.process_time()
+                samples[side] = read_bag(path, o)
+                times[f"{side} read"].append(time.process_time() - t0)
+        assert samples["old"] == samples["new"], samples
+        med = {k: statistics.median(v) for k, v in times.items()}
+        chunks = chunk_bytes(tmp / "new_bag_0")
+        raw = sum(len(c) for c in chunks)
+        size = {s: sum(f.stat().st_size for f in (tmp / f"{s}_bag_0").iterdir()) for s in ("old", "new")}
+        print(f"campaign-like bag: {args.seconds:g} s at 1 kHz, corner model, topics {TOPICS}, blocks of {BLOCK}; "
+              f"{raw / 1e6:.2f} MB uncompressed chunk records; {args.repeats} interleaved runs per side, median CPU "
+              "times")
+        print(f"old = main @ {args.old} (compression {method}{' level 3' if method == 'zstd' else ''}); "
+              f"new = this tree (compression {args.compression}{f' = level {level}' if method == 'zstd' else ''})")
+        print(f"\n{'':10s}{'write [ms]':>12s}{'read [ms]':>12s}{'write+read [ms]':>17s}{'write [MB/s]':>14s}"
+              f"{'read [MB/s]':>13s}{'bag [MB]':>10s}")
+        for side in ("old", "new"):
+            w, r = med[f"{side} write"], med[f"{side} read"]
+            print(f"{side:10s}{w * 1e3:12.2f}{r * 1e3:12.2f}{(w + r) * 1e3:17.2f}{raw / w / 1e6:14.0f}"
+                  f"{raw / r / 1e6:13.0f}{size[side] / 1e6:10.2f}")
+        speedup = (med["old write"] + med["old read"]) / (med["new write"] + med["new read"])
+        print(f"\nwrite + read: new is x{speedup:.2f} main's (target >= 2)")
+        if method == "zstd":
+            zc, zd, ratio = zstd_speeds(chunks, level, args.repeats)
+            w_speed, r_speed = raw / med["new write"] / 1e6, raw / med["new read"] / 1e6
+            print(f"zstd level {level} alone on the same bytes: compress {zc:.0f} MB/s, decompress {zd:.0f} MB/s, "
+                  f"ratio {ratio:.2f}")
+            print(f"new write = {100 * w_speed / zc:.0f} % of zstd's compression speed (target >= 60 %); "
+                  f"new read = {100 * r_speed / zd:.0f} % of its decompression speed")
+            print(f"\n{'zstd level':>10s}{'compress [MB/s]':>17s}{'decompress [MB/s]':>19s}{'ratio':>8s}")
+            for lvl in (-5, -1, 1, 2, 3, 6):
+                c, d, q = zstd_speeds(chunks, lvl, max(3, args.repeats // 3))
+                print(f"{lvl:>10d}{c:>17.0f}{d:>19.0f}{q:>8.2f}")
+        shutil.rmtree(tmp / "old_rig_sim_bag", ignore_errors=True)
 
 
 if __name__ == "__main__":

@@ -56,8 +56,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NamedTuple
 
+import lz4.frame
 import numpy as np
 import yaml
+import zstandard
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import EndOfFile, InvalidMagic, McapError
 from mcap.records import (
@@ -74,7 +76,7 @@ from mcap.records import (
     Schema,
     Statistics,
 )
-from mcap.stream_reader import StreamReader, get_chunk_data_stream
+from mcap.stream_reader import StreamReader
 from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_typestore
 
 from rig_sim.bag.serde import Codec, SerdeError
@@ -168,11 +170,10 @@ class _Exact:
     (A plain file returns a short read at the end, which the mcap records would take as data.)
     """
 
-    def __init__(self, buf: Any, pos: int = 0, end: int | None = None, crc: bool = False) -> None:
+    def __init__(self, buf: Any, pos: int = 0, end: int | None = None) -> None:
         self.buf = buf
         self.pos = pos
         self.end = len(buf) if end is None else end
-        self.crc: int | None = 0 if crc else None  # CRC32 of every byte read so far
 
     def read(self, n: int = -1) -> bytes:
         if n < 0:
@@ -183,8 +184,6 @@ class _Exact:
             raise EndOfFile()
         out = bytes(self.buf[self.pos : stop])
         self.pos = stop
-        if self.crc is not None:
-            self.crc = zlib.crc32(out, self.crc)
         return out
 
 
@@ -216,16 +215,30 @@ class _File:
 
 
 def _decompress(path: Path, chunk: Chunk, offset: int) -> bytes:
-    """Uncompressed records of ``chunk`` (CRC checked); BagError if they are not what the chunk says."""
+    """Uncompressed records of ``chunk`` (CRC checked); BagError if they are not what the chunk says.
+
+    (``mcap.stream_reader.get_chunk_data_stream`` does the same through a BytesIO copy of every chunk.)
+    """
     try:
-        stream, size = get_chunk_data_stream(chunk, validate_crc=True)
-        data = stream.read(size) if size else b""
-    except Exception as exc:  # zstd/lz4 errors, CRCValidationError, unsupported compression
-        raise BagError(f"{path}: the chunk at offset {offset} does not decompress ({chunk.compression or 'none'}) "
-                       f"or fails its CRC: {exc}") from exc
+        if chunk.compression == "zstd":
+            data = zstandard.ZstdDecompressor().decompress(chunk.data, max_output_size=chunk.uncompressed_size)
+        elif chunk.compression == "lz4":
+            data = lz4.frame.decompress(chunk.data)
+        elif chunk.compression == "":
+            data = chunk.data
+        else:
+            raise BagError(f"{path}: the chunk at offset {offset} has an unsupported compression "
+                           f"{chunk.compression!r} (allowed: zstd, lz4, none)")
+    except BagError:
+        raise
+    except Exception as exc:  # zstd / lz4 errors
+        raise BagError(f"{path}: the chunk at offset {offset} does not decompress ({chunk.compression}): "
+                       f"{exc}") from exc
     if len(data) != chunk.uncompressed_size:
         raise BagError(f"{path}: the chunk at offset {offset} holds {len(data)} bytes, its record says "
                        f"{chunk.uncompressed_size}")
+    if chunk.uncompressed_crc and zlib.crc32(data) != chunk.uncompressed_crc:
+        raise BagError(f"{path}: the chunk at offset {offset} fails its CRC")
     return data
 
 
@@ -336,14 +349,12 @@ class _Scanner:
 
     def run(self) -> None:
         f = self.f
-        src = _Exact(f.buf, crc=True)
+        src = _Exact(f.buf)
         last_end = 0
-        crc_before = crc_after = 0
         try:
             reader = StreamReader(src, emit_chunks=True, record_size_limit=None)
             for rec in reader.records:
                 start, last_end = last_end or 8, src.pos
-                crc_before, crc_after = crc_after, src.crc
                 if isinstance(rec, (MessageIndex, ChunkIndex)):
                     self.chunk_indexes += isinstance(rec, ChunkIndex)
                     continue
@@ -371,7 +382,7 @@ class _Scanner:
                 elif isinstance(rec, DataEnd):
                     self.in_summary = True
                     self.data_end = True
-                    if rec.data_section_crc and rec.data_section_crc != (crc_before if start > 8 else 0):
+                    if rec.data_section_crc and rec.data_section_crc != zlib.crc32(memoryview(f.buf)[:start]):
                         _warn(f"{f.path}: the data section fails its CRC (Data End record): the file was changed "
                               "after it was written; what is read may differ from what was recorded")
                 elif isinstance(rec, Statistics):

@@ -9,10 +9,11 @@ at open and again at close a metadata record ``rosbag2`` with key ``serialized_m
 as YAML; rosbag2's ``update_metadata`` runs at open and close). Chunks are compressed and carry message
 indexes; the summary section holds repeated schemas/channels, statistics, chunk and metadata indexes.
 
-Compression (``compression=``): ``"zstd"`` (level :data:`ZSTD_LEVEL`), ``"zstd:<level>"`` (any zstd level,
-negative ones are faster still), ``"lz4"`` or ``"none"``. The default level is the fastest of the normal
-levels: on campaign bags level 1 writes in about half the time of level 3 for a ratio within 2 %
-(``bench/bench_bag.py`` prints the figures). The mcap writer has no level option, so its ``zstandard``
+Compression (``compression=``): ``"zstd"`` (level :data:`ZSTD_LEVEL`), ``"zstd:<level>"`` (-7..22), ``"lz4"``
+or ``"none"``. The default is zstd's first "fast" level, -1: on campaign-like bags (``bench/bench_bag.py``,
+2-core machine) zstd alone compresses their chunks at ~3700 MB/s at level -1, ~1850 at level 1, ~1060 at level 3
+(main's default), for ratios 4.21, 4.40, 4.48; lower levels gain little more speed (-5: ~4400 MB/s, 4.15).
+The mcap writer has no level option, so its ``zstandard``
 module reference is replaced by :class:`_ZstdAtLevel`, which compresses at the level of the writer in
 progress (a thread-local value; level 3, zstandard's own default, when no BagWriter is calling).
 
@@ -33,7 +34,8 @@ import os
 import shutil
 import threading
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Self
@@ -54,8 +56,8 @@ LIBRARY = f"rig_sim.bag; {MCAP_LIBRARY}"
 #: libyaml's emitter when available (same text as yaml.SafeDumper, ~3x faster; campaigns write thousands of bags)
 _DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 _COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
-#: zstd level of ``compression="zstd"`` (measured: bench/bench_bag.py)
-ZSTD_LEVEL = 1
+#: zstd level of ``compression="zstd"`` (measured: bench/bench_bag.py, see the module doc)
+ZSTD_LEVEL = -1
 
 
 class _ZstdAtLevel:
@@ -68,7 +70,8 @@ class _ZstdAtLevel:
         return getattr(zstandard, name)
 
     def compress(self, data: bytes, level: int | None = None) -> bytes:
-        lvl = getattr(self.local, "level", 3) if level is None else level
+        lvl = level if level is not None else getattr(self.local, "level", None)
+        lvl = 3 if lvl is None else lvl
         cache = self.local.__dict__.setdefault("compressors", {})
         comp = cache.get(lvl)
         if comp is None:
@@ -136,7 +139,8 @@ class _DirectFile:
 
     def close(self) -> None:
         if self.fd >= 0:
-            os.fsync(self.fd)
+            if self.fsync:  # otherwise the OS has every byte (SIGKILL-safe); a campaign writes 1000s of bags
+                os.fsync(self.fd)
             os.close(self.fd)
             self.fd = -1
 
@@ -229,6 +233,16 @@ class BagWriter:
         self._last_pos = self._file.pos
         self._last_chunk_time = time.monotonic()
 
+    @contextmanager
+    def _locked(self) -> Iterator[None]:
+        """The writer's lock, with the zstd level of this bag set for the mcap writer's chunk compression."""
+        with self._lock:
+            _ZSTD.local.level = self.zstd_level
+            try:
+                yield
+            finally:
+                _ZSTD.local.level = None
+
     # ------------------------------------------------------------------ context manager
     def __enter__(self) -> Self:
         return self
@@ -317,9 +331,8 @@ class BagWriter:
         if log_time_ns < 0:
             raise ValueError(f"log_time_ns={log_time_ns} is invalid: allowed >= 0 ns")
         pub = log_time_ns if publish_time_ns is None else int(publish_time_ns)
-        with self._lock:
+        with self._locked():
             self._check_open()
-            _ZSTD.local.level = self.zstd_level
             self._writer.add_message(
                 channel_id=info.channel_id, log_time=log_time_ns, data=data, publish_time=pub, sequence=sequence
             )
@@ -343,16 +356,14 @@ class BagWriter:
             self._last_pos = self._file.pos
             self._last_chunk_time = time.monotonic()
         elif self.flush_interval is not None and time.monotonic() - self._last_chunk_time > self.flush_interval:
-            _ZSTD.local.level = self.zstd_level
             self._writer.flush()
             self._last_pos = self._file.pos
             self._last_chunk_time = time.monotonic()
 
     def flush(self) -> None:
         """Finish the chunk in progress and hand it to the OS (fsync too if ``fsync``)."""
-        with self._lock:
+        with self._locked():
             self._check_open()
-            _ZSTD.local.level = self.zstd_level
             self._writer.flush()
             self._last_pos = self._file.pos
             self._last_chunk_time = time.monotonic()
@@ -366,9 +377,8 @@ class BagWriter:
         if name == "rosbag2":
             raise ValueError("metadata name 'rosbag2' is reserved: the writer writes it at close")
         record = {str(k): v if isinstance(v, str) else _yaml_text(v) for k, v in data.items()}
-        with self._lock:
+        with self._locked():
             self._check_open()
-            _ZSTD.local.level = self.zstd_level
             self._writer.flush()  # keep the record after the data written so far
             self._writer.add_metadata(name, record)
             self._last_pos = self._file.pos
@@ -435,11 +445,10 @@ class BagWriter:
 
     def close(self) -> None:
         """Finish the MCAP file (last chunk, ``rosbag2`` metadata record, summary) and metadata.yaml."""
-        with self._lock:
+        with self._locked():
             if self._closed:
                 return
             self._closed = True
-            _ZSTD.local.level = self.zstd_level
             self._writer.flush()
             self._write_bag_metadata()
             self._writer.finish()
