@@ -50,6 +50,7 @@ __all__ = [
     "OverallCheck",
     "RankingAgreement",
     "compare_pcc",
+    "compare_roads",
     "overall_check",
     "paper_ranking",
     "ranking_agreement",
@@ -317,3 +318,34 @@ def _add(a, b, pins, k, taus, ps, tks, t1s, orank, prank, name) -> None:
     t1s.append(bool(oa[0] == ob[0]))
     orank[name] = [pins[j] for j in oa]
     prank[name] = [pins[j] for j in ob]
+
+
+def compare_roads(ours, output_map: Mapping[str, str] | None = None,
+                  input_map: Mapping[str, str] | None = None) -> Table:
+    """Per paper (output, input) pair, the paper's |PCC| against our PCC over R road realisations
+    (``analysis.stats.RoadPCC``): mean, SD and min-max of |PCC| across roads, the total standard error of the
+    road mean, ``se = sqrt((fisher_half / 1.96)^2 + SD^2 / R)`` (design sampling, common to every road, plus road
+    realisation), and verdicts: is the paper's value inside our road range of |PCC|; is it within 2 se of our
+    |mean|; is our mean distinguishable from 0 (|mean| > 2 se)."""
+    omap = resolve_names(ours.names_out, OUTPUTS, output_map or DEFAULT_OUTPUT_MAP)
+    imap = resolve_names(ours.names_in, INPUTS, input_map)
+    rows = []
+    for i, po in enumerate(OUTPUTS):
+        for j, pi in enumerate(INPUTS):
+            paper = float(TABLE4_ABS[i, j])
+            if po not in omap or pi not in imap:
+                rows.append([po, pi, paper, *[None] * 8])
+                continue
+            a, b = ours.names_out.index(omap[po]), ours.names_in.index(imap[pi])
+            r = ours.r[:, a, b]
+            mean, sd = float(r.mean()), float(ours.sd[a, b])
+            se = float(np.sqrt((ours.fisher_half[a, b] / 1.96) ** 2 + sd**2 / ours.roads))
+            ar = np.abs(r)
+            inside = bool(ar.min() <= paper <= ar.max())
+            near = abs(abs(mean) - paper) <= 2 * se
+            rows.append([po, pi, paper, mean, sd, float(ar.min()), float(ar.max()), se,
+                         "yes" if inside else "no", "yes" if near else "no", "yes" if abs(mean) > 2 * se else "no"])
+    return Table(["output", "input", "paper |PCC|", "ours mean PCC", "SD across roads", "min |PCC| over roads",
+                  "max |PCC| over roads", "se of the mean", "paper in road range", "paper within 2 se",
+                  "ours != 0 (> 2 se)"], rows,
+                 f"Our PCC over R = {ours.roads} roads vs paper Table 4 (paper signs unknown: compared on |PCC|)")

@@ -160,3 +160,29 @@ def test_drop_nonfinite() -> None:
     X[4, 1] = np.inf
     Xk, Yk, keep = S.drop_nonfinite(X, Y)
     assert Xk.shape == (4, 2) and Yk.shape == (4, 1) and list(np.flatnonzero(~keep)) == [2, 4]
+
+
+def test_road_pcc_spread_and_ranking_stability() -> None:
+    """Per-road PCC equals the single-road PCC; the spread across roads is the SD / min-max of those; identical
+    roads have zero spread and a ranking that every road shares; a weak input's rank is unstable."""
+    from analysis import paper as P
+
+    rng = np.random.default_rng(3)
+    n = 400
+    X = rng.random((n, 3))
+    base = 2.0 * X[:, 0] + 0.3 * X[:, 1]
+    roads = [np.column_stack([base + rng.normal(0, 0.5, n), X[:, 2] + rng.normal(0, 1.0, n)]) for _ in range(4)]
+    t = S.road_pcc(X, roads, ["a", "b", "c"], ["y1", "y2"], B=300, seed=1)
+    for r in range(4):
+        assert np.allclose(t.r[r], S.pcc(X, roads[r]).r, atol=1e-12)
+    assert np.allclose(t.sd, t.r.std(axis=0, ddof=1)) and np.all(t.sd > 0)
+    tab = t.to_table()
+    assert len(tab.rows) == 6 and tab.rows[0][2] == pytest.approx(t.r[:, 0, 0].mean())
+    rank = t.ranking_table()
+    assert rank.rows[0][0] == "a" and rank.rows[0][4] == 1.0 and rank.rows[0][5] > 0.95
+    same = S.road_pcc(X, [roads[0]] * 3, B=50)
+    assert np.all(same.sd < 1e-15) and np.all(same.r[0] == same.r[2])
+    with pytest.raises(ValueError):
+        S.road_pcc(X[:10], roads)
+    cmp = P.compare_roads(t)  # names do not match the paper's: every row n/a, no crash
+    assert len(cmp.rows) == 40

@@ -305,12 +305,11 @@ def run_job(job: Job) -> JobReport:
                     "roads": c.roads, "transient": c.transient, "fingerprint": job.fingerprint, "parameters": names,
                     "record": c.record, "actuator": c.actuator}
     out_rows: list[dict[str, Any]] = []
-    write_s = metrics_s = 0.0
-    nbytes = 0
+    timings = [0.0, 0.0, 0]  # write [s], read back + metrics [s], bytes written
     scratch = Path(tempfile.mkdtemp(prefix="rig_sim_campaign_", dir=_scratch_root(Path(job.out_dir))))
     try:
         _write_and_read(c, job, spec0, seed, names, rows, valid, batch, want, topics, campaign_rec, runs, scratch,
-                        out_rows, timings := [0.0, 0.0, 0])
+                        out_rows, timings)
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
     write_s, metrics_s, nbytes = timings

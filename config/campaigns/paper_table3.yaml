@@ -46,6 +46,8 @@ test:
     acceleration_limit: 10000.0  # m/s^2. The paper's road is not differentiable (white velocity): its finite-
                                  # difference acceleration at 1 kHz peaks near 1.2e3 m/s^2, far above a real post's
                                  # 200 m/s^2 default; an ideal post stands for the road itself, so the limit is lifted
+    velocity_limit: 10.0         # m/s: likewise; the road's finite-difference velocity peaks at 1.94 m/s on road 4,
+                                 # next to the 2 m/s default
 
 roads: 5                       # R independent road realisations (seeds 1..5), the same design on each
 

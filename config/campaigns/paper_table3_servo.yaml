@@ -7,4 +7,5 @@ name: paper_table3_servo
 test:
   actuator: servo
   parameters:
-    acceleration_limit: 200.0  # m/s^2, the rig default: the servo smooths the road, its acceleration stays below
+    acceleration_limit: 200.0  # m/s^2 and m/s, the rig defaults: the servo smooths the road and stays below them
+    velocity_limit: 2.0
