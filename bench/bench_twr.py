@@ -7,10 +7,14 @@ wheelbase delay), control channels the four strut/shock accelerometers, both str
   B  FRF identified on a vehicle with +10 % body mass and pitch/roll inertia and -20 % damper rates (front and
      rear), the iteration run on the nominal vehicle (the one that made the target); 6 runs
   C  stretch: the wider band 0.1-30 Hz with the FRF of A; 8 runs
-  D  stretch: 0.1-60 Hz (the drive then needs the road's content up to ~100 Hz: the acceleration limit); 4 runs
+  D  stretch: 0.1-60 Hz with half-octave cosine edges (one octave would ask for the road's content up to 120 Hz:
+     beyond the acceleration limit, printed with the limit notes); 8 runs
 
-Wall times are measured per phase (target run, identification, each iteration; no bags written here: the CLI
-writes one per run, its cost is printed at the end). ``python bench/bench_twr.py [--quick]``.
+  E  0.1-60 Hz with one-octave edges: the acceleration limit scales every drive down; 2 runs
+
+Wall times are measured per phase (target run, identification, each iteration) after a warm-up run that loads
+(or, on a cold numba cache, compiles) the engine's kernels -- its time is printed too. No bags are written here:
+the CLI writes one per run, their cost is printed at the end. ``python bench/bench_twr.py [--quick]``.
 """
 
 from __future__ import annotations
@@ -82,6 +86,9 @@ def main() -> None:
     work = Path(tempfile.mkdtemp(prefix="bench_twr_"))
     spec = load_test(config_dir() / "tests" / "iso_road.yaml")
     t0 = time.perf_counter()
+    run_test(spec.replace(duration=0.6), v)  # the engine's compiled kernels load (or compile, on a cold cache)
+    print(f"engine warm-up (0.6 s test; includes any JIT compilation): {time.perf_counter() - t0:.2f} s")
+    t0 = time.perf_counter()
     tg = target.from_run(run_test(spec, v))
     t_target = time.perf_counter() - t0
     t0 = time.perf_counter()
@@ -122,8 +129,14 @@ def main() -> None:
     best = min(res_c.iterations, key=lambda it: it.worst_full_band)
     print(f"C: best worst-channel full-band error {100 * best.worst_full_band:.2f} % (run {best.index}); "
           f"A's best {100 * min(it.worst_full_band for it in res_a.iterations):.2f} %")
-    res_d, times_d = run_case(tg, v, frf, iterate.TWRConfig(band=(0.1, 60.0), max_iterations=4), work / "d")
-    table("D (stretch): band 0.1-60 Hz, FRF of A", res_d, times_d)
+    res_d, times_d = run_case(tg, v, frf, iterate.TWRConfig(band=(0.1, 60.0), edge=0.5, max_iterations=8),
+                              work / "d")
+    table("D (stretch): band 0.1-60 Hz, half-octave edges, FRF of A", res_d, times_d)
+    best = min(res_d.iterations, key=lambda it: it.worst_full_band)
+    print(f"D: best worst-channel full-band error {100 * best.worst_full_band:.2f} % (run {best.index})")
+    res_e, times_e = run_case(tg, v, frf, iterate.TWRConfig(band=(0.1, 60.0), edge=1.0, max_iterations=2),
+                              work / "e")
+    table("E: band 0.1-60 Hz, one-octave edges (acceleration limit)", res_e, times_e)
 
     from rig_sim.batch import write_run_bag
 

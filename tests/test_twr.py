@@ -181,7 +181,9 @@ def short_demo(tmp_path_factory):
     work = tmp_path_factory.mktemp("twr")
     vehicle = load_vehicle()
     spec = load_test(config_dir() / "tests" / "iso_road.yaml").replace(duration=6.0)
-    tg = target.from_run(run_test(spec, vehicle))
+    run = run_test(spec, vehicle)
+    tg = target.from_run(run)
+    tg.run = run  # for the bag test
     cfg = identify.IdentifyConfig()  # the defaults: 60 s, 16384-sample segments
     frf, id_run, _note = identify.identify(vehicle, iterate.base_spec(tg), tg.channels, cfg, work)
     res = iterate.replicate(tg, vehicle, frf, iterate.TWRConfig(max_iterations=4), work_dir=work)
@@ -230,7 +232,7 @@ def test_iteration_converges_on_the_full_vehicle(short_demo):
 
 
 def test_cli_twr_on_a_csv_target(short_demo, tmp_path, capsys):
-    from analysis.reader import open_bag
+    from rig_sim.bag.reader import open_bag
     from rig_sim.cli import main
 
     tg, frf, _, _, _ = short_demo
@@ -253,6 +255,18 @@ def test_cli_twr_on_a_csv_target(short_demo, tmp_path, capsys):
     # bad input: one line, exit 2
     assert main(["twr", "--target", str(csv), "--band", "30", "0.5", "-o", str(tmp_path / "x")]) == 2
     assert "band" in capsys.readouterr().err
+
+
+def test_target_from_a_bag_equals_the_run(short_demo, tmp_path):
+    from rig_sim.batch import write_run_bag
+
+    tg = short_demo[0]
+    bag = write_run_bag(tg.run, tmp_path / "bag", start_ns=1_700_000_000_000_000_000)
+    back = target.load_target(bag)
+    assert back.channels == target.DEFAULT_CHANNELS and back.dt == DT
+    assert np.array_equal(back.data, tg.data)
+    assert np.array_equal(back.true_drive, tg.true_drive)
+    assert back.spec is not None and back.spec.profile == "iso_shaping" and back.spec.duration == 6.0
 
 
 def test_base_spec_keeps_the_rig():

@@ -1,6 +1,6 @@
 """``python -m rig_sim.cli twr``: replicate a target (bag or CSV) on the rig and write the drive, FRF, bags and report.
 
-    twr --target BAG_OR_CSV [--channels C ...] [--band 0.5 30] -o DIR [--vehicle FILE] [--frf FRF.npz]
+    twr --target BAG_OR_CSV [--channels C ...] [--band 0.5 30] [--edge 1] -o DIR [--vehicle FILE] [--frf FRF.npz]
         [--iterations 8] [--tolerance 0] [--gain 1] [--method tikhonov|svd] [--beta 1e-3]
         [--pre-roll 1] [--post-roll 1] [--set KEY=VALUE ...] [--no-bags]
 
@@ -36,6 +36,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
                         "accelerometers, both string pots and acc_cg)")
     p.add_argument("--band", nargs=2, type=float, default=[0.5, 30.0], metavar=("F_LO", "F_HI"),
                    help="control band [Hz] (default 0.5 30)")
+    p.add_argument("--edge", type=float, default=1.0,
+                   help="cosine roll-off beyond each band edge [octaves] (default 1; 0.5 for wide bands)")
     p.add_argument("-o", "--output", required=True, help="output folder")
     p.add_argument("--vehicle", help="vehicle YAML on the rig (default config/vehicles/logan.yaml)")
     p.add_argument("--frf", help="use this stored FRF (.npz from an earlier twr run) instead of identifying")
@@ -82,7 +84,7 @@ def cmd_twr(args) -> int:
     base = iterate.base_spec(tg)
     if args.set:
         base = apply_overrides(base, args.set)
-    cfg = iterate.TWRConfig(band=tuple(args.band), method=args.method, beta=args.beta, gain=args.gain,
+    cfg = iterate.TWRConfig(band=tuple(args.band), edge=args.edge, method=args.method, beta=args.beta, gain=args.gain,
                             max_iterations=args.iterations, tolerance=args.tolerance, pre_roll=args.pre_roll,
                             post_roll=args.post_roll).validate(tg.dt)
     out.mkdir(parents=True, exist_ok=True)

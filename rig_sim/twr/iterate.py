@@ -59,6 +59,8 @@ class TWRConfig:
         """Check the fields at sample period ``dt`` [s]; return self."""
         check_band(self.band, "band", 0.5 / dt)
         check_band(self.drive_band, "drive_band", 0.5 / dt)
+        if not (np.isfinite(self.edge) and 0.0 <= self.edge <= 4.0):
+            raise ParameterError("edge", self.edge, "0 .. 4 octaves")
         if self.method not in METHODS:
             raise ParameterError("method", self.method, f"one of {list(METHODS)}")
         if not (np.isfinite(self.gain) and 0.0 < self.gain <= 2.0):

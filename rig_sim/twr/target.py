@@ -98,8 +98,8 @@ def from_run(result, channels=DEFAULT_CHANNELS) -> Target:
 def from_bag(path: str | Path, channels=DEFAULT_CHANNELS) -> Target:
     """Target from a bag's ``/suspension/sensors`` (the test description, when present, gives the rig parameters;
     the command of ``/rig/actuator_state``, when present, the true drive)."""
-    from analysis.reader import open_bag
     from rig_sim import topics
+    from rig_sim.bag.reader import open_bag
     from rig_sim.streams import POST_FIELDS
 
     chans = check_channels(channels)
@@ -114,11 +114,12 @@ def from_bag(path: str | Path, channels=DEFAULT_CHANNELS) -> Target:
             true = np.vstack([a.fields[f"{p}.command_displacement"] for p in POST_FIELDS])
     if len(s) < 2:
         raise ParameterError("target", str(path), "a bag with at least 2 sensor samples")
-    dts = np.diff(s.t)
-    dt = round(float(np.median(dts)), 12)  # stamps are integer ns: 0.001 s, not 0.0010000000000000009
-    if np.max(np.abs(dts - dt)) > 1e-6 * max(dt, 1e-9) + 1e-9:
-        raise ParameterError("target", f"{path}: sensor sample spacing {dts.min()}..{dts.max()} s",
+    dns = np.diff(np.asarray(s.t_ns, dtype=np.int64))  # integer ns: float seconds of a wall-clock stamp lose bits
+    step = int(np.median(dns))
+    if step <= 0 or np.max(np.abs(dns - step)) > max(1, step // 10_000):
+        raise ParameterError("target", f"{path}: sensor sample spacing {dns.min()}..{dns.max()} ns",
                              "uniform sampling without gaps")
+    dt = round(step * 1e-9, 12)
     data = np.vstack([np.asarray(s.fields[c], dtype=float) for c in chans])
     spec = None
     if desc is not None:
