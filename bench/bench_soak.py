@@ -281,20 +281,19 @@ def run(duration: float, rss_period: float, workdir: Path, test: Path, commit: s
 
 
 def print_series(res: SoakResult, every_s: float = 60.0) -> None:
-    """RSS of each node [MiB] about once a minute of the test (the full 10 s series goes to --json)."""
+    """RSS of each node [MiB] about once a minute of the test: the first sample at or after each whole minute
+    (the full 10 s series goes to --json)."""
     print("  RSS [MiB] by test time: " + "  ".join(f"{n:>10}" for n in NODES))
-    t_next = 0.0
     rows = {n: res.rss_series.get(n, []) for n in NODES}
-    times = sorted({round(s.t_s - res.test_start_s) for ss in rows.values() for s in ss})
-    for t in times:
-        if t < t_next:
-            continue
-        t_next = t + every_s
+    t_last = max((s.t_s - res.test_start_s for ss in rows.values() for s in ss), default=-1.0)
+    t = 0.0
+    while t <= t_last:
         vals = []
         for n in NODES:
-            near = [s for s in rows[n] if round(s.t_s - res.test_start_s) == t]
-            vals.append(f"{near[0].rss_bytes / 2**20:10.1f}" if near else f"{'-':>10}")
+            near = next((s for s in rows[n] if s.t_s - res.test_start_s >= t), None)
+            vals.append(f"{near.rss_bytes / 2**20:10.1f}" if near else f"{'-':>10}")
         print(f"    {t:7.0f} s           " + "  ".join(vals))
+        t += every_s
 
 
 def report(res: SoakResult) -> bool:
