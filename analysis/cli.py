@@ -328,9 +328,15 @@ def _cmd_summary(args: argparse.Namespace) -> int:
 
 
 def _cmd_unblock(args: argparse.Namespace) -> int:
+    from rig_sim.bag import BagError, BagExistsError
+
     from .unblock import unblock
 
-    counts = unblock(args.src, args.dst, overwrite=args.overwrite)
+    try:
+        counts = unblock(args.src, args.dst, overwrite=args.overwrite)
+    except (BagError, BagExistsError) as exc:  # nothing was written
+        _err(f"unblock: {exc}; no output written")
+        return 1
     for topic, n in counts.items():
         print(f"{topic}: {'not copied (type unknown here)' if n < 0 else f'{n} messages'}")
     print(f"wrote {args.dst}")

@@ -76,3 +76,68 @@ def test_loop_plays_again(ros_node, tmp_path, batch_bag) -> None:
         code = rosproc.stop(player)
     assert sum(m.first_index == 0 for _, m in got["/rig/actuator_state"]) >= 2, "the bag was not played twice"
     assert code in (0, -2)
+
+
+def _foreign_bag(path):
+    """Our ActuatorState blocks plus a topic of a type not installed here (as in real Jazzy recordings)."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from bag_samples import ACTUATOR, block
+
+    from rig_sim.bag.writer import BagWriter
+
+    with BagWriter(path) as w:
+        w.add_topic("/mocap", "mocap4r2_msgs/msg/RigidBodies", schema_text="uint32 frame_number\n")
+        w.add_topic("/rig/actuator_state", ACTUATOR)
+        for b in range(5):
+            w.write("/mocap", b"\x00\x01\x00\x00" + bytes([b, 0, 0, 0]), 10**9 + b * 10**7)
+            w.write_message("/rig/actuator_state", block(ACTUATOR, b * 20, 20), 10**9 + b * 10**7 + 1)
+    return path
+
+
+def test_foreign_type_is_skipped_and_the_rest_plays(ros_node, tmp_path) -> None:
+    from rig_interfaces.msg import ActuatorState
+    from rig_sim.nodes import qos
+
+    node, executor = ros_node
+    bag = _foreign_bag(tmp_path / "foreign")
+    got = _listen(node, {"/rig/actuator_state": (ActuatorState, qos.STREAM)})
+    log = tmp_path / "player.log"
+    player = rosproc.start("player", {"bag": str(bag), "rate": 0.0, "wait_for_subscribers": 1}, log=log)
+    try:
+        rosproc.spin_until(executor, lambda: len(got["/rig/actuator_state"]) >= 5, 40.0)
+        code = rosproc.wait_exit(player, 20)
+    finally:
+        rosproc.stop(player)
+    assert [m.first_index for _, m in got["/rig/actuator_state"]] == [0, 20, 40, 60, 80]
+    text = log.read_text()
+    assert code == 0, text
+    assert text.count("topic /mocap skipped") == 1 and "mocap4r2_msgs/msg/RigidBodies" in text
+
+
+@pytest.mark.parametrize("damage", ["truncated", "no messages"])
+def test_unplayable_bag_exits_nonzero_with_a_message(tmp_path, damage) -> None:
+    from rig_sim.bag.writer import BagWriter
+
+    bag = tmp_path / "bad"
+    if damage == "truncated":
+        _foreign_bag(bag)
+        mcap_file = bag / "bad_0.mcap"
+        data = mcap_file.read_bytes()
+        mcap_file.write_bytes(data[: len(data) // 2])
+        expected = "truncated"
+    else:
+        with BagWriter(bag) as w:
+            w.add_topic("/rig/actuator_state", "rig_interfaces/msg/ActuatorState")
+        expected = "no message to play"
+    log = tmp_path / "player.log"
+    player = rosproc.start("player", {"bag": str(bag), "rate": 0.0}, log=log)
+    try:
+        code = rosproc.wait_exit(player, 30)
+    finally:
+        rosproc.stop(player)
+    text = log.read_text()
+    assert code not in (0, None), text
+    assert expected in text and "Traceback" not in text, text

@@ -5,6 +5,10 @@ original timing (receive times of the recording), scaled by ``rate``, from ``sta
 into the bag, optionally in a ``loop``, with topic remapping (``remap: ['/a:=/b']``) and ``/clock``
 (the recording's time at each message, like ``ros2 bag play --clock``). Latched topics (offered
 TRANSIENT_LOCAL in the recording) are republished latched.
+
+Like ``ros2 bag play``: a topic whose message type is not installed here is skipped with one warning and
+the rest plays. A bag that cannot be read, is truncated (an unfinished recording: ``mcap recover`` or
+re-record it), or yields no message to play ends the player with a one-line error and exit code 1.
 """
 
 from __future__ import annotations
@@ -18,7 +22,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
-from analysis.reader import open_bag
+from rig_sim.bag.reader import BagError, open_bag
 from rig_sim.nodes import qos
 from rig_sim.nodes.typeutil import message_class
 
@@ -48,18 +52,26 @@ class PlayerNode(Node):
         path = self.get_parameter("bag").value
         if not path:
             raise SystemExit("player: parameter 'bag' is required (-p bag:=<bag directory>)")
-        self.bag = open_bag(path)
+        self.bag = open_bag(path, strict=True)  # a truncated bag is an error (BagError), not a silent short play
         wanted = [t for t in self.get_parameter("topics").value if t] or list(self.bag.topics)
         missing = [t for t in wanted if t not in self.bag.topics]
         if missing:
             raise SystemExit(f"player: topics {missing} are not in {path} (it has {sorted(self.bag.topics)})")
         remap = dict(r.split(":=", 1) for r in self.get_parameter("remap").value if r)
-        self.topics = wanted
         self.pubs = {}
         for t in wanted:
             info = self.bag.topics[t]
+            try:
+                cls = message_class(info.type)
+            except ValueError as exc:  # as ros2 bag play: warn once, play the rest
+                self.get_logger().warning(f"topic {t} skipped: {exc}")
+                continue
             profile = qos.LATCHED if _latched(info.qos) else qos.STREAM
-            self.pubs[t] = self.create_publisher(message_class(info.type), remap.get(t, t), profile)
+            self.pubs[t] = self.create_publisher(cls, remap.get(t, t), profile)
+        self.topics = list(self.pubs)
+        if not any(self.bag.topics[t].count for t in self.topics):
+            raise SystemExit(f"player: {path} has no message to play on {self.topics or wanted} "
+                             f"(topics in the bag: { {t: i.count for t, i in self.bag.topics.items()} })")
         self.clock_pub = self.create_publisher(Clock, qos.TOPIC_CLOCK, qos.CLOCK) if (
             self.get_parameter("clock").value and qos.TOPIC_CLOCK not in wanted) else None
 
@@ -69,7 +81,7 @@ class PlayerNode(Node):
         offset_ns = int(float(self.get_parameter("start_offset").value) * 1e9)
         need = int(self.get_parameter("wait_for_subscribers").value)
         if need:
-            first = next(iter(self.pubs.values()))
+            first = self.pubs[self.topics[0]]
             while rclpy.ok() and first.get_subscription_count() < need:
                 rclpy.spin_once(self, timeout_sec=0.05)
         count = 0
@@ -101,7 +113,15 @@ class PlayerNode(Node):
 def main(args: list[str] | None = None) -> None:
     """Entry point of ``ros2 run rig_sim player``."""
     rclpy.init(args=args)
-    node = PlayerNode()
+    try:
+        node = PlayerNode()
+    except BagError as exc:
+        rclpy.try_shutdown()
+        raise SystemExit(f"player: {exc}") from None
+    except SystemExit:
+        rclpy.try_shutdown()
+        raise
+    n = -1
     try:
         n = node.play()
         node.get_logger().info(f"played {n} messages")
@@ -117,6 +137,8 @@ def main(args: list[str] | None = None) -> None:
         node.bag.close()
         node.destroy_node()
         rclpy.try_shutdown()
+    if n == 0:
+        raise SystemExit(f"player: played no message from {node.bag.path} (start_offset beyond the end?)")
 
 
 if __name__ == "__main__":

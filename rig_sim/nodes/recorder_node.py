@@ -31,8 +31,8 @@ from rclpy.qos import DurabilityPolicy, QoSProfile
 
 from rig_interfaces.msg import Progress
 from rig_sim import streams, topics
-from rig_sim.bag import cdr
 from rig_sim.bag import qos as bag_qos
+from rig_sim.bag import serde
 from rig_sim.bag.writer import BagWriter
 from rig_sim.nodes import qos
 from rig_sim.nodes.typeutil import message_class
@@ -118,8 +118,10 @@ class RecorderNode(Node):
                 sub_qos = qos.LATCHED if latched else qos.profile({**topics.STREAM_QOS, "durability": "volatile"})
             else:
                 continue
+            # two-argument callback: rclpy passes the message info too (source_timestamp = the send time)
             self.create_subscription(message_class(msgtype), topic,
-                                     lambda data, t=topic, m=msgtype: self._on_message(t, m, data), sub_qos, raw=True)
+                                     lambda data, info, t=topic, m=msgtype: self._on_message(t, m, data, info),
+                                     sub_qos, raw=True)
             self._subscribed.add(topic)
         self._retry_parameters()
         self._check_finished()
@@ -128,24 +130,26 @@ class RecorderNode(Node):
         infos = self.get_publishers_info_by_topic(topic)
         offered = [offered_qos(i.qos_profile) for i in infos]
         if not offered and topic in topics.RECORDED:
-            offered = [bag_qos.Qos(**topics.RECORDED[topic][1])]
+            offered = [bag_qos.offered_for(topic)]
         self.writer.add_topic(topic, msgtype, offered)
         self.get_logger().info(f"recording {topic} [{msgtype}]")
 
-    def _on_message(self, topic: str, msgtype: str, data: bytes) -> None:
+    def _on_message(self, topic: str, msgtype: str, data: bytes, info: dict | None = None) -> None:
+        """Write one message: log time = now (receive), publish time = the sender's source timestamp, as rosbag2."""
         now = time.time_ns()
         if topic not in self.writer.topics:
             self._register(topic, msgtype)
-        self.writer.write(topic, data, now)
+        sent = int((info or {}).get("source_timestamp", 0) or 0)
+        self.writer.write(topic, data, now, sent if sent > 0 else now)
         if topic == qos.TOPIC_TEST:
-            self._on_test(cdr.decode(msgtype, data))
+            self._on_test(serde.decode(msgtype, data))
         elif topic == qos.TOPIC_STATUS:
-            status = cdr.decode(msgtype, data)
+            status = serde.decode(msgtype, data)
             if status["state_name"] in ("finished", "fault") and status["test_id"] == self._test_id:
                 self._final = (status["test_id"], int(status["samples"]))
                 self._final_since = time.monotonic()
         elif topic in STREAMS:
-            head = cdr.decode(msgtype, data)
+            head = serde.decode(msgtype, data)
             nxt = int(head["first_index"]) + int(head["count"])
             self._last_index[topic] = nxt
             if topic == qos.TOPIC_ACTUATOR:
