@@ -128,13 +128,15 @@ def overall_bootstrap(X: np.ndarray, Y: np.ndarray, names_in: Sequence[str], B: 
 
 
 def campaign_report(d: str | Path, sobol_dir: str | Path | None = None, n_boot: int = 1000,
-                    out: str | Path | None = None, log=print, variant_dir: str | Path | None = None) -> Path:
+                    out: str | Path | None = None, log=print, variant_dir: str | Path | None = None,
+                    live_summary: str | Path | None = None) -> Path:
     """Tables (DIR/report/tables/*.csv|md) and one HTML report (DIR/report/report.html) of a campaign directory
     with metrics.csv; Sobol results from ``sobol_dir`` (or DIR/sobol if present); the road-realisation tables;
     with ``variant_dir`` (the same design on the same roads, e.g. servo posts) the difference per cell. Returns the
-    HTML path."""
+    HTML path. ``live_summary``: a test summary page (analysis.summary) linked from the report's summary box; the
+    terminal gets the ranking tables as plain aligned text."""
     from . import stats as S
-    from .report import analyse, build_report, write_tables
+    from .report import analyse, build_report, text_table, write_tables
 
     d = Path(d)
     c = _load_dir_campaign(d)
@@ -188,7 +190,8 @@ def campaign_report(d: str | Path, sobol_dir: str | Path | None = None, n_boot: 
         except (CampaignError, OSError, ValueError) as exc:
             notes.append(f"Sobol results from {sdir} not included: {exc}")
     units = {nm: (c.parameters[nm].unit if c and nm in c.parameters else "") for nm in names_in}
-    seeds = {"design": c.seed, "sampler": c.sampler, "N": c.n} if c else {}
+    seeds = {"design": c.seed} if c else {}
+    design = {"sampler": c.sampler, "N (design size)": c.n} if c else {}
     if c:
         notes.insert(0, f"Campaign {c.name}: {c.n_runs} runs, sampler {c.sampler}, seed {c.seed}; test "
                         f"{c.test.get('profile')} road class {c.test.get('road_class')} at {c.test.get('speed')} m/s, "
@@ -199,14 +202,15 @@ def campaign_report(d: str | Path, sobol_dir: str | Path | None = None, n_boot: 
                         campaign_text=c.text if c else None, campaign_name=c.name if c else d.name, seeds=seeds,
                         n_boot=n_boot, time_history=th, window=window, sobol=sob, sobol_conv=conv, notes=notes,
                         analysis=a, title=f"Sensitivity analysis: {c.name if c else d.name}",
-                        extra_tables=[ob, *road_extra.values()])
-    log(a.importance.to_table().to_markdown(".3f"))
-    log(ob.to_markdown(".3f"))
+                        extra_tables=[ob, *road_extra.values()], overall=ob, design=design,
+                        live_summary=live_summary)
+    log(text_table(a.importance.to_table(), ".3f"))
+    log(text_table(ob, ".3f"))
     for t in road_extra.values():
         if t is not road_extra["pcc_roads"]:
-            log(t.to_markdown(".3f"))
+            log(text_table(t, ".3f"))
     if a.agreement is not None:
-        log(a.agreement.to_table().to_markdown(".3f"))
+        log(text_table(a.agreement.to_table(), ".3f"))
     return html
 
 
@@ -232,7 +236,8 @@ def _cmd_metrics(args) -> int:
 
 
 def _cmd_report(args) -> int:
-    html = campaign_report(args.dir, args.sobol, n_boot=args.n_boot, variant_dir=args.variant)
+    html = campaign_report(args.dir, args.sobol, n_boot=args.n_boot, variant_dir=args.variant,
+                           live_summary=args.link_summary)
     print(f"report: {html}")
     return 0
 
@@ -248,7 +253,9 @@ def _cmd_sobol(args) -> int:
     from .report import write_tables
 
     write_tables(Path(args.output) / "tables", {"sobol": res.to_table()})
-    print(res.to_table().to_markdown(".3f"))
+    from .report import text_table
+
+    print(text_table(res.to_table(), ".3f"))
     for n in notes:
         print(n)
     return 1 if (r.failures or m.errors) else 0
@@ -259,7 +266,7 @@ def _cmd_all(args) -> int:
     rc = _cmd_campaign(args)
     args.dir, args.params, args.transient = args.output, None, None
     rc = max(rc, _cmd_metrics(args))
-    html = campaign_report(args.output, args.sobol, n_boot=args.n_boot)
+    html = campaign_report(args.output, args.sobol, n_boot=args.n_boot, live_summary=args.link_summary)
     print(f"report: {html} ({time.perf_counter() - t0:.1f} s in all)")
     return rc
 
@@ -298,6 +305,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--n-boot", type=int, default=1000, help="bootstrap resamples for SRC/SRRC CIs")
     p.add_argument("--variant", default=None, help="a campaign directory of the same design and roads (e.g. servo "
                    "posts) whose PCC difference the report shows")
+    p.add_argument("--link-summary", default=None, metavar="HTML",
+                   help="a test summary page (python -m analysis summary) to link from the report")
     p.set_defaults(fn=_cmd_report)
     p = sub.add_parser("sobol", help="Sobol indices on their own Saltelli design")
     run_opts(p)
@@ -317,6 +326,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--limit", type=int, default=None)
     p.add_argument("--sobol", default=None)
     p.add_argument("--n-boot", type=int, default=1000)
+    p.add_argument("--link-summary", default=None, metavar="HTML",
+                   help="a test summary page (python -m analysis summary) to link from the report")
     p.set_defaults(fn=_cmd_all)
     return ap
 

@@ -3,7 +3,7 @@
 Each function builds a :class:`matplotlib.figure.Figure`, writes it as a 150 dpi PNG when ``path`` is given, and
 returns the figure. Paper figure equivalents: :func:`pair_scatter` (Fig 10), :func:`pcc_bars` (Fig 11),
 :func:`output_boxplots` (Fig 12), :func:`time_history` (Fig 7); plus :func:`sobol_bars`, :func:`convergence_plot`
-and :func:`pcc_vs_paper`.
+(one output), :func:`convergence_overview` (every output in one figure) and :func:`pcc_vs_paper`.
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ from .stats import CorrTable
 
 __all__ = [
     "DPI",
+    "convergence_overview",
     "convergence_plot",
     "new_figure",
     "output_boxplots",
@@ -317,4 +318,51 @@ def convergence_plot(conv: SobolConvergence | PCCConvergence, path: str | Path |
     a1.legend(fontsize=7, ncol=2)
     a2.legend(fontsize=7, ncol=2)
     fig.suptitle(f"{what} convergence with sample size, output {conv.names_out[o]}")
+    return save(fig, path)
+
+
+def convergence_overview(conv: SobolConvergence | PCCConvergence, path: str | Path | None = None) -> Figure:
+    """Convergence with N for every output in one figure: one panel per output (estimates with CI bands, one line
+    per input, a shared legend), and a last panel with the widest 95 % CI of each output against N (log-log) with
+    the 1/sqrt(N) slope."""
+    m = len(conv.names_out)
+    cols = 3
+    rows = (m + 1 + cols - 1) // cols
+    fig = _fig(4.0 * cols, 3.1 * rows)
+    axs = fig.subplots(rows, cols, squeeze=False).ravel()
+    if isinstance(conv, SobolConvergence):
+        N = conv.runs.astype(float)
+        est, lo, hi = conv.ST, conv.ST - conv.ST_conf, conv.ST + conv.ST_conf
+        ylab, xlab, what = "ST (total index)", "model runs N (k + 2)", "Sobol ST"
+    else:
+        N = conv.Ns.astype(float)
+        est, lo, hi = conv.r, conv.lo, conv.hi
+        ylab, xlab, what = "PCC", "runs N", "PCC"
+    for o, name in enumerate(conv.names_out):
+        a = axs[o]
+        for j, nm in enumerate(conv.names_in):
+            c = _COLORS[j % 10]
+            a.plot(N, est[:, o, j], "o-", ms=2.5, lw=1, color=c, label=nm)
+            a.fill_between(N, lo[:, o, j], hi[:, o, j], color=c, alpha=0.12)
+        a.set_xscale("log")
+        a.set_title(name, fontsize=9)
+        a.set_ylabel(ylab, fontsize=8)
+        a.set_xlabel(xlab, fontsize=8)
+        a.grid(alpha=0.3, which="both")
+    w = axs[m]
+    width = hi - lo
+    for o, name in enumerate(conv.names_out):
+        w.loglog(N, np.maximum(np.nanmax(width[:, o, :], axis=1), 1e-6), "o-", ms=2.5, lw=1,
+                 color=_COLORS[o % 10], label=name)
+    w.loglog(N, np.nanmax(width[0]) * np.sqrt(N[0] / N), "k--", lw=1, label="∝ 1/√N")
+    w.set_title("widest 95 % CI per output", fontsize=9)
+    w.set_xlabel(xlab, fontsize=8)
+    w.set_ylabel("CI width [-]", fontsize=8)
+    w.grid(alpha=0.3, which="both")
+    w.legend(fontsize=6)
+    for a in axs[m + 1:]:
+        a.set_axis_off()
+    handles, labels = axs[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=min(len(labels), 8), fontsize=8)
+    fig.suptitle(f"{what} convergence with sample size: every output, estimate and 95 % CI per input")
     return save(fig, path)

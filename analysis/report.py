@@ -10,6 +10,7 @@ from __future__ import annotations
 import base64
 import datetime as _dt
 import html
+import os
 import platform
 import subprocess
 from collections.abc import Mapping, Sequence
@@ -24,7 +25,7 @@ from . import paper as P
 from . import stats as S
 from .sobol import PCCConvergence, SobolConvergence, SobolResult, pcc_convergence
 
-__all__ = ["Analysis", "analyse", "build_report", "provenance", "write_tables"]
+__all__ = ["Analysis", "analyse", "build_report", "provenance", "text_table", "write_tables"]
 
 _PACKAGES = ("numpy", "scipy", "SALib", "matplotlib")
 
@@ -138,16 +139,95 @@ padding:0.3em 0}td,th{border:1px solid #ccc;padding:0.25em 0.5em;text-align:righ
 td:first-child{text-align:left;font-weight:600}img{max-width:100%;border:1px solid #ddd;margin:0.5em 0}
 pre{background:#f7f7f7;border:1px solid #ddd;padding:0.8em;overflow-x:auto;font-size:0.85em}
 .note{background:#fff8e1;border-left:4px solid #f0b400;padding:0.5em 1em}
+.box{background:#eef5ff;border-left:4px solid #3b78c4;padding:0.5em 1em}
 """
 
 
-def _img(fig) -> str:
+def _img(fig, alt: str) -> str:
     b64 = base64.b64encode(F.png_bytes(fig)).decode("ascii")
-    return f'<img alt="figure" src="data:image/png;base64,{b64}">'
+    return f'<img alt="{html.escape(alt)}" src="data:image/png;base64,{b64}">'
 
 
 def _p(text: str) -> str:
     return f"<p>{html.escape(text)}</p>"
+
+
+def text_table(t: S.Table, floatfmt: str = ".3f") -> str:
+    """A table as plain text for a terminal: title line, then columns padded to a common width (numbers right-
+    aligned), no markdown."""
+    cells = [[S._fmt(c, floatfmt) for c in r] for r in t.rows]
+    cols = [str(c) for c in t.columns]
+    widths = [max([len(cols[j])] + [len(r[j]) for r in cells if j < len(r)]) for j in range(len(cols))]
+
+    def num(x: str) -> bool:
+        try:
+            float(x)
+            return True
+        except ValueError:
+            return False
+
+    def line(r: Sequence[str]) -> str:
+        return "  ".join(c.rjust(w) if (j and num(c)) else c.ljust(w) for j, (c, w) in enumerate(zip(r, widths)))
+
+    out = [t.title] if t.title else []
+    out.append(line(cols).rstrip())
+    out.extend(line(r).rstrip() for r in cells)
+    return "\n".join(out) + "\n"
+
+
+def _renamer(mapping: Mapping[str, str]):
+    """Table -> Table with the paper's input names replaced by ours (headers, cells and "a > b > c" chains)."""
+    if not mapping:
+        return lambda t: t
+
+    def cell(c: object) -> object:
+        if isinstance(c, str):
+            if c in mapping:
+                return mapping[c]
+            if " > " in c:
+                return " > ".join(mapping.get(x, x) for x in c.split(" > "))
+        return c
+
+    def rename(t: S.Table) -> S.Table:
+        return S.Table([str(cell(c)) for c in t.columns], [[cell(c) for c in r] for r in t.rows], t.title)
+
+    return rename
+
+
+def _summary_box(a: Analysis, overall: S.Table | None, rename, live_summary: str | None) -> str:
+    """The report's headline: ranking, the top three with their CIs, and what matches the paper."""
+    imp = a.importance
+    items = [f"<li><b>Ranking</b> (Overall = Σ|PCC| over the outputs, as the paper's Table 4): "
+             f"{html.escape(' > '.join(imp.overall_rank))}</li>"]
+    if overall is not None and overall.rows:
+        lo_c = next(i for i, c in enumerate(overall.columns) if c.endswith("_lo"))
+        p_c = overall.columns.index("P(same rank)") if "P(same rank)" in overall.columns else None
+        tops = []
+        for r in overall.rows[:3]:
+            extra = f", P(rank {r[4]}) = {r[p_c]:.2f}" if p_c is not None else ""
+            tops.append(f"{html.escape(str(r[0]))}: {r[1]:.3f} [{r[lo_c]:.3f}, {r[lo_c + 1]:.3f}]{extra}")
+        items.append("<li><b>Top three</b> (Overall with 95 % bootstrap CI over runs): " + "; ".join(tops) + "</li>")
+    else:
+        top = [f"{n}: {imp.overall[imp.names_in.index(n)]:.3f}" for n in imp.overall_rank[:3]]
+        items.append("<li><b>Top three</b> (Overall): " + html.escape("; ".join(top)) + "</li>")
+    ag = a.agreement
+    if ag is not None and ag.names:
+        i = ag.names.index("Overall") if "Overall" in ag.names else len(ag.names) - 1
+        same = [n for n, t1 in zip(ag.names, ag.top1) if t1 and n != "Overall"]
+        differ = [n for n, t1 in zip(ag.names, ag.top1) if not t1 and n != "Overall"]
+        paper_rank = rename(S.Table(["x"], [[" > ".join(ag.paper_rank[ag.names[i]])]])).rows[0][0]
+        items.append(
+            f"<li><b>Against the paper</b> (Table 4, |PCC|): Overall ranking Kendall τ = {ag.tau[i]:.2f} "
+            f"(p = {ag.tau_p[i]:.2g}), top-{ag.k} overlap {ag.topk[i] * ag.k:.0f} of {ag.k}, most important input "
+            f"{'the same' if ag.top1[i] else 'different'}; paper Overall ranking {html.escape(str(paper_rank))}. "
+            f"Same most important input for {html.escape(', '.join(same) or 'no output')}"
+            f"{'; different for ' + html.escape(', '.join(differ)) if differ else ''}.</li>")
+    else:
+        items.append("<li>No comparison with the paper: input / output names not matched to Table 4.</li>")
+    if live_summary:
+        items.append(f"<li><b>Live rig test</b> of this run: <a href='{html.escape(live_summary)}'>its one-page "
+                     "summary</a> (statistics, PSDs, transmissibility, comfort, step response).</li>")
+    return "<div class='box'><b>Summary</b><ul>" + "".join(items) + "</ul></div>"
 
 
 def build_report(path: str | Path, X: np.ndarray, Y: np.ndarray, names_in: Sequence[str],
@@ -159,13 +239,16 @@ def build_report(path: str | Path, X: np.ndarray, Y: np.ndarray, names_in: Seque
                  sobol_conv: SobolConvergence | None = None, output_map: Mapping[str, str] | None = None,
                  input_map: Mapping[str, str] | None = None, title: str = "Sensitivity analysis report",
                  notes: Sequence[str] = (), analysis: Analysis | None = None,
-                 extra_tables: Sequence[S.Table] = ()) -> Path:
+                 extra_tables: Sequence[S.Table] = (), overall: S.Table | None = None,
+                 design: Mapping[str, object] | None = None, live_summary: str | Path | None = None) -> Path:
     """Write the HTML report to ``path`` and return it.
 
     ``X`` (n x k) inputs and ``Y`` (n x m) outputs of the Monte Carlo campaign; ``units``: name -> unit for axis
     labels; ``campaign_text``: the campaign file, included verbatim; ``seeds``: recorded in the provenance;
-    ``time_history``: (t, streams) of one run for the Fig 7 panel; ``sobol`` / ``sobol_conv``: results on the
-    separate Saltelli design.
+    ``design``: other design facts for the provenance (sampler, N); ``time_history``: (t, streams) of one run for
+    the Fig 7 panel; ``sobol`` / ``sobol_conv``: results on the separate Saltelli design; ``overall``: the Overall
+    bootstrap table (CIs of the top three in the summary box); ``live_summary``: a test summary page to link
+    (relative to the report's folder when possible). The paper's tables are shown with our input names.
     """
     X = np.asarray(X, dtype=float)
     Y = np.asarray(Y, dtype=float)
@@ -173,43 +256,70 @@ def build_report(path: str | Path, X: np.ndarray, Y: np.ndarray, names_in: Seque
         Y = Y[:, None]
     a = analysis or analyse(X, Y, names_in, names_out, n_boot, seed, output_map, input_map)
     prov = provenance({"bootstrap": seed, **(seeds or {})})
-    head = (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
+    prov.update({k: str(v) for k, v in (design or {}).items()})
+    rename = _renamer(P.resolve_names(list(names_in), P.INPUTS, input_map))
+    out = Path(path)
+    link = None
+    if live_summary is not None:
+        ls = Path(live_summary)
+        try:
+            link = os.path.relpath(ls.resolve(), out.parent.resolve())
+        except ValueError:  # another drive
+            link = ls.resolve().as_uri()
+    head = (f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
             f"<style>{_CSS}</style></head><body><h1>{html.escape(title)}</h1>")
     parts: list[str] = [head]
     parts.append(_p(f"{X.shape[0]} runs, {X.shape[1]} inputs ({', '.join(names_in)}), {Y.shape[1]} outputs "
                     f"({', '.join(names_out)}). Generated {prov['date_utc']}, revision {prov['git_revision']}."))
+    parts.append(_summary_box(a, overall, rename, link))
+    toc_at = len(parts)
+    toc: list[tuple[str, str]] = []
+
+    def h2(anchor: str, text: str) -> None:
+        toc.append((anchor, text))
+        parts.append(f"<h2 id='{anchor}'>{html.escape(text)}</h2>")
+
     for n in list(notes) + a.notes:
         parts.append(f"<div class='note'>{html.escape(n)}</div>")
 
     # --- headline
     imp = a.importance
-    parts.append("<h2>1. Importance ranking (paper Table 4 layout)</h2>")
+    h2("ranking", "1. Importance ranking (paper Table 4 layout)")
     parts.append(_p("Overall = sum over outputs of |PCC| per input (as in the paper); rankings by decreasing |PCC|."))
     parts.append(imp.to_table().to_html())
-    parts.append("<h2>2. Pearson correlation coefficients (paper Fig 11)</h2>")
+    h2("pcc", "2. Pearson correlation coefficients (paper Fig 11)")
     parts.append(_p("Signed PCC with 95 % Fisher-z confidence intervals; p-values from the t-test (n - 2 dof)."))
     parts.append(a.pcc.to_table().to_html())
     parts.append(a.pcc.to_table(long=True).to_html(".4g"))
+    strongest = np.unravel_index(int(np.nanargmax(np.abs(a.pcc.r))), a.pcc.r.shape)
     parts.append(_img(F.pcc_bars(a.pcc, paper_overlay=a.agreement is not None, output_map=output_map,
-                                 input_map=input_map)))
+                                 input_map=input_map),
+                      f"Bar chart of the PCC of each of the {len(names_in)} inputs for each of the {len(names_out)} "
+                      f"outputs with 95 % CIs{', paper |PCC| overlaid' if a.agreement is not None else ''}; the "
+                      f"strongest is {names_in[strongest[1]]} on {names_out[strongest[0]]} "
+                      f"(r = {a.pcc.r[strongest]:.2f})."))
 
     # --- paper comparison
-    parts.append("<h2>3. Comparison with the paper (Shojaeefard et al. 2017, Table 4)</h2>")
+    h2("paper", "3. Comparison with the paper (Shojaeefard et al. 2017, Table 4)")
     chk = P.overall_check()
+    typos = ", ".join(rename(S.Table(list(chk.typos), [])).columns)
     parts.append(_p("The source text lost every minus sign, so paper values are magnitudes; comparisons use |PCC|. "
-                    f"Table 4's printed Overall row has two typos ({', '.join(chk.typos)}); it is recomputed here."))
-    parts.append(P.table3().to_html(".6g"))
-    parts.append(P.table4().to_html(".4g"))
-    parts.append(chk.to_table().to_html())
+                    f"Table 4's printed Overall row has two typos ({typos}); "
+                    "it is recomputed here. The paper's input names are shown as this campaign's."))
+    parts.append(rename(P.table3()).to_html(".6g"))
+    parts.append(rename(P.table4()).to_html(".4g"))
+    parts.append(rename(chk.to_table()).to_html())
     if a.agreement is not None and a.compare is not None:
-        parts.append(a.agreement.to_table().to_html())
-        parts.append(a.compare.to_html())
-        parts.append(_img(F.pcc_vs_paper(a.pcc, output_map=output_map, input_map=input_map)))
+        parts.append(rename(a.agreement.to_table()).to_html())
+        parts.append(rename(a.compare).to_html())
+        parts.append(_img(F.pcc_vs_paper(a.pcc, output_map=output_map, input_map=input_map),
+                          "Scatter of this campaign's |PCC| against the paper's Table 4 |PCC|, one point per input and "
+                          "output, with the line of equality."))
     else:
         parts.append(_p("Output / input names could not be matched to the paper's; no side-by-side comparison."))
 
     # --- other measures
-    parts.append("<h2>4. Rank and regression measures</h2>")
+    h2("measures", "4. Rank and regression measures")
     parts.append(_p("Spearman (monotonic association), PRCC (monotonic effect with the other inputs held fixed "
                     "by rank regression), SRC / SRRC (standardised (rank) regression coefficients with R², "
                     f"bootstrap percentile CIs, B = {n_boot})."))
@@ -218,55 +328,71 @@ def build_report(path: str | Path, X: np.ndarray, Y: np.ndarray, names_in: Seque
             parts.append(tab.to_table().to_html())
 
     # --- inputs
-    parts.append("<h2>5. Input sample (paper Fig 10, Table 5)</h2>")
+    h2("inputs", "5. Input sample (paper Fig 10, Table 5)")
     parts.append(_p(f"Largest off-diagonal |r| = {a.inputs.max_offdiag:.4f}; for independent sampling |r| below "
                     f"{a.inputs.null_bound:.4f} is indistinguishable from 0 at 95 %. The paper's Table 5 values "
                     f"(max 0.060) are likewise sampling noise (consistent with n ~ {P.table5_implied_n():.0f})."))
     parts.append(a.inputs.to_table().to_html())
-    parts.append(P.table5().to_html())
-    parts.append(_img(F.pair_scatter(X, names_in, units)))
+    parts.append(rename(P.table5()).to_html())
+    parts.append(_img(F.pair_scatter(X, names_in, units),
+                      f"Pair scatter matrix of the {len(names_in)} sampled inputs ({', '.join(names_in)}), "
+                      f"{X.shape[0]} runs, histograms on the diagonal; largest off-diagonal |r| = "
+                      f"{a.inputs.max_offdiag:.3f}."))
 
     # --- outputs
-    parts.append("<h2>6. Outputs (paper Fig 12)</h2>")
+    h2("outputs", "6. Outputs (paper Fig 12)")
     qs = np.quantile(Y, [0.0, 0.25, 0.5, 0.75, 1.0], axis=0)
     rows = [[nm, float(Y[:, i].mean()), float(Y[:, i].std(ddof=1))] + [float(q) for q in qs[:, i]]
             for i, nm in enumerate(names_out)]
     parts.append(S.Table(["output", "mean", "std", "min", "q25", "median", "q75", "max"], rows,
                          "Output summary").to_html(".4g"))
-    parts.append(_img(F.output_boxplots(Y, names_out)))
+    parts.append(_img(F.output_boxplots(Y, names_out),
+                      f"Box plots of the {len(names_out)} outputs over the {Y.shape[0]} runs: "
+                      + "; ".join(f"{nm} median {qs[2, i]:.3g}" for i, nm in enumerate(names_out)) + "."))
     if time_history is not None:
         parts.append("<h3>Time histories of one run (paper Fig 7)</h3>")
-        parts.append(_img(F.time_history(time_history[0], time_history[1], window=window)))
+        chans = ", ".join(time_history[1])
+        parts.append(_img(F.time_history(time_history[0], time_history[1], window=window),
+                          f"Time histories of one run ({chans}) over {time_history[0][-1] - time_history[0][0]:.1f} "
+                          f"s{f', analysis window {window[0]:.1f}-{window[1]:.1f} s shaded' if window else ''}."))
 
     # --- convergence
-    parts.append("<h2>7. Convergence with sample size</h2>")
+    h2("convergence", "7. Convergence with sample size")
     w = a.pcc_conv.width[-1]
     parts.append(_p(f"PCC 95 % CI width at n = {int(a.pcc_conv.Ns[-1])}: max {np.nanmax(w):.3f}. A half-width of "
                     f"0.05 at r = 0 needs about {a.pcc_conv.required_N(0.05)} runs."))
-    for o in range(len(names_out)):
-        parts.append(_img(F.convergence_plot(a.pcc_conv, output=o)))
+    parts.append(_img(F.convergence_overview(a.pcc_conv),
+                      f"PCC estimates with 95 % CI bands against the number of runs, one panel per output "
+                      f"({', '.join(names_out)}), one line per input; the last panel shows the widest CI per output "
+                      f"falling as 1/√N to {np.nanmax(w):.3f} at n = {int(a.pcc_conv.Ns[-1])}."))
 
     # --- sobol
     if sobol is not None or sobol_conv is not None:
-        parts.append("<h2>8. Sobol indices (separate Saltelli design)</h2>")
+        h2("sobol", "8. Sobol indices (separate Saltelli design)")
         if sobol is not None:
             parts.append(sobol.to_table().to_html())
-            parts.append(_img(F.sobol_bars(sobol)))
+            parts.append(_img(F.sobol_bars(sobol),
+                              f"Sobol first-order (S1) and total (ST) indices with bootstrap CIs per input, one panel "
+                              f"per output, N = {sobol.N} base points."))
         if sobol_conv is not None:
             parts.append(_p(f"N at which every S1/ST CI half-width stays <= 0.05: {sobol_conv.converged_N(0.05)}"))
-            for o in range(len(sobol_conv.names_out)):
-                parts.append(_img(F.convergence_plot(sobol_conv, output=o)))
+            parts.append(_img(F.convergence_overview(sobol_conv),
+                              "Sobol total indices with CI bands against the number of model runs, one panel per "
+                              "output, and the widest CI per output in the last panel."))
 
-    for tab in extra_tables:
-        parts.append(tab.to_html(".4g"))
+    if extra_tables:
+        h2("more", "Further tables: Overall bootstrap, road realisations")
+        for tab in extra_tables:
+            parts.append(tab.to_html(".4g"))
 
     # --- campaign and provenance
-    parts.append("<h2>Campaign file</h2>")
+    h2("campaign", "Campaign file")
     parts.append(f"<p>{html.escape(campaign_name)}</p><pre>{html.escape(campaign_text or '(not given)')}</pre>")
-    parts.append("<h2>Provenance</h2>")
+    h2("provenance", "Provenance")
     parts.append(S.Table(["item", "value"], [[k, v] for k, v in prov.items()]).to_html())
+    parts.insert(toc_at, "<nav><b>Contents</b><ol>" + "".join(
+        f"<li><a href='#{k}'>{html.escape(v)}</a></li>" for k, v in toc) + "</ol></nav>")
     parts.append("</body></html>")
-    out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text("\n".join(parts), encoding="utf-8")
     return out

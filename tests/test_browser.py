@@ -1,0 +1,200 @@
+"""The HTML pages in a real browser: headless Debian Chromium loads each page from file with no console error, every
+image decoded, and no network request.
+
+Chromium is driven over the DevTools protocol (CDP) with the pinned ``websockets`` package: one page target,
+Runtime / Log / Network / Page events collected while the page loads, then every ``<img>`` is decoded in the page.
+When ``/usr/bin/chromium`` is missing the set-up installs Debian's package (``apt-get install -y chromium``, as root);
+without root or apt the tests are skipped with the reason. Flags as this machine kind needs them
+(``--headless --no-sandbox --disable-gpu``, background networking off, a fresh ``--user-data-dir``).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+websockets = pytest.importorskip("websockets")
+pytestmark = pytest.mark.slow
+ROOT = Path(__file__).resolve().parents[1]
+
+CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                  "--disable-background-networking", "--disable-component-update", "--disable-sync",
+                  "--disable-default-apps", "--disable-extensions", "--mute-audio", "--hide-scrollbars",
+                  "--remote-debugging-port=0", "--remote-allow-origins=*"]
+
+
+def _chromium() -> str:
+    found = shutil.which("chromium") or shutil.which("chromium-browser")
+    if found:
+        return found
+    if os.geteuid() != 0 or not shutil.which("apt-get"):
+        pytest.skip("chromium is not installed and cannot be (needs root and apt-get): apt-get install chromium")
+    env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}
+    r = subprocess.run(["apt-get", "install", "-y", "-q", "chromium"], capture_output=True, text=True, env=env,
+                       timeout=900)
+    if r.returncode != 0:  # the package lists may be missing on a fresh machine
+        subprocess.run(["apt-get", "update", "-q"], capture_output=True, text=True, env=env, timeout=600)
+        r = subprocess.run(["apt-get", "install", "-y", "-q", "chromium"], capture_output=True, text=True, env=env,
+                           timeout=900)
+    found = shutil.which("chromium")
+    assert found, f"apt-get install chromium failed: {r.stdout[-2000:]}{r.stderr[-2000:]}"
+    return found
+
+
+@pytest.fixture(scope="module")
+def chromium() -> str:
+    return _chromium()
+
+
+async def _load(ws_url: str, page: Path, settle_s: float = 1.0) -> dict:
+    """Open ``page`` in a new target; return console errors, exceptions, requests and the images' state."""
+    async with websockets.connect(ws_url, max_size=None) as ws:
+        next_id = 0
+        pending: dict[int, asyncio.Future] = {}
+        events: list[dict] = []
+
+        async def reader() -> None:
+            async for raw in ws:
+                msg = json.loads(raw)
+                if "id" in msg and msg["id"] in pending:
+                    pending.pop(msg["id"]).set_result(msg)
+                elif "method" in msg:
+                    events.append(msg)
+
+        async def call(method: str, params: dict | None = None, session: str | None = None) -> dict:
+            nonlocal next_id
+            next_id += 1
+            fut = asyncio.get_running_loop().create_future()
+            pending[next_id] = fut
+            cmd = {"id": next_id, "method": method, "params": params or {}}
+            if session:
+                cmd["sessionId"] = session
+            await ws.send(json.dumps(cmd))
+            res = await asyncio.wait_for(fut, 60)
+            if "error" in res:
+                raise RuntimeError(f"{method}: {res['error']}")
+            return res.get("result", {})
+
+        task = asyncio.create_task(reader())
+        target = (await call("Target.createTarget", {"url": "about:blank"}))["targetId"]
+        sid = (await call("Target.attachToTarget", {"targetId": target, "flatten": True}))["sessionId"]
+        for domain in ("Runtime", "Log", "Network", "Page"):
+            await call(f"{domain}.enable", session=sid)
+        await call("Page.navigate", {"url": page.resolve().as_uri()}, session=sid)
+        deadline = time.monotonic() + 60
+        while not any(e["method"] == "Page.loadEventFired" for e in events) and time.monotonic() < deadline:
+            await asyncio.sleep(0.05)
+        loaded = any(e["method"] == "Page.loadEventFired" for e in events)
+        js = ("Promise.all(Array.from(document.images).map(i => i.decode().then(() => true, () => false)))"
+              ".then(ok => JSON.stringify(Array.from(document.images).map((i, k) => ({alt: i.alt, ok: ok[k], "
+              "w: i.naturalWidth, h: i.naturalHeight, complete: i.complete}))))")
+        imgs = await call("Runtime.evaluate", {"expression": js, "awaitPromise": True, "returnByValue": True},
+                          session=sid)
+        await asyncio.sleep(settle_s)  # late console messages / requests
+        title = await call("Runtime.evaluate", {"expression": "document.title", "returnByValue": True}, session=sid)
+        task.cancel()
+    errors = [e["params"]["entry"] for e in events if e["method"] == "Log.entryAdded"
+              and e["params"]["entry"]["level"] == "error"]
+    errors += [e["params"] for e in events if e["method"] == "Runtime.consoleAPICalled"
+               and e["params"]["type"] in ("error", "assert")]
+    exceptions = [e["params"]["exceptionDetails"] for e in events if e["method"] == "Runtime.exceptionThrown"]
+    requests = [e["params"]["request"]["url"] for e in events if e["method"] == "Network.requestWillBeSent"]
+    return {"loaded": loaded, "errors": errors, "exceptions": exceptions, "requests": requests,
+            "images": json.loads(imgs["result"]["value"]), "title": title["result"].get("value", "")}
+
+
+def check_pages(chromium_path: str, pages: list[Path], tmp: Path) -> dict[Path, dict]:
+    """Start one headless Chromium (fresh profile), load each page, return what was seen per page."""
+    profile = tmp / "chromium-profile"
+    proc = subprocess.Popen([chromium_path, *CHROMIUM_FLAGS, f"--user-data-dir={profile}", "about:blank"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        ws_url = None
+        deadline = time.monotonic() + 60
+        while ws_url is None and time.monotonic() < deadline:
+            line = proc.stderr.readline()
+            if not line and proc.poll() is not None:
+                break
+            m = re.search(r"DevTools listening on (ws://\S+)", line)
+            if m:
+                ws_url = m.group(1)
+        assert ws_url, f"chromium did not start its DevTools endpoint (exit {proc.poll()})"
+        return {p: asyncio.run(_load(ws_url, p)) for p in pages}
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+
+
+def _assert_clean(page: Path, seen: dict, min_images: int) -> None:
+    assert seen["loaded"], f"{page}: no load event"
+    assert not seen["exceptions"], (page, seen["exceptions"])
+    assert not seen["errors"], (page, seen["errors"])
+    external = [u for u in seen["requests"] if not u.startswith(("file:", "data:"))]
+    assert not external, (page, external)  # no network request
+    imgs = seen["images"]
+    assert len(imgs) >= min_images, (page, len(imgs))
+    bad = [i for i in imgs if not (i["ok"] and i["complete"] and i["w"] > 0 and i["h"] > 0)]
+    assert not bad, (page, bad)  # every image decoded
+    assert all(i["alt"] and i["alt"] != "figure" for i in imgs), (page, [i["alt"] for i in imgs])
+
+
+def _summary_page(tmp: Path) -> Path:
+    from analysis.summary import write_summary
+    from rig_sim.batch import write_run_bag
+    from rig_sim.engine.run import run_test
+    from rig_sim.model.params import load_vehicle
+    from rig_sim.paths import config_dir
+    from rig_sim.rig.description import apply_overrides, load_test
+
+    spec = apply_overrides(load_test(config_dir() / "tests" / "step.yaml"), ["duration=3"])
+    bag = write_run_bag(run_test(spec, load_vehicle(None)), tmp / "step")
+    return write_summary(bag, tmp / "step_summary")
+
+
+def _report_page(tmp: Path) -> Path:
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from test_analysis_report import NAMES, _campaign
+
+    from analysis import paper as P
+    from analysis import report as R
+
+    X, Y = _campaign(120)
+    tt = np.linspace(0, 5, 500)
+    return R.build_report(tmp / "report" / "report.html", X, Y, NAMES, list(P.DEFAULT_OUTPUT_MAP.values()),
+                          campaign_text="name: browser test\n", n_boot=100,
+                          time_history=(tt, {"zs": 0.01 * np.sin(tt)}), window=(1.0, 5.0))
+
+
+def test_summary_and_report_pages_in_headless_chromium(chromium: str, tmp_path: Path) -> None:
+    summary = _summary_page(tmp_path)
+    report = _report_page(tmp_path)
+    seen = check_pages(chromium, [summary, report], tmp_path)
+    _assert_clean(summary, seen[summary], 4)
+    assert seen[summary]["title"].startswith("Rig test summary")
+    _assert_clean(report, seen[report], 5)
+
+
+def test_the_check_catches_a_broken_page(chromium: str, tmp_path: Path) -> None:
+    """The checks can fail: a console error, an undecodable image and a network request are all seen."""
+    bad = tmp_path / "bad.html"
+    bad.write_text("<!DOCTYPE html><html><head><title>bad</title></head><body>"
+                   "<img alt='broken' src='data:image/png;base64,AAAA'>"
+                   "<img alt='remote' src='http://127.0.0.1:9/x.png'>"
+                   "<script>console.error('boom')</script></body></html>")
+    seen = check_pages(chromium, [bad], tmp_path)[bad]
+    assert any("boom" in json.dumps(e) for e in seen["errors"])
+    assert any(u.startswith("http://127.0.0.1:9/") for u in seen["requests"])
+    assert [i["ok"] for i in seen["images"]] == [False, False]
