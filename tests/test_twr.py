@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import warnings
 
 import numpy as np
 import pytest
@@ -168,12 +169,18 @@ def test_target_csv_round_trip_units_and_errors(tmp_path):
         target.from_csv(tmp_path / "bad2.csv")
     with pytest.raises(ParameterError, match="channels"):
         target.check_channels(["acc_nose"])
+    (tmp_path / "junk").mkdir()
+    (tmp_path / "junk" / "junk_0.mcap").write_bytes(b"not an mcap file at all")
+    with warnings.catch_warnings(), pytest.raises(ParameterError, match="target"):
+        warnings.simplefilter("ignore")  # the reader warns that the folder has no metadata.yaml
+        target.load_target(tmp_path / "junk")
 
 
 # ------------------------------------------------------------------------------------------ the whole loop
 @pytest.fixture(scope="module")
 def short_demo(tmp_path_factory):
-    """A 6 s ISO class C target from the full vehicle, an FRF from 60 s of random drives, four runs."""
+    """A 6 s ISO class C target from the full vehicle, an FRF from 60 s of random drives, four runs; returns
+    (target, FRF, identification run, TWRResult, target run)."""
     from rig_sim.engine.run import run_test
     from rig_sim.model.params import load_vehicle
     from rig_sim.paths import config_dir
@@ -183,11 +190,10 @@ def short_demo(tmp_path_factory):
     spec = load_test(config_dir() / "tests" / "iso_road.yaml").replace(duration=6.0)
     run = run_test(spec, vehicle)
     tg = target.from_run(run)
-    tg.run = run  # for the bag test
     cfg = identify.IdentifyConfig()  # the defaults: 60 s, 16384-sample segments
     frf, id_run, _note = identify.identify(vehicle, iterate.base_spec(tg), tg.channels, cfg, work)
     res = iterate.replicate(tg, vehicle, frf, iterate.TWRConfig(max_iterations=4), work_dir=work)
-    return tg, frf, id_run, res, work
+    return tg, frf, id_run, res, run
 
 
 def test_identification_of_the_vehicle(short_demo):
@@ -260,8 +266,8 @@ def test_cli_twr_on_a_csv_target(short_demo, tmp_path, capsys):
 def test_target_from_a_bag_equals_the_run(short_demo, tmp_path):
     from rig_sim.batch import write_run_bag
 
-    tg = short_demo[0]
-    bag = write_run_bag(tg.run, tmp_path / "bag", start_ns=1_700_000_000_000_000_000)
+    tg, run = short_demo[0], short_demo[4]
+    bag = write_run_bag(run, tmp_path / "bag", start_ns=1_700_000_000_000_000_000)
     back = target.load_target(bag)
     assert back.channels == target.DEFAULT_CHANNELS and back.dt == DT
     assert np.array_equal(back.data, tg.data)

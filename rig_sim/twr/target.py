@@ -99,19 +99,22 @@ def from_bag(path: str | Path, channels=DEFAULT_CHANNELS) -> Target:
     """Target from a bag's ``/suspension/sensors`` (the test description, when present, gives the rig parameters;
     the command of ``/rig/actuator_state``, when present, the true drive)."""
     from rig_sim import topics
-    from rig_sim.bag.reader import open_bag
+    from rig_sim.bag.reader import BagError, open_bag
     from rig_sim.streams import POST_FIELDS
 
     chans = check_channels(channels)
-    with open_bag(path) as bag:
-        if topics.SENSORS not in bag.topics:
-            raise ParameterError("target", str(path), f"a bag with {topics.SENSORS}")
-        s = bag.read(topics.SENSORS)
-        desc = bag.test_description()
-        true = None
-        if topics.ACTUATOR in bag.topics:
-            a = bag.read(topics.ACTUATOR)
-            true = np.vstack([a.fields[f"{p}.command_displacement"] for p in POST_FIELDS])
+    try:
+        with open_bag(path) as bag:
+            if topics.SENSORS not in bag.topics:
+                raise ParameterError("target", str(path), f"a bag with {topics.SENSORS}")
+            s = bag.read(topics.SENSORS)
+            desc = bag.test_description()
+            true = None
+            if topics.ACTUATOR in bag.topics:
+                a = bag.read(topics.ACTUATOR)
+                true = np.vstack([a.fields[f"{p}.command_displacement"] for p in POST_FIELDS])
+    except BagError as exc:
+        raise ParameterError("target", f"{path}: {exc}", "a readable rosbag2 MCAP bag or a CSV") from None
     if len(s) < 2:
         raise ParameterError("target", str(path), "a bag with at least 2 sensor samples")
     dns = np.diff(np.asarray(s.t_ns, dtype=np.int64))  # integer ns: float seconds of a wall-clock stamp lose bits
