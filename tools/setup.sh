@@ -75,5 +75,14 @@ if [ "$(cat "$VENV/.stamp-req" 2>/dev/null)" != "$req_hash" ]; then
 fi
 fix_cmake_paths
 if build_needed; then colcon_build || exit 1; fi
+# 4. the numba kernels compiled into their on-disk cache (rig_sim/engine/warm.py), so that nodes, tests and
+#    `make run` start warm; again only when a kernel source or the numba pin changed (stamp beside the cache)
+jit_hash() { cat requirements.txt rig_sim/model/*_eqs.py rig_sim/model/jitcache.py rig_sim/engine/kernel.py \
+  rig_sim/engine/warm.py | sha256sum | cut -c1-16; }
+if [ "$(cat rig_sim/engine/__pycache__/jit.stamp 2>/dev/null)" != "$(jit_hash)" ]; then
+  say "compiling the numba kernels into their cache"
+  "$VENV/bin/python" -m rig_sim.engine.warm || { echo "[setup] ERROR: kernel compilation failed"; exit 1; }
+  mkdir -p rig_sim/engine/__pycache__ && jit_hash > rig_sim/engine/__pycache__/jit.stamp
+fi
 ms=$(( ($(date +%s%N) - t0) / 1000000 ))
 say "ready in $((ms / 1000)).$(printf '%03d' $((ms % 1000))) s"

@@ -58,6 +58,11 @@ def _outputs(model, d, x, xd, w, y, angles) -> None:
     raise NotImplementedError
 
 
+def _ns(model) -> int:
+    """State length of ``model`` as a compile-time constant (the state loops unroll; compiled only)."""
+    raise NotImplementedError
+
+
 def _ny(model, d) -> int:
     """Output vector length of ``model`` (compiled only, see ``_eval``)."""
     raise NotImplementedError
@@ -75,6 +80,13 @@ def _ov_outputs(model, d, x, xd, w, y, angles):
     if _is_corner(model):
         return lambda model, d, x, xd, w, y, angles: corner_outputs(d, x, xd, w, y, angles)
     return lambda model, d, x, xd, w, y, angles: vehicle_outputs(d, x, xd, w, y, angles)
+
+
+@overload(_ns)
+def _ov_ns(model):
+    if _is_corner(model):
+        return lambda model: 4
+    return lambda model: 14
 
 
 @overload(_ny)
@@ -118,7 +130,7 @@ def simulate(model: int, d: np.ndarray, x: np.ndarray, up: np.ndarray, has_up: b
     Returns -1, or the index k of the first sample whose state is non-finite or exceeds ``bound`` in
     magnitude (x then holds that state; nothing is stored for sample k).
     """
-    ns = x.shape[0]
+    ns = _ns(model)
     n = U.shape[1]
     ny = _ny(model, d)
     k1 = np.empty(ns)

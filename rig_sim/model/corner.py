@@ -22,6 +22,10 @@ M = [[ms + mu, mu C cos(beta)], [mu C cos(beta), mu C^2]] and
 
 so (Eqs 17, 20-22): zs_ddot = (C Q1 - cos(beta) Q2) / D1, theta_ddot = ((ms + mu) Q2 - mu C cos(beta) Q1) / D2,
 D1 = C (ms + mu sin^2 beta), D2 = mu C^2 (ms + mu sin^2 beta).
+
+These equations and the outputs are written once, compiled, in :mod:`rig_sim.model.corner_eqs`; this class
+holds the parameters and evaluates them (scalar, time series or batches of parameter sets), and gives the
+linear model. The plain transcription they are tested against is tests/oracle_models.py.
 """
 
 from __future__ import annotations

@@ -25,6 +25,10 @@ The arm equations are eliminated (Schur complement) so one evaluation solves onl
 (diag(Mb, Iyy, Ixx) + sum_front mu sin^2(beta) J J^T) qb'' = sum J G, J = [1, x - x_s, y - y_s],
 G_front = Q1 - cos(beta) Q2 / C, G_rear = k_r (zu - zc) + c_r (zu' - zc'), then
 theta'' = (Q2 - mu C cos(beta) zc'') / (mu C^2) (Q1, Q2 as in corner.py).
+
+Written once, compiled, in :mod:`rig_sim.model.vehicle_eqs` (every path -- this class, the live Simulator,
+run_test, run_batch -- evaluates it there); tests/oracle_models.py holds the plain transcription (the 7x7 mass
+matrix assembled and solved) it is tested against.
 """
 
 from __future__ import annotations
