@@ -136,7 +136,7 @@ def campaign_report(d: str | Path, sobol_dir: str | Path | None = None, n_boot: 
     HTML path. ``live_summary``: a test summary page (analysis.summary) linked from the report's summary box; the
     terminal gets the ranking tables as plain aligned text."""
     from . import stats as S
-    from .report import analyse, build_report, text_table, write_tables
+    from .report import analyse, build_report, paper_renamer, text_table, write_tables
 
     d = Path(d)
     c = _load_dir_campaign(d)
@@ -204,13 +204,14 @@ def campaign_report(d: str | Path, sobol_dir: str | Path | None = None, n_boot: 
                         analysis=a, title=f"Sensitivity analysis: {c.name if c else d.name}",
                         extra_tables=[ob, *road_extra.values()], overall=ob, design=design,
                         live_summary=live_summary)
+    rename = paper_renamer(names_in)  # the paper's a, b, c as this campaign names them
     log(text_table(a.importance.to_table(), ".3f"))
     log(text_table(ob, ".3f"))
     for t in road_extra.values():
         if t is not road_extra["pcc_roads"]:
-            log(text_table(t, ".3f"))
+            log(text_table(rename(t), ".3f"))
     if a.agreement is not None:
-        log(text_table(a.agreement.to_table(), ".3f"))
+        log(text_table(rename(a.agreement.to_table()), ".3f"))
     return html
 
 

@@ -25,7 +25,7 @@ from . import paper as P
 from . import stats as S
 from .sobol import PCCConvergence, SobolConvergence, SobolResult, pcc_convergence
 
-__all__ = ["Analysis", "analyse", "build_report", "provenance", "text_table", "write_tables"]
+__all__ = ["Analysis", "analyse", "build_report", "paper_renamer", "provenance", "text_table", "write_tables"]
 
 _PACKAGES = ("numpy", "scipy", "SALib", "matplotlib")
 
@@ -175,6 +175,11 @@ def text_table(t: S.Table, floatfmt: str = ".3f") -> str:
     return "\n".join(out) + "\n"
 
 
+def paper_renamer(names_in: Sequence[str], input_map: Mapping[str, str] | None = None):
+    """Table -> Table with the paper's input names (a, b, c) shown as the campaign's (``names_in``, e.g. A, B, C)."""
+    return _renamer(P.resolve_names(list(names_in), P.INPUTS, input_map))
+
+
 def _renamer(mapping: Mapping[str, str]):
     """Table -> Table with the paper's input names replaced by ours (headers, cells and "a > b > c" chains)."""
     if not mapping:
@@ -257,7 +262,7 @@ def build_report(path: str | Path, X: np.ndarray, Y: np.ndarray, names_in: Seque
     a = analysis or analyse(X, Y, names_in, names_out, n_boot, seed, output_map, input_map)
     prov = provenance({"bootstrap": seed, **(seeds or {})})
     prov.update({k: str(v) for k, v in (design or {}).items()})
-    rename = _renamer(P.resolve_names(list(names_in), P.INPUTS, input_map))
+    rename = paper_renamer(names_in, input_map)
     out = Path(path)
     link = None
     if live_summary is not None:
@@ -383,7 +388,7 @@ def build_report(path: str | Path, X: np.ndarray, Y: np.ndarray, names_in: Seque
     if extra_tables:
         h2("more", "Further tables: Overall bootstrap, road realisations")
         for tab in extra_tables:
-            parts.append(tab.to_html(".4g"))
+            parts.append(rename(tab).to_html(".4g"))
 
     # --- campaign and provenance
     h2("campaign", "Campaign file")

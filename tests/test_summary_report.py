@@ -14,6 +14,7 @@ from test_analysis_report import NAMES, _campaign
 
 from analysis import paper as P
 from analysis import report as R
+from analysis import stats as S
 from analysis.cli import overall_bootstrap
 
 
@@ -27,7 +28,8 @@ def page(tmp_path_factory: pytest.TempPathFactory) -> tuple[str, Path]:
     ob = overall_bootstrap(X, Y, NAMES, B=200, seed=0)
     out = R.build_report(d / "campaign" / "report" / "report.html", X, Y, NAMES, list(P.DEFAULT_OUTPUT_MAP.values()),
                          n_boot=100, overall=ob, design={"sampler": "lhs", "N (design size)": 200},
-                         seeds={"design": 7}, live_summary=live)
+                         seeds={"design": 7}, live_summary=live,
+                         extra_tables=[S.Table(["output", "input", "paper"], [["d", "a", "cs > b > a"]], "roads")])
     return out.read_text(), live
 
 
@@ -56,6 +58,7 @@ def test_paper_tables_use_the_campaigns_input_names(page: tuple[str, Path]) -> N
     text, _ = page
     assert "<td>A</td>" in text and "<th>A</th>" in text
     assert "<td>a</td>" not in text and "<th>a</th>" not in text  # never a/b/c beside A/B/C
+    assert "<td>cs &gt; B &gt; A</td>" in text  # rankings written as chains too
 
 
 def test_live_summary_linked_relative_and_provenance_keys(page: tuple[str, Path]) -> None:
