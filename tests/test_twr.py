@@ -280,3 +280,6 @@ def test_base_spec_keeps_the_rig():
     tg = target.Target(("acc_cg",), np.zeros((1, 100)), 0.002, spec=spec)
     b = iterate.base_spec(tg)
     assert b.sample_period == 0.002 and b.rig().velocity_limit == 1.5 and b.profile == "drive_file"
+    # every run draws its own sensor noise (a real rig never repeats its noise): distinct seeds per run
+    seeds = {drive.drive_spec(b, "d.csv", 100, 0.002, seed_offset=k).seed for k in range(5)}
+    assert len(seeds) == 5

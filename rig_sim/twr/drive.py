@@ -95,22 +95,26 @@ def write_drive_file(path: str | Path, u: np.ndarray, dt: float, comment: str = 
     return p
 
 
-def drive_spec(base: TestSpec | None, drive_path: str | Path, n: int, dt: float, test_id: str = "twr") -> TestSpec:
+def drive_spec(base: TestSpec | None, drive_path: str | Path, n: int, dt: float, test_id: str = "twr",
+               seed_offset: int = 0) -> TestSpec:
     """The drive-file test of a drive of ``n`` samples: rig parameters and model of ``base`` (defaults if None),
-    ``start_delay`` 0 (the drive holds its own lead-in), ``duration`` (n - 1) dt."""
+    ``start_delay`` 0 (the drive holds its own lead-in), ``duration`` (n - 1) dt, seed ``base.seed +
+    seed_offset`` (a drive file draws nothing; the seed only picks the sensor noise when the sensor model has
+    noise and no fixed ``sensor_seed``: every run of a real rig has its own noise)."""
     base = base if base is not None else TestSpec()
     d = dataclasses.asdict(base)
     d.update(profile="drive_file", drive_file=str(drive_path), start_delay=0.0, duration=(n - 1) * dt,
-             sample_period=dt, test_id=test_id, start_stamp=0.0)
+             sample_period=dt, test_id=test_id, start_stamp=0.0, seed=(base.seed + seed_offset) % 2**32)
     return TestSpec.from_dict(d)
 
 
-def run_drive(u: np.ndarray, base: TestSpec, vehicle, drive_path: str | Path, test_id: str = "twr"):
+def run_drive(u: np.ndarray, base: TestSpec, vehicle, drive_path: str | Path, test_id: str = "twr",
+              seed_offset: int = 0):
     """Write ``u`` (4, n) [m], sampled every ``base.sample_period``, as a drive file at ``drive_path`` and run its
-    drive-file test (rig parameters of ``base``) on ``vehicle``; returns ``(spec, RunResult)``."""
+    drive-file test (rig parameters of ``base``, see ``drive_spec``) on ``vehicle``; returns ``(spec, RunResult)``."""
     from rig_sim.engine.run import run_test
 
     dt = base.sample_period
     write_drive_file(drive_path, u, dt)
-    spec = drive_spec(base, drive_path, u.shape[1], dt, test_id)
+    spec = drive_spec(base, drive_path, u.shape[1], dt, test_id, seed_offset)
     return spec, run_test(spec, vehicle)

@@ -214,7 +214,8 @@ def identify(vehicle, base: TestSpec | None, channels, cfg: IdentifyConfig | Non
     chans = check_channels(channels)
     n = int(round(cfg.duration / dt)) + 1
     u, note = fit_to_limits(random_drives(cfg, n, dt), base.rig(), dt, cfg.limit_fraction)
-    _, res = run_drive(u, base, vehicle, Path(work_dir) / "identify_drive.csv", test_id="twr_identify")
+    _, res = run_drive(u, base, vehicle, Path(work_dir) / "identify_drive.csv", test_id="twr_identify",
+                       seed_offset=1000)
     if res.status != "finished":
         raise ParameterError("identification drive", res.reason, "a run within the actuator limits")
     k0 = int(round(cfg.settle / dt))

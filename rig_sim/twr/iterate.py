@@ -189,7 +189,7 @@ def replicate(target: Target, vehicle, frf: FRF, config: TWRConfig | None = None
         if note is not None and log is not None:
             log(f"iteration {k}: {note.message}")
         path = work / f"drive_{k:02d}.csv"
-        run_spec, res = run_drive(u_new, base, vehicle, path, test_id=f"twr_{k:02d}")
+        run_spec, res = run_drive(u_new, base, vehicle, path, test_id=f"twr_{k:02d}", seed_offset=1 + k)
         if res.status != "finished":
             raise ParameterError("drive", res.reason, "a run within the actuator limits")
         y = np.vstack([res.sensors[c][win] for c in target.channels])
