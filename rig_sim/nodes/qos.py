@@ -1,4 +1,5 @@
-"""rclpy QoS profiles of rig_sim's topics, built from ``rig_sim.topics`` (where the choice is explained)."""
+"""rclpy QoS profiles of rig_sim's topics: conversions of the one table ``rig_sim.topics.QOS`` (where the choice is
+explained; ``rig_sim.bag.qos`` converts the same entries to what rosbag2 records)."""
 
 from __future__ import annotations
 
@@ -14,10 +15,10 @@ def profile(spec: dict) -> QoSProfile:
                       durability=DurabilityPolicy[spec["durability"].upper()])
 
 
-STREAM = profile(_t.STREAM_QOS)
-LATCHED = profile(_t.LATCHED_QOS)
-CLOCK = profile(_t.CLOCK_QOS)
-PROGRESS = profile(_t.PROGRESS_QOS)
+STREAM = profile(_t.QOS["stream"])
+LATCHED = profile(_t.QOS["latched"])
+CLOCK = profile(_t.QOS["clock"])
+PROGRESS = profile(_t.QOS["progress"])
 
 TOPIC_ACTUATOR = _t.ACTUATOR
 TOPIC_TEST = _t.TEST
