@@ -131,6 +131,9 @@ class RigParameters:
                 raise ParameterError(f"parameters_yaml.{key}", value, f"one of {sorted(known)}")
             if known[key].type in ("int", int) and (isinstance(value, bool) or not isinstance(value, int)):
                 raise ParameterError(f"parameters_yaml.{key}", value, "an integer")
+            if known[key].type in ("float", float) and not isinstance(value, bool):
+                # YAML 1.1 reads "2e-5" (no dot) as a string: store every float field as a float
+                value = _finite(f"parameters_yaml.{key}", value)
             kw[key] = value
         return cls(**kw).validate()
 
@@ -269,8 +272,9 @@ class TestSpec:
             if key not in known:
                 raise ParameterError(key, value, f"a TestDescription field: {sorted(known)}")
             default = known[key].default
-            if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
-                value = float(value)
+            if isinstance(default, float) and isinstance(value, (int, str)) and not isinstance(value, bool):
+                # ints, and "2e-3" (a string in YAML 1.1: no dot) become floats; anything else is refused
+                value = _finite(key, value)
             if isinstance(default, str) and value is None:
                 value = ""
             kw[key] = value
