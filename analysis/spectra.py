@@ -190,11 +190,12 @@ class Resonance:
 
 
 def fit_poles(f: np.ndarray, H: np.ndarray, weight: np.ndarray | None = None, pairs: int = 1,
-              iterations: int = 20) -> list[tuple[float, float]]:
+              iterations: int = 20, min_share: float = 0.15) -> list[tuple[float, float]]:
     """Natural frequencies and damping [(fn [Hz], zeta [-]), ...] of a rational model with ``pairs`` complex pole
     pairs, H(s) = (b_0 + ... + b_{2p-1} s^{2p-1}) / (a_0 + ... + s^{2p}), fitted to ``H`` at ``f`` [Hz] by
-    Sanathanan-Koerner iterations (see the module doc). Poles with zeta <= 0.05 (pole-zero pairs that model noise
-    or leakage, not the modes of a damped vehicle) or outside the fitted band are dropped; sorted by frequency."""
+    Sanathanan-Koerner iterations (see the module doc). A pole is kept when it is a mode of the data: inside the
+    fitted band, zeta > 0.02, and its own peak |residue / Re(pole)| at least ``min_share`` of max |H| (measured:
+    real modes 0.32-0.96, the surplus pole of a one-mode band 0.01-0.1); sorted by frequency."""
     f = np.asarray(f, dtype=float)
     H = np.asarray(H, dtype=complex)
     na = 2 * pairs
@@ -205,20 +206,25 @@ def fit_poles(f: np.ndarray, H: np.ndarray, weight: np.ndarray | None = None, pa
     s = 2j * np.pi * f / sc
     den = np.ones(f.size, dtype=complex)
     acoef = np.zeros(na + 1)
+    bcoef = np.zeros(na)
     for _ in range(iterations):
         ww = w / np.maximum(np.abs(den), 1e-12)
         cols = [H * s**k for k in range(na)] + [-(s**k) for k in range(na)]
         A = np.column_stack(cols) * ww[:, None]
         rhs = -H * s**na * ww
         coef = np.linalg.lstsq(np.vstack([A.real, A.imag]), np.concatenate([rhs.real, rhs.imag]), rcond=None)[0]
-        acoef = np.concatenate([coef[:na], [1.0]])
+        acoef, bcoef = np.concatenate([coef[:na], [1.0]]), coef[na:]
         den = np.polyval(acoef[::-1], s)
     out = []
-    for p in np.roots(acoef[::-1]) * sc:
-        if p.imag <= 0:
+    hmax = float(np.max(np.abs(H)))
+    dden = np.polyder(acoef[::-1])
+    for q in np.roots(acoef[::-1]):  # in scaled s
+        if q.imag <= 0:
             continue
+        share = abs(np.polyval(bcoef[::-1], q) / np.polyval(dden, q)) / abs(q.real) / hmax if q.real else np.inf
+        p = q * sc
         fn, zeta = abs(p) / (2 * np.pi), -p.real / abs(p)
-        if zeta > 0.05 and f.min() <= fn <= f.max():
+        if zeta > 0.02 and share >= min_share and f.min() <= fn <= f.max():
             out.append((float(fn), float(zeta)))
     return sorted(out)
 

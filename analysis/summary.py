@@ -361,9 +361,14 @@ def render_html(s: TestSummary, figures: Mapping[str, tuple[bytes, str]]) -> str
 
     p.append("<h2 id='status'>Status</h2>")
     t0 = s.status[0]["t_ns"] if s.status else 0
+    changes = [x for i, x in enumerate(s.status)
+               if i == 0 or i == len(s.status) - 1 or (x["state"], x["reason"]) != (s.status[i - 1]["state"],
+                                                                                      s.status[i - 1]["reason"])]
     p.append(_table(["t [s]", "state", "reason", "fault post", "fault limit"],
                     [[(x["t_ns"] - t0) / 1e9, x["state"], x["reason"], x["fault_post"], x["fault_limit"]]
-                     for x in s.status], "/rig/status history (t from the first status)"))
+                     for x in changes],
+                    f"/rig/status: the {len(changes)} changes of {len(s.status)} messages (t from the first; every "
+                    "message in summary.json)"))
 
     p.append("<h2 id='channels'>Channels: peak, RMS, crest factor</h2>")
     p.append("<p>About each channel's first sample (the rig at rest before the test); crest factor = peak / RMS.</p>")

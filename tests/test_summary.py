@@ -130,8 +130,8 @@ def test_psd_of_a_sine_has_its_power_at_the_sine() -> None:
     assert np.sum(p) * (f[1] - f[0]) == pytest.approx(0.003**2 / 2, rel=0.01)
 
 
-def test_step_metrics_against_the_commanded_value(tmp_path: Path) -> None:
-    bag = _bag(tmp_path, "step.yaml", ["duration=4"], "step")
+def test_step_metrics_against_the_commanded_value(tmp_path: Path, model_fn: dict[str, float]) -> None:
+    bag = _bag(tmp_path, "step.yaml", [], "step")  # the 5 s default step test
     s = summarize(bag)
     by = {r["response"]: r for r in s.step}
     spec = load_test(config_dir() / "tests" / "step.yaml")
@@ -147,6 +147,10 @@ def test_step_metrics_against_the_commanded_value(tmp_path: Path) -> None:
     # independently from the series: body overshoot = (max heave - command) / step
     st = s.arrays["streams"]["/suspension/state"].fields["heave"]
     assert body["overshoot"] == pytest.approx((st.max() - spec.amplitude) / spec.amplitude, rel=1e-9)
+    # a step excites the modes too: every resonance identified from it is a model mode within 2 %
+    assert len(s.resonances) >= 5
+    for r in s.resonances:
+        assert _nearest(r["fn"], model_fn)[1] < 0.02, r
 
 
 def test_page_json_and_csv_contents(tmp_path: Path, sweep_bag: Path, sweep_summary) -> None:
