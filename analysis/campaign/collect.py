@@ -59,12 +59,12 @@ def read_run(path: Path, channels: Mapping[str, tuple[str, str]], transient: flo
             camp = {k: _num(v) for k, v in meta.get(CAMPAIGN_RECORD, {}).items()}
             wanted = {**channels, **(extra or {})}
             topics = sorted({t for t, _ in wanted.values() if t in bag.topics})
-            streams = bag.read_many(topics)
-            desc = bag.test_description() or {}
-            status_final = None
-            if "/rig/status" in bag.topics:
-                for rec in bag.read_messages(["/rig/status"]):
-                    status_final = rec.msg.get("state_name")
+            status_topic = "/rig/status" if "/rig/status" in bag.topics else None
+            streams = bag.read_many(topics + ([status_topic] if status_topic else []))  # one pass over the file
+            status = streams.pop(status_topic, None) if status_topic else None
+            status_final = str(status.fields["state_name"][-1]) if status is not None and len(status) else None
+            need_desc = transient is None and not meta.get(CAMPAIGN_RECORD, {}).get("transient")
+            desc = (bag.test_description() or {}) if need_desc else {}
     if not streams:
         raise ValueError(f"{path}: none of the metric topics {sorted({t for t, _ in channels.values()})}")
     ref = next(iter(streams.values()))
