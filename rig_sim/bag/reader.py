@@ -53,6 +53,7 @@ import zlib
 from collections import defaultdict
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
+from operator import attrgetter
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -79,7 +80,7 @@ from mcap.records import (
 from mcap.stream_reader import StreamReader
 from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_typestore
 
-from rig_sim.bag.serde import Codec, SerdeError
+from rig_sim.bag.serde import Codec, SerdeError, fields_of
 from rig_sim.bag.typesys import is_block_type
 
 SEPARATOR = "=" * 80 + "\n"
@@ -492,6 +493,40 @@ class _Decoder:
         self.codec = Codec(store)
         self.block = is_block_type(store.fielddefs, schema.name)
 
+    def block_plan(self) -> list[tuple[str, Any, bool]]:
+        """Per-sample leaves of a block type: (dotted name, attribute getter, is an array), from its layout.
+
+        Strings and sequences of messages inside a block are not per-sample data and are left out (as the dict
+        path of :class:`_StreamBuilder` does); per-block scalars (``fl.geometry_model``) are repeated per sample.
+        """
+        plan = getattr(self, "_plan", None)
+        if plan is None:
+            assert self.codec is not None
+            store = self.codec.store
+
+            def leaves(msgtype: str, prefix: str) -> list[tuple[str, Any, bool]]:
+                out: list[tuple[str, Any, bool]] = []
+                for name, kind, detail in fields_of(store, msgtype):
+                    if not prefix and name in _StreamBuilder._SKIP:
+                        continue
+                    if kind == "message":
+                        out += leaves(detail, prefix + name + ".")
+                    elif kind in ("array", "scalar"):
+                        out.append((prefix + name, attrgetter(prefix + name), kind == "array"))
+                return out
+
+            plan = self._plan = leaves(self.name, "")
+        return plan
+
+    def decode_object(self, data: bytes) -> Any:
+        """rosbags' message object of ``data`` (no dict: the fast path of block streams)."""
+        if self.codec is None:
+            raise BagError(f"cannot decode {self.name}: {self.error}")
+        try:
+            return self.codec.store.deserialize_cdr(data, self.name)
+        except Exception as exc:
+            raise SerdeError(f"{self.name}: {len(data)} bytes do not decode: {type(exc).__name__}: {exc}") from exc
+
     def __call__(self, data: bytes | memoryview) -> dict:
         if self.codec is None:
             raise BagError(f"cannot decode {self.name}: {self.error}")
@@ -737,7 +772,14 @@ class Bag:
             self._check_decodable(t)
         builders = {t: _StreamBuilder(t, self.topics[t].type, self.path) for t in names}
         for topic, log_time, _, data, key in self._raw(names):
-            builders[topic].add(self._decode(key, data, topic), log_time, self._decoder(key).block)
+            dec = self._decoder(key)
+            if dec.block:
+                try:
+                    builders[topic].add_block_object(dec.decode_object(data), log_time, dec.block_plan())
+                except SerdeError as exc:
+                    raise BagError(f"{self._files[key // 65536].path}: topic {topic}: {exc}") from exc
+            else:
+                builders[topic].add(self._decode(key, data, topic), log_time, False)
         return {t: b.build() for t, b in builders.items()}
 
     def test_description(self, topic: str = "/rig/test") -> dict | None:
@@ -862,6 +904,36 @@ class _StreamBuilder:
         k = np.arange(n, dtype=np.int64)
         self.t_ns.append(t0 + np.round(k * (msg["sample_period"] * 1e9)).astype(np.int64))
         self.index.append(int(msg["first_index"]) + k)
+        self.log.append(np.full(n, log_time, dtype=np.int64))
+        for name, a in arrays.items():
+            self.parts[name].append(a)
+        self.n += n
+        self.blocks += 1
+
+    def add_block_object(self, obj: Any, log_time: int, plan: list[tuple[str, Any, bool]]) -> None:
+        """One block message as rosbags' object (same result as :meth:`_add_block` on its dict, without the dict)."""
+        self.block = True
+        n = int(obj.count)
+        arrays = {}
+        for name, get, is_array in plan:
+            v = get(obj)
+            if is_array:
+                if v.size == 0 and n > 0:  # a field not recorded (lean campaign bags, record: metrics)
+                    continue
+                if v.shape != (n,):
+                    if not self.warned:
+                        _warn(f"{self.path}: {self.topic}: block {self.blocks} (first_index {obj.first_index}) "
+                              f"field {name} has {v.shape[0]} samples, count is {n}: block skipped")
+                        self.warned = True
+                    return
+                arrays[name] = v
+            else:
+                arrays[name] = np.full(n, v)
+        stamp = obj.header.stamp
+        t0 = stamp.sec * 1_000_000_000 + stamp.nanosec
+        k = np.arange(n, dtype=np.int64)
+        self.t_ns.append(t0 + np.round(k * (obj.sample_period * 1e9)).astype(np.int64))
+        self.index.append(int(obj.first_index) + k)
         self.log.append(np.full(n, log_time, dtype=np.int64))
         for name, a in arrays.items():
             self.parts[name].append(a)
