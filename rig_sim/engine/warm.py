@@ -34,6 +34,8 @@ def warm() -> tuple[float, float]:
     c = MacphersonCorner(v.front, v.kinematics)
     c.outputs(np.zeros(4), 0.0)
     c.kinematics.angles(0.01)
+    c.energy(np.zeros(4))
+    c.strut_length(0.0)
     MacphersonCorner(CornerParams.stack([v.front, v.front]), v.kinematics).derivatives(np.zeros((4, 2)), 0.0)
     FullVehicle(v).outputs(np.zeros(14), np.zeros(4))
     t = np.arange(3) * 0.001

@@ -85,10 +85,17 @@ class MacphersonCorner:
         return self.cs * self.motion_ratio**2
 
     def strut_length(self, theta: float | np.ndarray) -> tuple:
-        """(l, dl/dtheta) of the strut w-p [m, m/rad] at arm angle theta [rad] (Eqs 7, 11)."""
-        arg = self.phi - theta
-        lth = np.sqrt(self.a - self.b * np.cos(arg))
-        return lth, -self.b * np.sin(arg) / (2.0 * lth)
+        """(l, dl/dtheta) of the strut w-p [m, m/rad] at arm angle theta [rad] (Eqs 7, 11; ``corner_eqs.strut``)."""
+        one = np.ndim(theta) == 0 and not self.batch_size
+        th = np.asarray(theta, dtype=float).reshape(-1)
+        n = max(th.size, self.batch_size or 1)
+        out = eq.strut_many(self._rows(n), np.ascontiguousarray(np.broadcast_to(th, (n,))))
+        return (float(out[0, 0]), float(out[1, 0])) if one else (out[0], out[1])
+
+    def _rows(self, n: int) -> np.ndarray:
+        """Parameter rows for n columns: one row for a single corner, else one per set (n == N)."""
+        return self.vectors if not self.batch_size else np.ascontiguousarray(
+            np.broadcast_to(self.vectors, (n, eq.N_PARAMS)))
 
     def key_points(self, x: np.ndarray) -> dict[str, np.ndarray | float]:
         """Eq. 4: displacements [m] of the key points w, p, q from their static positions (y outboard, z up)."""
@@ -119,9 +126,7 @@ class MacphersonCorner:
         n = max(X.shape[1], np.size(zr), self.batch_size or 1)
         X = np.ascontiguousarray(np.broadcast_to(X, (4, n)))
         ZR = np.ascontiguousarray(np.broadcast_to(np.asarray(zr, dtype=float).reshape(-1), (n,)))
-        D = self.vectors if not self.batch_size else np.ascontiguousarray(
-            np.broadcast_to(self.vectors, (n, eq.N_PARAMS)))
-        XD, Y = eq.corner_eval_many(D, X, ZR, angles)
+        XD, Y = eq.corner_eval_many(self._rows(n), X, ZR, angles)
         return XD, Y, one
 
     def derivatives(self, x: np.ndarray, zr: float | np.ndarray = 0.0) -> np.ndarray:
@@ -146,15 +151,14 @@ class MacphersonCorner:
         return {name: Y[i] for i, name in enumerate(eq.OUTPUTS)}
 
     def energy(self, x: np.ndarray, zr: float | np.ndarray = 0.0) -> float | np.ndarray:
-        """Mechanical energy T + V [J] (Appendix T and V) about static equilibrium."""
-        x = np.asarray(x, dtype=float)
-        zs, zsd, th, thd = x[0], x[1], x[2], x[3]
-        beta = th - self.theta0
-        lth, _ = self.strut_length(th)
-        T = 0.5 * (self.ms + self.mu) * zsd**2 + 0.5 * self.mu * self.C**2 * thd**2 \
-            + self.mu * self.C * np.cos(beta) * zsd * thd
-        Z = zs + self.C * (np.sin(beta) + self.sin0) - zr
-        return T + 0.5 * self.ks * (lth - self.l0) ** 2 + 0.5 * self.kt * Z**2
+        """Mechanical energy T + V [J] (Appendix T and V) about static equilibrium (``corner_eqs.energy_many``)."""
+        one = getattr(x, "ndim", np.ndim(x)) == 1 and np.ndim(zr) == 0 and not self.batch_size
+        X = self._check_x(x).reshape(4, -1)
+        n = max(X.shape[1], np.size(zr), self.batch_size or 1)
+        X = np.ascontiguousarray(np.broadcast_to(X, (4, n)))
+        ZR = np.ascontiguousarray(np.broadcast_to(np.asarray(zr, dtype=float).reshape(-1), (n,)))
+        E = eq.energy_many(self._rows(n), X, ZR)
+        return float(E[0]) if one else E
 
     # ------------------------------------------------------------------ linear model
     def mck(self) -> tuple:

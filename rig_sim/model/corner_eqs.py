@@ -250,3 +250,34 @@ def angles_many(D: np.ndarray, theta: np.ndarray) -> np.ndarray:
         out[1, k] = caster
         out[2, k] = kingpin
     return out
+
+
+@njit(cache=True, error_model="numpy")
+def strut_many(D: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """(2, n): strut length l [m] and l' [m/rad] at arm angles theta (n,) with parameters D[k or 0]."""
+    n = theta.shape[0]
+    out = np.empty((2, n))
+    for k in range(n):
+        d = D[k] if D.shape[0] > 1 else D[0]
+        beta = theta[k] - d[R_THETA0]
+        lth, dl = strut(d, math.cos(beta), math.sin(beta))
+        out[0, k] = lth
+        out[1, k] = dl
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def energy_many(D: np.ndarray, X: np.ndarray, ZR: np.ndarray) -> np.ndarray:
+    """Mechanical energy T + V [J] about static equilibrium (Appendix T and V) per column of X (4, n), ZR (n,):
+    T = 1/2 (ms + mu) zs'^2 + 1/2 mu C^2 theta'^2 + mu C cos(beta) zs' theta', V = 1/2 ks (l - l0)^2 + 1/2 kt Z^2."""
+    n = X.shape[1]
+    out = np.empty(n)
+    w = np.empty(N_WORK)
+    for k in range(n):
+        d = D[k] if D.shape[0] > 1 else D[0]
+        zsd, thd = X[1, k], X[3, k]
+        geometry_forces(d, X[0, k], X[2, k], thd, ZR[k], w, 0)
+        ms, mu, C = d[R_MS], d[R_MU], d[R_C]
+        T = 0.5 * (ms + mu) * zsd * zsd + 0.5 * mu * C * C * thd * thd + mu * C * w[W_CB] * zsd * thd
+        out[k] = T + 0.5 * d[R_KS] * w[W_DLEN] * w[W_DLEN] + 0.5 * d[R_KT] * w[W_Z] * w[W_Z]
+    return out
