@@ -227,6 +227,14 @@ def summarize(bag_path: str | Path) -> TestSummary:
         bands = {"wheel hop": WHEEL_HOP_BAND} if "hub" in label else {"body": BODY_BAND}
         for r in SP.find_resonances(frf, bands):
             resonances.append({"path": label, **asdict(r)})
+    fl = col("/rig/actuator_state", "fl.displacement")
+    differ = [p.upper() for p in POSTS[1:]
+              if np.max(np.abs(col("/rig/actuator_state", f"{p}.displacement") - fl)) > 0.01 * max(np.ptp(fl), 1e-12)]
+    if differ:
+        notes.append(f"posts {', '.join(differ)} do not move as FL (mode {test.get('mode', '?')}, profile "
+                     f"{profile or '?'}): each H1 is from one post while the others also drive the body, so body "
+                     "paths are single-input views of a multi-input response (the coherence shows how much); the "
+                     "FL hub's wheel hop is driven by its own post and stays valid")
     if frfs and not any(f.valid.any() for f in frfs.values()):
         notes.append("no frequency band with input power and coherence >= 0.9: no resonance identified")
 
