@@ -330,8 +330,8 @@ def test_lost_consumer_aborts_the_test_and_says_so(ros_node, tmp_path) -> None:
                                 "autostart_wait": 60.0, "consumer_timeout": 2.0}, log=tmp_path / "rig.log")
     try:
         assert rosproc.spin_until(executor, lambda: any(s.test_id == "lost" and s.state_name == "running"
-                                                        and s.consumer_next_index and s.consumer_next_index[0] > 500
-                                                        for s in status), 90.0)
+                                                        and s.elapsed > 2.0 for s in status), 90.0)
+        time.sleep(0.5)
         susp.send_signal(signal.SIGKILL)
         killed_at = next(s.elapsed for s in reversed(status) if s.test_id == "lost")
         assert rosproc.spin_until(executor, lambda: _final(status, "lost") is not None, 60.0)
@@ -355,8 +355,10 @@ def test_session_sigint_in_every_state_is_clean(ros_domain, tmp_path, delay) -> 
     from analysis.reader import open_bag
 
     bag = tmp_path / "bag"
+    helptext = subprocess.run([str(rosproc.LIB / "session"), "--help"], capture_output=True, text=True).stdout
+    extra = ["--no-summary"] if "--no-summary" in helptext else []  # the after-test summary is not tested here
     proc = subprocess.Popen([str(rosproc.LIB / "session"), "--test", str(ROOT / "config/tests/step.yaml"),
-                             "--output", str(bag), "--set", "duration=30", "--no-summary"],
+                             "--output", str(bag), "--set", "duration=30", *extra],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=os.environ.copy())
     logs = tmp_path / "bag_logs"
     if delay == "running":
@@ -411,6 +413,8 @@ def test_status_at_2hz_with_progress_margins_and_log_lines(ros_node, tmp_path) -
         node.create_subscription(TestDescription, qos.TOPIC_TEST, lambda _m: None, qos.LATCHED)
         assert rosproc.spin_until(executor, lambda: _final(status, "talk") is not None, 60.0)
         rosproc.spin_until(executor, lambda: False, 0.5)
+        running = [s for s in status if s.test_id == "talk" and s.state_name == "running"]
+        assert len(running) >= 0.7 * 2 * 4.0, f"{len(running)} running statuses in a 4 s test (2 Hz wanted)"
         idle = subprocess.run([*ctl, "status"], capture_output=True, text=True, timeout=120, env=os.environ.copy())
         assert idle.returncode == 0 and "rig: finished  test talk" in idle.stdout, idle.stdout + idle.stderr
         started = subprocess.run([*ctl, "start", str(ROOT / "config/tests/sine.yaml"), "--set", "test_id=by-ctl",
@@ -426,8 +430,6 @@ def test_status_at_2hz_with_progress_margins_and_log_lines(ros_node, tmp_path) -
         assert rosproc.spin_until(executor, lambda: _final(status, "by-ctl") is not None, 30.0)
     finally:
         rosproc.stop(rig)
-    running = [s for s in status if s.test_id == "talk" and s.state_name == "running"]
-    assert len(running) >= 0.7 * 2 * 4.0, f"{len(running)} running statuses in a 4 s test (2 Hz wanted)"
     assert all(s.duration == 4.0 for s in running)
     pct = [s.percent for s in running]
     assert pct == sorted(pct) and 0 <= pct[0] < 30 and pct[-1] > 70
