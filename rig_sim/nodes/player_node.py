@@ -9,22 +9,45 @@ TRANSIENT_LOCAL in the recording) are republished latched.
 Like ``ros2 bag play``: a topic whose message type is not installed here is skipped with one warning and
 the rest plays. A bag that cannot be read, is truncated (an unfinished recording: ``mcap recover`` or
 re-record it), or yields no message to play ends the player with a one-line error and exit code 1.
+
+``/rig/status`` is not republished unless ``publish_status`` is true: a replay in the domain of a live rig
+must not look like that rig's status (the recorder and suspension follow their test id anyway).
 """
 
 from __future__ import annotations
 
+import sys
 import time
 
 import rclpy
 import yaml
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 from rig_sim.bag.reader import BagError, open_bag
-from rig_sim.nodes import qos
+from rig_sim.nodes import nodeutil, qos
+from rig_sim.nodes.nodeutil import Param
 from rig_sim.nodes.typeutil import message_class
+
+PARAMETERS: list[Param] = [
+    Param("bag", "", "bag directory or .mcap file to play (required)", None),
+    Param("rate", 1.0, "playback rate factor [-]; 0 = no waits", (0.0, 1000.0)),
+    Param("start_offset", 0.0, "skip this much of the bag [s]", (0.0, 1e9)),
+    Param("loop", False, "play again from the start at the end", None),
+    Param("topics", [""], "topics to play; [''] = all", None),
+    Param("remap", [""], "topic remappings 'from:=to'", None),
+    Param("clock", True, "publish /clock from the bag time", None),
+    Param("wait_for_subscribers", 0, "wait until the first stream topic has this many subscribers before playing [-]",
+          (0, 1000)),
+    Param("publish_status", False, "republish /rig/status from the bag (off: only the live rig publishes it)", None),
+]
+SUMMARY = __doc__.split("\n\n")[0]
+
+
+def _ok() -> bool:
+    """ROS is up and no SIGINT / SIGTERM has arrived."""
+    return rclpy.ok() and not nodeutil.stop_requested()
 
 
 def _latched(qos_text: str) -> bool:
@@ -40,15 +63,7 @@ class PlayerNode(Node):
 
     def __init__(self) -> None:
         super().__init__("player")
-        self.declare_parameter("bag", "", ParameterDescriptor(description="bag directory or .mcap file to play"))
-        self.declare_parameter("rate", 1.0, ParameterDescriptor(description="playback rate factor [-]; 0 = no waits"))
-        self.declare_parameter("start_offset", 0.0, ParameterDescriptor(description="skip this much of the bag [s]"))
-        self.declare_parameter("loop", False, ParameterDescriptor(description="play again from the start at the end"))
-        self.declare_parameter("topics", [""], ParameterDescriptor(description="topics to play; [''] = all"))
-        self.declare_parameter("remap", [""], ParameterDescriptor(description="topic remappings 'from:=to'"))
-        self.declare_parameter("clock", True, ParameterDescriptor(description="publish /clock from the bag time"))
-        self.declare_parameter("wait_for_subscribers", 0, ParameterDescriptor(
-            description="wait until the first stream topic has this many subscribers before playing"))
+        nodeutil.declare(self, PARAMETERS)
         path = self.get_parameter("bag").value
         if not path:
             raise SystemExit("player: parameter 'bag' is required (-p bag:=<bag directory>)")
@@ -57,6 +72,9 @@ class PlayerNode(Node):
         missing = [t for t in wanted if t not in self.bag.topics]
         if missing:
             raise SystemExit(f"player: topics {missing} are not in {path} (it has {sorted(self.bag.topics)})")
+        if qos.TOPIC_STATUS in wanted and not self.get_parameter("publish_status").value:
+            wanted.remove(qos.TOPIC_STATUS)
+            self.get_logger().info(f"{qos.TOPIC_STATUS} not republished (publish_status:=true to replay it)")
         remap = dict(r.split(":=", 1) for r in self.get_parameter("remap").value if r)
         self.pubs = {}
         for t in wanted:
@@ -82,10 +100,10 @@ class PlayerNode(Node):
         need = int(self.get_parameter("wait_for_subscribers").value)
         if need:
             first = self.pubs[self.topics[0]]
-            while rclpy.ok() and first.get_subscription_count() < need:
+            while _ok() and first.get_subscription_count() < need:
                 rclpy.spin_once(self, timeout_sec=0.05)
         count = 0
-        while rclpy.ok():
+        while _ok():
             t_first = None
             wall0 = time.monotonic()
             for topic, log_time, _, data in self.bag.raw_messages(self.topics):
@@ -95,9 +113,9 @@ class PlayerNode(Node):
                     continue
                 if rate > 0:
                     due = wall0 + (log_time - t_first) / 1e9 / rate
-                    while (delay := due - time.monotonic()) > 0:
+                    while (delay := due - time.monotonic()) > 0 and _ok():
                         rclpy.spin_once(self, timeout_sec=min(delay, 0.05))
-                if not rclpy.ok():
+                if not _ok():
                     return count
                 self.pubs[topic].publish(bytes(data))
                 if self.clock_pub is not None:
@@ -111,8 +129,12 @@ class PlayerNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    """Entry point of ``ros2 run rig_sim player``."""
-    rclpy.init(args=args)
+    """Entry point of ``ros2 run rig_sim player``; exit codes in ``rig_sim.nodes.nodeutil``."""
+    nodeutil.exit_if_help("player", SUMMARY, PARAMETERS, args)
+    nodeutil.install_signal_handlers()
+    if nodeutil.stop_requested():
+        sys.exit(nodeutil.EXIT_OK)
+    nodeutil.init_ros(args)
     try:
         node = PlayerNode()
     except BagError as exc:
@@ -126,7 +148,7 @@ def main(args: list[str] | None = None) -> None:
         n = node.play()
         node.get_logger().info(f"played {n} messages")
         deadline = time.monotonic() + 1.0  # let reliable subscribers fetch the tail
-        while rclpy.ok() and time.monotonic() < deadline:
+        while _ok() and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.05)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -137,7 +159,7 @@ def main(args: list[str] | None = None) -> None:
         node.bag.close()
         node.destroy_node()
         rclpy.try_shutdown()
-    if n == 0:
+    if n == 0 and not nodeutil.stop_requested():
         raise SystemExit(f"player: played no message from {node.bag.path} (start_offset beyond the end?)")
 
 

@@ -11,20 +11,26 @@ The bag is ended cleanly when the rig reports the test finished or faulted and t
 delivered its last sample (``stop_on_finish``), on Ctrl-C and on SIGTERM. After a SIGKILL every chunk
 finished before it is readable (the writer hands each chunk to the OS when it is complete, and at
 least every ``flush_interval`` seconds).
+
+Trust: the recorder follows one test (``test_id``, or the first it hears and then each next one once that has
+ended); the description or status of another test (e.g. a player replaying an old bag) is ignored with a
+warning. A block whose samples were already recorded (a restarted publisher, a replay) is not written again.
+An I/O error (disk full, file too large) ends the recording: what was written is closed as well as the
+error allows, an ERROR goes to ``/recorder/diagnostics`` (the rig then reports a fault) and the exit code is 4.
 """
 
 from __future__ import annotations
 
+import sys
 import time
 from datetime import datetime
 from pathlib import Path
 from typing import Any
 
 import rclpy
-from rcl_interfaces.msg import ParameterDescriptor
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from rcl_interfaces.srv import GetParameters, ListParameters
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
 from rclpy.qos import DurabilityPolicy, QoSProfile
@@ -34,11 +40,29 @@ from rig_sim import streams, topics
 from rig_sim.bag import qos as bag_qos
 from rig_sim.bag import serde
 from rig_sim.bag.writer import BagWriter
-from rig_sim.nodes import qos
+from rig_sim.nodes import nodeutil, qos
+from rig_sim.nodes.nodeutil import Param
 from rig_sim.nodes.typeutil import message_class
 
 DEFAULT_TOPICS = list(topics.RECORDED)
 STREAMS = topics.STREAMS
+#: I/O errors are reported here (DiagnosticStatus ERROR, hardware_id = the test id); the rig listens
+TOPIC_DIAGNOSTICS = "/recorder/diagnostics"
+PARAMETERS: list[Param] = [
+    Param("output", "bags/rig_<YYYYmmdd_HHMMSS>", "bag directory to create (must not exist)", None),
+    Param("topics", DEFAULT_TOPICS, "topics to record (types found in the DDS graph)", None),
+    Param("compression", "zstd", "chunk compression", ("zstd", "lz4", "none")),
+    Param("chunk_size", 1 << 20, "uncompressed chunk size [bytes]", (1024, 1 << 30)),
+    Param("flush_interval", 1.0, "finish a chunk at least this often [s], bounding what a SIGKILL can lose",
+          (0.01, 3600.0)),
+    Param("stop_on_finish", False, "end the bag once the rig's test has finished/faulted and its last sample is "
+          "recorded", None),
+    Param("parameter_nodes", ["rig", "suspension"], "nodes whose parameters are stored in the bag at each test "
+          "start", None),
+    Param("test_id", "", "the test to record; empty = the first one heard, then each next one after it ended",
+          None),
+]
+SUMMARY = __doc__.split("\n\n")[0]
 
 
 def _duration(d: Duration) -> tuple[int, int]:
@@ -66,20 +90,9 @@ class RecorderNode(Node):
     def __init__(self) -> None:
         super().__init__("recorder")
         stamp = datetime.now().strftime("%Y%m%d_%H%M%S")
-        self.declare_parameter("output", f"bags/rig_{stamp}",
-                               ParameterDescriptor(description="bag directory to create (must not exist)"))
-        self.declare_parameter("topics", DEFAULT_TOPICS,
-                               ParameterDescriptor(description="topics to record (types found in the DDS graph)"))
-        self.declare_parameter("compression", "zstd", ParameterDescriptor(
-            description="chunk compression", additional_constraints="one of: zstd, lz4, none"))
-        self.declare_parameter("chunk_size", 1 << 20, ParameterDescriptor(
-            description="uncompressed chunk size [bytes]"))
-        self.declare_parameter("flush_interval", 1.0, ParameterDescriptor(
-            description="finish a chunk at least this often [s], bounding what a SIGKILL can lose"))
-        self.declare_parameter("stop_on_finish", False, ParameterDescriptor(
-            description="end the bag once the rig's test has finished/faulted and its last sample is recorded"))
-        self.declare_parameter("parameter_nodes", ["rig", "suspension"], ParameterDescriptor(
-            description="nodes whose parameters are stored in the bag at each test start"))
+        nodeutil.declare(self, [p._replace(default=f"bags/rig_{stamp}") if p.name == "output" else p
+                                for p in PARAMETERS])
+        nodeutil.check_choices(self, PARAMETERS)
         self.output = Path(self.get_parameter("output").value)
         self.writer = BagWriter(self.output, chunk_size=int(self.get_parameter("chunk_size").value),
                                 compression=self.get_parameter("compression").value,
@@ -87,7 +100,15 @@ class RecorderNode(Node):
         self._wanted = list(self.get_parameter("topics").value)
         self._subscribed: set[str] = set()
         self._progress_pub = self.create_publisher(Progress, qos.TOPIC_PROGRESS, qos.PROGRESS)
+        self._diag_pub = self.create_publisher(DiagnosticStatus, TOPIC_DIAGNOSTICS, qos.PROGRESS)
+        self._follow = str(self.get_parameter("test_id").value)
         self._test_id = ""
+        self._test_ended = True  # no test followed yet: the first one heard (or ``test_id``) is taken
+        self._test_start: int | None = None  # start stamp of the followed test [ns]
+        self._warned: set[str] = set()
+        self._written: dict[tuple[str, int], int] = {}  # (stream, start stamp [ns]) -> next sample index written
+        self.duplicates = 0
+        self.io_error = ""
         self._last_index: dict[str, int] = {}
         self._final: tuple[str, int] | None = None
         self._final_since = 0.0
@@ -134,9 +155,42 @@ class RecorderNode(Node):
         self.writer.add_topic(topic, msgtype, offered)
         self.get_logger().info(f"recording {topic} [{msgtype}]")
 
+    def _warn_once(self, key: str, text: str) -> None:
+        if key not in self._warned:
+            self._warned.add(key)
+            self.get_logger().warning(text)
+
     def _on_message(self, topic: str, msgtype: str, data: bytes, info: dict | None = None) -> None:
-        """Write one message: log time = now (receive), publish time = the sender's source timestamp, as rosbag2."""
+        """Write one message (guarded: an I/O error ends the bag cleanly, a bad message is only logged)."""
+        if self.done:
+            return  # ended (finished, or an I/O error): nothing more is written
+        try:
+            self._handle(topic, msgtype, data, info)
+        except OSError as exc:  # disk full, file too large, ...: end the bag, tell the rig
+            self._io_failure(exc)
+        except Exception as exc:  # a message that cannot be decoded must not kill the recording
+            self._warn_once(f"bad:{topic}", f"{topic}: a message could not be handled ({type(exc).__name__}: {exc})")
+
+    def _handle(self, topic: str, msgtype: str, data: bytes, info: dict | None) -> None:
+        """Log time = now (receive), publish time = the sender's source timestamp, as rosbag2."""
         now = time.time_ns()
+        head = None
+        if topic in STREAMS:
+            head = serde.decode(msgtype, data)
+            stamp = head["header"]["stamp"]
+            key = (topic, int(stamp["sec"]) * 1_000_000_000 + int(stamp["nanosec"])
+                   - int(head["first_index"]) * streams.period_ns(float(head["sample_period"])))
+            if self._test_start is not None and key[1] != self._test_start and not self._test_ended:
+                self._warn_once(f"foreign:{key[1]}", f"{topic}: blocks of another test (start stamp {key[1]} ns) "
+                                                     f"ignored: recording test {self._test_id!r}")
+                return
+            if int(head["first_index"]) < self._written.get(key, 0):
+                self.duplicates += 1  # these sample indices are in the bag already: never write them twice
+                self._warn_once(f"dup:{topic}", f"{topic}: block from sample {head['first_index']} is already "
+                                                f"recorded (next {self._written[key]}): not written again")
+                return
+        if topic == qos.TOPIC_TEST and not self._accept_test(serde.decode(msgtype, data)):
+            return
         if topic not in self.writer.topics:
             self._register(topic, msgtype)
         sent = int((info or {}).get("source_timestamp", 0) or 0)
@@ -145,18 +199,49 @@ class RecorderNode(Node):
             self._on_test(serde.decode(msgtype, data))
         elif topic == qos.TOPIC_STATUS:
             status = serde.decode(msgtype, data)
-            if status["state_name"] in ("finished", "fault") and status["test_id"] == self._test_id:
+            if status["state_name"] in ("finished", "fault"):
+                if status["test_id"] != self._test_id:
+                    self._warn_once(f"status:{status['test_id']}", f"status '{status['state_name']}' of test "
+                                    f"{status['test_id']!r} ignored: recording test {self._test_id!r}")
+                    return
                 self._final = (status["test_id"], int(status["samples"]))
                 self._final_since = time.monotonic()
-        elif topic in STREAMS:
-            head = serde.decode(msgtype, data)
+                self._test_ended = True
+        elif head is not None:
             nxt = int(head["first_index"]) + int(head["count"])
-            self._last_index[topic] = nxt
+            self._written[key] = nxt
+            self._last_index[topic] = max(self._last_index.get(topic, 0), nxt)
             if topic == qos.TOPIC_ACTUATOR:
-                self._progress_pub.publish(Progress(consumer="recorder", test_id=self._test_id, next_index=nxt))
+                self._progress_pub.publish(Progress(consumer=self.get_name(), test_id=self._test_id, next_index=nxt))
+
+    def _accept_test(self, desc: dict[str, Any]) -> bool:
+        """Follow this test description? (``test_id`` if set; else a new test only after the followed one ended.)"""
+        tid = str(desc["test_id"])
+        if tid == self._test_id:
+            return True
+        if (self._follow and tid != self._follow) or (not self._follow and not self._test_ended):
+            self._warn_once(f"test:{tid}", f"test description of {tid!r} ignored: recording test "
+                            f"{self._follow or self._test_id!r}")
+            return False
+        return True
+
+    def _io_failure(self, exc: OSError) -> None:
+        """End the recording after an I/O error: close what was written, ERROR on diagnostics (the rig listens)."""
+        self.io_error = f"bag {self.output}: {exc.strerror or exc} (errno {exc.errno})"
+        self.done = True
+        self.get_logger().error(f"I/O error, recording ended: {self.io_error}")
+        self._diag_pub.publish(DiagnosticStatus(
+            level=DiagnosticStatus.ERROR, name="recorder: bag", message=f"I/O error, recording ended: {self.io_error}",
+            hardware_id=self._test_id, values=[KeyValue(key="errno", value=str(exc.errno)),
+                                               KeyValue(key="path", value=str(self.output))]))
 
     def _on_test(self, desc: dict[str, Any]) -> None:
+        if str(desc["test_id"]) != self._test_id:
+            self.get_logger().info(f"recording test {desc['test_id']}")
         self._test_id = str(desc["test_id"])
+        stamp = desc["start_stamp"]
+        self._test_start = int(stamp["sec"]) * 1_000_000_000 + int(stamp["nanosec"])
+        self._test_ended = False
         self._last_index = {}
         self._final = None
         self.writer.write_metadata("rig_sim.test", streams.metadata_record(desc))
@@ -193,8 +278,13 @@ class RecorderNode(Node):
                     self._pending_params[-1] = (node, since)
 
     def _store_parameters(self, node: str, names: list[str], values: list) -> None:
+        if self.done:
+            return
         params = {n: parameter_value_to_python(v) for n, v in zip(names, values)}
-        self.writer.write_metadata(f"rig_sim.parameters.{node}", streams.metadata_record(params))
+        try:
+            self.writer.write_metadata(f"rig_sim.parameters.{node}", streams.metadata_record(params))
+        except OSError as exc:
+            self._io_failure(exc)
 
     # ------------------------------------------------------------------ end of test
     def _check_finished(self) -> None:
@@ -209,24 +299,37 @@ class RecorderNode(Node):
             self.done = True
 
     def close(self) -> None:
-        """End the bag cleanly (summary, final metadata.yaml)."""
-        self.writer.close()
-        self.get_logger().info(f"bag closed: {self.output} ({self.writer.message_count} messages)")
+        """End the bag cleanly (summary, final metadata.yaml); after an I/O error as well as that error allows."""
+        try:
+            self.writer.close()
+        except Exception as exc:  # after an I/O error the summary may not fit any more
+            self.get_logger().error(f"bag {self.output} could not be closed cleanly ({exc}): the "
+                                    "chunks written before the error are readable (analysis.reader tolerates the "
+                                    "missing summary)")
+            return
+        dup = f"; {self.duplicates} duplicate blocks not written" if self.duplicates else ""
+        self.get_logger().info(f"bag closed: {self.output} ({self.writer.message_count} messages{dup})")
 
 
 def main(args: list[str] | None = None) -> None:
-    """Entry point of ``ros2 run rig_sim recorder``."""
-    rclpy.init(args=args)
-    node = RecorderNode()
+    """Entry point of ``ros2 run rig_sim recorder``; exit codes in ``rig_sim.nodes.nodeutil``."""
+    nodeutil.exit_if_help("recorder", SUMMARY, PARAMETERS, args)
+    nodeutil.install_signal_handlers()
+    if nodeutil.stop_requested():
+        sys.exit(nodeutil.EXIT_OK)  # stopped while starting up: no bag was created
+    nodeutil.init_ros(args)
+    node = nodeutil.create_node("recorder", RecorderNode)  # e.g. the output exists or cannot be created -> exit 2
     try:
-        while rclpy.ok() and not node.done:
-            rclpy.spin_once(node, timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        nodeutil.spin_while(node, lambda: not node.done, timeout=0.1)
+        if node.io_error:  # let the ERROR reach the rig before leaving
+            deadline = time.monotonic() + 1.0
+            while rclpy.ok() and time.monotonic() < deadline and not nodeutil.stop_requested():
+                rclpy.spin_once(node, timeout_sec=0.05)
     finally:
         node.close()
         node.destroy_node()
         rclpy.try_shutdown()
+    sys.exit(nodeutil.EXIT_IO if node.io_error else nodeutil.EXIT_OK)
 
 
 if __name__ == "__main__":
