@@ -34,9 +34,10 @@ from typing import Any
 import numpy as np
 import yaml
 
+from rig_sim.bag import BagError, open_bag
+
 from . import metrics as M
 from . import spectra as SP
-from .reader import BagError, open_bag
 
 __all__ = ["CHANNEL_GROUPS", "PATHS", "TestSummary", "run_after_test", "summarize", "write_summary"]
 

@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 import rosproc
 
-from analysis.reader import open_bag
+from rig_sim.bag import open_bag
 
 pytestmark = [pytest.mark.dds, pytest.mark.slow]
 websockets = pytest.importorskip("websockets")
