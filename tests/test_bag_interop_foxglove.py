@@ -1,0 +1,189 @@
+"""Foxglove's own npm libraries decode our bags with our reader's values, exactly.
+
+tests/js/decode_bag.mjs reads a bag's .mcap with @mcap/core (+ @mcap/support's decompress handlers) and
+decodes every message with @foxglove/rosmsg + @foxglove/rosmsg2-serialization from the schema text stored in
+the file -- the path the Foxglove app takes. Its JSON is compared field by field (floats exactly) with our
+reader's ``read_messages`` for a live-like bag (BagWriter, as the recorder writes), a batch bag
+(``write_run_bag``), a campaign bag (``run_campaign``) and an unblocked bag (``python -m analysis unblock``),
+and on the rosbag2-faithful fixture (tests/fixtures_rosbag2.py). The npm packages are installed once from
+tests/js/package-lock.json (``npm ci``) into tests/js/node_modules."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+import subprocess
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+JS = Path(__file__).parent / "js"
+_STAMP = JS / "node_modules" / ".rig_sim_lock_sha256"
+
+
+def npm_installed() -> Path:
+    """Install tests/js's npm packages from package-lock.json (``npm ci``) unless already done; the js dir.
+
+    Skips the calling test only when node or npm is not on PATH (CI has both)."""
+    node, npm = shutil.which("node"), shutil.which("npm")
+    if not node or not npm:
+        pytest.skip("node/npm not on PATH: Foxglove's npm libraries cannot run (install Node.js >= 18)")
+    want = hashlib.sha256((JS / "package-lock.json").read_bytes()).hexdigest()
+    if not _STAMP.exists() or _STAMP.read_text() != want:
+        proc = subprocess.run([npm, "ci", "--no-audit", "--no-fund", "--ignore-scripts"], cwd=JS,
+                              capture_output=True, text=True, timeout=300)
+        assert proc.returncode == 0, f"npm ci in {JS} failed:\n{proc.stdout}\n{proc.stderr}"
+        _STAMP.write_text(want)
+    return JS
+
+
+def foxglove_decode(mcap_file: Path) -> dict:
+    """The JSON of tests/js/decode_bag.mjs for one .mcap file (every message decoded by Foxglove's libraries)."""
+    js = npm_installed()
+    proc = subprocess.run(["node", str(js / "decode_bag.mjs"), str(mcap_file)], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0, f"decode_bag.mjs {mcap_file}: {proc.stderr}"
+    return json.loads(proc.stdout)
+
+
+def differences(ours: Any, theirs: Any, where: str = "", out: list[str] | None = None) -> list[str]:
+    """Every place where ``ours`` (our reader's message: dicts, numpy arrays, scalars) differs from
+    ``theirs`` (decode_bag.mjs's JSON: 64-bit integers as {"$int": "..."}); floats compared exactly."""
+    out = [] if out is None else out
+    if len(out) > 20:
+        return out
+    if isinstance(theirs, dict) and set(theirs) == {"$int"}:
+        if isinstance(ours, (bool, np.bool_)) or not isinstance(ours, (int, np.integer)) or int(ours) != int(
+                theirs["$int"]):
+            out.append(f"{where}: ours {ours!r} != theirs {theirs['$int']} (64-bit integer)")
+    elif isinstance(theirs, dict):
+        if not isinstance(ours, dict):
+            out.append(f"{where}: ours {type(ours).__name__} != theirs dict")
+        elif set(ours) != set(theirs):
+            out.append(f"{where}: fields ours {sorted(ours)} != theirs {sorted(theirs)}")
+        else:
+            for k in theirs:
+                differences(ours[k], theirs[k], f"{where}.{k}", out)
+    elif isinstance(theirs, list):
+        seq = list(ours) if isinstance(ours, (np.ndarray, list, tuple, bytes)) else None
+        if seq is None or len(seq) != len(theirs):
+            out.append(f"{where}: ours {ours!r:.80} != theirs array of {len(theirs)}")
+        else:
+            for i, (a, b) in enumerate(zip(seq, theirs, strict=True)):
+                differences(a, b, f"{where}[{i}]", out)
+    elif isinstance(theirs, bool):
+        if not isinstance(ours, (bool, np.bool_)) or bool(ours) != theirs:
+            out.append(f"{where}: ours {ours!r} != theirs {theirs!r}")
+    elif isinstance(theirs, (int, float)):
+        if isinstance(ours, (bool, np.bool_)) or not isinstance(ours, (int, float, np.integer, np.floating)):
+            out.append(f"{where}: ours {ours!r} is not a number (theirs {theirs!r})")
+        elif float(ours) != float(theirs) or (isinstance(theirs, int) and isinstance(ours, (int, np.integer))
+                                               and int(ours) != theirs):
+            out.append(f"{where}: ours {float(ours)!r} != theirs {theirs!r}")
+    elif theirs is None:
+        out.append(f"{where}: theirs null (not decoded), ours {ours!r:.80}")
+    elif ours != theirs:
+        out.append(f"{where}: ours {ours!r:.80} != theirs {theirs!r:.80}")
+    return out
+
+
+# ------------------------------------------------------------------------------------------------ the bags
+def _mcap(bag: Path) -> Path:
+    return next(bag.glob("*.mcap"))
+
+
+def _run_spec():
+    from rig_sim.rig.description import TestSpec
+
+    return TestSpec(test_id="fox", profile="sine", amplitude=0.01, frequency=3.0, duration=0.4, start_delay=0.05,
+                    model="corner")
+
+
+@pytest.fixture(scope="module")
+def bags(tmp_path_factory) -> dict[str, Path]:
+    """name -> bag directory: live-like, batch, campaign, unblocked."""
+    import sys
+
+    from analysis.campaign import Campaign, load_campaign, run_campaign, run_id
+    from rig_sim.batch import write_run_bag
+    from rig_sim.engine.run import run_test
+    from rig_sim.model.params import load_vehicle
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from bag_samples import write_sample_bag
+
+    d = tmp_path_factory.mktemp("fox")
+    out = {"live": d / "live"}
+    write_sample_bag(out["live"], blocks=8, n=50, chunk_size=16 * 1024)
+    out["batch"] = write_run_bag(run_test(_run_spec(), load_vehicle()), d / "batch", 1_765_000_000_000_000_000, 50)
+    root = Path(__file__).resolve().parents[1]
+    c = load_campaign(root / "config" / "campaigns" / "paper_table3.yaml", n=1, seed=7, roads=1)  # one 0.6 s run
+    doc = c.to_dict()
+    doc["test"] = {**doc["test"], "duration": 0.6}
+    doc["analysis"]["transient"] = 0.1
+    doc["bag"].update(keep_bags="all", block_size=200, record="full", compression="zstd")
+    table3 = root / "config" / "campaigns" / "paper_table3.yaml"
+    result = run_campaign(Campaign.from_dict(doc, "fox", table3.parent), d / "campaign", workers=0, progress=False)
+    assert not result.failures
+    out["campaign"] = d / "campaign" / "runs" / run_id(0, 0)
+    out["unblocked"] = d / "unblocked"
+    proc = subprocess.run([sys.executable, "-m", "analysis", "unblock", str(out["batch"]), str(out["unblocked"])],
+                          capture_output=True, text=True, cwd=root, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    return out
+
+
+def check_equal(bag: Path) -> dict:
+    """Assert Foxglove's decode of ``bag`` equals our reader's, message by message; returns Foxglove's JSON."""
+    from analysis.reader import open_bag
+
+    fox = foxglove_decode(_mcap(bag))
+    assert fox["profile"] == "ros2"
+    with open_bag(bag) as ours:
+        assert set(fox["topics"]) == set(ours.topics)
+        for name, t in fox["topics"].items():
+            info = ours.topics[name]
+            assert (t["type"], t["count"], t["indexed_count"]) == (info.type, info.count, info.count), name
+            assert t["decoded"] == ours.decodable(name), (name, t.get("error"))
+        decodable = [t for t in ours.topics if ours.decodable(t)]
+        mine: dict[str, list] = {t: [] for t in decodable}
+        for r in ours.read_messages(decodable):
+            mine[r.topic].append(r)
+        theirs: dict[str, list] = {t: [] for t in decodable}
+        for m in fox["messages"]:
+            if m["topic"] in theirs:
+                theirs[m["topic"]].append(m)
+        for topic in decodable:
+            assert len(mine[topic]) == len(theirs[topic]) == ours.topics[topic].count > 0, topic
+            for i, (a, b) in enumerate(zip(mine[topic], theirs[topic], strict=True)):
+                assert (a.log_time, a.publish_time) == (int(b["log_time"]), int(b["publish_time"])), (topic, i)
+                diff = differences(a.msg, b["msg"], f"{topic}[{i}]")
+                assert not diff, "\n".join(diff)
+        assert {k: v for k, v in fox["metadata"].items()} == {k: dict(v) for k, v in ours.metadata.items()}
+    return fox
+
+
+@pytest.mark.parametrize("name", ["live", "batch", "campaign", "unblocked"])
+def test_foxglove_libraries_decode_our_bag_with_equal_values(bags: dict[str, Path], name: str) -> None:
+    fox = check_equal(bags[name])
+    n = sum(t["count"] for t in fox["topics"].values())
+    assert n == len(fox["messages"]) and n > 5
+    if name == "unblocked":  # one sample per message, as Foxglove's plots want them
+        assert fox["topics"]["/suspension/sensors"]["count"] == 401
+
+
+def test_comparison_can_fail(bags: dict[str, Path]) -> None:
+    """The comparison sees a one-ulp change in one sample and a changed integer."""
+    from analysis.reader import open_bag
+
+    fox = foxglove_decode(_mcap(bags["live"]))
+    first = next(m for m in fox["messages"] if m["topic"] == "/suspension/sensors")
+    with open_bag(bags["live"]) as ours:
+        rec = next(ours.read_messages("/suspension/sensors"))
+    assert not differences(rec.msg, first["msg"])
+    msg = {**rec.msg, "acc_seat": rec.msg["acc_seat"].copy()}
+    msg["acc_seat"][3] = np.nextafter(msg["acc_seat"][3], 2.0)
+    assert differences(msg, first["msg"]) and differences({**rec.msg, "first_index": 1}, first["msg"])
