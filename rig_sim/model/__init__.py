@@ -1,5 +1,6 @@
-"""Pure-Python physics of the 4-poster rig's vehicle (no ROS): the paper's modified Macpherson corner,
-its kinematics, a linear quarter car, the full 7-DOF vehicle and linear analysis. SI units throughout.
+"""Physics of the 4-poster rig's vehicle (no ROS): the paper's modified Macpherson corner, its kinematics, a
+linear quarter car, the full 7-DOF vehicle and linear analysis. SI units throughout. The nonlinear models'
+equations and outputs are written once, compiled with numba: ``corner_eqs`` and ``vehicle_eqs``.
 
 See docs/model.md for the equations, the sign decisions and the assumed values.
 """
