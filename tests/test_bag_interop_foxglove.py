@@ -187,3 +187,17 @@ def test_comparison_can_fail(bags: dict[str, Path]) -> None:
     msg = {**rec.msg, "acc_seat": rec.msg["acc_seat"].copy()}
     msg["acc_seat"][3] = np.nextafter(msg["acc_seat"][3], 2.0)
     assert differences(msg, first["msg"]) and differences({**rec.msg, "first_index": 1}, first["msg"])
+
+
+def test_foxglove_libraries_read_the_rosbag2_fixture(tmp_path: Path) -> None:
+    """A bag as Jazzy's rosbag2 writes it: Foxglove decodes the same values as we do (Empty's 0-byte schema, the
+    foreign mocap type from its stored definition); the `unknown` schema is not decodable by either."""
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from fixtures_rosbag2 import write_rosbag2_bag
+
+    write_rosbag2_bag(tmp_path / "jazzy")
+    fox = check_equal(tmp_path / "jazzy")
+    assert not fox["topics"]["/vendor/status"]["decoded"] and fox["topics"]["/heartbeat"]["decoded"]
+    assert fox["topics"]["/mocap/rigid_bodies"]["count"] == 6
