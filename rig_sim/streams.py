@@ -11,6 +11,8 @@ from typing import Any
 
 import numpy as np
 
+from rig_sim.bag.serde import array_fields
+
 POST_FIELDS = ("fl", "fr", "rl", "rr")
 POST_ARRAYS = ("command_displacement", "command_velocity", "command_acceleration", "displacement", "velocity",
                "acceleration")
@@ -67,10 +69,9 @@ def actuator_arrays(msg: dict[str, Any]) -> tuple[int, int, float, np.ndarray, n
     return ns, int(msg["first_index"]), float(msg["sample_period"]), disp, vel
 
 
-SENSOR_CHANNELS = ("acc_strut_fl", "acc_strut_fr", "acc_shock_rl", "acc_shock_rr", "acc_seat", "acc_cg",
-                   "acc_hub_fl", "disp_strut_fl", "disp_strut_fr")
-CORNER_STATE_FIELDS = ("zs", "theta", "theta_dot", "theta_ddot", "zu", "strut_length_change", "strut_length_rate",
-                       "d", "v", "camber", "caster", "kingpin")
+#: SensorFrame's DAQ channels and CornerState's per-sample fields, in .msg order: from the .msg files (one place)
+SENSOR_CHANNELS: tuple[str, ...] = array_fields("rig_interfaces/msg/SensorFrame")
+CORNER_STATE_FIELDS: tuple[str, ...] = array_fields("rig_interfaces/msg/CornerState")
 
 
 def sensor_frame_dict(start_ns: int, first_index: int, sample_period: float, channels: dict[str, np.ndarray]

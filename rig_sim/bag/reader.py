@@ -49,10 +49,10 @@ import mmap
 import os
 import re
 import warnings
-import zlib
 from collections import defaultdict
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
+from functools import reduce
 from operator import attrgetter
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -80,6 +80,8 @@ from mcap.records import (
 from mcap.stream_reader import StreamReader
 from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_typestore
 
+from rig_sim.bag.blockcodec import BlockCodecError
+from rig_sim.bag.checksum import crc32
 from rig_sim.bag.serde import Codec, SerdeError, fields_of
 from rig_sim.bag.typesys import is_block_type
 
@@ -238,7 +240,7 @@ def _decompress(path: Path, chunk: Chunk, offset: int) -> bytes:
     if len(data) != chunk.uncompressed_size:
         raise BagError(f"{path}: the chunk at offset {offset} holds {len(data)} bytes, its record says "
                        f"{chunk.uncompressed_size}")
-    if chunk.uncompressed_crc and zlib.crc32(data) != chunk.uncompressed_crc:
+    if chunk.uncompressed_crc and crc32(data) != chunk.uncompressed_crc:
         raise BagError(f"{path}: the chunk at offset {offset} fails its CRC")
     return data
 
@@ -383,7 +385,7 @@ class _Scanner:
                 elif isinstance(rec, DataEnd):
                     self.in_summary = True
                     self.data_end = True
-                    if rec.data_section_crc and rec.data_section_crc != zlib.crc32(memoryview(f.buf)[:start]):
+                    if rec.data_section_crc and rec.data_section_crc != crc32(memoryview(f.buf)[:start]):
                         _warn(f"{f.path}: the data section fails its CRC (Data End record): the file was changed "
                               "after it was written; what is read may differ from what was recorded")
                 elif isinstance(rec, Statistics):
@@ -492,6 +494,18 @@ class _Decoder:
             return
         self.codec = Codec(store)
         self.block = is_block_type(store.fielddefs, schema.name)
+        self.fast = self.codec.block_codec(schema.name) if self.block else None
+        if self.fast is not None:
+            leaves = self.fast.leaves
+            where = {name: i for i, name in enumerate(leaves)}
+            head = ("header.stamp.sec", "header.stamp.nanosec", "first_index", "sample_period", "count")
+            if all(h in where for h in head):
+                self.head_index = tuple(where[h] for h in head)
+                #: per-sample leaves (index in decode_flat's list, dotted name, is an array), as block_plan()
+                self.flat_plan = [(where[name], name, name in self.fast.array_leaves)
+                                  for name, _, _ in self.block_plan()]
+            else:
+                self.fast = None
 
     def block_plan(self) -> list[tuple[str, Any, bool]]:
         """Per-sample leaves of a block type: (dotted name, attribute getter, is an array), from its layout.
@@ -773,7 +787,13 @@ class Bag:
         builders = {t: _StreamBuilder(t, self.topics[t].type, self.path) for t in names}
         for topic, log_time, _, data, key in self._raw(names):
             dec = self._decoder(key)
-            if dec.block:
+            if dec.fast is not None:
+                try:
+                    builders[topic].add_block_flat(dec.fast.decode_flat(data), log_time, dec.head_index,
+                                                   dec.flat_plan)
+                except BlockCodecError as exc:
+                    raise BagError(f"{self._files[key // 65536].path}: topic {topic}: {exc}") from exc
+            elif dec.block:
                 try:
                     builders[topic].add_block_object(dec.decode_object(data), log_time, dec.block_plan())
                 except SerdeError as exc:
@@ -940,6 +960,36 @@ class _StreamBuilder:
         self.n += n
         self.blocks += 1
 
+    def add_block_flat(self, values: list, log_time: int, head: tuple[int, ...],
+                       plan: list[tuple[int, str, bool]]) -> None:
+        """One block message as the numpy codec's flat leaves (same result as :meth:`add_block_object`)."""
+        self.block = True
+        sec, nanosec, first_index, sample_period, n = (values[i] for i in head)
+        arrays = {}
+        for i, name, is_array in plan:
+            v = values[i]
+            if is_array:
+                if v.shape != (n,):
+                    if v.size == 0 and n > 0:  # a field not recorded (lean campaign bags, record: metrics)
+                        continue
+                    if not self.warned:
+                        _warn(f"{self.path}: {self.topic}: block {self.blocks} (first_index {first_index}) "
+                              f"field {name} has {v.shape[0]} samples, count is {n}: block skipped")
+                        self.warned = True
+                    return
+                arrays[name] = v
+            else:
+                arrays[name] = np.full(n, v)
+        t0 = sec * 1_000_000_000 + nanosec
+        k = np.arange(n, dtype=np.int64)
+        self.t_ns.append(t0 + np.round(k * (sample_period * 1e9)).astype(np.int64))
+        self.index.append(first_index + k)
+        self.log.append(np.full(n, log_time, dtype=np.int64))
+        for name, a in arrays.items():
+            self.parts[name].append(a)
+        self.n += n
+        self.blocks += 1
+
     def _add_message(self, msg: dict, log_time: int) -> None:
         flat: dict[str, Any] = {}
         _flatten(msg, "", flat)
@@ -962,7 +1012,7 @@ class _StreamBuilder:
             t_ns = cat(self.t_ns)
             log = cat(self.log)
             index = cat(self.index)
-            fields = {k: np.concatenate(v) for k, v in self.parts.items()}
+            fields = _concatenate(self.parts)
             keep = _first_of_each(index)
             if keep is not None:
                 dup = len(index) - len(keep)
@@ -981,6 +1031,25 @@ class _StreamBuilder:
             t_ns, log, index = t_ns[order], log[order], index[order]
             fields = {k: v[order] for k, v in fields.items()}
         return Stream(self.topic, self.type, t_ns / 1e9, t_ns, log, index, fields, self.blocks)
+
+
+def _concatenate(parts: dict[str, list[np.ndarray]]) -> dict[str, np.ndarray]:
+    """``{name: np.concatenate(arrays)}``, each field a row of one preallocated 2-D array per (dtype, length).
+
+    One allocation instead of one per field: on a campaign bag (~60 fields of 10 000 samples) ~3x faster than
+    a ``np.concatenate`` per field, whose cost is mostly fresh memory (measured, bench/bench_bag.py's read).
+    """
+    groups: dict[tuple[np.dtype, int], list[str]] = defaultdict(list)
+    for name, arrays in parts.items():
+        dtype = reduce(np.promote_types, (a.dtype for a in arrays))
+        groups[(dtype, sum(len(a) for a in arrays))].append(name)
+    out: dict[str, np.ndarray] = {}
+    for (dtype, n), names in groups.items():
+        block = np.empty((len(names), n), dtype=dtype)
+        for row, name in zip(block, names, strict=True):
+            np.concatenate(parts[name], out=row)
+            out[name] = row
+    return {name: out[name] for name in parts}
 
 
 def _first_of_each(index: np.ndarray) -> np.ndarray | None:

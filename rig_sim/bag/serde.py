@@ -11,9 +11,9 @@ dicts / str for sequences or arrays of messages / strings. Decoded primitive arr
 views on the message bytes. A type without fields (``std_msgs/msg/Empty``, or a ``.msg`` with no fields)
 is ``{}``: the ``structure_needs_at_least_one_member`` byte CDR needs is added and removed here.
 
-(The former hand-written codec generator ``rig_sim/bag/cdr.py`` produced the same bytes at 0.9-1.7x
-rosbags' speed and was removed: ``bench/bench_bag.py`` shows the whole write/read path is limited by
-compression and I/O, not by the codec.)
+Block types (ActuatorState, SensorFrame, SuspensionState) are encoded by :mod:`rig_sim.bag.blockcodec`, a
+numpy codec built from the same fielddefs that writes rosbags' bytes (tested) at ~4x its speed on the campaign
+bag's messages (``bench/bench_bag.py``); every other type goes through rosbags.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 from rosbags.typesys.store import Typestore
 
-from rig_sim.bag import typesys
+from rig_sim.bag import blockcodec, typesys
 
 #: Nodetype values of rosbags' fielddefs
 BASE, NAME, ARRAY, SEQUENCE = 1, 2, 3, 4
@@ -101,6 +101,18 @@ class Codec:
         self.store = store
         self._to_obj: dict[str, Callable[[Mapping[str, Any]], Any]] = {}
         self._to_dict: dict[str, Callable[[Any], dict]] = {}
+        self._block: dict[str, blockcodec.BlockCodec | None] = {}
+
+    def block_codec(self, msgtype: str) -> blockcodec.BlockCodec | None:
+        """The numpy codec of a block type (:mod:`rig_sim.bag.blockcodec`: same bytes, ~4x faster), else None."""
+        try:
+            return self._block[msgtype]
+        except KeyError:
+            fast = None
+            if msgtype in self.store.fielddefs and typesys.is_block_type(self.store.fielddefs, msgtype):
+                fast = blockcodec.codec_for(self.store, msgtype)
+            self._block[msgtype] = fast
+            return fast
 
     def _obj_converter(self, msgtype: str) -> Callable[[Mapping[str, Any]], Any]:
         conv = self._to_obj.get(msgtype)
@@ -158,6 +170,9 @@ class Codec:
             SerdeError: a field is missing or has the wrong shape / type.
         """
         try:
+            fast = self.block_codec(msgtype)
+            if fast is not None:
+                return fast.encode(msg)
             obj = self._obj_converter(msgtype)(msg)
             return bytes(self.store.serialize_cdr(obj, msgtype))
         except SerdeError:

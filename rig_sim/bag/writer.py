@@ -49,6 +49,7 @@ from mcap.writer import CompressionType, IndexType
 from mcap.writer import Writer as McapWriter
 
 from rig_sim.bag import qos, serde, typesys
+from rig_sim.bag.checksum import ZLIB_FOR_MCAP
 
 ROS_DISTRO = "jazzy"
 METADATA_VERSION = 9
@@ -81,6 +82,7 @@ class _ZstdAtLevel:
 
 _ZSTD = _ZstdAtLevel()
 mcap.writer.zstandard = _ZSTD  # type: ignore[assignment]
+mcap.writer.zlib = ZLIB_FOR_MCAP  # type: ignore[assignment]  # zlib-ng's crc32 (rig_sim.bag.checksum)
 
 
 def parse_compression(spec: str) -> tuple[str, int]:
@@ -424,7 +426,7 @@ class BagWriter:
 
     def _write_bag_metadata(self) -> None:
         """The ``rosbag2`` metadata record and ``metadata.yaml`` (same map, dumped once) for the current state."""
-        text = yaml.dump(self.bag_metadata(), Dumper=_DUMPER, sort_keys=False, default_flow_style=False)
+        text = metadata_text(self.bag_metadata())
         self._writer.add_metadata("rosbag2", {"serialized_metadata": text})
         # metadata.yaml is the same map under one key: the same text indented (block style, no multi-line scalars
         # but quoted ones, whose continuation indentation is free) -- one YAML dump instead of two
@@ -453,6 +455,51 @@ class BagWriter:
             self._write_bag_metadata()
             self._writer.finish()
             self._file.close()
+
+
+#: YAML text of one ``topics_with_message_count`` entry without its count, by topic (name, type, QoS, hash)
+_TOPIC_YAML: dict[tuple, str] = {}
+
+
+def _dump(value: Any) -> str:
+    return yaml.dump(value, Dumper=_DUMPER, sort_keys=False, default_flow_style=False)
+
+
+def metadata_text(meta: Mapping[str, Any]) -> str:
+    """``yaml.dump`` of a :meth:`BagWriter.bag_metadata` map (block style, keys in order), the same text.
+
+    PyYAML's representer costs ~2 ms per dump of a 4-topic map (most of it the QoS profiles), and the writer
+    dumps at open and at close: so the part of each topic entry that does not change (everything but its
+    ``message_count``) is dumped once per process and reused. A sequence inside a block mapping is emitted
+    without indentation, so the entry's text as the item of a top-level list is the text it has inside the map
+    (tests/test_bag_io.py checks the whole text against one ``yaml.dump``).
+    """
+    head: dict[str, Any] = {}
+    tail: dict[str, Any] = {}
+    part = head
+    for key, value in meta.items():
+        if key == "topics_with_message_count":
+            part = tail
+        else:
+            part[key] = value
+    entries = meta.get("topics_with_message_count", [])
+    if not entries:
+        middle = "topics_with_message_count: []\n"
+    else:
+        lines = ["topics_with_message_count:\n"]
+        for entry in entries:
+            tm = entry["topic_metadata"]
+            key = (tm["name"], tm["type"], tm["serialization_format"], repr(tm["offered_qos_profiles"]),
+                   tm["type_description_hash"], tuple(tm))
+            text = _TOPIC_YAML.get(key)
+            if text is None:
+                if len(_TOPIC_YAML) > 4096:
+                    _TOPIC_YAML.clear()
+                text = _TOPIC_YAML[key] = _dump([{"topic_metadata": tm}])
+            lines.append(text)
+            lines.append(f"  message_count: {int(entry['message_count'])}\n")
+        middle = "".join(lines)
+    return (_dump(head) if head else "") + middle + (_dump(tail) if tail else "")
 
 
 def _plain(value: Any) -> Any:

@@ -1,0 +1,225 @@
+"""numpy CDR codec for the *block* message types (one ``tobytes``/``frombuffer`` per per-sample array).
+
+Why a second codec beside rosbags' serde: a block message (ActuatorState, SensorFrame, SuspensionState) is
+a few scalars and tens of ``float64[]``/``uint8[]`` sequences of 1000 samples. rosbags' generated code is
+exact, but around it go a size pass, a message object per nested type (dict -> object -> bytes on write,
+bytes -> object -> arrays on read) and a copy of the result. This codec walks a flat list of fields and puts
+each array into the output with one buffer copy (write) or takes a read-only ``np.frombuffer`` view of it
+(read). Measured with ``python bench/bench_bag.py`` on the campaign bag's block messages (its "codec" lines):
+encode ~3-4x and decode ~3-5x rosbags' serde (with the dict/object conversion it needs); end to end it is ~2
+ms of a ~13 ms bag write+read. It is used only for types whose every field it supports (primitive scalars,
+unbounded strings, nested messages, unbounded sequences of primitives); any other type returns ``None``
+from :func:`codec_for` and goes through rosbags.
+
+One place for the layout: the field list is built from the typestore's ``fielddefs`` (the ``.msg`` files),
+and the padding follows rosbags' own rule (``rosbags.serde.utils.align`` / ``align_after``, the same static
+tracking as its generated serializer), so the bytes are rosbags' ``serialize_cdr`` bytes:
+``tests/test_bag_blockcodec.py`` checks encode and decode against rosbags over random messages of every
+block type (also empty arrays and odd strings).
+"""
+
+from __future__ import annotations
+
+import struct
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+from rosbags.serde.utils import SIZEMAP, align, align_after
+from rosbags.typesys.store import Typestore
+
+BASE, NAME, SEQUENCE = 1, 2, 4
+#: CDR little-endian encapsulation header
+CDR_LE = b"\x00\x01\x00\x00"
+_STRUCT = {
+    "bool": "?", "byte": "B", "char": "B", "int8": "b", "uint8": "B", "int16": "h", "uint16": "H", "int32": "i",
+    "uint32": "I", "int64": "q", "uint64": "Q", "float32": "f", "float64": "d",
+}
+_DTYPE = {
+    "bool": "?", "byte": "u1", "char": "u1", "int8": "i1", "uint8": "u1", "int16": "<i2", "uint16": "<u2",
+    "int32": "<i4", "uint32": "<u4", "int64": "<i8", "uint64": "<u8", "float32": "<f4", "float64": "<f8",
+}
+SCALAR, STRING, ARRAY, OPEN, CLOSE = range(5)
+
+
+class BlockCodecError(ValueError):
+    """Bytes that are not a message of the type (truncated, impossible length, bad string)."""
+
+
+class _Unsupported(Exception):
+    pass
+
+
+def _ops(store: Typestore, msgtype: str, prefix: str, first: bool, aligned: int, out: list) -> int:
+    """Append the flat field list of ``msgtype`` to ``out``; return the static alignment after it.
+
+    An op is (kind, name, pad, detail): ``pad`` is the alignment [bytes] to pad to before the field (0: none),
+    decided as rosbags' generator decides it (``aligned < align(field)``; none before a type's first field).
+    """
+    fields = store.fielddefs[msgtype][1]
+    if not fields:
+        raise _Unsupported
+    for i, (name, desc) in enumerate(fields):
+        if name == "structure_needs_at_least_one_member":  # an empty type: rosbags' serde handles its pad byte
+            raise _Unsupported
+        need = align(desc, store)
+        pad = need if (not (first and i == 0) and aligned < need and need > 1) else 0
+        full = prefix + name
+        kind, info = desc
+        if kind == BASE:
+            base, bound = info
+            if bound:
+                raise _Unsupported
+            if base == "string":
+                out.append((STRING, full, pad, None))
+            elif base in _STRUCT:
+                out.append((SCALAR, full, pad, struct.Struct("<" + _STRUCT[base])))
+            else:
+                raise _Unsupported
+            aligned = align_after(desc, store)
+        elif kind == NAME:
+            out.append((OPEN, full, pad, None))
+            _ops(store, info, full + ".", True, 8, out)
+            out.append((CLOSE, full, 0, None))
+            aligned = align_after(desc, store)
+        elif kind == SEQUENCE:
+            (ekind, einfo), bound = info
+            if bound or ekind != BASE or einfo[0] not in _DTYPE or einfo[1]:
+                raise _Unsupported
+            size = SIZEMAP[einfo[0]]
+            # the sequence's own pad (to 4, for its count) is ``pad``; its elements pad to their size when non-empty
+            out.append((ARRAY, full, pad, (np.dtype(_DTYPE[einfo[0]]), size, size if size > 4 else 0)))
+            aligned = min(4, size)
+        else:  # fixed-size arrays: not in the block types
+            raise _Unsupported
+    return aligned
+
+
+class BlockCodec:
+    """Encode a message dict to CDR bytes / decode CDR bytes to flat leaves, for one type (see the module doc)."""
+
+    def __init__(self, store: Typestore, msgtype: str) -> None:
+        self.msgtype = msgtype
+        ops: list = []
+        _ops(store, msgtype, "", True, 8, ops)
+        self.ops = tuple(ops)
+        #: dotted names of the leaves :meth:`decode_flat` returns, in its order
+        self.leaves = tuple(name for kind, name, _, _ in ops if kind in (SCALAR, STRING, ARRAY))
+        self.array_leaves = frozenset(name for kind, name, _, _ in ops if kind == ARRAY)
+
+    # ------------------------------------------------------------------ encode
+    def encode(self, msg: Mapping[str, Any]) -> bytes:
+        """CDR bytes (with the little-endian encapsulation header) of the message dict ``msg``.
+
+        Raises:
+            KeyError: a field is missing. ValueError: an array is not 1-D. (struct.error: a scalar out of range.)
+        """
+        parts: list[Any] = [CDR_LE]
+        pos = 0
+        stack: list[Mapping[str, Any]] = []
+        cur = msg
+        for kind, name, pad, detail in self.ops:
+            if pad and pos % pad:
+                n = pad - pos % pad
+                parts.append(b"\0" * n)
+                pos += n
+            key = name.rpartition(".")[2]
+            if kind == ARRAY:
+                dtype, size, epad = detail
+                a = np.asarray(cur[key], dtype=dtype)
+                if a.ndim != 1:
+                    raise ValueError(f"{self.msgtype}.{name}: a 1-D array is needed, got shape {a.shape}")
+                n = a.shape[0]
+                parts.append(struct.pack("<I", n))
+                pos += 4
+                if n:
+                    if epad and pos % epad:
+                        parts.append(b"\0" * (epad - pos % epad))
+                        pos += epad - pos % epad
+                    parts.append(np.ascontiguousarray(a).data.cast("B"))
+                    pos += n * size
+            elif kind == SCALAR:
+                b = detail.pack(cur[key])
+                parts.append(b)
+                pos += len(b)
+            elif kind == STRING:
+                b = str(cur[key]).encode()
+                parts.append(struct.pack("<I", len(b) + 1))
+                parts.append(b)
+                parts.append(b"\0")
+                pos += 5 + len(b)
+            elif kind == OPEN:
+                stack.append(cur)
+                cur = cur[key]
+            else:
+                cur = stack.pop()
+        return b"".join(parts)
+
+    # ------------------------------------------------------------------ decode
+    def decode_flat(self, data: bytes | memoryview) -> list[Any]:
+        """The leaves of CDR bytes ``data`` in the order of :attr:`leaves` (arrays: read-only views on ``data``).
+
+        Raises:
+            BlockCodecError: not little-endian CDR, or the bytes end inside a field / hold an impossible length.
+        """
+        view = memoryview(data)
+        if len(view) < 4 or view[0] != 0 or view[1] != 1:
+            raise BlockCodecError(f"{self.msgtype}: not little-endian CDR")
+        raw = view[4:]
+        end = len(raw)
+        pos = 0
+        out: list[Any] = []
+        try:
+            for kind, name, pad, detail in self.ops:
+                if pad and pos % pad:
+                    pos += pad - pos % pad
+                if kind == ARRAY:
+                    dtype, size, epad = detail
+                    if pos + 4 > end:
+                        raise BlockCodecError(f"{self.msgtype}.{name}: the bytes end at {end}")
+                    n = int.from_bytes(raw[pos : pos + 4], "little")
+                    pos += 4
+                    if n:
+                        if epad and pos % epad:
+                            pos += epad - pos % epad
+                        stop = pos + n * size
+                        if stop > end:
+                            raise BlockCodecError(f"{self.msgtype}.{name}: {n} elements do not fit in {end} bytes")
+                        out.append(np.frombuffer(raw, dtype, n, pos))
+                        pos = stop
+                    else:
+                        out.append(np.zeros(0, dtype))
+                elif kind == SCALAR:
+                    out.append(detail.unpack_from(raw, pos)[0])
+                    pos += detail.size
+                elif kind == STRING:
+                    if pos + 4 > end:
+                        raise BlockCodecError(f"{self.msgtype}.{name}: the bytes end at {end}")
+                    n = int.from_bytes(raw[pos : pos + 4], "little")
+                    stop = pos + 4 + n
+                    if n < 1 or stop > end or raw[stop - 1] != 0:
+                        raise BlockCodecError(f"{self.msgtype}.{name}: invalid string length {n} at {pos}")
+                    out.append(bytes(raw[pos + 4 : stop - 1]).decode())
+                    pos = stop
+        except (struct.error, UnicodeDecodeError) as exc:
+            raise BlockCodecError(f"{self.msgtype}: {type(exc).__name__}: {exc}") from None
+        return out
+
+    def decode(self, data: bytes | memoryview) -> dict:
+        """The message dict of ``data`` (nested dicts; arrays are read-only views)."""
+        msg: dict[str, Any] = {}
+        for name, value in zip(self.leaves, self.decode_flat(data), strict=True):
+            d = msg
+            *path, last = name.split(".")
+            for p in path:
+                d = d.setdefault(p, {})
+            d[last] = value
+        return msg
+
+
+def codec_for(store: Typestore, msgtype: str) -> BlockCodec | None:
+    """The numpy codec of ``msgtype`` in ``store``, or None if a field is of a kind it does not support."""
+    try:
+        return BlockCodec(store, msgtype)
+    except _Unsupported:
+        return None
