@@ -65,7 +65,8 @@ bag:
                                # field of the topics below
   keep_bags: 10                # bags of samples 0..9 kept on every road (50 bags, ~60 MB) for inspection; the
                                # others are written, read back for their metrics, then deleted ('all' keeps all)
-  block_size: 1000             # samples per message (1 s at 1 kHz)
+  block_size: 33001            # samples per message: the whole run in one message per topic (per-message encode and
+                               # decode dominate lean bags: write + read 2-3x faster than 1000-sample blocks)
   compression: none            # zstd gains nothing on these float64 channels (measured 492 MB -> 492 MB per 1000 x
                                # 10 s runs) and costs a third of the write time; 'zstd' works too
   topics: [/rig/test, /rig/status, /suspension/sensors, /suspension/state]   # record: full
