@@ -113,7 +113,7 @@ NODE_PARAMETERS: list[Param] = [
     Param("test_id", "", "id of the autostarted test; empty = profile + start time", None),
     Param("on_consumer_lost", "abort", "what a lost consumer (no progress for consumer_timeout, or gone from the "
           "graph) does to the running test", ON_CONSUMER_LOST),
-    Param("consumer_timeout", 3.0, "a consumer with work outstanding and no progress for this long is lost [s]",
+    Param("consumer_timeout", 5.0, "a consumer with work outstanding and no progress for this long is lost [s]",
           (0.1, 3600.0)),
 ]
 ALL_PARAMETERS = TEST_PARAMETERS + RIG_PARAMETERS + NODE_PARAMETERS
