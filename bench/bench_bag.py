@@ -117,6 +117,48 @@ def zstd_speeds(chunks: list[bytes], level: int, repeats: int) -> tuple[float, f
     return total / tc / 1e6, total / td / 1e6, total / sum(len(p) for p in packed)
 
 
+def codec_speeds(path: Path, repeats: int) -> list[tuple[str, float, float, float, float]]:
+    """Per block type of the bag: (type, rosbags encode, ours, rosbags decode, ours) [ms per bag], medians.
+
+    rosbags' side is what the codec would cost without :mod:`rig_sim.bag.blockcodec`: dict -> message object ->
+    ``serialize_cdr`` -> bytes, and ``deserialize_cdr`` (the object the reader's plan reads); ours: ``encode`` of
+    the dict and ``decode_flat``.
+    """
+    from rig_sim.bag import serde, typesys
+    store = typesys.typestore()
+    ref = serde.Codec(store)
+    ref.block_codec = lambda msgtype: None  # type: ignore[method-assign]  # rosbags only
+    out = []
+    with open_bag(path) as bag:
+        for topic in bag.topics:
+            msgtype = bag.topics[topic].type
+            fast = serde.default_codec().block_codec(msgtype)
+            if fast is None:
+                continue
+            data = [d for _, _, _, d in bag.raw_messages([topic])]
+            msgs = [ref.decode(msgtype, d) for d in data]
+
+            def med(fn) -> float:
+                return statistics.median(timed(fn) for _ in range(repeats)) * 1e3
+            t, f, ms, ds = msgtype, fast, msgs, data
+            out.append((t.rsplit("/", 1)[1],
+                        med(lambda t=t, ms=ms: [ref.encode(t, m) for m in ms]),
+                        med(lambda f=f, ms=ms: [f.encode(m) for m in ms]),
+                        med(lambda t=t, ds=ds: [store.deserialize_cdr(d, t) for d in ds]),
+                        med(lambda f=f, ds=ds: [f.decode_flat(d) for d in ds])))
+    return out
+
+
+def crc_speeds(chunks: list[bytes], repeats: int) -> tuple[float, float]:
+    """(zlib.crc32, zlib-ng crc32) [MB/s] on the chunk bytes."""
+    import zlib
+
+    from rig_sim.bag.checksum import crc32
+    total = sum(len(c) for c in chunks)
+    return tuple(total / statistics.median(timed(lambda f=f: [f(c) for c in chunks]) for _ in range(repeats)) / 1e6
+                 for f in (zlib.crc32, crc32))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
     ap.add_argument("--repeats", type=int, default=15, help="runs of each side (the same for both)")
@@ -167,10 +209,20 @@ def main() -> None:
                   f"ratio {ratio:.2f}")
             print(f"new write = {100 * w_speed / zc:.0f} % of zstd's compression speed (target >= 60 %); "
                   f"new read = {100 * r_speed / zd:.0f} % of its decompression speed")
+            write_min = raw / zc / 1e6
+            print(f"  (60 % of zstd's speed = a whole write in {write_min / 0.6 * 1e3:.2f} ms; zstd alone takes "
+                  f"{write_min * 1e3:.2f} ms of the {med['new write'] * 1e3:.2f} ms)")
             print(f"\n{'zstd level':>10s}{'compress [MB/s]':>17s}{'decompress [MB/s]':>19s}{'ratio':>8s}")
             for lvl in (-5, -1, 1, 2, 3, 6):
                 c, d, q = zstd_speeds(chunks, lvl, max(3, args.repeats // 3))
                 print(f"{lvl:>10d}{c:>17.0f}{d:>19.0f}{q:>8.2f}")
+        zl, ng = crc_speeds(chunks, args.repeats)
+        print(f"\nchunk CRC-32 on the same bytes: zlib {zl:.0f} MB/s, zlib-ng {ng:.0f} MB/s (rig_sim.bag.checksum): "
+              f"{raw / zl * 1e3 / 1e6:.2f} vs {raw / ng * 1e3 / 1e6:.2f} ms per pass")
+        print(f"\n{'block codec [ms/bag]':22s}{'rosbags enc':>12s}{'ours':>8s}{'x':>6s}{'rosbags dec':>13s}{'ours':>8s}"
+              f"{'x':>6s}")
+        for name, re_, oe, rd, od in codec_speeds(tmp / "new_bag_0", args.repeats):
+            print(f"{name:22s}{re_:12.2f}{oe:8.2f}{re_ / oe:6.1f}{rd:13.2f}{od:8.2f}{rd / od:6.1f}")
         shutil.rmtree(tmp / "old_rig_sim_bag", ignore_errors=True)
 
 

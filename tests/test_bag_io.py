@@ -450,3 +450,18 @@ def test_metadata_written_at_open_and_close(bag: Path) -> None:
     assert first["message_count"] == 0 and last["message_count"] == 1 + 3 * BLOCKS
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert meta == last
+
+
+def test_metadata_text_is_one_yaml_dump(tmp_path: Path) -> None:
+    """The writer's metadata text (per-topic dumps reused) is exactly PyYAML's dump of the whole map."""
+    from rig_sim import topics
+    from rig_sim.bag import writer as bag_writer
+
+    with bag_writer.BagWriter(tmp_path / "b", custom_data={"note": "a: b, c #d", "n": "1"}) as bag:
+        meta = bag.bag_metadata()
+        assert bag_writer.metadata_text(meta) == bag_writer._dump(meta)  # no topics: []
+        for i, name in enumerate(topics.RECORDED):
+            bag.add_topic(name, topics.RECORDED[name][0])
+            bag.topics[name].count = 7 * i
+            meta = bag.bag_metadata()
+            assert bag_writer.metadata_text(meta) == bag_writer._dump(meta)
