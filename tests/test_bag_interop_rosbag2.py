@@ -135,7 +135,7 @@ def test_player_plays_the_known_types_and_skips_the_foreign(fixture, ros_node, t
     import rosproc
     from std_msgs.msg import Empty, String
 
-    from rig_interfaces.msg import ActuatorState
+    from rig_interfaces.msg import ActuatorState, TestDescription
     from rig_sim.nodes import qos
 
     path, _ = fixture
@@ -143,8 +143,10 @@ def test_player_plays_the_known_types_and_skips_the_foreign(fixture, ros_node, t
     got: dict[str, list] = {"/chatter": [], "/heartbeat": [], "/rig/actuator_state": []}
     for topic, cls in (("/chatter", String), ("/heartbeat", Empty), ("/rig/actuator_state", ActuatorState)):
         node.create_subscription(cls, topic, lambda m, t=topic: got[t].append(m), qos.STREAM)
+    tests: list = []  # the player waits for the first topic of the bag (/rig/test): subscribed last
+    node.create_subscription(TestDescription, "/rig/test", tests.append, qos.LATCHED)
     log = tmp_path / "player.log"
-    player = rosproc.start("player", {"bag": str(path), "rate": 0.0, "wait_for_subscribers": 3}, log=log)
+    player = rosproc.start("player", {"bag": str(path), "rate": 0.0, "wait_for_subscribers": 1}, log=log)
     try:
         rosproc.spin_until(executor, lambda: len(got["/rig/actuator_state"]) >= 6 and len(got["/chatter"]) >= 5
                            and len(got["/heartbeat"]) >= 4, 40.0)
@@ -158,7 +160,7 @@ def test_player_plays_the_known_types_and_skips_the_foreign(fixture, ros_node, t
     assert code == 0, text
     assert [m.first_index for m in got["/rig/actuator_state"]] == [0, 100, 200, 300, 400, 500]
     assert [m.data for m in got["/chatter"]] == [f"hello {k} \u00e9" for k in range(5)]
-    assert len(got["/heartbeat"]) == 4
+    assert len(got["/heartbeat"]) == 4 and [m.test_id for m in tests] == ["step-20261212T200000"]
     for topic, msgtype in FOREIGN.items():
         assert text.count(f"topic {topic} skipped") == 1 and msgtype in text, text
     assert "Traceback" not in text
