@@ -302,4 +302,10 @@ def test_report_pcc_table4_layout_and_road_tables(reference: Path, tmp_path: Pat
         assert float(rr["mean PCC"]) == pytest.approx((r1 + r2) / 2)
         assert float(rr["min"]) == min(r1, r2) and float(rr["max"]) == max(r1, r2)
     assert (d / "report" / "tables" / "overall_roads.csv").exists()
+    assert (d / "report" / "tables" / "paper_compare_roads.csv").exists()
     assert "road realisations" in html.read_text(encoding="utf-8")
+    # a variant campaign's difference per cell (here the campaign against itself: every difference 0)
+    campaign_report(d, n_boot=50, log=lambda s: None, variant_dir=reference)
+    with open(d / "report" / "tables" / "variant_compare.csv", newline="", encoding="utf-8") as fh:
+        var = list(csv.DictReader(fh))
+    assert len(var) == 40 and all(float(v["difference"]) == 0.0 for v in var)
