@@ -91,3 +91,22 @@ def test_metrics_row_window_and_detrend() -> None:
         M.metrics_row({"d": d}, t, (20.0, 30.0))
     with pytest.raises(ValueError):
         M.metrics_row({"d": d[:-1]}, t, None)
+
+
+def test_step_settling_time_is_measured_against_the_command() -> None:
+    """Settling is judged against the commanded final value, so it does not depend on the test length (against
+    zs at the end of the test, a still-converging value, it did); keys carry their units."""
+    from rig_sim.engine.run import run_test
+    from rig_sim.engine.summary import step_metrics
+    from rig_sim.model.params import load_vehicle
+    from rig_sim.rig.description import TestSpec
+
+    veh = load_vehicle()
+    out = {}
+    for dur in (4.0, 8.0):
+        spec = TestSpec(profile="step", amplitude=0.0125, duration=dur, start_delay=0.5, model="corner").validate()
+        out[dur] = step_metrics(run_test(spec, veh))
+    assert out[4.0]["command_final_m"] == 0.0125
+    assert out[4.0]["settling_time_s"] == out[8.0]["settling_time_s"] > 0
+    assert out[4.0]["final_zs_m"] != out[8.0]["final_zs_m"]  # the end value still moves with the test length
+    assert all(k.endswith(("_m", "_m_s2", "_rad", "_s", "_ratio")) for k in out[4.0])
