@@ -176,6 +176,11 @@ def collect_metrics(out_dir: str | os.PathLike, params_csv: str | os.PathLike | 
     camp = load_dir_campaign(out)
     rows, failures = read_parts(out)
     errors: list[tuple[str, str]] = []
+    if (from_bags or params_csv is not None or transient is not None) and camp is not None and rows \
+            and camp.keep_bags != "all":
+        raise CampaignError(f"{out}: the campaign kept only the bags of samples < {camp.keep_bags} (bag.keep_bags); "
+                            "re-reading them would replace its metrics.csv with those runs only; run the campaign "
+                            "with keep_bags: all to re-read every bag")
     if from_bags or params_csv is not None or transient is not None or not rows:
         runs = out / "runs"
         if not runs.is_dir():
