@@ -209,7 +209,7 @@ def _needed(c: Campaign) -> tuple[dict[str, set[str]], tuple[str, ...] | None]:
     return want, tuple(sorted(outs))
 
 
-def _as_run(batch, j: int, spec, want: dict[str, set[str]]):
+def _as_run(batch, j: int, spec, want: dict[str, set[str]], sens=None):
     """Run j of the engine's batch result as the per-run result the bag writer takes.
 
     The engine's own conversion (``BatchResult.run_result``) when it has one; else the corner-mode mapping of
@@ -235,8 +235,12 @@ def _as_run(batch, j: int, spec, want: dict[str, set[str]]):
             susp[cn] = corner
         sensors = {}
         if not want or "/suspension/sensors" in want:
-            sens = SensorModel.from_rig(spec.rig(), spec.seed, spec.sample_period)
-            sensors = sens.process(ideal_channels(susp, "corner"))
+            if sens is None:
+                sens = SensorModel.from_rig(spec.rig(), spec.seed, spec.sample_period)
+            else:
+                sens.reset()  # one model per job (the rig parameters are parsed once), fresh per run
+            ideal = ideal_channels(susp, "corner")
+            sensors = sens.process(ideal) if sens.enabled else ideal  # disabled: the identity (no copies)
         fault = batch.fault
         res = RunResult(spec=spec, t=batch.t, command=None, actuator={}, suspension=susp, sensors=sensors,
                         state=batch.state[:, j, :] if getattr(batch, "state", None) is not None else None,
@@ -334,7 +338,9 @@ def _write_and_read(c: Campaign, job: Job, spec0, seed: int, names: list[str], r
                     ) -> None:
     """Write each run's bag (kept: DIR/runs, else scratch), read it back for its metrics, delete the scratch."""
     from rig_sim.batch import write_run_bag
+    from rig_sim.engine.sensors import SensorModel
 
+    sens = SensorModel.from_rig(spec0.rig(), spec0.seed, spec0.sample_period)
     for idx in job.write:
         j = idx - job.first
         if not valid[j] or batch is None:
@@ -342,7 +348,7 @@ def _write_and_read(c: Campaign, job: Job, spec0, seed: int, names: list[str], r
         rid = run_id(idx, job.road)
         ta = time.perf_counter()
         spec = dataclasses.replace(spec0, test_id=f"{c.name}/{rid}")
-        res = _as_run(batch, j, spec, want)
+        res = _as_run(batch, j, spec, want, sens)
         sample_rec = {"run_id": rid, "index": idx, "road": job.road, "road_seed": seed, "campaign": c.name,
                       **{nm: float(v) for nm, v in zip(names, rows[j])}}
         kept = c.kept(idx)
