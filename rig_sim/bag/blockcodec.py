@@ -40,6 +40,8 @@ _DTYPE = {
     "int32": "<i4", "uint32": "<u4", "int64": "<i8", "uint64": "<u8", "float32": "<f4", "float64": "<f8",
 }
 SCALAR, STRING, ARRAY, OPEN, CLOSE = range(5)
+_U32 = struct.Struct("<I")
+_ZEROS = [b"\0" * n for n in range(16)]
 
 
 class BlockCodecError(ValueError):
@@ -103,6 +105,7 @@ class BlockCodec:
         ops: list = []
         _ops(store, msgtype, "", True, 8, ops)
         self.ops = tuple(ops)
+        self._enc = tuple((kind, name.rpartition(".")[2], pad, detail) for kind, name, pad, detail in ops)
         #: dotted names of the leaves :meth:`decode_flat` returns, in its order
         self.leaves = tuple(name for kind, name, _, _ in ops if kind in (SCALAR, STRING, ARRAY))
         self.array_leaves = frozenset(name for kind, name, _, _ in ops if kind == ARRAY)
@@ -115,38 +118,37 @@ class BlockCodec:
             KeyError: a field is missing. ValueError: an array is not 1-D. (struct.error: a scalar out of range.)
         """
         parts: list[Any] = [CDR_LE]
+        append = parts.append
         pos = 0
         stack: list[Mapping[str, Any]] = []
         cur = msg
-        for kind, name, pad, detail in self.ops:
+        for kind, key, pad, detail in self._enc:
             if pad and pos % pad:
                 n = pad - pos % pad
-                parts.append(b"\0" * n)
+                append(_ZEROS[n])
                 pos += n
-            key = name.rpartition(".")[2]
             if kind == ARRAY:
                 dtype, size, epad = detail
                 a = np.asarray(cur[key], dtype=dtype)
                 if a.ndim != 1:
-                    raise ValueError(f"{self.msgtype}.{name}: a 1-D array is needed, got shape {a.shape}")
+                    raise ValueError(f"{self.msgtype}.{key}: a 1-D array is needed, got shape {a.shape}")
                 n = a.shape[0]
-                parts.append(struct.pack("<I", n))
+                append(_U32.pack(n))
                 pos += 4
                 if n:
                     if epad and pos % epad:
-                        parts.append(b"\0" * (epad - pos % epad))
+                        append(_ZEROS[epad - pos % epad])
                         pos += epad - pos % epad
-                    parts.append(np.ascontiguousarray(a).data.cast("B"))
+                    append(a if a.flags.c_contiguous else np.ascontiguousarray(a))
                     pos += n * size
             elif kind == SCALAR:
-                b = detail.pack(cur[key])
-                parts.append(b)
-                pos += len(b)
+                append(detail.pack(cur[key]))
+                pos += detail.size
             elif kind == STRING:
                 b = str(cur[key]).encode()
-                parts.append(struct.pack("<I", len(b) + 1))
-                parts.append(b)
-                parts.append(b"\0")
+                append(_U32.pack(len(b) + 1))
+                append(b)
+                append(b"\0")
                 pos += 5 + len(b)
             elif kind == OPEN:
                 stack.append(cur)
@@ -169,6 +171,7 @@ class BlockCodec:
         end = len(raw)
         pos = 0
         out: list[Any] = []
+        u32 = _U32.unpack_from
         try:
             for kind, name, pad, detail in self.ops:
                 if pad and pos % pad:
@@ -177,7 +180,7 @@ class BlockCodec:
                     dtype, size, epad = detail
                     if pos + 4 > end:
                         raise BlockCodecError(f"{self.msgtype}.{name}: the bytes end at {end}")
-                    n = int.from_bytes(raw[pos : pos + 4], "little")
+                    n = u32(raw, pos)[0]
                     pos += 4
                     if n:
                         if epad and pos % epad:
@@ -195,7 +198,7 @@ class BlockCodec:
                 elif kind == STRING:
                     if pos + 4 > end:
                         raise BlockCodecError(f"{self.msgtype}.{name}: the bytes end at {end}")
-                    n = int.from_bytes(raw[pos : pos + 4], "little")
+                    n = u32(raw, pos)[0]
                     stop = pos + 4 + n
                     if n < 1 or stop > end or raw[stop - 1] != 0:
                         raise BlockCodecError(f"{self.msgtype}.{name}: invalid string length {n} at {pos}")

@@ -173,10 +173,13 @@ class _Exact:
     (A plain file returns a short read at the end, which the mcap records would take as data.)
     """
 
-    def __init__(self, buf: Any, pos: int = 0, end: int | None = None) -> None:
+    def __init__(self, buf: Any, pos: int = 0, end: int | None = None, views: bool = False) -> None:
         self.buf = buf
         self.pos = pos
         self.end = len(buf) if end is None else end
+        #: reads of >= 256 bytes are read-only memoryviews on ``buf`` (no copy; for the decompressed chunks, whose
+        #: message data is then a view on the chunk; mcap's record parsing takes them as it takes bytes)
+        self.view = memoryview(buf).toreadonly() if views else None
 
     def read(self, n: int = -1) -> bytes:
         if n < 0:
@@ -185,9 +188,9 @@ class _Exact:
         if stop > self.end:
             self.pos = self.end
             raise EndOfFile()
-        out = bytes(self.buf[self.pos : stop])
+        out = self.view[self.pos : stop] if self.view is not None and n >= 256 else bytes(self.buf[self.pos : stop])
         self.pos = stop
-        return out
+        return out  # type: ignore[return-value]
 
 
 @dataclass
@@ -247,7 +250,7 @@ def _decompress(path: Path, chunk: Chunk, offset: int) -> bytes:
 
 def _chunk_records(path: Path, data: bytes, offset: int) -> list:
     """Records inside a decompressed chunk (schemas, channels, messages; padding and unknown records skipped)."""
-    src = _Exact(data)
+    src = _Exact(data, views=True)
     out = []
     end = 0
     try:
@@ -730,7 +733,7 @@ class Bag:
     def raw_messages(self, topics: Iterable[str]) -> Iterator[tuple[str, int, int, bytes]]:
         """Yield (topic, log_time [ns], publish_time [ns], CDR bytes) in file order, undecoded (for replay)."""
         for topic, log_time, pub_time, data, _ in self._raw(list(topics)):
-            yield topic, log_time, pub_time, data
+            yield topic, log_time, pub_time, bytes(data)
 
     def read_messages(self, topics: Iterable[str] | str | None = None) -> Iterator[Record]:
         """Yield every message of ``topics`` (default: all decodable topics) decoded, in file order."""
