@@ -235,7 +235,7 @@ def run(duration: float, rss_period: float, workdir: Path, test: Path, commit: s
     """Run the soak session in ``workdir``; sample the nodes; count the bag's samples."""
     bag = workdir / "soak_bag"
     cmd = [sys.executable, "-m", "rig_sim.nodes.session", "--test", str(test), "--set", f"duration={duration:g}",
-           "--output", str(bag)]
+           "--output", str(bag), "--no-summary"]  # the offline summary of the bag is not part of the live chain
     out = open(workdir / "session.out", "w")
     t0_wall, t0 = time.time(), time.monotonic()
     proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, env=os.environ.copy())
