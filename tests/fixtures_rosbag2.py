@@ -24,8 +24,8 @@ library 1.3.0 it vendors (``mcap_vendor``):
 The topics: our types (ActuatorState blocks, TestDescription), standard ones (``std_msgs/msg/String``,
 ``std_msgs/msg/Empty``), a type that is not installed here but has its full definition in the bag
 (``mocap4r2_msgs/msg/RigidBodies``, made-up values) and one with schema encoding ``unknown``
-(``vendor_msgs/msg/Status``). Deviation: a topic with no message (rosbag2 puts its channel in the summary
-only) is not included -- the Python writer cannot write a channel to the summary only.
+(``vendor_msgs/msg/Status``). A topic that was recorded but never published
+(``/rig/status``) has its schema and channel in the summary only, as libmcap writes it.
 """
 
 from __future__ import annotations
@@ -38,6 +38,7 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from mcap.records import Channel, Schema
 from mcap.writer import CompressionType, Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
@@ -164,22 +165,31 @@ def rosbag2_topics(blocks: int = 6, n: int = 100, unknown: bool = True) -> list[
     return ours + std + (foreign if unknown else foreign[:1])
 
 
-def _metadata(name: str, topics: list[Topic], done: bool) -> dict:
-    """rosbag2's BagMetadata (version 9) in its YAML key order; ``done``: after the last message."""
-    msgs = [m for t in topics for m in t.messages] if done else []
+def _metadata(name: str, topics: list[Topic], parts: list[list[tuple[int, str]]]) -> dict:
+    """rosbag2's BagMetadata (version 9) in its YAML key order after ``parts`` were written: the (log time,
+    topic) of the messages of each file so far (the last part: the file being written)."""
+    msgs = [m for p in parts for m in p]
     start = min((m[0] for m in msgs), default=0)
     duration = max((m[0] for m in msgs), default=0) - start
-    file = f"{name}_0.mcap"
+
+    def file_info(k: int, part: list[tuple[int, str]]) -> dict:
+        t0 = min((m[0] for m in part), default=0)
+        return {"path": f"{name}_{k}.mcap", "starting_time": {"nanoseconds_since_epoch": t0},
+                "duration": {"nanoseconds": max((m[0] for m in part), default=0) - t0}, "message_count": len(part)}
+
+    counts = {t.name: 0 for t in topics}
+    for _, topic in msgs:
+        counts[topic] += 1
     return {"version": 9, "storage_identifier": "mcap", "duration": {"nanoseconds": duration},
             "starting_time": {"nanoseconds_since_epoch": start}, "message_count": len(msgs),
             "topics_with_message_count": [
                 {"topic_metadata": {"name": t.name, "type": t.type, "serialization_format": "cdr",
                                     "offered_qos_profiles": _qos_list(t.durability),
                                     "type_description_hash": t.hash},
-                 "message_count": len(t.messages)} for t in topics] if done else [],
-            "compression_format": "", "compression_mode": "", "relative_file_paths": [file],
-            "files": [{"path": file, "starting_time": {"nanoseconds_since_epoch": start},
-                       "duration": {"nanoseconds": duration}, "message_count": len(msgs)}] if done else [],
+                 "message_count": counts[t.name]} for t in topics] if msgs else [],
+            "compression_format": "", "compression_mode": "",
+            "relative_file_paths": [f"{name}_{k}.mcap" for k in range(len(parts))],
+            "files": [file_info(k, p) for k, p in enumerate(parts) if p],
             "custom_data": None, "ros_distro": "jazzy"}
 
 
@@ -205,26 +215,60 @@ def _patch_summary_crc(path: Path) -> None:
     path.write_bytes(bytes(data))
 
 
-def write_rosbag2_bag(path: Path, blocks: int = 6, n: int = 100, unknown: bool = True) -> list[Topic]:
-    """Write the fixture bag directory ``path`` (``<name>_0.mcap`` + ``metadata.yaml``); return its topics."""
+def _summary_only(w: Writer, t: Topic) -> None:
+    """Give ``w`` the schema and channel of a topic without messages for its summary only, as libmcap does
+    (it writes a channel in the data section just before its first message; statistics count only written
+    channels). The Python writer has no public call for this: its private maps are used (mcap 1.6.0)."""
+    schemas, channels = w._Writer__schemas, w._Writer__channels  # private: see the docstring
+    sid = len(schemas) + 1
+    schemas[sid] = Schema(id=sid, name=t.type, encoding=t.encoding, data=t.text.encode())
+    cid = len(channels) + 1
+    channels[cid] = Channel(id=cid, topic=t.name, message_encoding="cdr", schema_id=sid, metadata=_channel_meta(t))
+
+
+def _channel_meta(t: Topic) -> dict[str, str]:
+    return {"offered_qos_profiles": _dump(_qos_list(t.durability)), "topic_type_hash": t.hash}
+
+
+def write_rosbag2_bag(path: Path, blocks: int = 6, n: int = 100, unknown: bool = True, compression: str = "none",
+                      files: int = 1) -> list[Topic]:
+    """Write the fixture bag directory ``path`` (``<name>_<k>.mcap`` + ``metadata.yaml``); return its topics.
+
+    ``compression``: ``"none"`` (rosbag2's default) or ``"zstd"`` (its ``zstd_fast`` preset: zstd chunks, still
+    no chunk CRC); ``files``: split into that many files by message count, as ``--max-bag-size`` does (each
+    file re-creates every topic; the ``rosbag2`` record is written when a file opens and when it closes)."""
     path.mkdir(parents=True)
     topics = rosbag2_topics(blocks, n, unknown)
-    mcap_file = path / f"{path.name}_0.mcap"
-    with open(mcap_file, "wb") as f:
-        w = Writer(f, chunk_size=CHUNK_SIZE, compression=CompressionType.NONE, enable_crcs=False)
-        w.start(profile="ros2", library=LIBRARY)
-        w.add_metadata("rosbag2", {"serialized_metadata": _dump(_metadata(path.name, topics, False))})
-        channels: dict[str, int] = {}
-        by_time = sorted((log, i, t) for t in topics for i, (log, _, _) in enumerate(t.messages))
-        for log, i, t in by_time:
-            if t.name not in channels:  # schema and channel just before the topic's first message
-                sid = w.register_schema(t.type, t.encoding, t.text.encode())
-                channels[t.name] = w.register_channel(t.name, "cdr", sid, {
-                    "offered_qos_profiles": _dump(_qos_list(t.durability)), "topic_type_hash": t.hash})
-            w.add_message(channels[t.name], log_time=log, data=t.messages[i][1], publish_time=log - LATENCY_NS,
-                          sequence=0)
-        w.add_metadata("rosbag2", {"serialized_metadata": _dump(_metadata(path.name, topics, True))})
-        w.finish()
-    _patch_summary_crc(mcap_file)
-    (path / "metadata.yaml").write_text(_dump({"rosbag2_bagfile_information": _metadata(path.name, topics, True)}))
+    topics.insert(2, Topic("/rig/status", "rig_interfaces/msg/RigStatus", "ros2msg",
+                           typesys.schema_text("rig_interfaces/msg/RigStatus"), "transient_local",
+                           typesys.type_hash("rig_interfaces/msg/RigStatus")))  # recorded, never published
+    by_time = sorted((log, i, t.name) for t in topics for i, (log, _, _) in enumerate(t.messages))
+    named = {t.name: t for t in topics}
+    per_file = -(-len(by_time) // files)
+    parts: list[list[tuple[int, str]]] = []
+    mode = {"none": CompressionType.NONE, "zstd": CompressionType.ZSTD}[compression]
+    for k in range(files):
+        batch = by_time[k * per_file:(k + 1) * per_file]
+        mcap_file = path / f"{path.name}_{k}.mcap"
+        with open(mcap_file, "wb") as f:
+            w = Writer(f, chunk_size=CHUNK_SIZE, compression=mode, enable_crcs=False)
+            w.start(profile="ros2", library=LIBRARY)
+            parts.append([])
+            w.add_metadata("rosbag2", {"serialized_metadata": _dump(_metadata(path.name, topics, parts))})
+            channels: dict[str, int] = {}
+            for log, i, name in batch:
+                t = named[name]
+                if name not in channels:  # schema and channel just before the topic's first message in the file
+                    sid = w.register_schema(t.type, t.encoding, t.text.encode())
+                    channels[name] = w.register_channel(name, "cdr", sid, _channel_meta(t))
+                w.add_message(channels[name], log_time=log, data=t.messages[i][1], publish_time=log - LATENCY_NS,
+                              sequence=0)
+                parts[-1].append((log, name))
+            for t in topics:
+                if t.name not in channels:
+                    _summary_only(w, t)
+            w.add_metadata("rosbag2", {"serialized_metadata": _dump(_metadata(path.name, topics, parts))})
+            w.finish()
+        _patch_summary_crc(mcap_file)
+    (path / "metadata.yaml").write_text(_dump({"rosbag2_bagfile_information": _metadata(path.name, topics, parts)}))
     return topics

@@ -157,7 +157,7 @@ def check_equal(bag: Path) -> dict:
             if m["topic"] in theirs:
                 theirs[m["topic"]].append(m)
         for topic in decodable:
-            assert len(mine[topic]) == len(theirs[topic]) == ours.topics[topic].count > 0, topic
+            assert len(mine[topic]) == len(theirs[topic]) == ours.topics[topic].count, topic
             for i, (a, b) in enumerate(zip(mine[topic], theirs[topic], strict=True)):
                 assert (a.log_time, a.publish_time) == (int(b["log_time"]), int(b["publish_time"])), (topic, i)
                 diff = differences(a.msg, b["msg"], f"{topic}[{i}]")
@@ -169,6 +169,7 @@ def check_equal(bag: Path) -> dict:
 @pytest.mark.parametrize("name", ["live", "batch", "campaign", "unblocked"])
 def test_foxglove_libraries_decode_our_bag_with_equal_values(bags: dict[str, Path], name: str) -> None:
     fox = check_equal(bags[name])
+    assert all(t["count"] > 0 for t in fox["topics"].values())
     n = sum(t["count"] for t in fox["topics"].values())
     assert n == len(fox["messages"]) and n > 5
     if name == "unblocked":  # one sample per message, as Foxglove's plots want them

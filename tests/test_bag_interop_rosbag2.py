@@ -55,8 +55,7 @@ def test_fixture_has_rosbag2s_layout(fixture) -> None:
     assert meta["message_count"] == sum(len(t.messages) for t in topics.values())
 
 
-def test_our_reader_reads_every_topic_type_count_and_value(fixture) -> None:
-    path, topics = fixture
+def _check_reader(path: Path, topics: dict) -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # a rosbag2 bag is valid MCAP: no warning
         with open_bag(path, strict=True) as bag:
@@ -79,6 +78,22 @@ def test_our_reader_reads_every_topic_type_count_and_value(fixture) -> None:
             assert len(s) == 600 and np.array_equal(s.index, np.arange(600))
             assert bag.test_description()["test_id"] == "step-20261212T200000"
             assert set(bag.read_many()) == set(topics) - {"/vendor/status"}
+
+
+def test_our_reader_reads_every_topic_type_count_and_value(fixture) -> None:
+    _check_reader(*fixture)
+
+
+@pytest.mark.parametrize(("compression", "files"), [("zstd", 1), ("none", 2), ("zstd", 3)])
+def test_our_reader_reads_zstd_and_split_rosbag2_bags(tmp_path, compression: str, files: int) -> None:
+    """rosbag2's zstd_fast preset (zstd chunks, no chunk CRC) and a recording split by --max-bag-size."""
+    path = tmp_path / "split"
+    topics = {t.name: t for t in write_rosbag2_bag(path, compression=compression, files=files)}
+    assert len(list(path.glob("*.mcap"))) == files
+    _check_reader(path, topics)
+    with open(path / f"split_{files - 1}.mcap", "rb") as f:
+        assert {c.compression for c in make_reader(f).get_summary().chunk_indexes} == {
+            "zstd" if compression == "zstd" else ""}
 
 
 def test_rosbags_and_mcap_ros2_read_the_fixture(fixture, tmp_path) -> None:
@@ -109,7 +124,7 @@ def test_rosbags_and_mcap_ros2_read_the_fixture(fixture, tmp_path) -> None:
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
             if schema.name == MOCAP:
                 assert msg.rigidbodies[1].markers[2].marker_name == "m12"
-    assert counts == {n: len(t.messages) for n, t in topics.items() if n != "/vendor/status"}
+    assert counts == {n: len(t.messages) for n, t in topics.items() if n != "/vendor/status" and t.messages}
 
 
 def test_unblock_copies_the_known_types_and_skips_the_foreign(fixture, tmp_path) -> None:
@@ -122,7 +137,7 @@ def test_unblock_copies_the_known_types_and_skips_the_foreign(fixture, tmp_path)
         assert proc.stderr.count(f"topic {topic}: type {msgtype} is not known here") == 1, proc.stderr
     with open_bag(out) as b:
         assert {n: i.count for n, i in b.topics.items()} == {
-            "/rig/actuator_state": 600, "/rig/test": 1, "/chatter": 5, "/heartbeat": 4}
+            "/rig/actuator_state": 600, "/rig/test": 1, "/chatter": 5, "/heartbeat": 4, "/rig/status": 0}
         np.testing.assert_array_equal(b.read("/rig/actuator_state").index, np.arange(600))
         assert [r.msg for r in b.read_messages("/chatter")] == [m[2] for m in topics["/chatter"].messages]
 
