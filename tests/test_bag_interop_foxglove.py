@@ -104,7 +104,7 @@ def _run_spec():
 
 @pytest.fixture(scope="module")
 def bags(tmp_path_factory) -> dict[str, Path]:
-    """name -> bag directory: live-like, batch, campaign, unblocked."""
+    """name -> bag directory: live-like, batch, campaign (lean and full), unblocked."""
     import sys
 
     from analysis.campaign import Campaign, load_campaign, run_campaign, run_id
@@ -124,11 +124,14 @@ def bags(tmp_path_factory) -> dict[str, Path]:
     doc = c.to_dict()
     doc["test"] = {**doc["test"], "duration": 0.6}
     doc["analysis"]["transient"] = 0.1
-    doc["bag"].update(keep_bags="all", block_size=200, record="full", compression="zstd")
     table3 = root / "config" / "campaigns" / "paper_table3.yaml"
-    result = run_campaign(Campaign.from_dict(doc, "fox", table3.parent), d / "campaign", workers=0, progress=False)
-    assert not result.failures
-    out["campaign"] = d / "campaign" / "runs" / run_id(0, 0)
+    # the paper's bag settings (record: metrics -- 0-length arrays for the channels not recorded --, no
+    # compression), then full records with zstd chunks
+    for name, over in (("campaign", {}), ("campaign_full", {"record": "full", "compression": "zstd"})):
+        doc["bag"].update(keep_bags="all", block_size=200, **over)
+        result = run_campaign(Campaign.from_dict(doc, "fox", table3.parent), d / name, workers=0, progress=False)
+        assert not result.failures
+        out[name] = d / name / "runs" / run_id(0, 0)
     out["unblocked"] = d / "unblocked"
     proc = subprocess.run([sys.executable, "-m", "analysis", "unblock", str(out["batch"]), str(out["unblocked"])],
                           capture_output=True, text=True, cwd=root, timeout=120)
@@ -166,7 +169,7 @@ def check_equal(bag: Path) -> dict:
     return fox
 
 
-@pytest.mark.parametrize("name", ["live", "batch", "campaign", "unblocked"])
+@pytest.mark.parametrize("name", ["live", "batch", "campaign", "campaign_full", "unblocked"])
 def test_foxglove_libraries_decode_our_bag_with_equal_values(bags: dict[str, Path], name: str) -> None:
     fox = check_equal(bags[name])
     assert all(t["count"] > 0 for t in fox["topics"].values())
