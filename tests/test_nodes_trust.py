@@ -236,6 +236,7 @@ def test_foreign_test_is_ignored_by_recorder_and_suspension(ros_node, tmp_path) 
     assert 100 not in stamps, "the suspension computed the foreign test"
     assert "ignored" in (tmp_path / "recorder.log").read_text()
     assert "another test" in (tmp_path / "suspension.log").read_text()
+    assert "test live ended (finished): 6001 samples computed" in (tmp_path / "suspension.log").read_text()
     _no_traceback(tmp_path / "rig.log", tmp_path / "recorder.log", tmp_path / "suspension.log")
 
 
@@ -446,3 +447,42 @@ def test_status_at_2hz_with_progress_margins_and_log_lines(ros_node, tmp_path) -
     assert "test talk started" in text and "test talk ended" in text
     for p in range(10, 100, 10):
         assert f"test talk: {p} %" in text, f"no {p} % log line"
+
+
+@pytest.mark.parametrize("case", ["rig-waiting-SIGTERM", "rig-running-SIGINT", "suspension-idle-SIGINT",
+                                  "player-playing-SIGTERM"])
+def test_each_node_ends_cleanly_on_a_signal(ros_domain, tmp_path, case: str) -> None:
+    """Item 7, process by process: SIGINT / SIGTERM in each state -> exit 0, no traceback in the log."""
+    name, state, signame = case.split("-")
+    log = tmp_path / f"{name}.log"
+    if name == "rig":
+        params = {"autostart": True, "consumers": ["nobody"], "duration": 60.0,
+                  "autostart_wait": 60.0 if state == "waiting" else 0.0}
+        ready = "waiting for consumers" if state == "waiting" else "started"
+    elif name == "suspension":
+        params, ready = {}, None
+    else:
+        from rig_sim.batch import write_run_bag
+        from rig_sim.engine.run import run_test
+        from rig_sim.model.params import load_vehicle
+        from rig_sim.rig.description import TestSpec
+
+        bag = write_run_bag(run_test(TestSpec(test_id="play", duration=20.0), load_vehicle()), tmp_path / "b",
+                            10**18)
+        params, ready = {"bag": str(bag)}, None
+    proc = rosproc.start(name, params, log=log)
+    try:
+        if ready:
+            deadline = time.monotonic() + 90
+            while ready not in log.read_text() and time.monotonic() < deadline:
+                time.sleep(0.1)
+            assert ready in log.read_text(), log.read_text()[-2000:]
+        else:
+            time.sleep(6.0)  # started and (player) playing
+        assert proc.poll() is None, log.read_text()[-2000:]
+        proc.send_signal(getattr(signal, signame))
+        code = rosproc.wait_exit(proc, 20.0)
+    finally:
+        rosproc.stop(proc, signal.SIGKILL)
+    assert code == 0, log.read_text()[-3000:]
+    _no_traceback(log)
