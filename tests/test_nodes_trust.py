@@ -314,6 +314,16 @@ def test_recorder_io_error_is_a_rig_fault_with_the_reason(ros_node, tmp_path) ->
     _no_traceback(log, tmp_path / "rig.log")
     text = log.read_text()
     assert "I/O error, recording ended" in text
+    # what was written before the error is readable: a gap-free prefix of the test from sample 0
+    import warnings
+
+    from analysis.reader import open_bag
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # "truncated MCAP file": there was no room for the summary
+        with open_bag(bag) as b:
+            sensors = b.read("/suspension/sensors")
+    assert len(sensors) > 500 and sensors.index[0] == 0 and np.all(np.diff(sensors.index) == 1)
 
 
 # ------------------------------------------------------------------------------------------ item 6
