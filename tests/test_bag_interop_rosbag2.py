@@ -181,8 +181,6 @@ def test_player_plays_the_known_types_and_skips_the_foreign(fixture, ros_node, t
     assert "Traceback" not in text
 
 
-@pytest.mark.xfail(strict=True, reason="rig_sim/bag/writer.py: BagWriter dumps each topic's QoS list with "
-                   "yaml anchors; two topics with shared sub-maps give a metadata.yaml with a duplicate anchor")
 def test_writer_metadata_yaml_readable_with_shared_qos_maps(tmp_path) -> None:
     from rig_sim.bag import BagWriter
 

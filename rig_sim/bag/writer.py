@@ -55,7 +55,16 @@ ROS_DISTRO = "jazzy"
 METADATA_VERSION = 9
 LIBRARY = f"rig_sim.bag; {MCAP_LIBRARY}"
 #: libyaml's emitter when available (same text as yaml.SafeDumper, ~3x faster; campaigns write thousands of bags)
-_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+_BASE_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+
+
+class _DUMPER(_BASE_DUMPER):
+    """Never writes YAML anchors/aliases (rosbag2 does not; an entry dumped alone and joined must stay valid)."""
+
+    def ignore_aliases(self, data: Any) -> bool:
+        return True
+
+
 _COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
 #: zstd level of ``compression="zstd"`` (measured: bench/bench_bag.py, see the module doc)
 ZSTD_LEVEL = -1
