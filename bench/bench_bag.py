@@ -22,6 +22,7 @@ Run: ``python bench/bench_bag.py [--repeats 15] [--old <commit>] [--compression 
 from __future__ import annotations
 
 import argparse
+import gc
 import importlib
 import shutil
 import statistics
@@ -100,7 +101,11 @@ def chunk_bytes(path: Path) -> list[bytes]:
 
 
 def timed(fn) -> float:
-    """CPU time [s] of ``fn()`` (this process: the 2 cores are shared, wall time swings with the neighbours' load)."""
+    """CPU time [s] of ``fn()`` (this process: the 2 cores are shared, wall time swings with the neighbours' load).
+
+    A full garbage collection runs first (not timed), so neither side pays for the other's garbage.
+    """
+    gc.collect()
     t0 = time.process_time()
     fn()
     return time.process_time() - t0
@@ -181,9 +186,7 @@ def main() -> None:
                 path = tmp / f"{side}_bag_{i}"  # a new bag each time, as a campaign writes them
                 spec_c = method if o is not None else args.compression
                 times[f"{side} write"].append(timed(lambda p=path, o=o, c=spec_c: write_bag(result, p, c, o)))
-                t0 = time.process_time()
-                samples[side] = read_bag(path, o)
-                times[f"{side} read"].append(time.process_time() - t0)
+                times[f"{side} read"].append(timed(lambda p=path, o=o, s=side: samples.__setitem__(s, read_bag(p, o))))
         assert samples["old"] == samples["new"], samples
         med = {k: statistics.median(v) for k, v in times.items()}
         chunks = chunk_bytes(tmp / "new_bag_0")

@@ -37,8 +37,19 @@ def _snapshot(path: Path) -> object:
         for topic, s in bag.read_many().items():
             fields = {k: (v.tobytes() if v.dtype != object else repr(v.tolist())) for k, v in s.fields.items()}
             streams[topic] = (len(s), s.t_ns.tobytes(), s.index.tobytes(), s.log_time.tobytes(), fields)
-        messages = [(r.topic, r.log_time, r.publish_time, repr(r.msg)) for r in bag.read_messages()]
+        messages = [(r.topic, r.log_time, r.publish_time, _canon(r.msg)) for r in bag.read_messages()]
         return topics, streams, messages, dict(bag.metadata)
+
+
+def _canon(value: object) -> object:
+    """A message as comparable plain data: arrays as (dtype, shape, bytes) -- exact, and ~50x cheaper than repr()."""
+    if isinstance(value, dict):
+        return tuple((k, _canon(v)) for k, v in value.items())
+    if isinstance(value, np.ndarray):
+        return (value.dtype.str, value.shape, value.tobytes() if value.dtype != object else repr(value.tolist()))
+    if isinstance(value, (list, tuple)):
+        return tuple(_canon(v) for v in value)
+    return (type(value).__name__, value)
 
 
 class _Hang(Exception):
@@ -129,4 +140,3 @@ def test_fuzz_mutants(sample) -> None:
     assert not failures, failures[:10]
     assert all(OUTCOMES[f"{k}: same content"] + OUTCOMES[f"{k}: BagError"] + OUTCOMES[f"{k}: different content, warned"]
                > 0 for k in ("truncate", "flip", "overwrite", "dup"))
-    _ = np  # arrays are compared as bytes above
