@@ -22,7 +22,6 @@ import warnings
 from collections.abc import Mapping
 
 import numpy as np
-from scipy import signal as _sig
 
 __all__ = [
     "CHANNELS",
@@ -111,6 +110,8 @@ def wk_sos(fs: float, params: Mapping[str, float] = WK_PARAMS) -> np.ndarray:
             continue
         wc = 2 * np.pi * fc
         k = wc / np.tan(wc / (2 * fs))  # s = k (z - 1) / (z + 1), exact at fc
+        from scipy import signal as _sig  # imported when needed: 1-3 s of start-up per campaign worker
+
         bz, az = _sig.bilinear(b, a, fs=k / 2)
         bz = np.pad(bz, (3 - len(bz), 0)) if len(bz) < 3 else bz
         az = np.pad(az, (3 - len(az), 0)) if len(az) < 3 else az
@@ -136,6 +137,8 @@ def wk_filter(x: np.ndarray, fs: float, method: str = "iir", params: Mapping[str
         sos = _SOS_CACHE.get(key)
         if sos is None:  # designing the sections costs ~20 ms: once per (fs, params) per process
             sos = _SOS_CACHE[key] = wk_sos(fs, params)
+        from scipy import signal as _sig
+
         return _sig.sosfilt(sos, x)
     if method == "fft":
         n = len(x)

@@ -11,7 +11,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from scipy.stats import qmc
 
 from .spec import SAMPLERS, CampaignError, run_id
 
@@ -24,6 +23,8 @@ __all__ = ["design_matrix", "unit_design", "write_csv", "write_design"]
 def unit_design(sampler: str, n: int, k: int, seed: int) -> np.ndarray:
     """(n, k) points in [0, 1)^k: ``lhs`` (Latin hypercube), ``sobol`` (scrambled Sobol'; n a power of 2 keeps it
     balanced) or ``random`` (independent uniforms), all seeded with ``numpy.random.default_rng(seed)``."""
+    from scipy.stats import qmc  # imported when needed (campaign workers do not sample)
+
     rng = np.random.default_rng(seed)
     if sampler == "lhs":
         return qmc.LatinHypercube(d=k, rng=rng).random(n)

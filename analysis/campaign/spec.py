@@ -21,9 +21,6 @@ from typing import Any
 
 import numpy as np
 import yaml
-from scipy import stats as _st
-
-from .. import paper as P
 
 __all__ = [
     "DEFAULT_CHANNELS", "DISTRIBUTIONS", "RECORD_MODES", "SAMPLERS", "TIME_HISTORY_CHANNELS", "Campaign",
@@ -127,6 +124,8 @@ class Distribution:
             return self.min + (self.max - self.min) * u
         if self.dist == "loguniform":
             return np.exp(np.log(self.min) + (np.log(self.max) - np.log(self.min)) * u)
+        from scipy import stats as _st  # imported when needed (campaign workers never call ppf)
+
         if self.dist == "normal":
             return _st.norm.ppf(u, loc=self.mean, scale=self.std)
         a, b = (self.min - self.mean) / self.std, (self.max - self.mean) / self.std
@@ -152,6 +151,8 @@ class Distribution:
 
 def default_parameters() -> dict[str, Distribution]:
     """Uniform over the paper's Table 3 (``analysis.paper.TABLE3``), with CornerParams names (a, b, c -> A, B, C)."""
+    from .. import paper as P  # imported when needed (scipy.stats: start-up of every campaign worker)
+
     return {_PAPER_TO_FIELD.get(k, k): Distribution(_PAPER_TO_FIELD.get(k, k), "uniform", lo, hi,
                                                     unit=P.TABLE3_UNITS[k]) for k, (lo, hi) in P.TABLE3.items()}
 
