@@ -22,7 +22,6 @@ Run: ``python bench/bench_bag.py [--repeats 15] [--old <commit>] [--compression 
 from __future__ import annotations
 
 import argparse
-import gc
 import importlib
 import shutil
 import statistics
@@ -32,6 +31,7 @@ import tempfile
 import time
 import types
 import warnings
+import zlib
 from pathlib import Path
 
 import zstandard
@@ -39,6 +39,7 @@ import zstandard
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+import mcap.writer  # noqa: E402
 from mcap.records import Chunk  # noqa: E402
 from mcap.stream_reader import StreamReader  # noqa: E402
 
@@ -74,15 +75,16 @@ def load_old(commit: str, tmp: Path) -> types.SimpleNamespace:
 
 def write_bag(result, path: Path, compression: str, old: types.SimpleNamespace | None) -> None:
     """``write_run_bag`` of the campaign settings, with this code or (``old``) main's writer."""
-    saved = batch.BagWriter, batch.bag_qos, batch.serde
+    saved = batch.BagWriter, batch.bag_qos, batch.serde, mcap.writer.zlib
     if old is not None:  # main's write_run_bag: its BagWriter, Qos(**table) and cdr codec
         batch.BagWriter = old.writer.BagWriter
         batch.bag_qos = types.SimpleNamespace(offered=lambda q: old.qos.Qos(**q))
         batch.serde = old.cdr
+        mcap.writer.zlib = zlib  # main's mcap writer had the standard zlib's crc32 (this tree: zlib-ng's)
     try:
         batch.write_run_bag(result, path, 10**18, BLOCK, include=TOPICS, compression=compression)
     finally:
-        batch.BagWriter, batch.bag_qos, batch.serde = saved
+        batch.BagWriter, batch.bag_qos, batch.serde, mcap.writer.zlib = saved
 
 
 def read_bag(path: Path, old: types.SimpleNamespace | None) -> int:
@@ -103,9 +105,9 @@ def chunk_bytes(path: Path) -> list[bytes]:
 def timed(fn) -> float:
     """CPU time [s] of ``fn()`` (this process: the 2 cores are shared, wall time swings with the neighbours' load).
 
-    A full garbage collection runs first (not timed), so neither side pays for the other's garbage.
+    No ``gc.collect()`` before: a collection returns freed memory to the OS and the next run pays its page faults
+    again (+1-2 ms per write or read measured); a campaign writes its bags back to back, memory warm.
     """
-    gc.collect()
     t0 = time.process_time()
     fn()
     return time.process_time() - t0
@@ -156,8 +158,6 @@ def codec_speeds(path: Path, repeats: int) -> list[tuple[str, float, float, floa
 
 def crc_speeds(chunks: list[bytes], repeats: int) -> tuple[float, float]:
     """(zlib.crc32, zlib-ng crc32) [MB/s] on the chunk bytes."""
-    import zlib
-
     from rig_sim.bag.checksum import crc32
     total = sum(len(c) for c in chunks)
     return tuple(total / statistics.median(timed(lambda f=f: [f(c) for c in chunks]) for _ in range(repeats)) / 1e6

@@ -572,7 +572,8 @@ class Bag:
     def __init__(self, path: str | os.PathLike, strict: bool = False, cache_bytes: int = CACHE_BYTES) -> None:
         self.path = Path(path)
         self.strict = strict
-        self.info: dict | None = None  # metadata.yaml's rosbag2_bagfile_information
+        self._info_node: yaml.Node | None = None  # metadata.yaml's rosbag2_bagfile_information, composed
+        self._info: dict | None = None
         self._handles: list[Any] = []
         self._files: list[_File] = []
         try:
@@ -590,6 +591,13 @@ class Bag:
                 self.metadata.setdefault(name, {}).update(data)
         self.topics: dict[str, TopicInfo] = self._topics()
 
+    @property
+    def info(self) -> dict | None:
+        """metadata.yaml's ``rosbag2_bagfile_information`` map (None: no usable metadata.yaml)."""
+        if self._info is None and self._info_node is not None:
+            self._info = yaml.constructor.SafeConstructor().construct_document(self._info_node)
+        return self._info
+
     # ---------------------------------------------------------------- opening
     def _locate(self) -> list[Path]:
         if not self.path.exists():
@@ -600,12 +608,18 @@ class Bag:
         found = sorted(self.path.glob("*.mcap"), key=_split_index)
         if meta.exists():
             try:
-                doc = yaml.load(meta.read_text(encoding="utf-8"), Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
-                self.info = doc["rosbag2_bagfile_information"]
-                storage = self.info.get("storage_identifier", "mcap")
+                # composed only (libyaml, C); the two keys needed here are read from the nodes and the whole map
+                # is constructed when ``info`` is asked for (construction is half of a full load's ~1 ms)
+                doc = yaml.compose(meta.read_text(encoding="utf-8"), Loader=_YAML_LOADER)
+                node = _yaml_key(doc, "rosbag2_bagfile_information")
+                storage = _yaml_key(node, "storage_identifier", "mcap")
                 if storage != "mcap":
                     raise BagError(f"{meta}: storage_identifier {storage!r}: only MCAP bags are supported")
-                listed = [self.path / Path(p).name for p in self.info["relative_file_paths"]]
+                files = _yaml_key(node, "relative_file_paths")
+                if not isinstance(files, yaml.SequenceNode):
+                    raise TypeError("relative_file_paths is not a list")
+                listed = [self.path / Path(_yaml_scalar(p)).name for p in files.value]
+                self._info_node = node
                 missing = [p for p in listed if not p.exists()]
                 if missing:
                     _warn(f"{meta}: listed files missing: {[m.name for m in missing]}")
@@ -617,7 +631,7 @@ class Bag:
             except BagError:
                 raise
             except Exception as exc:
-                self.info = None
+                self._info_node = None
                 _warn(f"{meta}: unreadable ({type(exc).__name__}: {exc}); using the .mcap files found")
         else:
             _warn(f"{self.path}: no metadata.yaml; using the .mcap files found")
@@ -852,6 +866,28 @@ def open_bag(path: str | os.PathLike, strict: bool = False) -> Bag:
         strict: raise :class:`BagError` instead of warning when a file is truncated.
     """
     return Bag(path, strict=strict)
+
+
+_YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+_MISSING = object()
+
+
+def _yaml_key(node: yaml.Node, key: str, default: Any = _MISSING) -> Any:
+    """The value node of ``key`` in a composed YAML mapping (a plain string for scalars); KeyError if absent."""
+    if not isinstance(node, yaml.MappingNode):
+        raise TypeError(f"not a mapping where {key!r} is looked for")
+    for k, v in node.value:
+        if isinstance(k, yaml.ScalarNode) and k.value == key:
+            return _yaml_scalar(v) if isinstance(v, yaml.ScalarNode) else v
+    if default is _MISSING:
+        raise KeyError(key)
+    return default
+
+
+def _yaml_scalar(node: yaml.Node) -> str:
+    if not isinstance(node, yaml.ScalarNode):
+        raise TypeError("a list or map where a value is expected")
+    return node.value
 
 
 def _split_index(p: Path) -> tuple[int, str]:

@@ -508,7 +508,12 @@ def metadata_text(meta: Mapping[str, Any]) -> str:
             lines.append(text)
             lines.append(f"  message_count: {int(entry['message_count'])}\n")
         middle = "".join(lines)
-    return (_dump(head) if head else "") + middle + (_dump(tail) if tail else "")
+    if not head or not tail:
+        return (_dump(head) if head else "") + middle + (_dump(tail) if tail else "")
+    # head and tail in one dump (their keys are top-level lines); the topics go in before the first tail key
+    text = _dump({**head, **tail})
+    cut = text.index("\n" + yaml.dump(next(iter(tail)), Dumper=_DUMPER).split("\n")[0] + ":") + 1
+    return text[:cut] + middle + text[cut:]
 
 
 def _plain(value: Any) -> Any:
