@@ -360,7 +360,15 @@ def _src_batch(Xb: np.ndarray, Yb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     Ys = Ys / sy[:, None, :]
     XtX = np.einsum("bnk,bnl->bkl", Xs, Xs)  # correlation matrices of inputs
     XtY = np.einsum("bnk,bnm->bkm", Xs, Ys)  # input-output correlations
-    beta = np.linalg.solve(XtX, XtY)  # (B, k, m)
+    try:
+        beta = np.linalg.solve(XtX, XtY)  # (B, k, m)
+    except np.linalg.LinAlgError:  # a resample with collinear (e.g. repeated) rows: that one is NaN, not an error
+        beta = np.full(XtY.shape, np.nan)
+        for b in range(XtX.shape[0]):
+            try:
+                beta[b] = np.linalg.solve(XtX[b], XtY[b])
+            except np.linalg.LinAlgError:
+                pass
     r2 = np.einsum("bkm,bkm->bm", beta, XtY)  # R^2 = r_xy' C^-1 r_xy for standardised variables
     return np.swapaxes(beta, 1, 2), r2
 

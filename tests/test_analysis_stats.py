@@ -186,3 +186,15 @@ def test_road_pcc_spread_and_ranking_stability() -> None:
         S.road_pcc(X[:10], roads)
     cmp = P.compare_roads(t)  # names do not match the paper's: every row n/a, no crash
     assert len(cmp.rows) == 40
+
+
+def test_src_bootstrap_survives_resamples_with_collinear_rows():
+    """n = 10 runs, k = 8 inputs: many bootstrap resamples repeat rows and are singular; they are left out of
+    the CI (NaN), the fit itself stands (was: LinAlgError 'Singular matrix' from the whole report)."""
+    from analysis.stats import src
+
+    rng = np.random.default_rng(0)
+    X = rng.random((10, 8))
+    Y = X @ rng.random((8, 2)) + 0.1 * rng.random((10, 2))
+    t = src(X, Y, n_boot=200)
+    assert np.all(np.isfinite(t.coef)) and np.all(np.isfinite(t.lo)) and np.all(t.lo <= t.hi)
