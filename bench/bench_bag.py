@@ -22,6 +22,7 @@ Run: ``python bench/bench_bag.py [--repeats 15] [--old <commit>] [--compression 
 from __future__ import annotations
 
 import argparse
+import gc
 import importlib
 import shutil
 import statistics
@@ -108,9 +109,13 @@ def timed(fn) -> float:
     No ``gc.collect()`` before: a collection returns freed memory to the OS and the next run pays its page faults
     again (+1-2 ms per write or read measured); a campaign writes its bags back to back, memory warm.
     """
-    t0 = time.process_time()
-    fn()
-    return time.process_time() - t0
+    gc.disable()
+    try:
+        t0 = time.process_time()
+        fn()
+        return time.process_time() - t0
+    finally:
+        gc.enable()
 
 
 def zstd_speeds(chunks: list[bytes], level: int, repeats: int) -> tuple[float, float, float]:
