@@ -59,6 +59,7 @@ def test_bytes_equal_rosbags_serialize_cdr_over_random_messages(msgtype: str) ->
     codec = blockcodec.codec_for(store, msgtype)
     assert codec is not None, f"{msgtype}: the block codec must support every block type"
     ref = serde.Codec(store)
+    ref.block_codec = lambda t: None  # rosbags' serialize_cdr / deserialize_cdr only
     rng = np.random.default_rng(10)
     for i in range(200):
         msg = _random_message(store, msgtype, rng, int(rng.choice([0, 1, 2, 3, 5, 7, 1000])))
@@ -84,3 +85,22 @@ def test_unsupported_types_fall_back_to_rosbags() -> None:
     # sequences of strings / messages are not in the codec: None, so the caller uses rosbags' serde
     assert blockcodec.codec_for(store, "rcl_interfaces/msg/ParameterEvent") is None
     assert blockcodec.codec_for(store, "std_msgs/msg/Empty") is None
+
+
+def test_strided_arrays_and_bad_shapes() -> None:
+    store = typesys.typestore()
+    msgtype = "rig_interfaces/msg/SensorFrame"
+    codec = blockcodec.codec_for(store, msgtype)
+    ref = serde.Codec(store)
+    ref.block_codec = lambda t: None  # rosbags only
+    msg = _random_message(store, msgtype, np.random.default_rng(5), 40)
+    msg["acc_seat"] = np.arange(80.0)[::2]  # not contiguous (rosbags needs a contiguous copy, ours takes it)
+    assert codec.encode(msg) == ref.encode(msgtype, {**msg, "acc_seat": np.ascontiguousarray(msg["acc_seat"])})
+    assert serde.default_codec().block_codec(msgtype) is not None  # serde.encode takes this codec for block types
+    msg["acc_seat"] = np.zeros((2, 20))
+    with pytest.raises(serde.SerdeError, match="acc_seat"):
+        serde.encode(msgtype, msg)
+    msg["acc_seat"] = np.zeros(40)
+    del msg["acc_cg"]
+    with pytest.raises(serde.SerdeError, match="acc_cg"):
+        serde.encode(msgtype, msg)

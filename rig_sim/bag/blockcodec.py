@@ -105,59 +105,20 @@ class BlockCodec:
         ops: list = []
         _ops(store, msgtype, "", True, 8, ops)
         self.ops = tuple(ops)
-        self._enc = tuple((kind, name.rpartition(".")[2], pad, detail) for kind, name, pad, detail in ops)
         #: dotted names of the leaves :meth:`decode_flat` returns, in its order
         self.leaves = tuple(name for kind, name, _, _ in ops if kind in (SCALAR, STRING, ARRAY))
         self.array_leaves = frozenset(name for kind, name, _, _ in ops if kind == ARRAY)
+        self._compile()
 
-    # ------------------------------------------------------------------ encode
+    # ------------------------------------------------------------------ encode / decode
     def encode(self, msg: Mapping[str, Any]) -> bytes:
         """CDR bytes (with the little-endian encapsulation header) of the message dict ``msg``.
 
         Raises:
             KeyError: a field is missing. ValueError: an array is not 1-D. (struct.error: a scalar out of range.)
         """
-        parts: list[Any] = [CDR_LE]
-        append = parts.append
-        pos = 0
-        stack: list[Mapping[str, Any]] = []
-        cur = msg
-        for kind, key, pad, detail in self._enc:
-            if pad and pos % pad:
-                n = pad - pos % pad
-                append(_ZEROS[n])
-                pos += n
-            if kind == ARRAY:
-                dtype, size, epad = detail
-                a = np.asarray(cur[key], dtype=dtype)
-                if a.ndim != 1:
-                    raise ValueError(f"{self.msgtype}.{key}: a 1-D array is needed, got shape {a.shape}")
-                n = a.shape[0]
-                append(_U32.pack(n))
-                pos += 4
-                if n:
-                    if epad and pos % epad:
-                        append(_ZEROS[epad - pos % epad])
-                        pos += epad - pos % epad
-                    append(a if a.flags.c_contiguous else np.ascontiguousarray(a))
-                    pos += n * size
-            elif kind == SCALAR:
-                append(detail.pack(cur[key]))
-                pos += detail.size
-            elif kind == STRING:
-                b = str(cur[key]).encode()
-                append(_U32.pack(len(b) + 1))
-                append(b)
-                append(b"\0")
-                pos += 5 + len(b)
-            elif kind == OPEN:
-                stack.append(cur)
-                cur = cur[key]
-            else:
-                cur = stack.pop()
-        return b"".join(parts)
+        return self._encode(msg)
 
-    # ------------------------------------------------------------------ decode
     def decode_flat(self, data: bytes | memoryview) -> list[Any]:
         """The leaves of CDR bytes ``data`` in the order of :attr:`leaves` (arrays: read-only views on ``data``).
 
@@ -167,46 +128,66 @@ class BlockCodec:
         view = memoryview(data)
         if len(view) < 4 or view[0] != 0 or view[1] != 1:
             raise BlockCodecError(f"{self.msgtype}: not little-endian CDR")
-        raw = view[4:]
-        end = len(raw)
-        pos = 0
-        out: list[Any] = []
-        u32 = _U32.unpack_from
         try:
-            for kind, name, pad, detail in self.ops:
-                if pad and pos % pad:
-                    pos += pad - pos % pad
-                if kind == ARRAY:
-                    dtype, size, epad = detail
-                    if pos + 4 > end:
-                        raise BlockCodecError(f"{self.msgtype}.{name}: the bytes end at {end}")
-                    n = u32(raw, pos)[0]
-                    pos += 4
-                    if n:
-                        if epad and pos % epad:
-                            pos += epad - pos % epad
-                        stop = pos + n * size
-                        if stop > end:
-                            raise BlockCodecError(f"{self.msgtype}.{name}: {n} elements do not fit in {end} bytes")
-                        out.append(np.frombuffer(raw, dtype, n, pos))
-                        pos = stop
-                    else:
-                        out.append(np.zeros(0, dtype))
-                elif kind == SCALAR:
-                    out.append(detail.unpack_from(raw, pos)[0])
-                    pos += detail.size
-                elif kind == STRING:
-                    if pos + 4 > end:
-                        raise BlockCodecError(f"{self.msgtype}.{name}: the bytes end at {end}")
-                    n = u32(raw, pos)[0]
-                    stop = pos + 4 + n
-                    if n < 1 or stop > end or raw[stop - 1] != 0:
-                        raise BlockCodecError(f"{self.msgtype}.{name}: invalid string length {n} at {pos}")
-                    out.append(bytes(raw[pos + 4 : stop - 1]).decode())
-                    pos = stop
+            return self._decode(view[4:])
         except (struct.error, UnicodeDecodeError) as exc:
             raise BlockCodecError(f"{self.msgtype}: {type(exc).__name__}: {exc}") from None
-        return out
+
+    def _compile(self) -> None:
+        """Python source of the two functions, straight-line from :attr:`ops` (no per-field dispatch at run time)."""
+        env: dict[str, Any] = {"np": np, "U32": _U32.pack, "u32": _U32.unpack_from, "ZEROS": _ZEROS, "CDR_LE": CDR_LE,
+                               "Error": BlockCodecError, "msgtype": self.msgtype}
+        enc = ["def encode(m0):", "    parts = [CDR_LE]", "    ap = parts.append", "    pos = 0"]
+        dec = ["def decode(raw):", "    end = len(raw)", "    pos = 0", "    out = []", "    ap = out.append"]
+        depth = 0
+        for i, (kind, name, pad, detail) in enumerate(self.ops):
+            key = name.rpartition(".")[2]
+            src = f"m{depth}[{key!r}]"
+            if pad:
+                enc += [f"    if pos % {pad}:", f"        ap(ZEROS[{pad} - pos % {pad}])",
+                        f"        pos += {pad} - pos % {pad}"]
+                dec += [f"    if pos % {pad}:", f"        pos += {pad} - pos % {pad}"]
+            if kind == OPEN:
+                enc.append(f"    m{depth + 1} = {src}")
+                depth += 1
+            elif kind == CLOSE:
+                depth -= 1
+            elif kind == SCALAR:
+                env[f"S{i}"] = detail
+                enc += [f"    ap(S{i}.pack({src}))", f"    pos += {detail.size}"]
+                dec += [f"    ap(S{i}.unpack_from(raw, pos)[0])", f"    pos += {detail.size}"]
+            elif kind == STRING:
+                enc += [f"    b = str({src}).encode()", "    ap(U32(len(b) + 1))", "    ap(b)", "    ap(ZEROS[1])",
+                        "    pos += 5 + len(b)"]
+                dec += ["    if pos + 4 > end:", f"        raise Error(msgtype + ': {name}: bytes end at ' + str(end))",
+                        "    n = u32(raw, pos)[0]", "    stop = pos + 4 + n",
+                        "    if n < 1 or stop > end or raw[stop - 1] != 0:",
+                        f"        raise Error(msgtype + ': {name}: invalid string length ' + str(n))",
+                        "    ap(bytes(raw[pos + 4:stop - 1]).decode())", "    pos = stop"]
+            else:
+                dtype, size, epad = detail
+                env[f"D{i}"] = dtype
+                enc += [f"    a = np.asarray({src}, dtype=D{i})", "    if a.ndim != 1:",
+                        f"        raise ValueError(msgtype + '.{name}: a 1-D array is needed, not ' + str(a.shape))",
+                        "    n = a.shape[0]", "    ap(U32(n))", "    pos += 4", "    if n:"]
+                dec += ["    if pos + 4 > end:", f"        raise Error(msgtype + ': {name}: bytes end at ' + str(end))",
+                        "    n = u32(raw, pos)[0]", "    pos += 4", "    if n:"]
+                if epad:
+                    enc += [f"        if pos % {epad}:", f"            ap(ZEROS[{epad} - pos % {epad}])",
+                            f"            pos += {epad} - pos % {epad}"]
+                    dec += [f"        if pos % {epad}:", f"            pos += {epad} - pos % {epad}"]
+                enc += ["        ap(a if a.flags.c_contiguous else np.ascontiguousarray(a))",
+                        f"        pos += n * {size}"]
+                dec += [f"        stop = pos + n * {size}", "        if stop > end:",
+                        f"            raise Error(msgtype + ': {name}: ' + str(n) + ' elements do not fit in '"
+                        " + str(end) + ' bytes')",
+                        f"        ap(np.frombuffer(raw, D{i}, n, pos))", "        pos = stop", "    else:",
+                        f"        ap(np.zeros(0, D{i}))"]
+        enc.append('    return b"".join(parts)')
+        dec.append("    return out")
+        exec(compile("\n".join(enc + dec) + "\n", f"<blockcodec {self.msgtype}>", "exec"), env)
+        self._encode = env["encode"]
+        self._decode = env["decode"]
 
     def decode(self, data: bytes | memoryview) -> dict:
         """The message dict of ``data`` (nested dicts; arrays are read-only views)."""

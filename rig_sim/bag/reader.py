@@ -48,6 +48,7 @@ import hashlib
 import mmap
 import os
 import re
+import threading
 import warnings
 from collections import defaultdict
 from collections.abc import Iterable, Iterator
@@ -220,6 +221,9 @@ class _File:
     unreadable_at: int = 0
 
 
+_LOCAL = threading.local()
+
+
 def _decompress(path: Path, chunk: Chunk, offset: int) -> bytes:
     """Uncompressed records of ``chunk`` (CRC checked); BagError if they are not what the chunk says.
 
@@ -227,7 +231,10 @@ def _decompress(path: Path, chunk: Chunk, offset: int) -> bytes:
     """
     try:
         if chunk.compression == "zstd":
-            data = zstandard.ZstdDecompressor().decompress(chunk.data, max_output_size=chunk.uncompressed_size)
+            dec = getattr(_LOCAL, "zstd", None)
+            if dec is None:  # one decompression context per thread (a new one per chunk costs ~10 %)
+                dec = _LOCAL.zstd = zstandard.ZstdDecompressor()
+            data = dec.decompress(chunk.data, max_output_size=chunk.uncompressed_size)
         elif chunk.compression == "lz4":
             data = lz4.frame.decompress(chunk.data)
         elif chunk.compression == "":
