@@ -16,7 +16,7 @@ on the same RunResult; the medians are compared.
 uncompressed bytes over the whole write (incl. serialisation, metadata, the file) or read (incl. decoding
 into per-sample arrays). A table of zstd levels on the same bytes justifies the default level.
 
-Run: ``python bench/bench_bag.py [--repeats 15] [--old <commit>] [--compression zstd]``.
+Run: ``python bench/bench_bag.py [--repeats 15] [--old <commit>] [--compression zstd] [--no-block-codec]``.
 """
 
 from __future__ import annotations
@@ -175,7 +175,12 @@ def main() -> None:
     ap.add_argument("--old", default=OLD_COMMIT, help="git commit of main's code to compare with")
     ap.add_argument("--compression", default="zstd", help="bag compression of the new side (main: zstd level 3)")
     ap.add_argument("--seconds", type=float, default=10.0, help="test duration [s] (campaign: 10 s)")
+    ap.add_argument("--no-block-codec", action="store_true",
+                    help="the new side with rosbags' serde for the block types too (what rig_sim.bag.blockcodec saves)")
     args = ap.parse_args()
+    if args.no_block_codec:
+        from rig_sim.bag import serde
+        serde.Codec.block_codec = lambda self, msgtype: None  # type: ignore[method-assign]
     warnings.simplefilter("ignore")
     spec = TestSpec(test_id="bench", profile="iso_shaping", road_class="C", speed=20.0, duration=args.seconds,
                     start_delay=0.0, model="corner", seed=1)
@@ -229,8 +234,14 @@ def main() -> None:
               f"{raw / zl * 1e3 / 1e6:.2f} vs {raw / ng * 1e3 / 1e6:.2f} ms per pass")
         print(f"\n{'block codec [ms/bag]':22s}{'rosbags enc':>12s}{'ours':>8s}{'x':>6s}{'rosbags dec':>13s}{'ours':>8s}"
               f"{'x':>6s}")
-        for name, re_, oe, rd, od in codec_speeds(tmp / "new_bag_0", args.repeats):
+        rows = codec_speeds(tmp / "new_bag_0", args.repeats)
+        for name, re_, oe, rd, od in rows:
             print(f"{name:22s}{re_:12.2f}{oe:8.2f}{re_ / oe:6.1f}{rd:13.2f}{od:8.2f}{rd / od:6.1f}")
+        theirs, ours = sum(r[1] + r[3] for r in rows), sum(r[2] + r[4] for r in rows)
+        if rows:
+            print(f"encode + decode of the bag's block messages: rosbags {theirs:.2f} ms, block codec {ours:.2f} ms, "
+                  f"x{theirs / ours:.1f} (the team's bar for a twin of a library: x2); it saves {theirs - ours:.2f} "
+                  "ms of the new write+read")
         shutil.rmtree(tmp / "old_rig_sim_bag", ignore_errors=True)
 
 

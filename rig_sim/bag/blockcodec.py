@@ -3,11 +3,14 @@
 Why a second codec beside rosbags' serde: a block message (ActuatorState, SensorFrame, SuspensionState) is
 a few scalars and tens of ``float64[]``/``uint8[]`` sequences of 1000 samples. rosbags' generated code is
 exact, but around it go a size pass, a message object per nested type (dict -> object -> bytes on write,
-bytes -> object -> arrays on read) and a copy of the result. This codec walks a flat list of fields and puts
-each array into the output with one buffer copy (write) or takes a read-only ``np.frombuffer`` view of it
-(read). Measured with ``python bench/bench_bag.py`` on the campaign bag's block messages (its "codec" lines):
-encode ~3-4x and decode ~3-5x rosbags' serde (with the dict/object conversion it needs); end to end it is ~2
-ms of a ~13 ms bag write+read. It is used only for types whose every field it supports (primitive scalars,
+bytes -> object -> arrays on read) and a copy of the result. This codec compiles the flat field list into
+one straight-line Python function each way: every array goes into the output with one buffer copy (write) or
+comes out as a read-only ``np.frombuffer`` view (read). Measured by ``python bench/bench_bag.py`` (its "block
+codec" lines, campaign bag, interleaved, CPU medians): encode + decode of a bag's block messages 3.16 ms with
+rosbags' serde vs 1.41 ms here, x2.2 (encode SensorFrame x2.4, SuspensionState x1.9 -- there the 440 kB copy
+into the message bytes is most of the time --; decode x2.2 / x2.8). That is ~1.7 ms of the ~16 ms write+read
+of a campaign bag; without it (``--no-block-codec``) the bag write+read is x1.91 main's instead of x2.19.
+It is used only for types whose every field it supports (primitive scalars,
 unbounded strings, nested messages, unbounded sequences of primitives); any other type returns ``None``
 from :func:`codec_for` and goes through rosbags.
 

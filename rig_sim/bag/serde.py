@@ -12,8 +12,8 @@ views on the message bytes. A type without fields (``std_msgs/msg/Empty``, or a 
 is ``{}``: the ``structure_needs_at_least_one_member`` byte CDR needs is added and removed here.
 
 Block types (ActuatorState, SensorFrame, SuspensionState) are encoded by :mod:`rig_sim.bag.blockcodec`, a
-numpy codec built from the same fielddefs that writes rosbags' bytes (tested) at ~4x its speed on the campaign
-bag's messages (``bench/bench_bag.py``); every other type goes through rosbags.
+numpy codec built from the same fielddefs that writes rosbags' bytes (tested) at ~2x its speed on the campaign
+bag's messages (``bench/bench_bag.py``, see that module); every other type goes through rosbags.
 """
 
 from __future__ import annotations
@@ -104,7 +104,7 @@ class Codec:
         self._block: dict[str, blockcodec.BlockCodec | None] = {}
 
     def block_codec(self, msgtype: str) -> blockcodec.BlockCodec | None:
-        """The numpy codec of a block type (:mod:`rig_sim.bag.blockcodec`: same bytes, ~4x faster), else None."""
+        """The numpy codec of a block type (:mod:`rig_sim.bag.blockcodec`: same bytes, ~2x faster), else None."""
         try:
             return self._block[msgtype]
         except KeyError:
