@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
 from matplotlib.ticker import MaxNLocator
 
 from .sobol import PCCConvergence, SobolConvergence, SobolResult
@@ -88,23 +89,24 @@ def pair_scatter(X: np.ndarray, names: Sequence[str], units: Mapping[str, str] |
     cm = input_correlation(X, list(names))
     size = max(7.0, 1.25 * k)
     fig = _fig(size, size, layout=None)  # constrained layout is slow with k^2 axes; fixed margins instead
-    fig.subplots_adjust(left=0.09, right=0.99, bottom=0.07, top=0.95, wspace=0.08, hspace=0.08)
-    axs = fig.subplots(k, k, squeeze=False)
+    gs = fig.add_gridspec(k, k, left=0.09, right=0.99, bottom=0.07, top=0.95, wspace=0.08, hspace=0.08)
     for i in range(k):
-        for j in range(k):
-            ax = axs[i, j]
+        for j in range(i + 1, k):  # upper triangle: r in a framed cell, no Axes (Axes cost ~20 ms each in ticks)
+            r = cm.r[i, j]
+            sig = cm.p[i, j] < 0.05
+            b = gs[i, j].get_position(fig)
+            fig.patches.append(Rectangle((b.x0, b.y0), b.width, b.height, transform=fig.transFigure, fill=False,
+                                         edgecolor="black", linewidth=0.8))
+            fig.text(b.x0 + b.width / 2, b.y0 + b.height / 2, f"{r:+.3f}", ha="center", va="center", fontsize=11,
+                     fontweight="bold" if sig else "normal", color="#d62728" if sig else "black")
+    for i in range(k):
+        for j in range(i + 1):
+            ax = fig.add_subplot(gs[i, j])
             if i == j:
                 ax.hist(X[:, j], bins=20, color="#8da0cb", edgecolor="white")
                 ax.set_yticks([])
-            elif i > j:
-                ax.scatter(X[idx, j], X[idx, i], s=2, alpha=0.5, color="#1f77b4", rasterized=True)
             else:
-                r = cm.r[i, j]
-                sig = cm.p[i, j] < 0.05
-                ax.text(0.5, 0.5, f"{r:+.3f}", ha="center", va="center", transform=ax.transAxes,
-                        fontsize=11, fontweight="bold" if sig else "normal", color="#d62728" if sig else "black")
-                ax.set_xticks([])
-                ax.set_yticks([])
+                ax.scatter(X[idx, j], X[idx, i], s=2, alpha=0.5, color="#1f77b4", rasterized=True)
             if i == k - 1:
                 ax.set_xlabel(_label(names[j], units), fontsize=8)
             else:

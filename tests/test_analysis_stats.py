@@ -198,3 +198,18 @@ def test_src_bootstrap_survives_resamples_with_collinear_rows():
     Y = X @ rng.random((8, 2)) + 0.1 * rng.random((10, 2))
     t = src(X, Y, n_boot=200)
     assert np.all(np.isfinite(t.coef)) and np.all(np.isfinite(t.lo)) and np.all(t.lo <= t.hi)
+
+
+def test_resample_ranks_equal_scipy_rankdata_with_ties():
+    """The SRRC bootstrap's ranks (counts per distinct value) are rankdata's average ranks bit for bit, also with
+    the ties every resample with replacement has and with tied original values; NaN falls back to rankdata."""
+    from analysis.stats import _resample_ranks
+
+    rng = np.random.default_rng(5)
+    for A in (rng.random((400, 6)), np.round(rng.random((200, 3)) * 4), rng.random((30, 2))):
+        idx = rng.integers(0, A.shape[0], (40, A.shape[0]))
+        np.testing.assert_array_equal(_resample_ranks(A, idx), st.rankdata(A[idx], axis=1).astype(float))
+    A = rng.random((20, 2))
+    A[3, 1] = np.nan
+    idx = rng.integers(0, 20, (5, 20))
+    np.testing.assert_array_equal(_resample_ranks(A, idx), st.rankdata(A[idx], axis=1).astype(float))

@@ -210,42 +210,11 @@ def _needed(c: Campaign) -> tuple[dict[str, set[str]], tuple[str, ...] | None]:
 
 
 def _as_run(batch, j: int, spec, want: dict[str, set[str]], sens=None):
-    """Run j of the engine's batch result as the per-run result the bag writer takes.
-
-    The engine's own conversion (``BatchResult.run_result``) when it has one; else the corner-mode mapping of
-    ``Simulator``/``sensors.ideal_channels`` applied to the batch outputs. ``want`` (record: metrics): only those
+    """Run j of the engine's batch result as the per-run result the bag writer takes: the engine's own conversion
+    (``BatchResult.run_result``; ``sens``: the job's sensor model, reused). ``want`` (record: metrics): only those
     fields carry samples, every other per-sample field is written empty (not recorded) -- in corner mode no
-    copies of the one corner into the other three.
-    """
-    conv = getattr(batch, "run_result", None)
-    if conv is not None:
-        res = conv(j, spec)
-    else:
-        from rig_sim.engine.run import RunResult
-        from rig_sim.engine.sensors import SensorModel, ideal_channels
-        from rig_sim.engine.simulator import BODY_FIELDS, CORNER_EXTRA, CORNER_FIELDS, CORNERS
-
-        n = batch.t.size
-        empty = np.empty(0)
-        corner = {f: (batch.outputs[f][j] if f in batch.outputs else empty) for f in CORNER_FIELDS + CORNER_EXTRA}
-        corner["geometry_model"] = True
-        susp: dict[str, Any] = {"heave": corner["zs"], "pitch": np.zeros(n), "roll": np.zeros(n)}
-        assert tuple(susp) == BODY_FIELDS
-        for cn in CORNERS:
-            susp[cn] = corner
-        sensors = {}
-        if not want or "/suspension/sensors" in want:
-            if sens is None:
-                sens = SensorModel.from_rig(spec.rig(), spec.seed, spec.sample_period)
-            else:
-                sens.reset()  # one model per job (the rig parameters are parsed once), fresh per run
-            ideal = ideal_channels(susp, "corner")
-            sensors = sens.process(ideal) if sens.enabled else ideal  # disabled: the identity (no copies)
-        fault = batch.fault
-        res = RunResult(spec=spec, t=batch.t, command=None, actuator={}, suspension=susp, sensors=sensors,
-                        state=batch.state[:, j, :] if getattr(batch, "state", None) is not None else None,
-                        status="fault" if fault else "finished", reason=fault.reason if fault else "", fault=fault,
-                        blocks=1)
+    copies of the one corner into the other three."""
+    res = batch.run_result(j, spec, sensor_model=sens, sensors=not want or "/suspension/sensors" in want)
     if want:
         res = _lean(res, want)
     return res

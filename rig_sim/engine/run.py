@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rig_sim.engine import kernel
-from rig_sim.engine.sensors import CHANNELS, SensorModel
+from rig_sim.engine.sensors import CHANNELS, SensorModel, ideal_channels
 from rig_sim.engine.simulator import BODY_FIELDS, CORNER_EXTRA, CORNER_FIELDS, CORNERS, Simulator
 from rig_sim.errors import ParameterError
 from rig_sim.rig.actuator import ActuatorBank, ActuatorFault, ActuatorLimits, ServoParams
@@ -123,6 +123,42 @@ class BatchResult:
     bytes_per_set_sample: int = 0
     posts: np.ndarray | None = None
     post_index: np.ndarray | None = None
+
+    def run_result(self, j: int, spec: TestSpec, sensor_model: SensorModel | None = None,
+                   sensors: bool = True) -> RunResult:
+        """Set ``j`` as the ``RunResult`` of one test (what ``rig_sim.batch.write_run_bag`` turns into a bag's
+        streams): the corner-mode layout of ``Simulator.step_block`` (the one corner in all four slots -- the
+        same arrays, not copies; heave = zs [m], pitch = roll = 0 [rad]) and the nine sensor channels of
+        ``sensors.ideal_channels`` through the test's ``SensorModel`` (``sensor_model``: one to reuse, reset here;
+        ``sensors=False``: none, for a bag without /suspension/sensors). A channel not stored in the batch is an
+        empty array (a field not recorded). ``spec``: the test of the run (its ``test_id`` goes into the bag).
+        Corner model only (a full-vehicle batch does not keep which corners are geometry corners)."""
+        if self.model != "corner":
+            raise ParameterError("BatchResult.model", self.model, "'corner' (run_result maps corner batches)")
+        n_sets = next(iter(self.outputs.values())).shape[0] if self.outputs else 0
+        if not (isinstance(j, (int, np.integer)) and 0 <= j < n_sets):
+            raise ParameterError("j", j, f"a set index in [0, {n_sets - 1}]")
+        n = self.t.size
+        empty = np.empty(0)
+        corner: dict = {f: (self.outputs[f][j] if f in self.outputs else empty) for f in CORNER_FIELDS + CORNER_EXTRA}
+        corner["geometry_model"] = True
+        susp: dict = {"heave": corner["zs"], "pitch": np.zeros(n), "roll": np.zeros(n)}
+        for c in CORNERS:
+            susp[c] = corner
+        chans: dict[str, np.ndarray] = {}
+        if sensors:
+            sm = sensor_model
+            if sm is None:
+                sm = SensorModel.from_rig(spec.rig(), spec.seed, spec.sample_period)
+            else:
+                sm.reset()
+            ideal = ideal_channels(susp, "corner")
+            chans = sm.process(ideal) if sm.enabled else ideal  # off: the identity, without a further copy
+        fault = self.fault
+        return RunResult(spec=spec, t=self.t, command=None, actuator={}, suspension=susp, sensors=chans,
+                         state=self.state[:, j, :] if self.state is not None else None,
+                         status="fault" if fault else "finished", reason=fault.reason if fault else "", fault=fault,
+                         blocks=1)
 
 
 #: refuse a batch whose stored outputs would exceed this many bytes (``max_bytes``) unless told otherwise

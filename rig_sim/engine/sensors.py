@@ -13,7 +13,6 @@ the bias.
 from __future__ import annotations
 
 import numpy as np
-from scipy import signal
 
 from rig_sim.errors import ParameterError
 from rig_sim.rig.description import RigParameters
@@ -46,6 +45,8 @@ class SensorModel:
         self.seed = int(seed)
         self.enabled = bool(np.any(self.noise) or np.any(self.bias) or self.lowpass > 0.0)
         if self.lowpass > 0.0:
+            from scipy import signal  # imported when a low-pass is on: ~0.9 s of start-up per campaign worker
+
             self._b, self._a = signal.butter(order, self.lowpass, fs=1.0 / sample_period)
         self.reset()
 
@@ -60,6 +61,8 @@ class SensorModel:
         """Back to the start of a test: fresh noise stream, filters at rest at the bias."""
         self._rng = np.random.default_rng(self.seed)
         if self.lowpass > 0.0:
+            from scipy import signal
+
             zi = signal.lfilter_zi(self._b, self._a)
             self._zi = [zi * b for b in self.bias]
 
@@ -70,6 +73,8 @@ class SensorModel:
         n = np.asarray(channels[CHANNELS[0]]).size
         noise = self._rng.standard_normal((n, len(CHANNELS))).T if np.any(self.noise) else np.zeros((9, n))
         out = {}
+        if self.lowpass > 0.0:
+            from scipy import signal
         for i, c in enumerate(CHANNELS):
             x = np.asarray(channels[c], dtype=float) + self.bias[i] + self.noise[i] * noise[i]
             if self.lowpass > 0.0:
