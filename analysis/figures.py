@@ -330,7 +330,9 @@ def convergence_overview(conv: SobolConvergence | PCCConvergence, path: str | Pa
     m = len(conv.names_out)
     cols = 3
     rows = (m + 1 + cols - 1) // cols
-    fig = _fig(4.0 * cols, 3.1 * rows)
+    fig = _fig(4.0 * cols, 3.1 * rows, layout=None)  # fixed margins: constrained layout doubled the drawing time
+    fig.subplots_adjust(left=0.06, right=0.99, top=1 - 0.45 / (3.1 * rows), bottom=0.75 / (3.1 * rows),
+                        wspace=0.3, hspace=0.45)
     axs = fig.subplots(rows, cols, squeeze=False).ravel()
     if isinstance(conv, SobolConvergence):
         N = conv.runs.astype(float)
@@ -365,6 +367,6 @@ def convergence_overview(conv: SobolConvergence | PCCConvergence, path: str | Pa
     for a in axs[m + 1:]:
         a.set_axis_off()
     handles, labels = axs[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="outside lower center", ncol=min(len(labels), 8), fontsize=8)
+    fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 8), fontsize=8)
     fig.suptitle(f"{what} convergence with sample size: every output, estimate and 95 % CI per input")
     return save(fig, path)
