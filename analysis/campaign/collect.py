@@ -26,7 +26,7 @@ import yaml
 
 from ..metrics import metrics_row
 from .design import write_csv
-from .executor import executor
+from .executor import executor, keep_heap
 from .spec import CAMPAIGN_RECORD, DEFAULT_CHANNELS, SAMPLE_RECORD, Campaign, CampaignError
 
 __all__ = ["MetricsResult", "collect_metrics", "load_dir_campaign", "read_metrics_csv", "read_run"]
@@ -93,6 +93,7 @@ def read_run(path: Path, channels: Mapping[str, tuple[str, str]], transient: flo
 
 def read_many(paths: list[str], channels: dict, transient: float | None) -> list[tuple[str, dict | None, str]]:
     """:func:`read_run` over ``paths``; a bag that cannot be read gives (path, None, error) (top-level: picklable)."""
+    keep_heap()
     out = []
     for p in paths:
         try:

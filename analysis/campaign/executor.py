@@ -12,7 +12,37 @@ from collections.abc import Callable
 from concurrent.futures import Executor, Future
 from typing import Any
 
-__all__ = ["InProcessExecutor", "executor"]
+__all__ = ["InProcessExecutor", "executor", "keep_heap"]
+
+
+#: glibc mallopt parameters (malloc.h) and the values :func:`keep_heap` sets
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
+_MMAP_THRESHOLD_B = 32 * 1024 * 1024  # the largest glibc accepts (HEAP_MAX_SIZE / 2 on 64-bit)
+_TRIM_THRESHOLD_B = 1024 * 1024 * 1024
+_heap_kept: bool | None = None
+
+
+def keep_heap() -> bool:
+    """Let this process reuse its freed memory instead of handing it back to the kernel (glibc ``mallopt``: blocks
+    up to 32 MiB from the heap, not from ``mmap``; no trimming below 1 GiB free). Once per process; True if set.
+
+    A campaign worker allocates and frees several MB per bag (message buffers, decoded arrays); with glibc's
+    default thresholds every such buffer is a fresh ``mmap`` whose pages fault in again: measured on the paper
+    protocol 1.0e7 minor page faults and 21 s of system time, 50 -> 40 s end to end with this (2 cores, load
+    1.4-1.8). Memory only; no result changes. Elsewhere than glibc (or without ctypes) nothing happens."""
+    global _heap_kept
+    if _heap_kept is None:
+        _heap_kept = False
+        try:
+            import ctypes
+            import ctypes.util
+
+            libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+            _heap_kept = bool(libc.mallopt(_M_MMAP_THRESHOLD, _MMAP_THRESHOLD_B)) and bool(
+                libc.mallopt(_M_TRIM_THRESHOLD, _TRIM_THRESHOLD_B))
+        except (OSError, AttributeError, TypeError):
+            pass
+    return _heap_kept
 
 
 class InProcessExecutor(Executor):

@@ -42,7 +42,7 @@ import yaml
 
 from .collect import read_run
 from .design import write_csv, write_design
-from .executor import executor
+from .executor import executor, keep_heap
 from .spec import CAMPAIGN_RECORD, SAMPLE_RECORD, Campaign, CampaignError, check_output_dir, run_id
 
 __all__ = ["CampaignResult", "Failure", "Job", "JobReport", "bag_finished", "run_campaign", "run_job"]
@@ -241,6 +241,7 @@ def run_job(job: Job) -> JobReport:
     from rig_sim.errors import ParameterError
     from rig_sim.model.corner import MacphersonCorner
 
+    keep_heap()  # per-bag buffers reused, not page-faulted in again (see keep_heap)
     c = Campaign.from_dict(job.campaign, here=Path(job.vehicle_path).parent)
     vehicle = _vehicle(job.vehicle_path)
     spec0 = c.spec(job.road)
