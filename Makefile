@@ -2,7 +2,7 @@
 #   make run   set up if needed, then a live 4-poster session + offline analysis
 #   make test  set up if needed, then the whole test suite
 SHELL := /bin/bash
-.PHONY: setup run test test-fast lint bench clean
+.PHONY: setup run test test-fast lint bench soak clean
 
 setup:
 	@tools/setup.sh
@@ -20,8 +20,12 @@ test-fast: setup
 lint: setup
 	@source tools/env.sh && ruff check .
 
+# every benchmark but the 30-minute soak (make soak)
 bench: setup
-	@source tools/env.sh && for b in bench/bench_*.py; do python $$b; done
+	@source tools/env.sh && for b in bench/bench_*.py; do [ "$$b" = bench/bench_soak.py ] || python $$b; done
+
+soak: setup
+	@source tools/env.sh && python bench/bench_soak.py $(ARGS)
 
 clean:
 	rm -rf build install log .venv

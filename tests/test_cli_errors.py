@@ -122,6 +122,11 @@ def test_bad_vehicle_file(tmp_path, capsys, content, words):
     _one_line_error(capsys.readouterr().err, *words)
     assert batch.main(["--vehicle", str(path), "-o", str(tmp_path / "bag")]) == 2
     _one_line_error(capsys.readouterr().err, *words)
+    from rig_sim.nodes import session  # refused before any node starts or any bag is opened
+
+    assert session.main(["--test", STEP, "--vehicle", str(path), "--output", str(tmp_path / "sbag")]) == 2
+    _one_line_error(capsys.readouterr().err, *words)
+    assert not (tmp_path / "sbag").exists() and not (tmp_path / "sbag_logs").exists()
 
 
 @pytest.mark.parametrize("value, word", [("[1", "syntax error"), ("!!python/name:os.system", "tag")])

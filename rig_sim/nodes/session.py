@@ -25,6 +25,7 @@ from typing import Any
 import yaml
 
 from rig_sim.errors import ParameterError
+from rig_sim.model.params import load_vehicle
 from rig_sim.nodes import nodeutil
 from rig_sim.paths import config_dir
 from rig_sim.rig.description import TestSpec, apply_overrides, load_test
@@ -75,6 +76,8 @@ def main(argv: list[str] | None = None) -> int:
     nodeutil.install_signal_handlers()  # until the processes run: a signal only sets the stop flag
     try:
         spec = apply_overrides(load_test(args.test), args.set)
+        if args.vehicle:  # refused here, before any process starts or any bag is opened
+            load_vehicle(args.vehicle)
     except ParameterError as exc:
         print(f"session: error: {exc}", file=sys.stderr)
         return 2
