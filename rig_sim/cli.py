@@ -177,7 +177,7 @@ def cmd_run(args) -> int:
         print(f"{stem}: {result.status} after {result.n} samples ({result.t[-1]:.3f} s) {result.reason}")
         for k in ("step", "rms"):
             for name, val in summary.get(k, {}).items():
-                print(f"  {name:>16} = {val:.6g}")
+                print(f"  {name:>18} = {val:.6g}")
         print(f"  wrote {csv_path} and {png_path}")
         if summary.get("summary_html"):
             print(f"  summary: {summary['summary_html']} (bag {summary['bag']})")
