@@ -122,9 +122,16 @@ def test_bad_vehicle_file(tmp_path, capsys, content, words):
     _one_line_error(capsys.readouterr().err, *words)
     assert batch.main(["--vehicle", str(path), "-o", str(tmp_path / "bag")]) == 2
     _one_line_error(capsys.readouterr().err, *words)
+    import signal
+
     from rig_sim.nodes import session  # refused before any node starts or any bag is opened
 
-    assert session.main(["--test", STEP, "--vehicle", str(path), "--output", str(tmp_path / "sbag")]) == 2
+    handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:  # session.main installs its stop flag for SIGINT/SIGTERM: not left behind in pytest's process
+        assert session.main(["--test", STEP, "--vehicle", str(path), "--output", str(tmp_path / "sbag")]) == 2
+    finally:
+        for sig, handler in handlers.items():
+            signal.signal(sig, handler)
     _one_line_error(capsys.readouterr().err, *words)
     assert not (tmp_path / "sbag").exists() and not (tmp_path / "sbag_logs").exists()
 

@@ -31,6 +31,7 @@ import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
@@ -466,6 +467,12 @@ class RigNode(Node):
         if self.get_parameter("exit_on_finish").value:
             self.finished = True
 
+    def flush(self, timeout_s: float) -> bool:
+        """Wait up to ``timeout_s`` [s] (per publisher) until every reliable subscriber has acknowledged the
+        samples, the description and the final status (a loaded machine may need more than the 1 s linger)."""
+        wait = Duration(seconds=timeout_s)
+        return all([pub.wait_for_all_acked(wait) for pub in (self._pub_state, self._pub_test, self._pub_status)])
+
     def interrupt(self, signame: str) -> None:
         """A SIGINT / SIGTERM: a running test ends in FAULT (posts frozen) with that reason."""
         if self._running():
@@ -564,6 +571,8 @@ def main(args: list[str] | None = None) -> None:
         deadline = time.monotonic() + (1.0 if node.finished else 0.3)
         while rclpy.ok() and time.monotonic() < deadline and nodeutil._Signals.count < 2:
             rclpy.spin_once(node, timeout_sec=0.05)
+        if node.finished and nodeutil._Signals.count < 2:
+            node.flush(5.0)
         if nodeutil.stop_requested():
             code = nodeutil.EXIT_OK  # stopped cleanly by a signal (the test, if any, ended in FAULT)
         elif node.refused:
