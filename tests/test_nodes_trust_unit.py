@@ -4,7 +4,6 @@ the README's class D example, the signal flag and the guarded callbacks."""
 from __future__ import annotations
 
 import os
-import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -120,7 +119,13 @@ def test_signal_only_sets_the_stop_flag() -> None:
     assert "KeyboardInterrupt" not in proc.stderr
     code3 = code.replace("signal.SIGTERM)", "signal.SIGTERM); os.kill(os.getpid(), signal.SIGINT)")
     assert subprocess.run([sys.executable, "-c", code3], capture_output=True, timeout=60, cwd=ROOT).returncode == 130
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # importing nodeutil installs nothing
+    # importing nodeutil (outside one of our executables) installs nothing; checked in a fresh process, since
+    # earlier in-process tests (rclpy init/shutdown) may leave pytest's own handlers changed
+    probe = ("import signal\nfrom rig_sim.nodes import nodeutil  # noqa: F401\n"
+             "print(signal.getsignal(signal.SIGINT) is signal.default_int_handler, "
+             "signal.getsignal(signal.SIGTERM) is signal.SIG_DFL)\n")
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=60, cwd=ROOT)
+    assert out.stdout.split() == ["True", "True"], out.stderr
 
 
 def test_guarded_callbacks_refuse_instead_of_raising() -> None:
