@@ -121,9 +121,10 @@ def test_signal_only_sets_the_stop_flag() -> None:
     assert subprocess.run([sys.executable, "-c", code3], capture_output=True, timeout=60, cwd=ROOT).returncode == 130
     # importing nodeutil (outside one of our executables) installs nothing; checked in a fresh process, since
     # earlier in-process tests (rclpy init/shutdown) may leave pytest's own handlers changed
-    probe = ("import signal\nfrom rig_sim.nodes import nodeutil  # noqa: F401\n"
-             "print(signal.getsignal(signal.SIGINT) is signal.default_int_handler, "
-             "signal.getsignal(signal.SIGTERM) is signal.SIG_DFL)\n")
+    probe = ("import signal\nbefore = [signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)]\n"
+             "from rig_sim.nodes import nodeutil  # noqa: F401\n"
+             "after = [signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)]\n"
+             "print(*[a is b for a, b in zip(before, after)])\n")
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=60, cwd=ROOT)
     assert out.stdout.split() == ["True", "True"], out.stderr
 

@@ -215,6 +215,9 @@ class FoxgloveNode(Node):
             def on_subscribe(self, client: Any, channel: Any) -> None:
                 node._resend_latched(client, channel)
 
+            def on_unsubscribe(self, client: Any, channel: Any) -> None:
+                """Nothing to do (the SDK stops sending that channel to that client)."""
+
         self.server = foxglove.start_server(
             name="rig_sim", host=str(self.get_parameter("host").value), port=int(self.get_parameter("port").value),
             server_listener=_Listener(), message_backlog_size=int(self.get_parameter("message_backlog").value))
