@@ -295,7 +295,9 @@ class RecorderNode(Node):
         complete = all(self._last_index.get(t, 0) >= samples for t in streams)
         if complete or time.monotonic() - self._final_since > 5.0:
             if not complete:
-                self.get_logger().warning(f"test ended but streams stopped at {self._last_index} of {samples} samples")
+                short = {t: self._last_index.get(t, 0) for t in streams if self._last_index.get(t, 0) < samples}
+                self.get_logger().warning(f"test ended but streams stopped short of its {samples} samples (samples "
+                                          f"recorded per stream; 0 = nothing received): {short}")
             self.done = True
 
     def close(self) -> None:
