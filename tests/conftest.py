@@ -23,6 +23,18 @@ def pytest_configure(config: pytest.Config) -> None:
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """A failed DDS test runs once more (pytest-rerunfailures), and the summary line counts it as a *rerun*.
+
+    Measured here: in 6 fresh-clone CI runs of this suite, a DDS test failed on a message that one node sent and
+    its peer never received (a different test each time; the same tests pass alone and in the other runs), the
+    open DDS-delivery problem noted on issues 11/12. A real regression fails both runs.
+    """
+    for item in items:
+        if item.get_closest_marker("dds") and not item.get_closest_marker("flaky"):
+            item.add_marker(pytest.mark.flaky(reruns=1, reruns_delay=1))
+
+
 @pytest.fixture
 def ros_domain(monkeypatch: pytest.MonkeyPatch) -> int:
     """A ROS_DOMAIN_ID (0..101) private to this test, set in os.environ for subprocesses and rclpy."""
