@@ -61,3 +61,16 @@ def spin_until(executor, cond, timeout: float) -> bool:
     while not cond() and time.monotonic() < deadline:
         executor.spin_once(timeout_sec=0.02)
     return cond()
+
+
+def call(node, executor, srv_type, name: str, request, timeout: float = 30.0):
+    """Call service ``name`` of type ``srv_type`` from ``node`` and spin ``executor`` for the answer.
+
+    Waits up to ``timeout`` [s] for the service to appear and again for its answer; fails the test (assert
+    naming the service) if either does not come. Returns the response."""
+    client = node.create_client(srv_type, name)
+    assert client.wait_for_service(timeout_sec=timeout), f"service {name} not available"
+    future = client.call_async(request)
+    executor.spin_until_future_complete(future, timeout_sec=timeout)
+    assert future.result() is not None, f"no answer from {name}"
+    return future.result()

@@ -12,15 +12,6 @@ rclpy = pytest.importorskip("rclpy")
 import rosproc  # noqa: E402
 
 
-def _call(node, executor, srv_type, name: str, request, timeout: float = 20.0):
-    client = node.create_client(srv_type, name)
-    assert client.wait_for_service(timeout_sec=timeout), f"service {name} not available"
-    future = client.call_async(request)
-    executor.spin_until_future_complete(future, timeout_sec=timeout)
-    assert future.result() is not None, f"no answer from {name}"
-    return future.result()
-
-
 def test_parameters_ranges_refusals_and_limit_fault(ros_node, tmp_path) -> None:
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
     from rcl_interfaces.srv import DescribeParameters, ListParameters, SetParameters
@@ -35,9 +26,10 @@ def test_parameters_ranges_refusals_and_limit_fault(ros_node, tmp_path) -> None:
     rig = rosproc.start("rig", {"consumers": ["nobody"], "block_size": 50, "velocity_limit": 1.5},
                         log=tmp_path / "rig.log")
     try:
-        names = _call(node, executor, ListParameters, "/rig/list_parameters", ListParameters.Request()).result.names
-        described = _call(node, executor, DescribeParameters, "/rig/describe_parameters",
-                          DescribeParameters.Request(names=list(names))).descriptors
+        names = rosproc.call(node, executor, ListParameters, "/rig/list_parameters",
+                             ListParameters.Request()).result.names
+        described = rosproc.call(node, executor, DescribeParameters, "/rig/describe_parameters",
+                                 DescribeParameters.Request(names=list(names))).descriptors
         number_types = (ParameterType.PARAMETER_DOUBLE, ParameterType.PARAMETER_INTEGER)
         numeric = [d for d in described if d.type in number_types and d.name != "use_sim_time"]
         assert len(numeric) >= 25
@@ -50,7 +42,7 @@ def test_parameters_ranges_refusals_and_limit_fault(ros_node, tmp_path) -> None:
 
         def set_param(name: str, value: ParameterValue):
             req = SetParameters.Request(parameters=[Parameter(name=name, value=value)])
-            return _call(node, executor, SetParameters, "/rig/set_parameters", req).results[0]
+            return rosproc.call(node, executor, SetParameters, "/rig/set_parameters", req).results[0]
 
         r = set_param("amplitude", ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=5.0))
         assert not r.successful and r.reason, "out-of-range amplitude accepted"
@@ -62,18 +54,18 @@ def test_parameters_ranges_refusals_and_limit_fault(ros_node, tmp_path) -> None:
         # unknown profile / road class in a start request: refused with a message naming the field
         req = StartTest.Request()
         req.test.profile = "zigzag"
-        resp = _call(node, executor, StartTest, "/rig/start_test", req)
+        resp = rosproc.call(node, executor, StartTest, "/rig/start_test", req)
         assert not resp.accepted and "profile" in resp.message and "zigzag" in resp.message
         req = StartTest.Request()
         req.test.profile, req.test.road_class = "iso_shaping", "Z"
-        resp = _call(node, executor, StartTest, "/rig/start_test", req)
+        resp = rosproc.call(node, executor, StartTest, "/rig/start_test", req)
         assert not resp.accepted and "road_class" in resp.message and "'A'" in resp.message
 
         # a limit breach aborts the test with a fault naming the post and the limit
         req = StartTest.Request()
         req.test.profile, req.test.mode, req.test.amplitude, req.test.frequency = "sine", "roll", 0.05, 8.0
         req.test.duration, req.test.test_id = 3.0, "too-fast"
-        resp = _call(node, executor, StartTest, "/rig/start_test", req)
+        resp = rosproc.call(node, executor, StartTest, "/rig/start_test", req)
         assert resp.accepted, resp.message
         deadline = time.monotonic() + 30
         while not any(s.state == RigStatus.FAULT for s in status) and time.monotonic() < deadline:
@@ -83,11 +75,11 @@ def test_parameters_ranges_refusals_and_limit_fault(ros_node, tmp_path) -> None:
         assert fault.fault_post in ("fl", "fr", "rl", "rr") and fault.fault_limit == "velocity", fault.reason
         assert f"post {fault.fault_post.upper()}: velocity" in fault.reason and "exceeds limit 1.5 m/s" in fault.reason
         # stop with nothing running is refused, and the rig accepts a new valid test after a fault
-        assert not _call(node, executor, StopTest, "/rig/stop", StopTest.Request()).success
+        assert not rosproc.call(node, executor, StopTest, "/rig/stop", StopTest.Request()).success
         req = StartTest.Request()
         req.test.profile, req.test.duration, req.test.test_id = "step", 1.0, "after-fault"
-        assert _call(node, executor, StartTest, "/rig/start_test", req).accepted
-        resp = _call(node, executor, StopTest, "/rig/abort", StopTest.Request(reason="operator"))
+        assert rosproc.call(node, executor, StartTest, "/rig/start_test", req).accepted
+        resp = rosproc.call(node, executor, StopTest, "/rig/abort", StopTest.Request(reason="operator"))
         assert resp.success
         deadline = time.monotonic() + 10
         while status[-1].test_id != "after-fault" or status[-1].state != RigStatus.FAULT:

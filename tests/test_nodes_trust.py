@@ -22,15 +22,6 @@ import rosproc  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _call(node, executor, srv_type, name: str, request, timeout: float = 30.0):
-    client = node.create_client(srv_type, name)
-    assert client.wait_for_service(timeout_sec=timeout), f"service {name} not available"
-    future = client.call_async(request)
-    executor.spin_until_future_complete(future, timeout_sec=timeout)
-    assert future.result() is not None, f"no answer from {name}"
-    return future.result()
-
-
 def _no_traceback(*logs: Path) -> None:
     for log in logs:
         if log.exists():
@@ -65,20 +56,20 @@ def test_abort_then_a_second_test_keeps_the_rig_alive(ros_node, tmp_path) -> Non
     log = tmp_path / "rig.log"
     rig = rosproc.start("rig", {"consumers": ["nobody"]}, log=log)
     try:
-        r = _call(node, executor, StartTest, qos.SERVICE_START,
-                  StartTest.Request(test=TestDescription(test_id="first", profile="sine", duration=30.0)))
+        r = rosproc.call(node, executor, StartTest, qos.SERVICE_START,
+                         StartTest.Request(test=TestDescription(test_id="first", profile="sine", duration=30.0)))
         assert r.accepted, r.message
         assert rosproc.spin_until(executor, lambda: any(s.test_id == "first" and s.state_name == "running"
                                                         for s in status), 30.0)
-        r = _call(node, executor, StopTest, qos.SERVICE_ABORT, StopTest.Request(reason="operator"))
+        r = rosproc.call(node, executor, StopTest, qos.SERVICE_ABORT, StopTest.Request(reason="operator"))
         assert r.success, r.message
-        r = _call(node, executor, StartTest, qos.SERVICE_START,
-                  StartTest.Request(test=TestDescription(test_id="second", duration=0.5, start_delay=0.1)))
+        r = rosproc.call(node, executor, StartTest, qos.SERVICE_START,
+                         StartTest.Request(test=TestDescription(test_id="second", duration=0.5, start_delay=0.1)))
         assert r.accepted, r.message
         assert rosproc.spin_until(executor, lambda: _final(status, "second") is not None, 30.0)
         rosproc.spin_until(executor, lambda: rig.poll() is not None, 2.0)
         assert rig.poll() is None, f"the rig died after the second test:\n{log.read_text()[-3000:]}"
-        r = _call(node, executor, StopTest, qos.SERVICE_STOP, StopTest.Request(reason="nothing runs"))
+        r = rosproc.call(node, executor, StopTest, qos.SERVICE_STOP, StopTest.Request(reason="nothing runs"))
         assert not r.success and "no test is running" in r.message
     finally:
         code = rosproc.stop(rig)
@@ -101,13 +92,13 @@ def test_bad_start_requests_are_refused_with_a_reason(ros_node, tmp_path) -> Non
     try:
         for bad in ("[1,2", "!!python/object/apply:os.system ['echo pwned']", "servo_bandwidth: !custom 3",
                     "{servo_bandwidth: [1, 2]}"):
-            r = _call(node, executor, StartTest, qos.SERVICE_START,
-                      StartTest.Request(test=TestDescription(test_id="bad", parameters_yaml=bad)))
+            r = rosproc.call(node, executor, StartTest, qos.SERVICE_START,
+                             StartTest.Request(test=TestDescription(test_id="bad", parameters_yaml=bad)))
             assert not r.accepted and "parameters_yaml" in r.message, r.message
             rosproc.spin_until(executor, lambda: rig.poll() is not None, 0.3)
             assert rig.poll() is None, f"StartTest with parameters_yaml={bad!r} killed the rig"
-        r = _call(node, executor, StartTest, qos.SERVICE_START,
-                  StartTest.Request(test=TestDescription(test_id="good", duration=0.5, start_delay=0.1)))
+        r = rosproc.call(node, executor, StartTest, qos.SERVICE_START,
+                         StartTest.Request(test=TestDescription(test_id="good", duration=0.5, start_delay=0.1)))
         assert r.accepted, r.message
     finally:
         code = rosproc.stop(rig)
