@@ -5,7 +5,8 @@ identification, and step-response metrics. numpy/scipy only; every input is an a
   overlap-added at a quarter-segment shift is constant and the record is zero-padded at both ends, so every sample
   weighs the same and the integral of the PSD equals the variance of the record (Parseval, to rounding; checked in
   ``tests/test_summary.py``).
-- :func:`transmissibility`: H1 = S_xy / S_xx from a post displacement x [m] to a response y. Accelerations
+- :func:`transmissibility`: H1 = S_xy / S_xx (``rig_sim.dsp.h1``, the project's one H1 estimator: numpy/scipy
+  only, no simulator import) from a post displacement x [m] to a response y. Accelerations
   [m/s^2] are turned into displacement transmissibility by dividing by -(2 pi f)^2, so |H| is dimensionless
   (z_out / z_post). For deterministic excitations that start and end at rest within the record (sweep, sine,
   bounce, step) one boxcar segment over the whole record is used (zero-padded x2): Welch averaging with segments
@@ -28,6 +29,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import signal
+
+from rig_sim.dsp import h1
 
 __all__ = [
     "Frf",
@@ -155,20 +158,16 @@ def transmissibility(x: np.ndarray, y: np.ndarray, fs: float, *, output_is_accel
         # the low band, the body mode identified 7 % low).
         ends_moved = abs(np.mean(x[-max(n // 10, 1):]) - x[0]) > 0.1 * np.ptp(x)  # the last tenth's mean level
         dx, dy = (np.diff(x), np.diff(y)) if ends_moved else (x[1:], y[1:])
-        nfft = 2 * n
-        f, pxy = signal.csd(dx, dy, fs=fs, window="boxcar", nperseg=n - 1, nfft=nfft, detrend=False)
-        _, pxx = signal.welch(dx, fs=fs, window="boxcar", nperseg=n - 1, nfft=nfft, detrend=False)
+        est = h1(dx, dy, fs, window="boxcar", nperseg=n - 1, nfft=2 * n, detrend=False)
         method = "whole record"
     else:
         nw = nperseg or segment_length(n, fs)
-        f, pxy = signal.csd(x, y, fs=fs, window="hann", nperseg=nw, noverlap=nw // 2)
-        _, pxx = signal.welch(x, fs=fs, window="hann", nperseg=nw, noverlap=nw // 2)
+        est = h1(x, y, fs, window="hann", nperseg=nw, noverlap=nw // 2, detrend="constant")
         method = "welch"
-    with np.errstate(divide="ignore", invalid="ignore"):
-        H = pxy / pxx
-        if output_is_acceleration:
-            w2 = (2 * np.pi * f) ** 2
-            H = np.where(f > 0, -H / np.where(w2 > 0, w2, 1.0), 0.0)
+    f, H, pxx = est.f, est.H[:, 0, 0], est.suu[:, 0, 0].real
+    if output_is_acceleration:
+        w2 = (2 * np.pi * f) ** 2
+        H = np.where(f > 0, -H / np.where(w2 > 0, w2, 1.0), 0.0)
     powered = pxx > 1e-4 * np.max(pxx) if pxx.size else np.zeros(0, bool)
     valid = powered & (np.interp(f, f_c, coh) >= 0.9) & (f > 0) & np.isfinite(H)
     return Frf(f, np.where(np.isfinite(H), H, 0.0), f_c, coh, valid, method)

@@ -5,11 +5,11 @@ velocity spectrum (displacement amplitude ~ 1/f, as a road) inside ``band`` with
 octave, each post scaled to ``rms_displacement`` [m], faded in and out over ``fade`` [s], then scaled down if the
 servo would take a post past ``limit_fraction`` of a limit (``drive.fit_to_limits``; the note says which).
 
-FRF: H1 = S_yu S_uu^-1 per frequency (responses x posts), from Welch cross-spectra (``scipy.signal.csd``, Hann
-window, ``nperseg`` samples, ``overlap`` fraction, averaged over the segments) of the commanded post displacement
-u [m] and the response channels y [SI]; the first ``settle`` seconds (start transient) are left out. Per
-frequency: the multiple coherence of every channel, gamma^2 = S_yhat,yhat / S_yy (yhat = H u), and the condition
-number of the channel-weighted H (each channel divided by its RMS response in ``band``).
+FRF: H1 = S_yu S_uu^-1 per frequency (responses x posts) by ``rig_sim.dsp.h1`` (Welch cross-spectra from
+``scipy.signal.csd``, Hann window, ``nperseg`` samples, ``overlap`` fraction, no detrending) of the commanded post
+displacement u [m] and the response channels y [SI]; the first ``settle`` seconds (start transient) are left out.
+Per frequency: the multiple coherence of every channel, gamma^2 = S_yhat,yhat / S_yy (yhat = H u), and the
+condition number of the channel-weighted H (each channel divided by its RMS response in ``band``).
 """
 
 from __future__ import annotations
@@ -20,8 +20,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from scipy import signal
 
+from rig_sim.dsp import h1
 from rig_sim.errors import ParameterError
 from rig_sim.rig.actuator import POSTS
 from rig_sim.rig.description import TestSpec
@@ -178,30 +178,15 @@ def random_drives(cfg: IdentifyConfig, n: int, dt: float) -> np.ndarray:
 def estimate_frf(u: np.ndarray, y: np.ndarray, dt: float, nperseg: int, overlap: float = 0.5,
                  channels=None, band: tuple[float, float] | None = None) -> FRF:
     """H1 estimate from inputs ``u`` (4, n) [m] and responses ``y`` (n_ch, n): see the module doc."""
-    u = np.asarray(u, dtype=float)
-    y = np.atleast_2d(np.asarray(y, dtype=float))
-    kw = dict(fs=1.0 / dt, window="hann", nperseg=nperseg, noverlap=int(round(nperseg * overlap)), detrend=False)
-    f, suu = signal.csd(u[:, None, :], u[None, :, :], **kw)  # suu[i, j] = E[conj(U_i) U_j]
-    _, suy = signal.csd(u[:, None, :], y[None, :, :], **kw)  # suy[j, c] = E[conj(U_j) Y_c]
-    _, syy = signal.welch(y, **kw)
-    suu_f = np.moveaxis(suu, -1, 0)  # (nf, 4, 4)
-    suy_f = np.moveaxis(suy, -1, 0)  # (nf, 4, n_ch)
-    ok = np.abs(np.linalg.det(suu_f)) > 0
-    Ht = np.zeros_like(suy_f)
-    Ht[ok] = np.linalg.solve(suu_f[ok], suy_f[ok])  # Suu H^T = Suy
-    H = np.transpose(Ht, (0, 2, 1))  # (nf, n_ch, 4)
-    # predicted output auto-spectrum sum_kl H_ck conj(H_cl) E[U_k conj(U_l)], E[U_k conj(U_l)] = suu[l, k]
-    s_hat = np.einsum("fck,fcl,flk->fc", H, np.conj(H), suu_f).real
-    syy_f = syy.T
-    coh = np.where(syy_f > 0, s_hat / np.where(syy_f > 0, syy_f, 1.0), 0.0)
-    chans = tuple(channels) if channels is not None else tuple(f"y{i}" for i in range(y.shape[0]))
+    est = h1(u, y, 1.0 / dt, nperseg=nperseg, noverlap=int(round(nperseg * overlap)))
+    f, H, syy = est.f, est.H, est.syy.T
+    chans = tuple(channels) if channels is not None else tuple(f"y{i}" for i in range(H.shape[1]))
     fb = band if band is not None else (f[1], f[-1])
     inb = (f >= fb[0]) & (f <= fb[1])
     rms = np.sqrt(np.sum(syy[:, inb], axis=1) * (f[1] - f[0]))
     weights = 1.0 / np.where(rms > 0, rms, 1.0)
-    segments = 1 + (u.shape[1] - nperseg) // (nperseg - kw["noverlap"])
-    info = {"nperseg": nperseg, "overlap": overlap, "segments": int(segments), "window": "hann", "estimator": "H1"}
-    return FRF(f, H, coh, condition_numbers(H, weights), weights, chans, dt, info)
+    info = {"nperseg": nperseg, "overlap": overlap, "segments": est.segments, "window": "hann", "estimator": "H1"}
+    return FRF(f, H, est.coherence, condition_numbers(H, weights), weights, chans, dt, info)
 
 
 def identify(vehicle, base: TestSpec | None, channels, cfg: IdentifyConfig | None = None,
