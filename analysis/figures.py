@@ -128,17 +128,14 @@ def pcc_bars(table: CorrTable, path: str | Path | None = None, paper_overlay: bo
              output_map: Mapping[str, str] | None = None, input_map: Mapping[str, str] | None = None) -> Figure:
     """Sensitivity bar chart (paper Fig 11): one panel per output, signed coefficient per input with CI error bars.
     ``paper_overlay``: draw the paper's Table 4 magnitude as +-|PCC| markers where our output / input matches a
-    paper one (``output_map`` / ``input_map`` as in :func:`analysis.paper.compare_pcc`)."""
+    paper one (``output_map`` / ``input_map`` as in :func:`analysis.paper.paper_pairs`)."""
     overlay: dict[tuple[str, str], float] = {}
     if paper_overlay:
         from . import paper as P
 
-        omap = P.resolve_names(table.names_out, P.OUTPUTS, output_map or P.DEFAULT_OUTPUT_MAP)
-        imap = P.resolve_names(table.names_in, P.INPUTS, input_map)
-        for i, po in enumerate(P.OUTPUTS):
-            for j, pi in enumerate(P.INPUTS):
-                if po in omap and pi in imap:
-                    overlay[(omap[po], imap[pi])] = float(P.TABLE4_ABS[i, j])
+        for _po, _pi, paper, a, b in P.paper_pairs(table.names_out, table.names_in, output_map, input_map):
+            if a is not None and b is not None:
+                overlay[(table.names_out[a], table.names_in[b])] = paper
     m, k = table.r.shape
     fig = _fig(max(7.0, 0.7 * k + 2), 1.9 * m + 0.8)
     axs = fig.subplots(m, 1, sharex=True, squeeze=False)[:, 0]
@@ -184,8 +181,7 @@ def pcc_vs_paper(table: CorrTable, path: str | Path | None = None, output_map: M
             continue
         px = np.array([r[2] for r in rows])
         oy = np.array([abs(r[3]) for r in rows])
-        lo = np.array([0.0 if r[4] <= 0 <= r[5] else min(abs(r[4]), abs(r[5])) for r in rows])
-        hi = np.array([max(abs(r[4]), abs(r[5])) for r in rows])
+        lo, hi = np.array([P.folded_ci(r[4], r[5]) for r in rows]).T
         ax.errorbar(px, oy, yerr=[oy - lo, hi - oy], fmt="o", ms=5, capsize=2, color=_COLORS[q % 10], label=po)
         for r, a, b in zip(rows, px, oy):
             ax.annotate(r[1], (a, b), fontsize=7, xytext=(3, 3), textcoords="offset points")

@@ -27,7 +27,7 @@ RMS of 0.028, i.e. they are what independent sampling with n ~ 1300 runs (moment
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -51,7 +51,9 @@ __all__ = [
     "RankingAgreement",
     "compare_pcc",
     "compare_roads",
+    "folded_ci",
     "overall_check",
+    "paper_pairs",
     "paper_ranking",
     "ranking_agreement",
     "resolve_names",
@@ -228,28 +230,44 @@ def resolve_names(ours: Sequence[str], theirs: Sequence[str], mapping: Mapping[s
     return out
 
 
+def folded_ci(lo: float, hi: float) -> tuple[float, float]:
+    """The interval of |r| for r in [lo, hi]: (0, max |end|) when it holds 0, else (min |end|, max |end|)."""
+    return (0.0 if lo <= 0 <= hi else min(abs(lo), abs(hi))), max(abs(lo), abs(hi))
+
+
+def paper_pairs(names_out: Sequence[str], names_in: Sequence[str], output_map: Mapping[str, str] | None = None,
+                input_map: Mapping[str, str] | None = None) -> Iterator[tuple[str, str, float, int | None, int | None]]:
+    """Every paper Table 4 (output, input) pair in the paper's order, as ``(paper output, paper input, paper |PCC|,
+    a, b)``: ``a`` / ``b`` index our ``names_out`` / ``names_in`` (None when the pair has no match of ours).
+
+    ``output_map``: paper output -> our output name (default :data:`DEFAULT_OUTPUT_MAP`, then name match);
+    ``input_map``: paper input -> our input name (default: case-insensitive name match, e.g. a -> A)."""
+    omap = resolve_names(names_out, OUTPUTS, output_map or DEFAULT_OUTPUT_MAP)
+    imap = resolve_names(names_in, INPUTS, input_map)
+    for i, po in enumerate(OUTPUTS):
+        for j, pi in enumerate(INPUTS):
+            paper = float(TABLE4_ABS[i, j])
+            if po in omap and pi in imap:
+                yield po, pi, paper, list(names_out).index(omap[po]), list(names_in).index(imap[pi])
+            else:
+                yield po, pi, paper, None, None
+
+
 def compare_pcc(ours: CorrTable, output_map: Mapping[str, str] | None = None,
                 input_map: Mapping[str, str] | None = None) -> Table:
     """Side by side: for each paper (output, input) pair, the paper's |PCC|, our signed PCC with CI, |ours| - paper,
     and whether the paper's magnitude lies inside our CI of |PCC| (|lo|..|hi| folded).
 
-    ``output_map``: paper output -> our output name (default :data:`DEFAULT_OUTPUT_MAP`, then name match);
-    ``input_map``: paper input -> our input name (default: case-insensitive name match, e.g. a -> A).
+    ``output_map`` / ``input_map``: as in :func:`paper_pairs`.
     """
-    omap = resolve_names(ours.names_out, OUTPUTS, output_map or DEFAULT_OUTPUT_MAP)
-    imap = resolve_names(ours.names_in, INPUTS, input_map)
     rows = []
-    for i, po in enumerate(OUTPUTS):
-        for j, pi in enumerate(INPUTS):
-            paper = float(TABLE4_ABS[i, j])
-            if po in omap and pi in imap:
-                a, b = ours.names_out.index(omap[po]), ours.names_in.index(imap[pi])
-                r, lo, hi = float(ours.r[a, b]), float(ours.lo[a, b]), float(ours.hi[a, b])
-                alo = 0.0 if lo <= 0 <= hi else min(abs(lo), abs(hi))
-                ahi = max(abs(lo), abs(hi))
-                rows.append([po, pi, paper, r, lo, hi, abs(r) - paper, "yes" if alo <= paper <= ahi else "no"])
-            else:
-                rows.append([po, pi, paper, None, None, None, None, "n/a"])
+    for po, pi, paper, a, b in paper_pairs(ours.names_out, ours.names_in, output_map, input_map):
+        if a is None or b is None:
+            rows.append([po, pi, paper, None, None, None, None, "n/a"])
+            continue
+        r, lo, hi = float(ours.r[a, b]), float(ours.lo[a, b]), float(ours.hi[a, b])
+        alo, ahi = folded_ci(lo, hi)
+        rows.append([po, pi, paper, r, lo, hi, abs(r) - paper, "yes" if alo <= paper <= ahi else "no"])
     return Table(["output", "input", "paper |PCC|", "ours PCC", "ours ci_lo", "ours ci_hi", "|ours| - paper",
                   "paper in our CI"], rows, "Our PCC vs paper Table 4 (paper signs unknown: compared on |PCC|)")
 
@@ -326,25 +344,21 @@ def compare_roads(ours, output_map: Mapping[str, str] | None = None,
     (``analysis.stats.RoadPCC``): mean, SD and min-max of |PCC| across roads, the total standard error of the
     road mean, ``se = sqrt((fisher_half / 1.96)^2 + SD^2 / R)`` (design sampling, common to every road, plus road
     realisation), and verdicts: is the paper's value inside our road range of |PCC|; is it within 2 se of our
-    |mean|; is our mean distinguishable from 0 (|mean| > 2 se)."""
-    omap = resolve_names(ours.names_out, OUTPUTS, output_map or DEFAULT_OUTPUT_MAP)
-    imap = resolve_names(ours.names_in, INPUTS, input_map)
+    |mean|; is our mean distinguishable from 0 (|mean| > 2 se). ``output_map`` / ``input_map``: as in
+    :func:`paper_pairs`."""
     rows = []
-    for i, po in enumerate(OUTPUTS):
-        for j, pi in enumerate(INPUTS):
-            paper = float(TABLE4_ABS[i, j])
-            if po not in omap or pi not in imap:
-                rows.append([po, pi, paper, *[None] * 8])
-                continue
-            a, b = ours.names_out.index(omap[po]), ours.names_in.index(imap[pi])
-            r = ours.r[:, a, b]
-            mean, sd = float(r.mean()), float(ours.sd[a, b])
-            se = float(np.sqrt((ours.fisher_half[a, b] / 1.96) ** 2 + sd**2 / ours.roads))
-            ar = np.abs(r)
-            inside = bool(ar.min() <= paper <= ar.max())
-            near = abs(abs(mean) - paper) <= 2 * se
-            rows.append([po, pi, paper, mean, sd, float(ar.min()), float(ar.max()), se,
-                         "yes" if inside else "no", "yes" if near else "no", "yes" if abs(mean) > 2 * se else "no"])
+    for po, pi, paper, a, b in paper_pairs(ours.names_out, ours.names_in, output_map, input_map):
+        if a is None or b is None:
+            rows.append([po, pi, paper, *[None] * 8])
+            continue
+        r = ours.r[:, a, b]
+        mean, sd = float(r.mean()), float(ours.sd[a, b])
+        se = float(np.sqrt((ours.fisher_half[a, b] / 1.96) ** 2 + sd**2 / ours.roads))
+        ar = np.abs(r)
+        inside = bool(ar.min() <= paper <= ar.max())
+        near = abs(abs(mean) - paper) <= 2 * se
+        rows.append([po, pi, paper, mean, sd, float(ar.min()), float(ar.max()), se,
+                     "yes" if inside else "no", "yes" if near else "no", "yes" if abs(mean) > 2 * se else "no"])
     return Table(["output", "input", "paper |PCC|", "ours mean PCC", "SD across roads", "min |PCC| over roads",
                   "max |PCC| over roads", "se of the mean", "paper in road range", "paper within 2 se",
                   "ours != 0 (> 2 se)"], rows,
