@@ -7,7 +7,6 @@ the provenance (package versions, seeds, git revision, date). :func:`analyse` co
 
 from __future__ import annotations
 
-import base64
 import datetime as _dt
 import html
 import os
@@ -21,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from . import figures as F
+from . import page
 from . import paper as P
 from . import stats as S
 from .sobol import PCCConvergence, SobolConvergence, SobolResult, pcc_convergence
@@ -130,22 +130,8 @@ def write_tables(directory: str | Path, tables: Mapping[str, S.Table]) -> list[P
 
 
 # ----------------------------------------------------------------------------------------------------------------------
-_CSS = """
-body{font-family:system-ui,-apple-system,Segoe UI,Helvetica,Arial,sans-serif;max-width:1200px;margin:2em auto;
-padding:0 1em;color:#222;line-height:1.45}
-h1{border-bottom:2px solid #444}h2{border-bottom:1px solid #bbb;margin-top:2em}
-table{border-collapse:collapse;margin:0.8em 0;font-size:0.85em}caption{font-weight:bold;text-align:left;
-padding:0.3em 0}td,th{border:1px solid #ccc;padding:0.25em 0.5em;text-align:right}th{background:#f0f0f0}
-td:first-child{text-align:left;font-weight:600}img{max-width:100%;border:1px solid #ddd;margin:0.5em 0}
-pre{background:#f7f7f7;border:1px solid #ddd;padding:0.8em;overflow-x:auto;font-size:0.85em}
-.note{background:#fff8e1;border-left:4px solid #f0b400;padding:0.5em 1em}
-.box{background:#eef5ff;border-left:4px solid #3b78c4;padding:0.5em 1em}
-"""
-
-
 def _img(fig, alt: str) -> str:
-    b64 = base64.b64encode(F.png_bytes(fig)).decode("ascii")
-    return f'<img alt="{html.escape(alt)}" src="data:image/png;base64,{b64}">'
+    return page.img(F.png_bytes(fig), alt)
 
 
 def _p(text: str) -> str:
@@ -271,9 +257,7 @@ def build_report(path: str | Path, X: np.ndarray, Y: np.ndarray, names_in: Seque
             link = os.path.relpath(ls.resolve(), out.parent.resolve())
         except ValueError:  # another drive
             link = ls.resolve().as_uri()
-    head = (f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
-            f"<style>{_CSS}</style></head><body><h1>{html.escape(title)}</h1>")
-    parts: list[str] = [head]
+    parts: list[str] = [page.head(title)]
     parts.append(_p(f"{X.shape[0]} runs, {X.shape[1]} inputs ({', '.join(names_in)}), {Y.shape[1]} outputs "
                     f"({', '.join(names_out)}). Generated {prov['date_utc']}, revision {prov['git_revision']}."))
     parts.append(_summary_box(a, overall, rename, link))

@@ -19,13 +19,14 @@ Results are small dataclasses with ``to_table()`` returning a :class:`Table` (CS
 from __future__ import annotations
 
 import csv
-import html
 import io
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 from scipy import stats as _st
+
+from .page import table as html_table
 
 __all__ = [
     "CorrMatrix",
@@ -94,13 +95,8 @@ class Table:
         return "\n".join(out) + "\n"
 
     def to_html(self, floatfmt: str = ".3f") -> str:
-        """An HTML ``<table>`` (escaped)."""
-        head = "".join(f"<th>{html.escape(c)}</th>" for c in self.columns)
-        body = "".join(
-            "<tr>" + "".join(f"<td>{html.escape(_fmt(c, floatfmt))}</td>" for c in r) + "</tr>" for r in self.rows
-        )
-        cap = f"<caption>{html.escape(self.title)}</caption>" if self.title else ""
-        return f"<table>{cap}<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+        """An HTML ``<table>`` (escaped; ``analysis.page.table``)."""
+        return html_table(self.columns, self.rows, self.title, lambda c: _fmt(c, floatfmt))
 
 
 # ----------------------------------------------------------------------------------------------------------------------

@@ -19,7 +19,6 @@ DAQ zeroed at rest reports them.
 
 from __future__ import annotations
 
-import base64
 import csv
 import html
 import json
@@ -37,6 +36,7 @@ import yaml
 from rig_sim.bag import BagError, open_bag
 
 from . import metrics as M
+from . import page
 from . import spectra as SP
 
 __all__ = ["CHANNEL_GROUPS", "PATHS", "TestSummary", "run_after_test", "summarize", "write_summary"]
@@ -291,42 +291,21 @@ def summarize(bag_path: str | Path) -> TestSummary:
 
 # ----------------------------------------------------------------------------------------------------------------------
 def _fmt(v: Any, spec: str = ".4g") -> str:
+    """A cell as text (not escaped): floats with ``spec``, "–" where not finite."""
     if isinstance(v, (float, np.floating)):
         return "–" if not math.isfinite(float(v)) else format(float(v), spec)
-    return html.escape(str(v))
+    return str(v)
 
 
 def _table(header: list[str], rows: list[list[Any]], caption: str = "") -> str:
-    cap = f"<caption>{html.escape(caption)}</caption>" if caption else ""
-    head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
-    body = "".join("<tr>" + "".join(f"<td>{_fmt(c)}</td>" for c in r) + "</tr>" for r in rows)
-    return f"<table>{cap}<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
-
-
-_CSS = """
-body{font-family:system-ui,-apple-system,Segoe UI,Helvetica,Arial,sans-serif;max-width:1100px;margin:2em auto;
-padding:0 1em;color:#222;line-height:1.45}
-h1{border-bottom:2px solid #444}h2{border-bottom:1px solid #bbb;margin-top:1.6em}
-table{border-collapse:collapse;margin:0.6em 0;font-size:0.85em}caption{font-weight:bold;text-align:left;
-padding:0.3em 0}td,th{border:1px solid #ccc;padding:0.2em 0.5em;text-align:right}th{background:#f0f0f0}
-td:first-child{text-align:left}img{max-width:100%;border:1px solid #ddd;margin:0.5em 0}
-.box{background:#eef5ff;border-left:4px solid #3b78c4;padding:0.5em 1em}
-.fault{background:#fdecea;border-left:4px solid #c62828;padding:0.5em 1em}
-.ok{background:#e8f5e9;border-left:4px solid #2e7d32;padding:0.5em 1em}
-.note{background:#fff8e1;border-left:4px solid #f0b400;padding:0.5em 1em}
-"""
-
-
-def _img(png: bytes, alt: str) -> str:
-    return f'<img alt="{html.escape(alt)}" src="data:image/png;base64,{base64.b64encode(png).decode("ascii")}">'
+    return page.table(header, rows, caption, _fmt)
 
 
 def render_html(s: TestSummary, figures: Mapping[str, tuple[bytes, str]]) -> str:
     """The summary page; ``figures``: name -> (PNG bytes, alt text)."""
     tid = s.test.get("test_id") or Path(s.bag).name
     title = f"Rig test summary: {tid}"
-    p: list[str] = [f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
-                    f"<style>{_CSS}</style></head><body><h1>{html.escape(title)}</h1>"]
+    p: list[str] = [page.head(title)]
     cls = "fault" if s.fault else ("ok" if s.final_state == "finished" else "note")
     head = (f"Status <b>{html.escape(s.final_state)}</b>; profile {html.escape(str(s.test.get('profile', '?')))}, "
             f"mode {html.escape(str(s.test.get('mode', '?')))}, {s.samples} samples at {s.sample_rate_hz:g} Hz "
@@ -366,7 +345,7 @@ def render_html(s: TestSummary, figures: Mapping[str, tuple[bytes, str]]) -> str
     else:
         p.append("<p>Rig parameters: all at the rig's defaults (parameters_yaml is empty).</p>")
     if "time" in figures:
-        p.append(_img(*figures["time"]))
+        p.append(page.img(*figures["time"]))
 
     p.append("<h2 id='status'>Status</h2>")
     t0 = s.status[0]["t_ns"] if s.status else 0
@@ -388,7 +367,7 @@ def render_html(s: TestSummary, figures: Mapping[str, tuple[bytes, str]]) -> str
     p.append("<h2 id='psd'>Power spectral densities</h2>")
     p.append("<p>Welch, Hann segments with 75 % overlap (the PSD integrates to the variance); values in psd.csv.</p>")
     if "psd" in figures:
-        p.append(_img(*figures["psd"]))
+        p.append(page.img(*figures["psd"]))
 
     p.append("<h2 id='frf'>Transmissibility</h2>")
     p.append(f"<p>H1 = S<sub>xy</sub>/S<sub>xx</sub> from the post displacement to each response; accelerations "
@@ -405,7 +384,7 @@ def render_html(s: TestSummary, figures: Mapping[str, tuple[bytes, str]]) -> str
     else:
         p.append("<p>No resonance identified (no pole with coherence ≥ 0.9 in the body / wheel-hop bands).</p>")
     if "frf" in figures:
-        p.append(_img(*figures["frf"]))
+        p.append(page.img(*figures["frf"]))
 
     p.append("<h2 id='comfort'>Ride comfort (ISO 2631-1)</h2>")
     if s.comfort:
@@ -428,7 +407,7 @@ def render_html(s: TestSummary, figures: Mapping[str, tuple[bytes, str]]) -> str
                           r["rise_time"], 100 * r["overshoot"], r["settling_time"], 100 * r["band"],
                           100 * r["steady_error"]] for r in s.step]))
         if "step" in figures:
-            p.append(_img(*figures["step"]))
+            p.append(page.img(*figures["step"]))
     p.append("<p>Machine-readable: summary.json, psd.csv, transmissibility.csv; figures as PNG beside this page.</p>")
     p.append("</body></html>")
     return "\n".join(p)

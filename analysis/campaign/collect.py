@@ -228,11 +228,7 @@ def collect_metrics(out_dir: str | os.PathLike, params_csv: str | os.PathLike | 
                              "params": {k: float(v) for k, v in f.items()
                                         if k not in ("run_id", "index", "road", "error", "message") and v}}
                             for f in csv.DictReader(fh)]
-    param_names = list(camp.names) if camp else []
-    for r in rows:
-        for k in r["params"]:
-            if k not in param_names:
-                param_names.append(k)
+    param_names = list(dict.fromkeys([*(camp.names if camp else []), *(k for r in rows for k in r["params"])]))
     for f in failures:
         rows.append({"run_id": f["run_id"], "index": int(f["index"]), "road": int(f["road"]), "status": "failed",
                      "samples": 0, "params": dict(f["params"]), "metrics": {},
@@ -243,11 +239,7 @@ def collect_metrics(out_dir: str | os.PathLike, params_csv: str | os.PathLike | 
         return (r["road"] if isinstance(r["road"], int) else 0, r["index"] if ok else 1 << 60, r["run_id"])
 
     rows.sort(key=key)
-    metric_names: list[str] = []
-    for r in rows:
-        for k in r["metrics"]:
-            if k not in metric_names:
-                metric_names.append(k)
+    metric_names = list(dict.fromkeys(k for r in rows for k in r["metrics"]))  # first-seen order
     header = [*LEAD_COLUMNS, *param_names, *metric_names]
 
     def values(r: dict, missing: Any) -> list:
