@@ -19,6 +19,8 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from rig_sim import streams, topics
 from rig_sim.bag import qos as bag_qos
 from rig_sim.bag import serde
@@ -31,6 +33,21 @@ from rig_sim.rig.description import apply_overrides, load_test
 
 #: RigStatus states, as in RigStatus.msg
 _STATES = {"settling": 1, "running": 2, "finished": 3, "fault": 4}
+
+
+#: bytes of block messages reserved and filled at once by write_run_bag (bounds its buffer on long runs)
+_GROUP_BYTES = 16 << 20
+
+
+def _leaves(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Dotted leaf name -> value of a nested message dict (the names of ``BlockCodec.plan``)."""
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        if isinstance(v, Mapping):
+            out.update(_leaves(v, f"{prefix}{k}."))
+        else:
+            out[prefix + k] = v
+    return out
 
 
 def _block(d: Mapping[str, Any], sl: slice) -> dict[str, Any]:
@@ -54,10 +71,18 @@ def write_run_bag(result: RunResult, path: str | Path, start_ns: int = 0, block_
     start_ns: stamp of sample 0 [ns] (the live rig's ``start_stamp``); block_size: samples per message;
     include: topics to write (default: every recorded topic); metadata: extra MCAP metadata records
     (name -> str map), e.g. a campaign's sample parameters.
+
+    The block streams are not built message by message: each topic's whole-run message dict is laid out once
+    (``BlockCodec.plan`` of its first block) and its full blocks are encoded straight into the bag's chunk buffer
+    (``BagWriter.reserve`` + ``BlockCodec.fill_series``: one numpy copy per field for up to _GROUP_BYTES of
+    messages); only a last, shorter block goes through the message dict. Same bytes as encoding the dict of every
+    block (tests/test_batch.py).
     """
     spec = result.spec
     wanted = set(include) if include is not None else set(topics.RECORDED)
     period_ns = streams.period_ns(spec.sample_period)
+    sp = spec.sample_period
+    codec = serde.default_codec()
     with BagWriter(path, overwrite=overwrite, compression=compression) as bag:
         for name, (msgtype, q) in topics.RECORDED.items():
             if name in wanted:
@@ -71,38 +96,68 @@ def write_run_bag(result: RunResult, path: str | Path, start_ns: int = 0, block_
         if topics.STATUS in wanted:
             first = "settling" if spec.start_delay > 0 else "running"
             bag.write_message(topics.STATUS, status_dict(first, f"test {spec.test_id} started: {spec.profile}, "
-                                                         f"{spec.duration} s", spec.test_id, start_ns, 0,
-                                                         spec.sample_period), start_ns)
-        running_sent = spec.start_delay <= 0
+                                                         f"{spec.duration} s", spec.test_id, start_ns, 0, sp), start_ns)
         n = result.n
-        for i0 in range(0, n, block_size):
-            i1 = min(i0 + block_size, n)
-            sl = slice(i0, i1)
-            log_ns = start_ns + (i1 - 1) * period_ns
-            if topics.ACTUATOR in wanted:
-                blk = _ActuatorView(result, sl, i0, spec.sample_period)
-                bag.write_message(topics.ACTUATOR, streams.actuator_state_dict(blk, start_ns), log_ns)
-            if topics.CLOCK in wanted:
-                bag.write_message(topics.CLOCK, {"clock": streams.time_dict(log_ns)}, log_ns)
-            if topics.SENSORS in wanted:
-                bag.write_message(topics.SENSORS, streams.sensor_frame_dict(
-                    start_ns, i0, spec.sample_period, _block(result.sensors, sl)), log_ns)
-            if topics.STATE in wanted:
-                bag.write_message(topics.STATE, streams.suspension_state_dict(
-                    start_ns, i0, spec.sample_period, _block(result.suspension, sl)), log_ns)
-            if topics.STATUS in wanted and not running_sent and i1 * spec.sample_period >= spec.start_delay:
-                bag.write_message(topics.STATUS, status_dict("running", f"test {spec.test_id} running", spec.test_id,
-                                                             log_ns, i1, spec.sample_period), log_ns)
-                running_sent = True
+        # per block, in the live recording's order: topic -> message dict of samples i0..i1-1 (None: /clock)
+        builders: dict[str, Any] = {
+            topics.ACTUATOR: lambda i0, i1: streams.actuator_state_dict(
+                _ActuatorView(result, slice(i0, i1), i0, sp), start_ns),
+            topics.CLOCK: None,
+            topics.SENSORS: lambda i0, i1: streams.sensor_frame_dict(
+                start_ns, i0, sp, _block(result.sensors, slice(i0, i1))),
+            topics.STATE: lambda i0, i1: streams.suspension_state_dict(
+                start_ns, i0, sp, _block(result.suspension, slice(i0, i1))),
+        }
+        order = [t for t in builders if t in wanted]
+        # the block topics whose full blocks are encoded in place: topic -> (codec, layout, whole-run leaves)
+        series = {}
+        for topic in order:
+            fast = codec.block_codec(bag.topics[topic].msgtype) if builders[topic] and n >= block_size else None
+            if fast is not None:
+                series[topic] = (fast, fast.plan(builders[topic](0, block_size)), _leaves(builders[topic](0, n)))
+        running_sent = spec.start_delay <= 0
+        i0 = 0
+        while i0 < n:  # groups of blocks: reserved, filled and written at once
+            entries: list[tuple[str, int, Any]] = []
+            where: dict[str, tuple[list[int], list[int]]] = {t: ([], []) for t in series}  # entry, first sample
+            group_bytes = 0
+            while i0 < n and group_bytes < _GROUP_BYTES:
+                i1 = min(i0 + block_size, n)
+                log_ns = start_ns + (i1 - 1) * period_ns
+                for topic in order:
+                    if topic in series and i1 - i0 == block_size:
+                        where[topic][0].append(len(entries))
+                        where[topic][1].append(i0)
+                        data: Any = series[topic][1].size
+                        group_bytes += data
+                    else:
+                        build = builders[topic]
+                        msg = build(i0, i1) if build else {"clock": streams.time_dict(log_ns)}
+                        data = serde.encode(bag.topics[topic].msgtype, msg)
+                        group_bytes += len(data)
+                    entries.append((topic, log_ns, data))
+                if topics.STATUS in wanted and not running_sent and i1 * sp >= spec.start_delay:
+                    entries.append((topics.STATUS, log_ns, serde.encode(bag.topics[topics.STATUS].msgtype, status_dict(
+                        "running", f"test {spec.test_id} running", spec.test_id, log_ns, i1, sp))))
+                    running_sent = True
+                i0 = i1
+            with bag.reserve(entries) as (buf, offsets):
+                for topic, (fast, plan, columns) in series.items():
+                    at, firsts = where[topic]
+                    if at:
+                        index = np.asarray(firsts, dtype=np.int64)
+                        stamps = start_ns + index * period_ns
+                        fast.fill_series(buf, [offsets[k] for k in at], plan, columns, firsts[0],
+                                         {"header.stamp.sec": stamps // 1_000_000_000,
+                                          "header.stamp.nanosec": stamps % 1_000_000_000, "first_index": index})
         if topics.STATUS in wanted:
             end_ns = start_ns + max(n - 1, 0) * period_ns
             if result.fault is not None:
                 f = result.fault
                 final = status_dict("fault", f"limit breach, test aborted: {f.reason}", spec.test_id, end_ns, n,
-                                    spec.sample_period, f.post.lower(), f.limit)
+                                    sp, f.post.lower(), f.limit)
             else:
-                final = status_dict("finished", f"test {spec.test_id} completed", spec.test_id, end_ns, n,
-                                    spec.sample_period)
+                final = status_dict("finished", f"test {spec.test_id} completed", spec.test_id, end_ns, n, sp)
             bag.write_message(topics.STATUS, final, end_ns)
     return Path(path)
 

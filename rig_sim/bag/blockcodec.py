@@ -24,8 +24,8 @@ block type (also empty arrays and odd strings).
 from __future__ import annotations
 
 import struct
-from collections.abc import Mapping
-from typing import Any
+from collections.abc import Mapping, Sequence
+from typing import Any, NamedTuple
 
 import numpy as np
 from rosbags.serde.utils import SIZEMAP, align, align_after
@@ -45,6 +45,22 @@ _DTYPE = {
 SCALAR, STRING, ARRAY, OPEN, CLOSE = range(5)
 _U32 = struct.Struct("<I")
 _ZEROS = [b"\0" * n for n in range(16)]
+
+
+class SeriesPlan(NamedTuple):
+    """Where the bytes of a block message are (:meth:`BlockCodec.plan`): offsets from its first byte [bytes]."""
+
+    size: int
+    #: bytes that do not depend on array values: (offset, bytes) (CDR header, scalars and strings, counts, pads)
+    glue: tuple[tuple[int, bytes], ...]
+    #: per-sample arrays: (offset, dotted leaf name, dtype, length) -- empty arrays are in ``glue``
+    arrays: tuple[tuple[int, str, np.dtype, int], ...]
+    #: scalar leaves: dotted name -> (offset, numpy dtype string)
+    scalars: dict[str, tuple[int, str]]
+
+
+def _max_len(plan: SeriesPlan) -> int:
+    return max((n for _, _, _, n in plan.arrays), default=0)
 
 
 class BlockCodecError(ValueError):
@@ -120,7 +136,7 @@ class BlockCodec:
         Raises:
             KeyError: a field is missing. ValueError: an array is not 1-D. (struct.error: a scalar out of range.)
         """
-        return self._encode(msg)
+        return b"".join(self._parts(msg, False))
 
     def decode_flat(self, data: bytes | memoryview) -> list[Any]:
         """The leaves of CDR bytes ``data`` in the order of :attr:`leaves` (arrays: read-only views on ``data``).
@@ -140,7 +156,7 @@ class BlockCodec:
         """Python source of the two functions, straight-line from :attr:`ops` (no per-field dispatch at run time)."""
         env: dict[str, Any] = {"np": np, "U32": _U32.pack, "u32": _U32.unpack_from, "ZEROS": _ZEROS, "CDR_LE": CDR_LE,
                                "Error": BlockCodecError, "msgtype": self.msgtype}
-        enc = ["def encode(m0):", "    parts = [CDR_LE]", "    ap = parts.append", "    pos = 0"]
+        enc = ["def parts(m0, tag):", "    parts = [CDR_LE]", "    ap = parts.append", "    pos = 0"]
         dec = ["def decode(raw):", "    end = len(raw)", "    pos = 0", "    out = []", "    ap = out.append"]
         depth = 0
         for i, (kind, name, pad, detail) in enumerate(self.ops):
@@ -157,7 +173,8 @@ class BlockCodec:
                 depth -= 1
             elif kind == SCALAR:
                 env[f"S{i}"] = detail
-                enc += [f"    ap(S{i}.pack({src}))", f"    pos += {detail.size}"]
+                enc += [f"    b = S{i}.pack({src})", f"    ap((S{i}, {name!r}, b) if tag else b)",
+                        f"    pos += {detail.size}"]
                 dec += [f"    ap(S{i}.unpack_from(raw, pos)[0])", f"    pos += {detail.size}"]
             elif kind == STRING:
                 enc += [f"    b = str({src}).encode()", "    ap(U32(len(b) + 1))", "    ap(b)", "    ap(ZEROS[1])",
@@ -179,18 +196,85 @@ class BlockCodec:
                     enc += [f"        if pos % {epad}:", f"            ap(ZEROS[{epad} - pos % {epad}])",
                             f"            pos += {epad} - pos % {epad}"]
                     dec += [f"        if pos % {epad}:", f"            pos += {epad} - pos % {epad}"]
-                enc += ["        ap(a if a.flags.c_contiguous else np.ascontiguousarray(a))",
-                        f"        pos += n * {size}"]
+                enc += ["        a = a if a.flags.c_contiguous else np.ascontiguousarray(a)",
+                        f"        ap((D{i}, {name!r}, a) if tag else a)", f"        pos += n * {size}"]
                 dec += [f"        stop = pos + n * {size}", "        if stop > end:",
                         f"            raise Error(msgtype + ': {name}: ' + str(n) + ' elements do not fit in '"
                         " + str(end) + ' bytes')",
                         f"        ap(np.frombuffer(raw, D{i}, n, pos))", "        pos = stop", "    else:",
                         f"        ap(np.zeros(0, D{i}))"]
-        enc.append('    return b"".join(parts)')
+        enc.append("    return parts")
         dec.append("    return out")
         exec(compile("\n".join(enc + dec) + "\n", f"<blockcodec {self.msgtype}>", "exec"), env)
-        self._encode = env["encode"]
+        self._parts = env["parts"]
         self._decode = env["decode"]
+
+    # ------------------------------------------------------------------ block series
+    def plan(self, msg: Mapping[str, Any]) -> SeriesPlan:
+        """The byte layout of ``msg``'s encoding, for :meth:`fill_series` of messages shaped like it.
+
+        Messages of one series have the layout of ``msg`` when their strings and array lengths are ``msg``'s;
+        then only the values of arrays and scalars differ.
+        """
+        glue: list[tuple[int, bytes]] = []
+        arrays: list[tuple[int, str, np.dtype, int]] = []
+        scalars: dict[str, tuple[int, str]] = {}
+        pos = 0
+        pending = b""
+        for part in self._parts(msg, True):
+            if isinstance(part, tuple):
+                kind, name, value = part
+                if isinstance(kind, np.dtype):
+                    if pending:
+                        glue.append((pos - len(pending), pending))
+                        pending = b""
+                    arrays.append((pos, name, kind, value.size))
+                    pos += value.nbytes
+                    continue
+                scalars[name] = (pos, "<" + kind.format.lstrip("<"))
+                part = value
+            pending += part
+            pos += len(part)
+        if pending:
+            glue.append((pos - len(pending), pending))
+        return SeriesPlan(pos, tuple(glue), tuple(arrays), scalars)
+
+    def fill_series(self, buf: np.ndarray, offsets: Sequence[int], plan: SeriesPlan, columns: Mapping[str, np.ndarray],
+                    first: int, varying: Mapping[str, np.ndarray]) -> None:
+        """Encode ``len(offsets)`` messages of ``plan``'s layout into ``buf`` at ``offsets``, one numpy copy per field.
+
+        Message k holds samples ``first + k * n .. first + (k + 1) * n - 1`` of each array of ``columns`` (dotted
+        leaf name -> the whole per-sample array; n: the plan's length of that array) and ``varying[name][k]`` for
+        the scalar leaves that change per message (e.g. ``header.stamp.sec``, ``first_index``); every other byte
+        is ``plan``'s. The bytes are :meth:`encode`'s of each message (tests/test_bag_blockcodec.py).
+        """
+        count = len(offsets)
+        if not count:
+            return
+        offs = np.asarray(offsets, dtype=np.int64)
+        steps = np.diff(offs)
+        if count > 1 and not (steps[0] >= plan.size and np.all(steps == steps[0])):
+            for k, off in enumerate(offsets):  # not evenly spaced: one message at a time
+                self.fill_series(buf, [off], plan, columns, first + k * _max_len(plan),
+                                 {name: v[k : k + 1] for name, v in varying.items()})
+            return
+        stride = int(steps[0]) if count > 1 else plan.size
+        rows = np.lib.stride_tricks.as_strided(buf[int(offs[0]) :], shape=(count, plan.size), strides=(stride, 1),
+                                               writeable=True)
+        for at, data in plan.glue:
+            rows[:, at : at + len(data)] = np.frombuffer(data, np.uint8)
+        for at, name, dtype, n in plan.arrays:
+            col = columns[name]
+            if col.dtype != dtype or not col.flags.c_contiguous:
+                col = np.ascontiguousarray(col, dtype=dtype)
+            src = col[first : first + count * n]
+            if src.size != count * n:
+                raise ValueError(f"{self.msgtype}.{name}: {col.size} samples, {first + count * n} needed")
+            rows[:, at : at + n * dtype.itemsize] = src.view(np.uint8).reshape(count, n * dtype.itemsize)
+        for name, values in varying.items():
+            at, fmt = plan.scalars[name]
+            v = np.asarray(values, dtype=fmt)
+            rows[:, at : at + v.itemsize] = v.view(np.uint8).reshape(count, v.itemsize)
 
     def decode(self, data: bytes | memoryview) -> dict:
         """The message dict of ``data`` (nested dicts; arrays are read-only views)."""

@@ -823,7 +823,7 @@ class Bag:
                 except SerdeError as exc:
                     raise BagError(f"{self._files[key // 65536].path}: topic {topic}: {exc}") from exc
             else:
-                builders[topic].add(self._decode(key, data, topic), log_time, False)
+                builders[topic].add(self._decode(key, data, topic), log_time)
         return {t: b.build() for t, b in builders.items()}
 
     def test_description(self, topic: str = "/rig/test") -> dict | None:
@@ -933,90 +933,34 @@ class _StreamBuilder:
         self.block = False
         self.warned = False
 
-    def add(self, msg: dict, log_time: int, block: bool) -> None:
-        self.block = block
-        if block:
-            self._add_block(msg, log_time)
-        else:
-            self._add_message(msg, log_time)
-
-    def _add_block(self, msg: dict, log_time: int) -> None:
-        n = int(msg["count"])
-        flat: dict[str, Any] = {}
-        for k, v in msg.items():
-            if k in self._SKIP:
-                continue
-            if isinstance(v, dict):
-                _flatten(v, k + ".", flat)
-            else:
-                flat[k] = v
-        arrays = {}
-        for k, v in flat.items():
-            if isinstance(v, np.ndarray):
-                if v.size == 0 and n > 0:  # a field not recorded (lean campaign bags, record: metrics)
-                    continue
-                if v.shape != (n,):
-                    if not self.warned:
-                        _warn(f"{self.path}: {self.topic}: block {self.blocks} (first_index {msg['first_index']}) "
-                              f"field {k} has {v.shape[0]} samples, count is {n}: block skipped")
-                        self.warned = True
-                    return
-                arrays[k] = v
-            elif isinstance(v, (bool, int, float, np.generic)):
-                arrays[k] = np.full(n, v)
-            # strings / lists of messages inside blocks: not per-sample data, left out
-        stamp = msg["header"]["stamp"]
-        t0 = stamp["sec"] * 1_000_000_000 + stamp["nanosec"]
-        k = np.arange(n, dtype=np.int64)
-        self.t_ns.append(t0 + np.round(k * (msg["sample_period"] * 1e9)).astype(np.int64))
-        self.index.append(int(msg["first_index"]) + k)
-        self.log.append(np.full(n, log_time, dtype=np.int64))
-        for name, a in arrays.items():
-            self.parts[name].append(a)
-        self.n += n
-        self.blocks += 1
+    def add(self, msg: dict, log_time: int) -> None:
+        """One message of a type that is not a block type: one row."""
+        self._add_message(msg, log_time)
 
     def add_block_object(self, obj: Any, log_time: int, plan: list[tuple[str, Any, bool]]) -> None:
-        """One block message as rosbags' object (same result as :meth:`_add_block` on its dict, without the dict)."""
-        self.block = True
-        n = int(obj.count)
-        arrays = {}
-        for name, get, is_array in plan:
-            v = get(obj)
-            if is_array:
-                if v.size == 0 and n > 0:  # a field not recorded (lean campaign bags, record: metrics)
-                    continue
-                if v.shape != (n,):
-                    if not self.warned:
-                        _warn(f"{self.path}: {self.topic}: block {self.blocks} (first_index {obj.first_index}) "
-                              f"field {name} has {v.shape[0]} samples, count is {n}: block skipped")
-                        self.warned = True
-                    return
-                arrays[name] = v
-            else:
-                arrays[name] = np.full(n, v)
+        """One block message as rosbags' object (:meth:`_Decoder.block_plan`'s leaves)."""
         stamp = obj.header.stamp
-        t0 = stamp.sec * 1_000_000_000 + stamp.nanosec
-        k = np.arange(n, dtype=np.int64)
-        self.t_ns.append(t0 + np.round(k * (obj.sample_period * 1e9)).astype(np.int64))
-        self.index.append(int(obj.first_index) + k)
-        self.log.append(np.full(n, log_time, dtype=np.int64))
-        for name, a in arrays.items():
-            self.parts[name].append(a)
-        self.n += n
-        self.blocks += 1
+        self._append_block(int(obj.count), stamp.sec * 1_000_000_000 + stamp.nanosec, obj.sample_period,
+                           int(obj.first_index), log_time, ((name, get(obj), is_array) for name, get, is_array in plan))
 
     def add_block_flat(self, values: list, log_time: int, head: tuple[int, ...],
                        plan: list[tuple[int, str, bool]]) -> None:
         """One block message as the numpy codec's flat leaves (same result as :meth:`add_block_object`)."""
-        self.block = True
         sec, nanosec, first_index, sample_period, n = (values[i] for i in head)
+        self._append_block(n, sec * 1_000_000_000 + nanosec, sample_period, first_index, log_time,
+                           ((name, values[i], is_array) for i, name, is_array in plan))
+
+    def _append_block(self, n: int, t0_ns: int, sample_period: float, first_index: int, log_time: int,
+                      leaves: Iterable[tuple[str, Any, bool]]) -> None:
+        """The one rule for a block's leaves ``(dotted name, value, is an array)``: an empty array is a field not
+        recorded (lean campaign bags, ``record: metrics``) and is left out; an array of another length than
+        ``count`` skips the block (warned once per stream); a scalar is repeated per sample."""
+        self.block = True
         arrays = {}
-        for i, name, is_array in plan:
-            v = values[i]
+        for name, v, is_array in leaves:
             if is_array:
                 if v.shape != (n,):
-                    if v.size == 0 and n > 0:  # a field not recorded (lean campaign bags, record: metrics)
+                    if v.size == 0 and n > 0:
                         continue
                     if not self.warned:
                         _warn(f"{self.path}: {self.topic}: block {self.blocks} (first_index {first_index}) "
@@ -1026,9 +970,8 @@ class _StreamBuilder:
                 arrays[name] = v
             else:
                 arrays[name] = np.full(n, v)
-        t0 = sec * 1_000_000_000 + nanosec
         k = np.arange(n, dtype=np.int64)
-        self.t_ns.append(t0 + np.round(k * (sample_period * 1e9)).astype(np.int64))
+        self.t_ns.append(t0_ns + np.round(k * (sample_period * 1e9)).astype(np.int64))
         self.index.append(first_index + k)
         self.log.append(np.full(n, log_time, dtype=np.int64))
         for name, a in arrays.items():

@@ -31,6 +31,7 @@ rewritten with the topics and final counts at close -- as rosbag2 does.
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import threading
 import time
@@ -40,21 +41,17 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Self
 
-import mcap.writer
 import numpy as np
 import yaml
-import zstandard
 from mcap.writer import LIBRARY_IDENTIFIER as MCAP_LIBRARY
-from mcap.writer import CompressionType, IndexType
-from mcap.writer import Writer as McapWriter
 
 from rig_sim.bag import qos, serde, typesys
-from rig_sim.bag.checksum import ZLIB_FOR_MCAP
+from rig_sim.bag.mcapfile import McapFile, writev_all
 
 ROS_DISTRO = "jazzy"
 METADATA_VERSION = 9
 LIBRARY = f"rig_sim.bag; {MCAP_LIBRARY}"
-#: libyaml's emitter when available (same text as yaml.SafeDumper, ~3x faster; campaigns write thousands of bags)
+#: libyaml's emitter when available (same text as yaml.SafeDumper, ~3x faster)
 _BASE_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 
 
@@ -65,33 +62,9 @@ class _DUMPER(_BASE_DUMPER):
         return True
 
 
-_COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
+_COMPRESSION = {"zstd": "zstd", "lz4": "lz4", "none": ""}
 #: zstd level of ``compression="zstd"`` (measured: bench/bench_bag.py, see the module doc)
 ZSTD_LEVEL = -1
-
-
-class _ZstdAtLevel:
-    """Stands in for the ``zstandard`` module inside ``mcap.writer``: ``compress`` at the calling writer's level."""
-
-    def __init__(self) -> None:
-        self.local = threading.local()
-
-    def __getattr__(self, name: str) -> Any:
-        return getattr(zstandard, name)
-
-    def compress(self, data: bytes, level: int | None = None) -> bytes:
-        lvl = level if level is not None else getattr(self.local, "level", None)
-        lvl = 3 if lvl is None else lvl
-        cache = self.local.__dict__.setdefault("compressors", {})
-        comp = cache.get(lvl)
-        if comp is None:
-            comp = cache[lvl] = zstandard.ZstdCompressor(level=lvl)
-        return comp.compress(data)
-
-
-_ZSTD = _ZstdAtLevel()
-mcap.writer.zstandard = _ZSTD  # type: ignore[assignment]
-mcap.writer.zlib = ZLIB_FOR_MCAP  # type: ignore[assignment]  # zlib-ng's crc32 (rig_sim.bag.checksum)
 
 
 def parse_compression(spec: str) -> tuple[str, int]:
@@ -119,43 +92,6 @@ class BagExistsError(FileExistsError):
     """The output bag exists and overwriting was not asked for."""
 
 
-class _DirectFile:
-    """Unbuffered binary file for the mcap writer: every ``write`` goes to the OS immediately.
-
-    Deliberately not an ``io.RawIOBase`` (the mcap writer would wrap that in a buffer).
-    """
-
-    def __init__(self, path: Path, fsync: bool) -> None:
-        self.fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
-        self.pos = 0
-        self.fsync = fsync
-
-    def write(self, data: bytes | memoryview) -> int:
-        view = memoryview(data)
-        total = len(view)
-        while view:
-            n = os.write(self.fd, view)
-            view = view[n:]
-        self.pos += total
-        if self.fsync and total:
-            os.fsync(self.fd)
-        return total
-
-    def tell(self) -> int:
-        return self.pos
-
-    def flush(self) -> None:
-        if self.fsync:
-            os.fsync(self.fd)
-
-    def close(self) -> None:
-        if self.fd >= 0:
-            if self.fsync:  # otherwise the OS has every byte (SIGKILL-safe); a campaign writes 1000s of bags
-                os.fsync(self.fd)
-            os.close(self.fd)
-            self.fd = -1
-
-
 @dataclass
 class WrittenTopic:
     """A topic of a bag being written (the reader's is :class:`rig_sim.bag.reader.TopicInfo`)."""
@@ -166,6 +102,8 @@ class WrittenTopic:
     qos_profiles: list[dict]
     type_hash: str
     count: int = 0
+    #: the channel's ``offered_qos_profiles`` text (YAML of ``qos_profiles``): with name, type, hash the topic's key
+    qos_text: str = ""
 
 
 class BagWriter:
@@ -204,19 +142,24 @@ class BagWriter:
         method, self.zstd_level = parse_compression(compression)
         if chunk_size <= 0:
             raise ValueError(f"chunk_size={chunk_size!r} is invalid: allowed > 0 bytes")
-        if self.path.exists():
+        try:
+            os.mkdir(self.path)
+        except FileExistsError:
             if not overwrite:
-                raise BagExistsError(f"{self.path} exists already, not overwriting (pass overwrite=True)")
+                raise BagExistsError(f"{self.path} exists already, not overwriting (pass overwrite=True)") from None
             is_bag = self.path.is_dir() and ((self.path / "metadata.yaml").exists() or any(self.path.glob("*.mcap")))
             if not is_bag:
-                raise BagExistsError(f"{self.path} exists and is not a bag directory: refusing to replace it")
+                raise BagExistsError(f"{self.path} exists and is not a bag directory: refusing to replace it") from None
             shutil.rmtree(self.path)
-        self.path.mkdir(parents=True)
+            os.mkdir(self.path)
+        except FileNotFoundError:
+            self.path.mkdir(parents=True)
         self.mcap_name = f"{self.path.name}_0.mcap"
         self.mcap_path = self.path / self.mcap_name
         self.chunk_size = chunk_size
         self.compression = compression
         self.flush_interval = flush_interval
+        self.fsync = fsync
         self.custom_data = dict(custom_data) if custom_data else {}
         self.ros_distro = ros_distro
         self.topics: dict[str, WrittenTopic] = {}
@@ -226,33 +169,25 @@ class BagWriter:
         self._end = 0
         self._count = 0
         self._closed = False
-        self._file = _DirectFile(self.mcap_path, fsync)
-        self._writer = McapWriter(
-            self._file,  # type: ignore[arg-type]
-            chunk_size=chunk_size,
-            compression=_COMPRESSION[method],
-            index_types=IndexType.ALL,
-            repeat_channels=True,
-            repeat_schemas=True,
-            use_chunking=True,
-            use_statistics=True,
-            use_summary_offsets=True,
-            enable_data_crcs=True,  # the Data End CRC: the reader detects changed non-chunk records too
-        )
-        self._writer.start(profile="ros2", library=LIBRARY)
-        self._write_bag_metadata()
-        self._last_pos = self._file.pos
+        self._fd = os.open(self.mcap_path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+        write = writev_all(self._fd)
+        if fsync:
+            def write(parts: list, _w=write, _fd=self._fd) -> None:
+                _w(parts)
+                os.fsync(_fd)
+        self._mcap = McapFile(write, chunk_size=chunk_size, compression=_COMPRESSION[method],
+                              zstd_level=self.zstd_level)
+        text = self._metadata_text()
+        self._mcap.start("ros2", LIBRARY, self._mcap.metadata_record("rosbag2", {"serialized_metadata": text},
+                                                                    _HEADER_END))
+        # at open the directory is new: metadata.yaml is written directly (one small write); at close it is replaced
+        fd = os.open(self.path / "metadata.yaml", os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+        try:
+            os.write(fd, _nested(text).encode())
+        finally:
+            os.close(fd)
+        self._last_pos = self._mcap.pos
         self._last_chunk_time = time.monotonic()
-
-    @contextmanager
-    def _locked(self) -> Iterator[None]:
-        """The writer's lock, with the zstd level of this bag set for the mcap writer's chunk compression."""
-        with self._lock:
-            _ZSTD.local.level = self.zstd_level
-            try:
-                yield
-            finally:
-                _ZSTD.local.level = None
 
     # ------------------------------------------------------------------ context manager
     def __enter__(self) -> Self:
@@ -302,17 +237,14 @@ class BagWriter:
             if type_hash is None:
                 type_hash = typesys.type_hash(msgtype) if known else ""
             if msgtype not in self._schemas:
-                self._schemas[msgtype] = self._writer.register_schema(
-                    name=msgtype, encoding=schema_encoding, data=schema_text.encode()
-                )
+                schema_id = self._schemas[msgtype] = len(self._schemas) + 1
+                self._mcap.add_schema(schema_id, msgtype, schema_encoding, schema_text.encode())
             profiles = qos.normalise(qos.offered_for(name) if qos_profiles is None else qos_profiles)
-            channel_id = self._writer.register_channel(
-                topic=name,
-                message_encoding="cdr",
-                schema_id=self._schemas[msgtype],
-                metadata={"offered_qos_profiles": qos.to_yaml_text(profiles), "topic_type_hash": type_hash},
-            )
-            self.topics[name] = WrittenTopic(name, msgtype, channel_id, profiles, type_hash)
+            text = qos.to_yaml_text(profiles)
+            channel_id = len(self.topics) + 1
+            self._mcap.add_channel(channel_id, self._schemas[msgtype], name, "cdr",
+                                   {"offered_qos_profiles": text, "topic_type_hash": type_hash})
+            self.topics[name] = WrittenTopic(name, msgtype, channel_id, profiles, type_hash, qos_text=text)
             return channel_id
 
     # ------------------------------------------------------------------ messages
@@ -336,22 +268,23 @@ class BagWriter:
         info = self.topics.get(topic)
         if info is None:
             raise KeyError(f"topic {topic!r} was not added to bag {self.path} (add_topic first)")
-        if not isinstance(data, bytes):
-            data = bytes(data)
         log_time_ns = int(log_time_ns)
         if log_time_ns < 0:
             raise ValueError(f"log_time_ns={log_time_ns} is invalid: allowed >= 0 ns")
         pub = log_time_ns if publish_time_ns is None else int(publish_time_ns)
-        with self._locked():
+        with self._lock:
             self._check_open()
-            self._writer.add_message(
-                channel_id=info.channel_id, log_time=log_time_ns, data=data, publish_time=pub, sequence=sequence
-            )
-            info.count += 1
-            self._count += 1
-            self._start = min(self._start, log_time_ns)
-            self._end = max(self._end, log_time_ns)
+            self._mcap.add_message(info.channel_id, log_time_ns, pub, sequence, data)
+            self._counted(info, 1, log_time_ns, log_time_ns)
             self._maybe_flush_by_time()
+
+    def _counted(self, info: WrittenTopic, n: int, first_ns: int, last_ns: int) -> None:
+        info.count += n
+        self._count += n
+        if first_ns < self._start:
+            self._start = first_ns
+        if last_ns > self._end:
+            self._end = last_ns
 
     def write_message(
         self, topic: str, msg: Mapping[str, Any], log_time_ns: int, publish_time_ns: int | None = None
@@ -362,21 +295,52 @@ class BagWriter:
             raise KeyError(f"topic {topic!r} was not added to bag {self.path} (add_topic first)")
         self.write(topic, serde.encode(info.msgtype, msg), log_time_ns, publish_time_ns)
 
+    @contextmanager
+    def reserve(self, entries: Sequence[tuple[str, int, Any]]) -> Iterator[tuple[np.ndarray, list[int]]]:
+        """Write many messages whose bytes the caller puts in place (no copy of the message bytes).
+
+        ``entries``: ``(topic, log time [ns], data)`` in writing order, ``data`` the CDR bytes or their size
+        [bytes]; publish time = log time, sequence 0. Yields ``(buffer, offsets)``: a uint8 array and the offset
+        of each entry's data in it; the caller fills every entry given by its size there (e.g.
+        :meth:`rig_sim.bag.blockcodec.BlockCodec.fill_series`) -- the entries given as bytes are in place already.
+        When the ``with`` block ends the finished chunks are compressed and written. Nothing else may be written
+        to the bag inside the block.
+        """
+        infos = []
+        for topic, log_ns, _ in entries:
+            info = self.topics.get(topic)
+            if info is None:
+                raise KeyError(f"topic {topic!r} was not added to bag {self.path} (add_topic first)")
+            if log_ns < 0:
+                raise ValueError(f"log_time_ns={log_ns} is invalid: allowed >= 0 ns")
+            infos.append(info)
+        with self._lock:
+            self._check_open()
+            buf, offsets, chunks = self._mcap.reserve([(i.channel_id, int(t), d)
+                                                       for i, (_, t, d) in zip(infos, entries, strict=True)])
+            for info, (_, t, _) in zip(infos, entries, strict=True):
+                self._counted(info, 1, t, t)
+            yield np.frombuffer(buf, np.uint8), offsets
+            self._mcap.commit(chunks)
+            self._maybe_flush_by_time()
+
     def _maybe_flush_by_time(self) -> None:
-        if self._file.pos != self._last_pos:  # the mcap writer just wrote a chunk
-            self._last_pos = self._file.pos
+        if self._mcap.pos != self._last_pos:  # a chunk was just written
+            self._last_pos = self._mcap.pos
             self._last_chunk_time = time.monotonic()
         elif self.flush_interval is not None and time.monotonic() - self._last_chunk_time > self.flush_interval:
-            self._writer.flush()
-            self._last_pos = self._file.pos
+            self._mcap.flush()
+            self._last_pos = self._mcap.pos
             self._last_chunk_time = time.monotonic()
 
     def flush(self) -> None:
         """Finish the chunk in progress and hand it to the OS (fsync too if ``fsync``)."""
-        with self._locked():
+        with self._lock:
             self._check_open()
-            self._writer.flush()
-            self._last_pos = self._file.pos
+            self._mcap.flush()
+            if self.fsync:
+                os.fsync(self._fd)
+            self._last_pos = self._mcap.pos
             self._last_chunk_time = time.monotonic()
 
     # ------------------------------------------------------------------ metadata
@@ -388,11 +352,10 @@ class BagWriter:
         if name == "rosbag2":
             raise ValueError("metadata name 'rosbag2' is reserved: the writer writes it at close")
         record = {str(k): v if isinstance(v, str) else _yaml_text(v) for k, v in data.items()}
-        with self._locked():
+        with self._lock:
             self._check_open()
-            self._writer.flush()  # keep the record after the data written so far
-            self._writer.add_metadata(name, record)
-            self._last_pos = self._file.pos
+            self._mcap.add_metadata(name, record)  # after the data written so far
+            self._last_pos = self._mcap.pos
             self._last_chunk_time = time.monotonic()
 
     def bag_metadata(self) -> dict:
@@ -433,16 +396,55 @@ class BagWriter:
             "ros_distro": self.ros_distro,
         }
 
-    def _write_bag_metadata(self) -> None:
-        """The ``rosbag2`` metadata record and ``metadata.yaml`` (same map, dumped once) for the current state."""
-        text = metadata_text(self.bag_metadata())
-        self._writer.add_metadata("rosbag2", {"serialized_metadata": text})
-        # metadata.yaml is the same map under one key: the same text indented (block style, no multi-line scalars
-        # but quoted ones, whose continuation indentation is free) -- one YAML dump instead of two
-        nested = "rosbag2_bagfile_information:\n" + "".join("  " + line for line in text.splitlines(keepends=True))
-        tmp = self.path / "metadata.yaml.tmp"
-        tmp.write_text(nested, encoding="utf-8")
-        os.replace(tmp, self.path / "metadata.yaml")
+    def _metadata_text(self) -> str:
+        """``yaml.dump`` of :meth:`bag_metadata` (block style, keys in order) -- from a template.
+
+        Between bags only the numbers and the file name change, so the text of a bag's shape (its topics with their
+        QoS text and hash, custom data, distro) is dumped once per process with marker values in the number and
+        name slots and then filled in (tests/test_bag_io.py checks it equal to a dump of the whole map, also for
+        names that YAML must quote: those take the dump).
+        """
+        start = self._start if self._count else 0
+        duration = self._end - self._start if self._count else 0
+        numbers = [duration, start, self._count, *(t.count for t in self.topics.values()), start, duration,
+                   self._count]
+        if not _PLAIN_NAME.fullmatch(self.mcap_name):
+            return _dump(self.bag_metadata())
+        key = (tuple((t.name, t.msgtype, t.qos_text, t.type_hash) for t in self.topics.values()),
+               tuple(self.custom_data.items()), self.ros_distro)
+        parts = _TEMPLATES.get(key)
+        if parts is None:
+            parts = _TEMPLATES[key] = self._template()
+        out = []
+        for p in parts:
+            out.append(p if isinstance(p, str) else self.mcap_name if p < 0 else str(int(numbers[p])))
+        return "".join(out)
+
+    def _template(self) -> list[str | int]:
+        """The metadata text split at its slots: str pieces, number slot k (>= 0) or the file name (-1)."""
+        if len(_TEMPLATES) > 1024:
+            _TEMPLATES.clear()
+        meta = self.bag_metadata()
+        n_topics = len(self.topics)
+        mark = [_MARK + k for k in range(6 + n_topics)]
+        meta["duration"]["nanoseconds"], meta["starting_time"]["nanoseconds_since_epoch"] = mark[0], mark[1]
+        meta["message_count"] = mark[2]
+        for k, entry in enumerate(meta["topics_with_message_count"]):
+            entry["message_count"] = mark[3 + k]
+        f = meta["files"][0]
+        f["starting_time"]["nanoseconds_since_epoch"], f["duration"]["nanoseconds"] = mark[3 + n_topics], mark[
+            4 + n_topics]
+        f["message_count"] = mark[5 + n_topics]
+        meta["relative_file_paths"] = [_NAME_MARK]
+        f["path"] = _NAME_MARK
+        pieces = _SLOT_RE.split(_dump(meta))
+        out: list[str | int] = []
+        for i, piece in enumerate(pieces):
+            if i % 2 == 0:
+                out.append(piece)
+            else:
+                out.append(-1 if piece == _NAME_MARK else int(piece) - _MARK)
+        return out
 
     # ------------------------------------------------------------------ close
     @property
@@ -456,18 +458,44 @@ class BagWriter:
 
     def close(self) -> None:
         """Finish the MCAP file (last chunk, ``rosbag2`` metadata record, summary) and metadata.yaml."""
-        with self._locked():
+        with self._lock:
             if self._closed:
                 return
             self._closed = True
-            self._writer.flush()
-            self._write_bag_metadata()
-            self._writer.finish()
-            self._file.close()
+            try:
+                text = self._metadata_text()
+                self._mcap.flush()
+                self._mcap.finish(self._mcap.metadata_record("rosbag2", {"serialized_metadata": text}))
+                if self.fsync:
+                    os.fsync(self._fd)
+            finally:
+                self._mcap.release()
+                os.close(self._fd)
+            tmp = self.path / "metadata.yaml.tmp"
+            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+            try:
+                os.write(fd, _nested(text).encode())
+            finally:
+                os.close(fd)
+            os.replace(tmp, self.path / "metadata.yaml")
 
 
-#: YAML text of one ``topics_with_message_count`` entry without its count, by topic (name, type, QoS, hash)
-_TOPIC_YAML: dict[tuple, str] = {}
+#: metadata text templates by bag shape (see BagWriter._metadata_text)
+_TEMPLATES: dict[tuple, list[str | int]] = {}
+#: number slot k of a template is dumped as _MARK + k (19 digits; no QoS number or name has them)
+_MARK = 1_234_567_890_123_456_000
+_NAME_MARK = "rigsimnameslot_0.mcap"
+_SLOT_RE = re.compile(r"(1234567890123456\d{3}|rigsimnameslot_0\.mcap)")
+#: file names YAML writes plain (no quotes): letters, digits, ``_.-``, not starting with ``-``, ending ``.mcap``
+_PLAIN_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.\-]*\.mcap")
+#: where the first record after the header starts: magic (8) + header record of LIBRARY
+_HEADER_END = 8 + 9 + 8 + len("ros2") + len(LIBRARY.encode())
+
+
+def _nested(text: str) -> str:
+    """metadata.yaml: the map under ``rosbag2_bagfile_information`` -- the same text indented (block style, no
+    multi-line scalars but quoted ones, whose continuation indentation is free)."""
+    return "rosbag2_bagfile_information:\n" + "".join("  " + line for line in text.splitlines(keepends=True))
 
 
 def _dump(value: Any) -> str:
@@ -475,45 +503,8 @@ def _dump(value: Any) -> str:
 
 
 def metadata_text(meta: Mapping[str, Any]) -> str:
-    """``yaml.dump`` of a :meth:`BagWriter.bag_metadata` map (block style, keys in order), the same text.
-
-    PyYAML's representer costs ~2 ms per dump of a 4-topic map (most of it the QoS profiles), and the writer
-    dumps at open and at close: so the part of each topic entry that does not change (everything but its
-    ``message_count``) is dumped once per process and reused. A sequence inside a block mapping is emitted
-    without indentation, so the entry's text as the item of a top-level list is the text it has inside the map
-    (tests/test_bag_io.py checks the whole text against one ``yaml.dump``).
-    """
-    head: dict[str, Any] = {}
-    tail: dict[str, Any] = {}
-    part = head
-    for key, value in meta.items():
-        if key == "topics_with_message_count":
-            part = tail
-        else:
-            part[key] = value
-    entries = meta.get("topics_with_message_count", [])
-    if not entries:
-        middle = "topics_with_message_count: []\n"
-    else:
-        lines = ["topics_with_message_count:\n"]
-        for entry in entries:
-            tm = entry["topic_metadata"]
-            key = (tm["name"], tm["type"], tm["serialization_format"], repr(tm["offered_qos_profiles"]),
-                   tm["type_description_hash"], tuple(tm))
-            text = _TOPIC_YAML.get(key)
-            if text is None:
-                if len(_TOPIC_YAML) > 4096:
-                    _TOPIC_YAML.clear()
-                text = _TOPIC_YAML[key] = _dump([{"topic_metadata": tm}])
-            lines.append(text)
-            lines.append(f"  message_count: {int(entry['message_count'])}\n")
-        middle = "".join(lines)
-    if not head or not tail:
-        return (_dump(head) if head else "") + middle + (_dump(tail) if tail else "")
-    # head and tail in one dump (their keys are top-level lines); the topics go in before the first tail key
-    text = _dump({**head, **tail})
-    cut = text.index("\n" + yaml.dump(next(iter(tail)), Dumper=_DUMPER).split("\n")[0] + ":") + 1
-    return text[:cut] + middle + text[cut:]
+    """``yaml.dump`` of a :meth:`BagWriter.bag_metadata` map (block style, keys in order, no anchors)."""
+    return _dump(dict(meta))
 
 
 def _plain(value: Any) -> Any:
