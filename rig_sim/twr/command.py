@@ -120,16 +120,11 @@ def cmd_twr(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Stand-alone entry (``python -m rig_sim.twr.command``)."""
-    parser = argparse.ArgumentParser(prog="twr")
-    sub = parser.add_subparsers(dest="command", required=True)
-    add_parser(sub)
-    args = parser.parse_args(["twr", *(argv if argv is not None else sys.argv[1:])])
-    try:
-        return args.func(args)
-    except ParameterError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    """Stand-alone entry (``python -m rig_sim.twr.command ARGS`` = ``python -m rig_sim.cli twr ARGS``, with the
+    CLI's one handling of bad input and errors)."""
+    from rig_sim.cli import main as cli_main
+
+    return cli_main(["twr", *(argv if argv is not None else sys.argv[1:])])
 
 
 if __name__ == "__main__":

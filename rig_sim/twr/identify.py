@@ -27,6 +27,7 @@ from rig_sim.rig.actuator import POSTS
 from rig_sim.rig.description import TestSpec
 from rig_sim.twr.bands import band_weight, check_band, edge_taper
 from rig_sim.twr.drive import LimitNote, fit_to_limits, run_drive
+from rig_sim.twr.plotting import new_figure, save_png
 from rig_sim.twr.target import check_channels, unit_of
 
 
@@ -123,13 +124,9 @@ class FRF:
 
     def plot(self, path: str | Path, band: tuple[float, float] | None = None) -> Path:
         """PNG: |H| per channel and post, multiple coherence per channel, condition number (log f axes)."""
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
         n_ch = len(self.channels)
-        fig, ax = plt.subplots(n_ch + 2, 1, figsize=(9, 2.0 * (n_ch + 2)), sharex=True)
+        fig = new_figure(9, 2.0 * (n_ch + 2))
+        ax = fig.subplots(n_ch + 2, 1, sharex=True)
         m = self.f > 0
         for i, c in enumerate(self.channels):
             for j, post in enumerate(POSTS):
@@ -149,11 +146,7 @@ class FRF:
             if band is not None:
                 a.axvspan(band[0], band[1], color="g", alpha=0.05)
         ax[0].set_title(f"H1 FRF: {self.info.get('segments', '?')} Welch averages, df = {self.f[1]:.3g} Hz")
-        fig.tight_layout()
-        p = Path(path)
-        fig.savefig(p, dpi=90)
-        plt.close(fig)
-        return p
+        return save_png(fig, path, dpi=90)
 
 
 def condition_numbers(H: np.ndarray, weights: np.ndarray) -> np.ndarray:

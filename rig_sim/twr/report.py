@@ -10,18 +10,15 @@ from pathlib import Path
 import numpy as np
 
 from rig_sim.twr.iterate import TWRResult
+from rig_sim.twr.plotting import new_figure, save_png
 
 
 def convergence_plot(res: TWRResult, path: str | Path) -> Path:
     """PNG: in-band and full-band error [%] per channel and iteration (log scale), floors dashed."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     its = res.iterations
     k = [it.index for it in its]
-    fig, ax = plt.subplots(1, 2, figsize=(11, 4.2), sharey=True)
+    fig = new_figure(11, 4.2)
+    ax = fig.subplots(1, 2, sharey=True)
     for i, c in enumerate(res.target.channels):
         line, = ax[0].semilogy(k, [100 * it.metrics[i].in_band for it in its], "o-", label=c)
         ax[1].semilogy(k, [100 * it.metrics[i].full_band for it in its], "o-", color=line.get_color())
@@ -34,23 +31,15 @@ def convergence_plot(res: TWRResult, path: str | Path) -> Path:
         a.set_xticks(k)
     ax[0].set_ylabel("RMS error / RMS target [%]")
     ax[0].legend(fontsize=7)
-    fig.tight_layout()
-    p = Path(path)
-    fig.savefig(p, dpi=100)
-    plt.close(fig)
-    return p
+    return save_png(fig, path, dpi=100)
 
 
 def time_plot(res: TWRResult, path: str | Path) -> Path:
     """PNG: target and best response per channel over the target window, and the best drive."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     tg, best = res.target, res.best
     n_ch = len(tg.channels)
-    fig, ax = plt.subplots(n_ch + 1, 1, figsize=(10, 1.6 * (n_ch + 1)), sharex=True)
+    fig = new_figure(10, 1.6 * (n_ch + 1))
+    ax = fig.subplots(n_ch + 1, 1, sharex=True)
     t = tg.t
     for i, (c, u) in enumerate(zip(tg.channels, tg.units)):
         ax[i].plot(t, tg.data[i], "k", lw=0.8, label="target")
@@ -65,11 +54,7 @@ def time_plot(res: TWRResult, path: str | Path) -> Path:
     ax[-1].set_ylabel("drive [mm]", fontsize=7)
     ax[-1].legend(fontsize=6, ncol=5)
     ax[-1].set_xlabel("target time [s]")
-    fig.tight_layout()
-    p = Path(path)
-    fig.savefig(p, dpi=90)
-    plt.close(fig)
-    return p
+    return save_png(fig, path, dpi=90)
 
 
 def summary_dict(res: TWRResult) -> dict:

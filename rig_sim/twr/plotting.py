@@ -1,0 +1,28 @@
+"""The twr figures' frame: a matplotlib figure on an Agg canvas (no pyplot state, the backend of a caller left
+alone) and its PNG file. matplotlib is imported when a figure is made, not with the package."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+
+def new_figure(width_in: float, height_in: float) -> Figure:
+    """An empty figure ``width_in`` x ``height_in`` inches on an Agg canvas."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(width_in, height_in))
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def save_png(fig: Figure, path: str | Path, dpi: int) -> Path:
+    """Lay ``fig`` out tight and write it to ``path`` as a ``dpi`` PNG; return the path."""
+    p = Path(path)
+    fig.tight_layout()
+    fig.savefig(p, dpi=dpi)
+    return p
