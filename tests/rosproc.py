@@ -74,3 +74,21 @@ def call(node, executor, srv_type, name: str, request, timeout: float = 30.0):
     executor.spin_until_future_complete(future, timeout_sec=timeout)
     assert future.result() is not None, f"no answer from {name}"
     return future.result()
+
+
+def actuator_state_msg(first: int, count: int, start_ns: int, fill: float = 0.0, arrays: dict | None = None,
+                       sample_period: float = 1e-3):
+    """A ``rig_interfaces/ActuatorState`` block of samples ``first`` .. ``first + count - 1`` of a test that started
+    at ``start_ns`` [ns], as the rig publishes it: every post array (``rig_sim.streams.POST_ARRAYS``, (4, count)
+    [SI]) is ``fill`` unless given in ``arrays`` (name -> (4, count)); flags 0; ``sample_period`` [s]."""
+    import numpy as np
+
+    from rig_interfaces.msg import ActuatorState
+    from rig_sim import streams
+    from rig_sim.nodes.convert import to_ros
+
+    block = type("Block", (), {"first_index": first, "sample_period": sample_period, "count": count})()
+    for name in streams.POST_ARRAYS:
+        setattr(block, name, np.asarray((arrays or {}).get(name, np.full((4, count), fill)), dtype=float))
+    block.flags = np.zeros((4, count), dtype=np.uint8)
+    return to_ros(ActuatorState(), streams.actuator_state_dict(block, start_ns))

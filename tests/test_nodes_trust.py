@@ -145,9 +145,7 @@ def test_restarted_suspension_never_publishes_an_index_twice(ros_domain, tmp_pat
 def test_recorder_never_writes_a_sample_index_twice(ros_node, tmp_path) -> None:
     """Item 3: a duplicated block (a restarted publisher, a replay of the same test) is not written again."""
     from rig_interfaces.msg import ActuatorState, TestDescription
-    from rig_sim import streams
     from rig_sim.nodes import qos
-    from rig_sim.nodes.convert import to_ros
 
     node, executor = ros_node
     pub = node.create_publisher(ActuatorState, qos.TOPIC_ACTUATOR, qos.STREAM)
@@ -161,11 +159,7 @@ def test_recorder_never_writes_a_sample_index_twice(ros_node, tmp_path) -> None:
         desc.start_stamp.sec = 7
         pub_test.publish(desc)
         for first in (0, 20, 0, 20, 40):  # blocks 0 and 20 sent twice
-            block = type("B", (), {"first_index": first, "sample_period": 1e-3, "count": 20})()
-            for name in streams.POST_ARRAYS:
-                setattr(block, name, np.full((4, 20), 0.001 * first))
-            block.flags = np.zeros((4, 20), dtype=np.uint8)
-            pub.publish(to_ros(ActuatorState(), streams.actuator_state_dict(block, start_ns)))
+            pub.publish(rosproc.actuator_state_msg(first, 20, start_ns, fill=0.001 * first))
             rosproc.spin_until(executor, lambda: False, 0.05)
         rosproc.spin_until(executor, lambda: False, 2.0)
     finally:
@@ -180,9 +174,7 @@ def test_foreign_test_is_ignored_by_recorder_and_suspension(ros_node, tmp_path) 
     """Item 4: a 'finished' status, a description and blocks of another test id (what a player in the same
     domain sends) neither end the live recording early nor switch the suspension."""
     from rig_interfaces.msg import ActuatorState, RigStatus, SensorFrame, TestDescription
-    from rig_sim import streams
     from rig_sim.nodes import qos
-    from rig_sim.nodes.convert import to_ros
 
     node, executor = ros_node
     frames: list = []
@@ -205,11 +197,7 @@ def test_foreign_test_is_ignored_by_recorder_and_suspension(ros_node, tmp_path) 
         old.start_stamp.sec = 100
         pub_test.publish(old)
         for first in (0, 50):
-            block = type("B", (), {"first_index": first, "sample_period": 1e-3, "count": 50})()
-            for name in streams.POST_ARRAYS:
-                setattr(block, name, np.zeros((4, 50)))
-            block.flags = np.zeros((4, 50), dtype=np.uint8)
-            pub.publish(to_ros(ActuatorState(), streams.actuator_state_dict(block, 100_000_000_000)))
+            pub.publish(rosproc.actuator_state_msg(first, 50, 100_000_000_000))
         pub_status.publish(RigStatus(state=RigStatus.FINISHED, state_name="finished", test_id="replayed-old-test",
                                      samples=100, reason="replayed"))
         assert rosproc.wait_exit(rec, 90.0) == 0, (tmp_path / "recorder.log").read_text()[-3000:]
