@@ -16,7 +16,11 @@ on the same RunResult; the medians are compared.
 uncompressed bytes over the whole write (incl. serialisation, metadata, the file) or read (incl. decoding
 into per-sample arrays). A table of zstd levels on the same bytes justifies the default level.
 
-Run: ``python bench/bench_bag.py [--repeats 15] [--old <commit>] [--compression zstd] [--no-block-codec]``.
+``--keep-heap``: glibc keeps freed memory for reuse (``analysis.campaign.executor.keep_heap``), as the campaign's
+workers do -- without it (the default) each side also pays page faults for memory the other side freed.
+
+Run: ``python bench/bench_bag.py [--repeats 15] [--old <commit>] [--compression zstd] [--keep-heap]
+[--no-block-codec]``.
 """
 
 from __future__ import annotations
@@ -74,18 +78,55 @@ def load_old(commit: str, tmp: Path) -> types.SimpleNamespace:
                                  cdr=importlib.import_module("old_rig_sim_bag.cdr"), qos=qos)
 
 
-def write_bag(result, path: Path, compression: str, old: types.SimpleNamespace | None) -> None:
-    """``write_run_bag`` of the campaign settings, with this code or (``old``) main's writer."""
-    saved = batch.BagWriter, batch.bag_qos, batch.serde, mcap.writer.zlib
-    if old is not None:  # main's write_run_bag: its BagWriter, Qos(**table) and cdr codec
-        batch.BagWriter = old.writer.BagWriter
-        batch.bag_qos = types.SimpleNamespace(offered=lambda q: old.qos.Qos(**q))
-        batch.serde = old.cdr
+def write_run_bag_dicts(result, path: Path, start_ns: int, block_size: int, include, compression: str,
+                        writer_cls, offered, encode) -> None:
+    """main's ``write_run_bag`` (before this issue's in-place encoding): one message dict per block, each encoded
+    by ``encode`` and written with ``writer_cls.write``; topics offered with ``offered(q)``."""
+    from rig_sim import streams, topics
+
+    spec = result.spec
+    wanted = set(include)
+    period_ns = streams.period_ns(spec.sample_period)
+    sp = spec.sample_period
+    with writer_cls(path, compression=compression) as bag:
+        for name, (msgtype, q) in topics.RECORDED.items():
+            if name in wanted:
+                bag.add_topic(name, msgtype, [offered(q)])
+
+        def put(topic: str, msg: dict, log_ns: int) -> None:
+            bag.write(topic, encode(bag.topics[topic].msgtype, msg), log_ns)
+
+        desc = {**spec.to_dict(), "start_stamp": streams.time_dict(start_ns)}
+        bag.write_metadata("rig_sim.test", streams.metadata_record(desc))
+        put(topics.TEST, desc, start_ns)
+        put(topics.STATUS, batch.status_dict("running", f"test {spec.test_id} started: {spec.profile}, "
+                                             f"{spec.duration} s", spec.test_id, start_ns, 0, sp), start_ns)
+        n = result.n
+        for i0 in range(0, n, block_size):
+            i1 = min(i0 + block_size, n)
+            sl = slice(i0, i1)
+            log_ns = start_ns + (i1 - 1) * period_ns
+            put(topics.SENSORS, streams.sensor_frame_dict(start_ns, i0, sp, batch._block(result.sensors, sl)), log_ns)
+            put(topics.STATE, streams.suspension_state_dict(start_ns, i0, sp, batch._block(result.suspension, sl)),
+                log_ns)
+        end_ns = start_ns + max(n - 1, 0) * period_ns
+        put(topics.STATUS, batch.status_dict("finished", f"test {spec.test_id} completed", spec.test_id, end_ns, n,
+                                             sp), end_ns)
+
+
+def write_bag(result, path: Path, compression: str, side: str, old: types.SimpleNamespace) -> None:
+    """The campaign bag: "new" this tree's ``write_run_bag``; "old" main's writer, QoS and cdr codec (a message
+    dict per block, each encoded and written: :func:`write_run_bag_dicts`)."""
+    if side == "old":
+        saved = mcap.writer.zlib
         mcap.writer.zlib = zlib  # main's mcap writer had the standard zlib's crc32 (this tree: zlib-ng's)
-    try:
-        batch.write_run_bag(result, path, 10**18, BLOCK, include=TOPICS, compression=compression)
-    finally:
-        batch.BagWriter, batch.bag_qos, batch.serde, mcap.writer.zlib = saved
+        try:
+            write_run_bag_dicts(result, path, 10**18, BLOCK, TOPICS, compression, old.writer.BagWriter,
+                                lambda q: old.qos.Qos(**q), old.cdr.encode)
+        finally:
+            mcap.writer.zlib = saved
+        return
+    batch.write_run_bag(result, path, 10**18, BLOCK, include=TOPICS, compression=compression)
 
 
 def read_bag(path: Path, old: types.SimpleNamespace | None) -> int:
@@ -127,6 +168,17 @@ def zstd_speeds(chunks: list[bytes], level: int, repeats: int) -> tuple[float, f
     tc = statistics.median(timed(lambda: [comp.compress(c) for c in chunks]) for _ in range(repeats))
     td = statistics.median(timed(lambda: [dec.decompress(p) for p in packed]) for _ in range(repeats))
     return total / tc / 1e6, total / td / 1e6, total / sum(len(p) for p in packed)
+
+
+def zstd_threaded(chunks: list[bytes], level: int, repeats: int) -> tuple[float, float]:
+    """(CPU s, wall s) of zstandard with ``threads=2`` compressing ``chunks`` (median of repeats)."""
+    comp = zstandard.ZstdCompressor(level=level, threads=2)
+    cpu, wall = [], []
+    for _ in range(repeats):
+        w0 = time.perf_counter()
+        cpu.append(timed(lambda: [comp.compress(c) for c in chunks]))
+        wall.append(time.perf_counter() - w0)
+    return statistics.median(cpu), statistics.median(wall)
 
 
 def codec_speeds(path: Path, repeats: int) -> list[tuple[str, float, float, float, float]]:
@@ -175,9 +227,15 @@ def main() -> None:
     ap.add_argument("--old", default=OLD_COMMIT, help="git commit of main's code to compare with")
     ap.add_argument("--compression", default="zstd", help="bag compression of the new side (main: zstd level 3)")
     ap.add_argument("--seconds", type=float, default=10.0, help="test duration [s] (campaign: 10 s)")
+    ap.add_argument("--keep-heap", action="store_true",
+                    help="glibc keeps freed memory (analysis.campaign.executor.keep_heap), as a campaign worker does")
     ap.add_argument("--no-block-codec", action="store_true",
                     help="the new side with rosbags' serde for the block types too (what rig_sim.bag.blockcodec saves)")
     args = ap.parse_args()
+    if args.keep_heap:
+        from analysis.campaign.executor import keep_heap
+
+        print(f"keep_heap (as campaign workers): {'set' if keep_heap() else 'not available'}")
     if args.no_block_codec:
         from rig_sim.bag import serde
         serde.Codec.block_codec = lambda self, msgtype: None  # type: ignore[method-assign]
@@ -189,42 +247,50 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="bench_bag_") as tmpdir:
         tmp = Path(tmpdir)
         old = load_old(args.old, tmp)
-        times: dict[str, list[float]] = {"old write": [], "new write": [], "old read": [], "new read": []}
+        sides = ("old", "new")
+        times: dict[str, list[float]] = {f"{s} {op}": [] for s in sides for op in ("write", "read")}
+        walls: dict[str, list[float]] = {s: [] for s in sides}
         samples = {}
         for i in range(args.repeats):
-            for side, o in (("old", old), ("new", None)) if i % 2 == 0 else (("new", None), ("old", old)):
+            for side in sides if i % 2 == 0 else sides[::-1]:  # interleaved: old, new, new, old, ...
+                o = old if side == "old" else None
                 path = tmp / f"{side}_bag_{i}"  # a new bag each time, as a campaign writes them
-                spec_c = method if o is not None else args.compression
-                times[f"{side} write"].append(timed(lambda p=path, o=o, c=spec_c: write_bag(result, p, c, o)))
+                spec_c = method if side == "old" else args.compression
+                w0 = time.perf_counter()
+                times[f"{side} write"].append(timed(lambda p=path, s=side, c=spec_c: write_bag(result, p, c, s, old)))
+                walls[side].append(time.perf_counter() - w0)
                 times[f"{side} read"].append(timed(lambda p=path, o=o, s=side: samples.__setitem__(s, read_bag(p, o))))
         assert samples["old"] == samples["new"], samples
         med = {k: statistics.median(v) for k, v in times.items()}
         chunks = chunk_bytes(tmp / "new_bag_0")
         raw = sum(len(c) for c in chunks)
-        size = {s: sum(f.stat().st_size for f in (tmp / f"{s}_bag_0").iterdir()) for s in ("old", "new")}
+        size = {s: sum(f.stat().st_size for f in (tmp / f"{s}_bag_0").iterdir()) for s in sides}
         print(f"campaign-like bag: {args.seconds:g} s at 1 kHz, corner model, topics {TOPICS}, blocks of {BLOCK}; "
-              f"{raw / 1e6:.2f} MB uncompressed chunk records; {args.repeats} interleaved runs per side, median CPU "
-              "times")
+              f"{raw / 1e6:.2f} MB uncompressed chunk records in {len(chunks)} chunks; {args.repeats} runs per side, "
+              "interleaved, median CPU times of this process")
         print(f"old = main @ {args.old} (compression {method}{' level 3' if method == 'zstd' else ''}); "
               f"new = this tree (compression {args.compression}{f' = level {level}' if method == 'zstd' else ''})")
         print(f"\n{'':10s}{'write [ms]':>12s}{'read [ms]':>12s}{'write+read [ms]':>17s}{'write [MB/s]':>14s}"
-              f"{'read [MB/s]':>13s}{'bag [MB]':>10s}")
-        for side in ("old", "new"):
+              f"{'read [MB/s]':>13s}{'bag [MB]':>10s}{'write wall [ms]':>17s}")
+        for side in sides:
             w, r = med[f"{side} write"], med[f"{side} read"]
             print(f"{side:10s}{w * 1e3:12.2f}{r * 1e3:12.2f}{(w + r) * 1e3:17.2f}{raw / w / 1e6:14.0f}"
-                  f"{raw / r / 1e6:13.0f}{size[side] / 1e6:10.2f}")
+                  f"{raw / r / 1e6:13.0f}{size[side] / 1e6:10.2f}{statistics.median(walls[side]) * 1e3:17.2f}")
         speedup = (med["old write"] + med["old read"]) / (med["new write"] + med["new read"])
         print(f"\nwrite + read: new is x{speedup:.2f} main's (target >= 2)")
         if method == "zstd":
             zc, zd, ratio = zstd_speeds(chunks, level, args.repeats)
             w_speed, r_speed = raw / med["new write"] / 1e6, raw / med["new read"] / 1e6
-            print(f"zstd level {level} alone on the same bytes: compress {zc:.0f} MB/s, decompress {zd:.0f} MB/s, "
-                  f"ratio {ratio:.2f}")
+            print(f"zstd level {level} alone on the same bytes (1 thread): compress {zc:.0f} MB/s, decompress "
+                  f"{zd:.0f} MB/s, ratio {ratio:.2f}")
             print(f"new write = {100 * w_speed / zc:.0f} % of zstd's compression speed (target >= 60 %); "
                   f"new read = {100 * r_speed / zd:.0f} % of its decompression speed")
             write_min = raw / zc / 1e6
             print(f"  (60 % of zstd's speed = a whole write in {write_min / 0.6 * 1e3:.2f} ms; zstd alone takes "
                   f"{write_min * 1e3:.2f} ms of the {med['new write'] * 1e3:.2f} ms)")
+            tc_cpu, tc_wall = zstd_threaded(chunks, level, args.repeats)
+            print(f"zstd with threads=2 on the same chunks (for reference, not used by the writer): "
+                  f"{raw / tc_wall / 1e6:.0f} MB/s wall, {raw / tc_cpu / 1e6:.0f} MB/s per CPU-second")
             print(f"\n{'zstd level':>10s}{'compress [MB/s]':>17s}{'decompress [MB/s]':>19s}{'ratio':>8s}")
             for lvl in (-5, -1, 1, 2, 3, 6):
                 c, d, q = zstd_speeds(chunks, lvl, max(3, args.repeats // 3))

@@ -35,6 +35,8 @@ from rig_sim.rig.description import apply_overrides, load_test
 _STATES = {"settling": 1, "running": 2, "finished": 3, "fault": 4}
 
 
+#: RigStatus with every field zero (status_dict's base; its own fields replace the nested ones it sets)
+_ZERO_STATUS: dict[str, Any] | None = None
 #: bytes of block messages reserved and filled at once by write_run_bag (bounds its buffer on long runs)
 _GROUP_BYTES = 16 << 20
 
@@ -57,7 +59,10 @@ def _block(d: Mapping[str, Any], sl: slice) -> dict[str, Any]:
 def status_dict(state: str, reason: str, test_id: str, ns: int, samples: int, sample_period: float,
                 post: str = "", limit: str = "") -> dict[str, Any]:
     """RigStatus fields (the live rig's progress fields -- duration, percent, margins, consumers -- left at 0)."""
-    return {**serde.zero_message("rig_interfaces/msg/RigStatus"),
+    global _ZERO_STATUS
+    if _ZERO_STATUS is None:
+        _ZERO_STATUS = serde.zero_message("rig_interfaces/msg/RigStatus")
+    return {**_ZERO_STATUS,
             "header": streams.header_dict(ns, "rig"), "state": _STATES[state], "state_name": state, "reason": reason,
             "test_id": test_id, "fault_post": post, "fault_limit": limit, "elapsed": samples * sample_period,
             "samples": samples}

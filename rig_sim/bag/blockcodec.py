@@ -51,8 +51,9 @@ class SeriesPlan(NamedTuple):
     """Where the bytes of a block message are (:meth:`BlockCodec.plan`): offsets from its first byte [bytes]."""
 
     size: int
-    #: bytes that do not depend on array values: (offset, bytes) (CDR header, scalars and strings, counts, pads)
-    glue: tuple[tuple[int, bytes], ...]
+    #: bytes that do not depend on array values (CDR header, scalars and strings, counts, pads) as runs
+    #: (offset, step, repeats, bytes): the same bytes at offset, offset + step, ... (e.g. between equal arrays)
+    glue: tuple[tuple[int, int, int, bytes], ...]
     #: per-sample arrays: (offset, dotted leaf name, dtype, length) -- empty arrays are in ``glue``
     arrays: tuple[tuple[int, str, np.dtype, int], ...]
     #: scalar leaves: dotted name -> (offset, numpy dtype string)
@@ -237,7 +238,15 @@ class BlockCodec:
             pos += len(part)
         if pending:
             glue.append((pos - len(pending), pending))
-        return SeriesPlan(pos, tuple(glue), tuple(arrays), scalars)
+        runs: list[tuple[int, int, int, bytes]] = []
+        for at, data in glue:
+            if runs:
+                first, step, count, same = runs[-1]
+                if same == data and (count == 1 or at - first == step * count):
+                    runs[-1] = (first, at - first if count == 1 else step, count + 1, same)
+                    continue
+            runs.append((at, 0, 1, data))
+        return SeriesPlan(pos, tuple(runs), tuple(arrays), scalars)
 
     def fill_series(self, buf: np.ndarray, offsets: Sequence[int], plan: SeriesPlan, columns: Mapping[str, np.ndarray],
                     first: int, varying: Mapping[str, np.ndarray]) -> None:
@@ -261,8 +270,13 @@ class BlockCodec:
         stride = int(steps[0]) if count > 1 else plan.size
         rows = np.lib.stride_tricks.as_strided(buf[int(offs[0]) :], shape=(count, plan.size), strides=(stride, 1),
                                                writeable=True)
-        for at, data in plan.glue:
-            rows[:, at : at + len(data)] = np.frombuffer(data, np.uint8)
+        for at, step, repeats, data in plan.glue:
+            if repeats == 1:
+                rows[:, at : at + len(data)] = np.frombuffer(data, np.uint8)
+            else:  # one strided write for the run
+                np.lib.stride_tricks.as_strided(rows[:, at:], shape=(count, repeats, len(data)),
+                                                strides=(stride, step, 1), writeable=True)[...] = np.frombuffer(
+                                                    data, np.uint8)
         for at, name, dtype, n in plan.arrays:
             col = columns[name]
             if col.dtype != dtype or not col.flags.c_contiguous:

@@ -41,12 +41,16 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Self
 
+import mcap.writer
 import numpy as np
 import yaml
+import zstandard
 from mcap.writer import LIBRARY_IDENTIFIER as MCAP_LIBRARY
+from mcap.writer import CompressionType, IndexType
+from mcap.writer import Writer as McapWriter
 
 from rig_sim.bag import qos, serde, typesys
-from rig_sim.bag.mcapfile import McapFile, writev_all
+from rig_sim.bag.checksum import ZLIB_FOR_MCAP
 
 ROS_DISTRO = "jazzy"
 METADATA_VERSION = 9
@@ -62,9 +66,33 @@ class _DUMPER(_BASE_DUMPER):
         return True
 
 
-_COMPRESSION = {"zstd": "zstd", "lz4": "lz4", "none": ""}
+_COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
 #: zstd level of ``compression="zstd"`` (measured: bench/bench_bag.py, see the module doc)
 ZSTD_LEVEL = -1
+
+
+class _ZstdAtLevel:
+    """Stands in for the ``zstandard`` module inside ``mcap.writer``: ``compress`` at the calling writer's level."""
+
+    def __init__(self) -> None:
+        self.local = threading.local()
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(zstandard, name)
+
+    def compress(self, data: bytes, level: int | None = None) -> bytes:
+        lvl = level if level is not None else getattr(self.local, "level", None)
+        lvl = 3 if lvl is None else lvl
+        cache = self.local.__dict__.setdefault("compressors", {})
+        comp = cache.get(lvl)
+        if comp is None:
+            comp = cache[lvl] = zstandard.ZstdCompressor(level=lvl)
+        return comp.compress(data)
+
+
+_ZSTD = _ZstdAtLevel()
+mcap.writer.zstandard = _ZSTD  # type: ignore[assignment]
+mcap.writer.zlib = ZLIB_FOR_MCAP  # type: ignore[assignment]  # zlib-ng's crc32 (rig_sim.bag.checksum)
 
 
 def parse_compression(spec: str) -> tuple[str, int]:
@@ -90,6 +118,66 @@ def parse_compression(spec: str) -> tuple[str, int]:
 
 class BagExistsError(FileExistsError):
     """The output bag exists and overwriting was not asked for."""
+
+
+class _DirectFile:
+    """Unbuffered binary file for the mcap writer: every ``write`` goes to the OS immediately.
+
+    Deliberately not an ``io.RawIOBase`` (the mcap writer would wrap that in a buffer).
+    """
+
+    def __init__(self, path: Path, fsync: bool) -> None:
+        self.fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+        self.pos = 0
+        self.fsync = fsync
+
+    def write(self, data: bytes | memoryview) -> int:
+        view = memoryview(data)
+        total = len(view)
+        while view:
+            n = os.write(self.fd, view)
+            view = view[n:]
+        self.pos += total
+        if self.fsync and total:
+            os.fsync(self.fd)
+        return total
+
+    def tell(self) -> int:
+        return self.pos
+
+    def flush(self) -> None:
+        if self.fsync:
+            os.fsync(self.fd)
+
+    def close(self) -> None:
+        if self.fd >= 0:
+            if self.fsync:  # otherwise the OS has every byte (SIGKILL-safe); a campaign writes 1000s of bags
+                os.fsync(self.fd)
+            os.close(self.fd)
+            self.fd = -1
+
+
+#: buffers of :meth:`BagWriter.reserve`, kept for the next bag (fresh memory costs a page fault per 4 KiB)
+_BUFFERS: list[bytearray] = []
+_BUFFERS_LOCK = threading.Lock()
+_BUFFER_MAX = 256 << 20
+
+
+def _buffer(size: int) -> bytearray:
+    """A buffer of >= ``size`` bytes: a kept one if it is large enough (its pages are mapped already)."""
+    with _BUFFERS_LOCK:
+        for i, buf in enumerate(_BUFFERS):
+            if len(buf) >= size:
+                return _BUFFERS.pop(i)
+    return bytearray(max(size, 1 << 20))
+
+
+def _give_back(buf: bytearray) -> None:
+    with _BUFFERS_LOCK:
+        if len(buf) <= _BUFFER_MAX:
+            _BUFFERS.append(buf)
+            _BUFFERS.sort(key=len)
+            del _BUFFERS[:-2]
 
 
 @dataclass
@@ -169,25 +257,37 @@ class BagWriter:
         self._end = 0
         self._count = 0
         self._closed = False
-        self._fd = os.open(self.mcap_path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
-        write = writev_all(self._fd)
-        if fsync:
-            def write(parts: list, _w=write, _fd=self._fd) -> None:
-                _w(parts)
-                os.fsync(_fd)
-        self._mcap = McapFile(write, chunk_size=chunk_size, compression=_COMPRESSION[method],
-                              zstd_level=self.zstd_level)
+        self._file = _DirectFile(self.mcap_path, fsync)
+        self._writer = McapWriter(
+            self._file,  # type: ignore[arg-type]
+            chunk_size=chunk_size,
+            compression=_COMPRESSION[method],
+            index_types=IndexType.ALL,
+            repeat_channels=True,
+            repeat_schemas=True,
+            use_chunking=True,
+            use_statistics=True,
+            use_summary_offsets=True,
+            enable_data_crcs=True,  # the Data End CRC: the reader detects changed non-chunk records too
+        )
+        self._writer.start(profile="ros2", library=LIBRARY)
         text = self._metadata_text()
-        self._mcap.start("ros2", LIBRARY, self._mcap.metadata_record("rosbag2", {"serialized_metadata": text},
-                                                                    _HEADER_END))
-        # at open the directory is new: metadata.yaml is written directly (one small write); at close it is replaced
-        fd = os.open(self.path / "metadata.yaml", os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
-        try:
-            os.write(fd, _nested(text).encode())
-        finally:
-            os.close(fd)
-        self._last_pos = self._mcap.pos
+        self._writer.add_metadata("rosbag2", {"serialized_metadata": text})
+        # the directory is new: metadata.yaml is written directly (one small write) and kept open for close
+        self._meta_fd = os.open(self.path / "metadata.yaml", os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+        self._meta_len = os.write(self._meta_fd, _nested(text).encode())
+        self._last_pos = self._file.pos
         self._last_chunk_time = time.monotonic()
+
+    @contextmanager
+    def _locked(self) -> Iterator[None]:
+        """The writer's lock, with the zstd level of this bag set for the mcap writer's chunk compression."""
+        with self._lock:
+            _ZSTD.local.level = self.zstd_level
+            try:
+                yield
+            finally:
+                _ZSTD.local.level = None
 
     # ------------------------------------------------------------------ context manager
     def __enter__(self) -> Self:
@@ -237,13 +337,16 @@ class BagWriter:
             if type_hash is None:
                 type_hash = typesys.type_hash(msgtype) if known else ""
             if msgtype not in self._schemas:
-                schema_id = self._schemas[msgtype] = len(self._schemas) + 1
-                self._mcap.add_schema(schema_id, msgtype, schema_encoding, schema_text.encode())
-            profiles = qos.normalise(qos.offered_for(name) if qos_profiles is None else qos_profiles)
-            text = qos.to_yaml_text(profiles)
-            channel_id = len(self.topics) + 1
-            self._mcap.add_channel(channel_id, self._schemas[msgtype], name, "cdr",
-                                   {"offered_qos_profiles": text, "topic_type_hash": type_hash})
+                self._schemas[msgtype] = self._writer.register_schema(
+                    name=msgtype, encoding=schema_encoding, data=schema_text.encode()
+                )
+            profiles, text = _profiles(name, qos_profiles)
+            channel_id = self._writer.register_channel(
+                topic=name,
+                message_encoding="cdr",
+                schema_id=self._schemas[msgtype],
+                metadata={"offered_qos_profiles": text, "topic_type_hash": type_hash},
+            )
             self.topics[name] = WrittenTopic(name, msgtype, channel_id, profiles, type_hash, qos_text=text)
             return channel_id
 
@@ -272,9 +375,11 @@ class BagWriter:
         if log_time_ns < 0:
             raise ValueError(f"log_time_ns={log_time_ns} is invalid: allowed >= 0 ns")
         pub = log_time_ns if publish_time_ns is None else int(publish_time_ns)
-        with self._lock:
+        with self._locked():
             self._check_open()
-            self._mcap.add_message(info.channel_id, log_time_ns, pub, sequence, data)
+            self._writer.add_message(
+                channel_id=info.channel_id, log_time=log_time_ns, data=data, publish_time=pub, sequence=sequence
+            )
             self._counted(info, 1, log_time_ns, log_time_ns)
             self._maybe_flush_by_time()
 
@@ -297,14 +402,13 @@ class BagWriter:
 
     @contextmanager
     def reserve(self, entries: Sequence[tuple[str, int, Any]]) -> Iterator[tuple[np.ndarray, list[int]]]:
-        """Write many messages whose bytes the caller puts in place (no copy of the message bytes).
+        """Write many messages whose bytes the caller puts in place, in a buffer kept from bag to bag.
 
         ``entries``: ``(topic, log time [ns], data)`` in writing order, ``data`` the CDR bytes or their size
         [bytes]; publish time = log time, sequence 0. Yields ``(buffer, offsets)``: a uint8 array and the offset
         of each entry's data in it; the caller fills every entry given by its size there (e.g.
         :meth:`rig_sim.bag.blockcodec.BlockCodec.fill_series`) -- the entries given as bytes are in place already.
-        When the ``with`` block ends the finished chunks are compressed and written. Nothing else may be written
-        to the bag inside the block.
+        When the ``with`` block ends the messages are written, in order.
         """
         infos = []
         for topic, log_ns, _ in entries:
@@ -314,33 +418,43 @@ class BagWriter:
             if log_ns < 0:
                 raise ValueError(f"log_time_ns={log_ns} is invalid: allowed >= 0 ns")
             infos.append(info)
-        with self._lock:
-            self._check_open()
-            buf, offsets, chunks = self._mcap.reserve([(i.channel_id, int(t), d)
-                                                       for i, (_, t, d) in zip(infos, entries, strict=True)])
-            for info, (_, t, _) in zip(infos, entries, strict=True):
-                self._counted(info, 1, t, t)
+        sizes = [d if isinstance(d, int) else len(d) for _, _, d in entries]
+        buf = _buffer(sum(sizes))
+        try:
+            offsets, at = [], 0
+            for (_, _, d), n in zip(entries, sizes, strict=True):
+                if not isinstance(d, int):
+                    buf[at : at + n] = d
+                offsets.append(at)
+                at += n
             yield np.frombuffer(buf, np.uint8), offsets
-            self._mcap.commit(chunks)
-            self._maybe_flush_by_time()
+            view = memoryview(buf)
+            with self._locked():
+                self._check_open()
+                add = self._writer.add_message
+                for info, (_, t, _), n, off in zip(infos, entries, sizes, offsets, strict=True):
+                    add(channel_id=info.channel_id, log_time=int(t), data=view[off : off + n], publish_time=int(t))
+                    self._counted(info, 1, int(t), int(t))
+                self._maybe_flush_by_time()
+            view.release()
+        finally:
+            _give_back(buf)
 
     def _maybe_flush_by_time(self) -> None:
-        if self._mcap.pos != self._last_pos:  # a chunk was just written
-            self._last_pos = self._mcap.pos
+        if self._file.pos != self._last_pos:  # the mcap writer just wrote a chunk
+            self._last_pos = self._file.pos
             self._last_chunk_time = time.monotonic()
         elif self.flush_interval is not None and time.monotonic() - self._last_chunk_time > self.flush_interval:
-            self._mcap.flush()
-            self._last_pos = self._mcap.pos
+            self._writer.flush()
+            self._last_pos = self._file.pos
             self._last_chunk_time = time.monotonic()
 
     def flush(self) -> None:
         """Finish the chunk in progress and hand it to the OS (fsync too if ``fsync``)."""
-        with self._lock:
+        with self._locked():
             self._check_open()
-            self._mcap.flush()
-            if self.fsync:
-                os.fsync(self._fd)
-            self._last_pos = self._mcap.pos
+            self._writer.flush()
+            self._last_pos = self._file.pos
             self._last_chunk_time = time.monotonic()
 
     # ------------------------------------------------------------------ metadata
@@ -352,10 +466,11 @@ class BagWriter:
         if name == "rosbag2":
             raise ValueError("metadata name 'rosbag2' is reserved: the writer writes it at close")
         record = {str(k): v if isinstance(v, str) else _yaml_text(v) for k, v in data.items()}
-        with self._lock:
+        with self._locked():
             self._check_open()
-            self._mcap.add_metadata(name, record)  # after the data written so far
-            self._last_pos = self._mcap.pos
+            self._writer.flush()  # keep the record after the data written so far
+            self._writer.add_metadata(name, record)
+            self._last_pos = self._file.pos
             self._last_chunk_time = time.monotonic()
 
     def bag_metadata(self) -> dict:
@@ -458,26 +573,65 @@ class BagWriter:
 
     def close(self) -> None:
         """Finish the MCAP file (last chunk, ``rosbag2`` metadata record, summary) and metadata.yaml."""
-        with self._lock:
+        with self._locked():
             if self._closed:
                 return
             self._closed = True
             try:
-                text = self._metadata_text()
-                self._mcap.flush()
-                self._mcap.finish(self._mcap.metadata_record("rosbag2", {"serialized_metadata": text}))
-                if self.fsync:
-                    os.fsync(self._fd)
+                try:
+                    text = self._metadata_text()
+                    self._writer.flush()
+                    self._writer.add_metadata("rosbag2", {"serialized_metadata": text})
+                    self._writer.finish()
+                finally:
+                    self._file.close()
+                self._write_metadata_yaml(_nested(text).encode())  # not when the MCAP file could not be finished
             finally:
-                self._mcap.release()
-                os.close(self._fd)
+                os.close(self._meta_fd)
+
+    def _write_metadata_yaml(self, data: bytes) -> None:
+        """metadata.yaml at close: with ``fsync``, a new file fsynced and renamed over the old (survives a power
+        cut); else the open file overwritten in one ``pwrite`` -- the text at close is never shorter than the
+        one at open (same keys, more topics, larger numbers), so a SIGKILL leaves one or the other (rosbag2
+        itself rewrites the file truncating it first)."""
+        if self.fsync:
             tmp = self.path / "metadata.yaml.tmp"
             fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
             try:
-                os.write(fd, _nested(text).encode())
+                os.write(fd, data)
+                os.fsync(fd)
             finally:
                 os.close(fd)
             os.replace(tmp, self.path / "metadata.yaml")
+            return
+        os.pwrite(self._meta_fd, data, 0)
+        if len(data) < self._meta_len:
+            os.ftruncate(self._meta_fd, len(data))
+
+
+#: (profiles, their YAML text) by (topic, Qos objects): campaigns add the same topics to thousands of bags
+_QOS_CACHE: dict[tuple, tuple[list[dict], str]] = {}
+
+
+def _profiles(topic: str, given: Any) -> tuple[list[dict], str]:
+    """:func:`qos.normalise` of ``given`` (None: the topic's offered profile) and its channel-metadata YAML text."""
+    if given is None:
+        key: tuple | None = (topic,)
+    elif isinstance(given, qos.Qos):
+        key = ("", given)
+    elif isinstance(given, (list, tuple)) and all(isinstance(q, qos.Qos) for q in given):
+        key = ("", *given)
+    else:
+        key = None  # maps: not hashable, taken as they are
+    hit = _QOS_CACHE.get(key) if key is not None else None
+    if hit is None:
+        profiles = qos.normalise(qos.offered_for(topic) if given is None else given)
+        hit = (profiles, qos.to_yaml_text(profiles))
+        if key is not None:
+            if len(_QOS_CACHE) > 1024:
+                _QOS_CACHE.clear()
+            _QOS_CACHE[key] = hit
+    return hit
 
 
 #: metadata text templates by bag shape (see BagWriter._metadata_text)
@@ -488,8 +642,6 @@ _NAME_MARK = "rigsimnameslot_0.mcap"
 _SLOT_RE = re.compile(r"(1234567890123456\d{3}|rigsimnameslot_0\.mcap)")
 #: file names YAML writes plain (no quotes): letters, digits, ``_.-``, not starting with ``-``, ending ``.mcap``
 _PLAIN_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.\-]*\.mcap")
-#: where the first record after the header starts: magic (8) + header record of LIBRARY
-_HEADER_END = 8 + 9 + 8 + len("ros2") + len(LIBRARY.encode())
 
 
 def _nested(text: str) -> str:
