@@ -57,6 +57,35 @@ def test_corner_set_is_independent_of_n_order_chunk_and_threads():
         np.testing.assert_array_equal(rev.outputs[name][::-1], ref.outputs[name])
 
 
+def test_corner_lanes_equal_the_one_set_loop_bit_for_bit():
+    """kernel.corner_sets (LANES sets side by side, SIMD) == kernel.simulate_sets (one set after the other), bit
+    for bit: every output (angles too) and state, with unused lanes (13 sets) and a set blowing up mid-group
+    (its lane runs on, unstored: the sets after it in the group are unaffected)."""
+    from rig_sim.engine import kernel
+    from rig_sim.engine.run import _corner_vectors, _posts
+    from rig_sim.model import corner_eqs as ceq
+
+    sets = _corner_sets(13, seed=5)
+    sets[9] = sets[9].replace(kt=2e9)  # unstable at 1 kHz (as in the blow-up test below)
+    D = _corner_vectors(sets, VEHICLE)
+    t, post, _ = _posts(CORNER_SPEC, VEHICLE)
+    U, n, dt = np.ascontiguousarray(post), t.size, CORNER_SPEC.sample_period
+    sel = np.arange(ceq.N_OUTPUTS)
+    runs = []
+    for lanes in (True, False):
+        Y, S = np.full((13, sel.size, n), np.nan), np.full((13, 4, n), np.nan)
+        fk, fx = np.full(13, -2), np.zeros((13, 4))
+        if lanes:
+            kernel.corner_sets(D, U, dt, 1e3, sel, True, Y, S, True, 0, 13, fk, fx)
+        else:
+            kernel.simulate_sets(kernel.MODEL_CORNER, D, U, dt, 1, 1e3, sel, True, Y, S, True, 0, 13, fk, fx)
+        runs.append((Y, S, fk, fx))
+    fk = runs[0][2]
+    assert 0 < fk[9] < n - 1 and np.all(np.delete(fk, 9) == -1)
+    for a, b in zip(*runs):
+        np.testing.assert_array_equal(a.view(np.int64), b.view(np.int64))
+
+
 @pytest.mark.parametrize("block_size", [1, 37, 1000])
 def test_corner_batch_equals_the_live_chain_bit_for_bit(block_size):
     sets = _corner_sets(3, seed=2)

@@ -10,16 +10,30 @@ result therefore depends only on its parameters and the input: not on how many s
 how many threads, nor on how the samples are split into blocks.
 
 :func:`simulate_sets` runs a contiguous range of parameter sets; it releases the GIL, so ``run_batch`` runs
-ranges on several threads at once.
+ranges on several threads at once. :func:`corner_sets` is the corner's batch loop: the same RK4 operations as
+``simulate`` for ``LANES`` parameter sets side by side (structure of arrays), so that LLVM evaluates everything
+but the libm sin/cos of the corner equations for all lanes in SIMD registers -- IEEE operations lane by lane in
+the same order, hence bit for bit ``simulate``'s result (tests/test_engine_determinism.py: batch == run_test).
 """
 
 from __future__ import annotations
 
 import numpy as np
 from numba import njit, types
-from numba.extending import overload
+from numba.core import cgutils
+from numba.extending import intrinsic, overload
+from numba.np.arrayobj import make_array, populate_array
 
-from rig_sim.model.corner_eqs import N_OUTPUTS, N_WORK, corner_eval, corner_outputs
+from rig_sim.model.corner_eqs import (
+    N_OUTPUTS,
+    N_PARAMS,
+    N_WORK,
+    arm_cos_sin,
+    corner_eval,
+    corner_eval_cs,
+    corner_outputs,
+    geometry_angle_outputs,
+)
 from rig_sim.model.vehicle_eqs import N_VWORK, V_NSENS, VY_SENSOR, vehicle_eval, vehicle_outputs
 
 #: model tags: their numba *types* differ (int8, int16), so every loop below is compiled once per model with
@@ -27,7 +41,47 @@ from rig_sim.model.vehicle_eqs import N_VWORK, V_NSENS, VY_SENSOR, vehicle_eval,
 MODEL_CORNER = np.int8(0)
 MODEL_VEHICLE = np.int16(1)
 _N_WORK = max(N_WORK, N_VWORK)
+#: parameter sets integrated side by side by :func:`corner_sets` (8 float64 = one AVX-512 register; 4 and 16
+#: were measured slower on the 2-core AMD EPYC box)
+LANES = 8
 
+
+def _stack_array(shape: tuple):
+    """codegen of a float64 C array of a constant shape in the calling function's stack frame."""
+    arrty = types.Array(types.float64, len(shape), "C")
+
+    def codegen(context, builder, sig, args):
+        item = context.get_value_type(types.float64)
+        size = context.get_abi_sizeof(item)
+        const = lambda v: context.get_constant(types.intp, v)  # noqa: E731
+        strides = [size * int(np.prod(shape[i + 1:])) for i in range(len(shape))]
+        ary = make_array(arrty)(context, builder)
+        populate_array(ary, data=cgutils.alloca_once(builder, item, size=int(np.prod(shape))),
+                       shape=[const(v) for v in shape], strides=[const(v) for v in strides], itemsize=const(size),
+                       meminfo=None)
+        return ary._getvalue()
+
+    return arrty, codegen
+
+
+@intrinsic(prefer_literal=True)
+def _stack(typingctx, rows, cols):
+    """A float64 C array (rows, cols) in the stack frame of the calling compiled function (rows, cols literal
+    ints): scratch without allocation or reference count, which LLVM knows aliases no other array (so it keeps
+    it in registers and vectorises loops over it). Never return it or keep it beyond the caller's frame."""
+    if not (isinstance(rows, types.IntegerLiteral) and isinstance(cols, types.IntegerLiteral)):
+        return None
+    arrty, codegen = _stack_array((rows.literal_value, cols.literal_value))
+    return arrty(rows, cols), codegen
+
+
+@intrinsic(prefer_literal=True)
+def _stack3(typingctx, pages, rows, cols):
+    """:func:`_stack` of shape (pages, rows, cols)."""
+    if not all(isinstance(v, types.IntegerLiteral) for v in (pages, rows, cols)):
+        return None
+    arrty, codegen = _stack_array((pages.literal_value, rows.literal_value, cols.literal_value))
+    return arrty(pages, rows, cols), codegen
 
 def _is_corner(model) -> bool:
     return isinstance(model, types.Integer) and model.bitwidth == 8
@@ -149,30 +203,26 @@ def simulate(model: int, d: np.ndarray, x: np.ndarray, up: np.ndarray, has_up: b
     for k in range(n):
         for i in range(4):
             u[i] = U[i, k]
-        if has_up:
-            if not have_k1:
-                _eval(model, d, x, up, k1, w)
-            if substeps == 1:
-                _rk4(model, d, x, k1, up, u, dt, ns, um, xs, k2, k3, k4, w)
-            else:  # integrator.advance: u linear across the sample, substeps equal RK4 steps
-                h = dt / substeps
-                for j in range(substeps):
-                    if j:
-                        c = j / substeps
-                        for i in range(4):
-                            ua[i] = up[i] + c * (u[i] - up[i])
-                        _eval(model, d, x, ua, k1, w)
-                    else:
-                        for i in range(4):
-                            ua[i] = up[i]
-                    if j + 1 < substeps:
-                        c = (j + 1) / substeps
-                        for i in range(4):
-                            ub[i] = up[i] + c * (u[i] - up[i])
-                    else:
-                        for i in range(4):
-                            ub[i] = u[i]
-                    _rk4(model, d, x, k1, ua, ub, h, ns, um, xs, k2, k3, k4, w)
+        if has_up:  # integrator.advance: u linear across the sample, substeps equal RK4 steps (h = dt / 1 = dt)
+            h = dt / substeps
+            for j in range(substeps):
+                if j:
+                    c = j / substeps
+                    for i in range(4):
+                        ua[i] = up[i] + c * (u[i] - up[i])
+                else:
+                    for i in range(4):
+                        ua[i] = up[i]
+                if j or not have_k1:  # (at j = 0, k1 = f(x, up) is the previous sample's evaluation)
+                    _eval(model, d, x, ua, k1, w)
+                if j + 1 < substeps:
+                    c = (j + 1) / substeps
+                    for i in range(4):
+                        ub[i] = up[i] + c * (u[i] - up[i])
+                else:
+                    for i in range(4):
+                        ub[i] = u[i]
+                _rk4(model, d, x, k1, ua, ub, h, ns, um, xs, k2, k3, k4, w)
             for i in range(ns):
                 if not (abs(x[i]) <= bound):  # also catches NaN
                     return k
@@ -207,9 +257,134 @@ def simulate_sets(model: int, D: np.ndarray, U: np.ndarray, dt: float, substeps:
         if k >= 0:
             for i in range(ns):
                 fault_x[s, i] = x[i]
-            for j in range(Y.shape[1]):  # the stopped set's samples from the fault on: 0, never garbage
-                for kk in range(k, Y.shape[2]):
-                    Y[s, j, kk] = 0.0
+            _clear_from(Y, S, store_state, s, k)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _clear_from(Y: np.ndarray, S: np.ndarray, store_state: bool, s: int, k: int) -> None:
+    """The stopped set s's outputs (and states) from its fault sample k on: 0, never garbage."""
+    for j in range(Y.shape[1]):
+        for kk in range(k, Y.shape[2]):
+            Y[s, j, kk] = 0.0
+    if store_state:
+        for i in range(S.shape[1]):
+            for kk in range(k, S.shape[2]):
+                S[s, i, kk] = 0.0
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def corner_group(D: np.ndarray, U: np.ndarray, dt: float, bound: float, sel: np.ndarray, angles: bool,
+                 Y: np.ndarray, S: np.ndarray, store_state: bool, s0: int, s1: int, fault_k: np.ndarray,
+                 fault_x: np.ndarray) -> None:
+    """The corner from rest through the samples of U (post FL = U[0]) for sets s0 <= s < s1 (at most ``LANES``),
+    one RK4 step per sample: ``simulate`` with substeps 1, lane by lane (arrays (rows, LANES), lane g = set
+    s0 + g). Each of the four evaluations of a sample (RK4 stages 2-4 of the step into the sample, then the
+    sample's own, which is also stage 1 of the next step and gives the outputs): the stage states of all lanes,
+    libm's cos/sin per lane (:func:`arm_cos_sin`), then the rest of the corner equations for all lanes
+    (:func:`corner_eval_cs`, SIMD). Unused lanes run a copy of the last set and are never stored. Fault handling,
+    Y, S, fault_k, fault_x as :func:`simulate_sets`."""
+    n = U.shape[1]
+    m = s1 - s0
+    nsel = sel.shape[0]
+    DT = _stack(N_PARAMS, LANES)
+    X = _stack(4, LANES)
+    XS = _stack(4, LANES)  # the state an evaluation sees
+    K = _stack3(4, 4, LANES)  # k1..k4 of RK4
+    W = _stack(N_WORK, LANES)
+    YV = _stack(N_OUTPUTS, LANES)
+    CS = _stack(2, LANES)  # cos, sin of beta
+    LIVE = _stack(1, LANES)  # 1.0: the lane is a set still running
+    u = _stack(1, 4)[0]
+    up = _stack(1, 4)[0]
+    um = _stack(1, 4)[0]
+    for g in range(LANES):
+        s = s0 + g if g < m else s1 - 1
+        for i in range(N_PARAMS):
+            DT[i, g] = D[s, i]
+        for i in range(4):
+            X[i, g] = 0.0
+        LIVE[0, g] = 1.0 if g < m else 0.0
+    for i in range(4):
+        up[i] = 0.0
+    for g in range(m):
+        fault_k[s0 + g] = -1
+    live = m
+    h2 = 0.5 * dt
+    c6 = dt / 6.0
+    for k in range(n):
+        for i in range(4):
+            u[i] = U[i, k]
+            um[i] = 0.5 * (up[i] + u[i])
+        for st in range(0 if k else 3, 4):  # _rk4's operations: stages at up, um, um, u; st 3 = the sample
+            if st < 3:
+                hh = h2 if st < 2 else dt
+                for g in range(LANES):
+                    for i in range(4):
+                        XS[i, g] = X[i, g] + hh * K[st, i, g]
+                us = um if st < 2 else u
+                kn = st + 1
+            else:
+                if k:
+                    for g in range(LANES):
+                        for i in range(4):
+                            X[i, g] = X[i, g] + c6 * (K[0, i, g] + 2.0 * K[1, i, g] + 2.0 * K[2, i, g] + K[3, i, g])
+                    ok = True
+                    for g in range(LANES):
+                        for i in range(4):
+                            if LIVE[0, g] != 0.0 and not (abs(X[i, g]) <= bound):  # also catches NaN
+                                ok = False
+                    if not ok:
+                        for g in range(m):
+                            bad = False
+                            for i in range(4):
+                                if LIVE[0, g] != 0.0 and not (abs(X[i, g]) <= bound):
+                                    bad = True
+                            if bad:  # the set stops here with that state; its lane runs on from rest, unstored
+                                fault_k[s0 + g] = k
+                                for i in range(4):
+                                    fault_x[s0 + g, i] = X[i, g]
+                                    X[i, g] = 0.0
+                                LIVE[0, g] = 0.0
+                                live -= 1
+                for g in range(LANES):
+                    for i in range(4):
+                        XS[i, g] = X[i, g]
+                us = u
+                kn = 0
+            Kn = K[kn]
+            for g in range(LANES):
+                CS[0, g], CS[1, g] = arm_cos_sin(DT[:, g], XS[2, g])
+            for g in range(LANES):
+                corner_eval_cs(DT[:, g], XS[:, g], us, Kn[:, g], W[:, g], CS[0, g], CS[1, g])
+        if live == 0:
+            break
+        K1 = K[0]
+        for g in range(LANES):
+            corner_outputs(DT[:, g], X[:, g], K1[:, g], W[:, g], YV[:, g], False)
+        if angles:
+            for g in range(LANES):
+                geometry_angle_outputs(DT[:, g], W[:, g], 0, YV[:, g], 0)
+        for g in range(m):
+            if LIVE[0, g] != 0.0:
+                for j in range(nsel):
+                    Y[s0 + g, j, k] = YV[sel[j], g]
+                if store_state:
+                    for i in range(4):
+                        S[s0 + g, i, k] = X[i, g]
+        for i in range(4):
+            up[i] = u[i]
+    for g in range(m):
+        if fault_k[s0 + g] >= 0:
+            _clear_from(Y, S, store_state, s0 + g, fault_k[s0 + g])
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def corner_sets(D: np.ndarray, U: np.ndarray, dt: float, bound: float, sel: np.ndarray, angles: bool, Y: np.ndarray,
+                S: np.ndarray, store_state: bool, i0: int, i1: int, fault_k: np.ndarray, fault_x: np.ndarray) -> None:
+    """:func:`simulate_sets` of the corner with substeps 1 (``run_batch``'s setting), ``LANES`` sets at a time
+    (:func:`corner_group`); the same results bit for bit, whatever the sets' grouping."""
+    for s0 in range(i0, i1, LANES):
+        corner_group(D, U, dt, bound, sel, angles, Y, S, store_state, s0, min(s0 + LANES, i1), fault_k, fault_x)
 
 
 from rig_sim.model import corner_eqs as _corner_eqs  # noqa: E402

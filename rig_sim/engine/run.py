@@ -286,8 +286,12 @@ def run_batch(spec: TestSpec, corner_params_batch=None, vehicle=None, chunk: int
 
     def work(job: tuple[int, int, int]) -> None:
         g, lo, hi = job
-        kernel.simulate_sets(kmodel, D, np.ascontiguousarray(posts[g, :, :n]), dt, 1, bound, sel, angles, Y, S,
-                             keep_state, lo, hi, fault_k, fault_x)
+        U = np.ascontiguousarray(posts[g, :, :n])
+        if model == "corner":  # kernel.LANES sets side by side (SIMD), bit for bit simulate_sets
+            kernel.corner_sets(D, U, dt, bound, sel, angles, Y, S, keep_state, lo, hi, fault_k, fault_x)
+        else:
+            kernel.simulate_sets(kmodel, D, U, dt, 1, bound, sel, angles, Y, S, keep_state, lo, hi, fault_k,
+                                 fault_x)
 
     if threads == 1 or len(jobs) == 1:
         for j in jobs:

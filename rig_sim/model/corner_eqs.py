@@ -128,10 +128,25 @@ def geometry_forces(d: np.ndarray, zs: float, th: float, thd: float, zr: float, 
     zs: body vertical displacement at the strut top [m]; th, thd: arm angle [rad] and rate [rad/s]; zr: post
     displacement [m]. Q1 = mu C sin(beta) thd^2 - kt Z, Q2 = -ks (l - l0) l' - cs l'^2 thd - kt C cos(beta) Z.
     """
-    mu, ks, cs, kt, C = d[R_MU], d[R_KS], d[R_CS], d[R_KT], d[R_C]
+    cb, sb = arm_cos_sin(d, th)
+    return geometry_forces_cs(d, zs, thd, zr, cb, sb, w, o)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def arm_cos_sin(d: np.ndarray, th: float) -> tuple:
+    """(cos(beta), sin(beta)), beta = th - theta0, of arm angle th [rad]: the only libm calls of an evaluation.
+
+    Split from :func:`geometry_forces_cs` so that the batch kernel can call libm once per parameter set and
+    evaluate everything else for several sets at once (SIMD lanes); the same operations either way."""
     beta = th - d[R_THETA0]
-    cb = math.cos(beta)
-    sb = math.sin(beta)
+    return math.cos(beta), math.sin(beta)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def geometry_forces_cs(d: np.ndarray, zs: float, thd: float, zr: float, cb: float, sb: float, w: np.ndarray,
+                       o: int) -> float:
+    """:func:`geometry_forces` given cb, sb = :func:`arm_cos_sin` of the arm angle (no libm call)."""
+    mu, ks, cs, kt, C = d[R_MU], d[R_KS], d[R_CS], d[R_KT], d[R_C]
     lth, dl = strut(d, cb, sb)
     Z = zs + C * (sb + d[P_SIN0]) - zr
     q1 = mu * C * sb * thd * thd - kt * Z
@@ -149,9 +164,17 @@ def corner_eval(d: np.ndarray, x: np.ndarray, u: np.ndarray, xd: np.ndarray, w: 
     """xdot (Eq. 19) of the stand-alone corner into ``xd`` (4,): x = [zs, zs_dot, theta, theta_dot], u[0] = zr
     (post FL) [m]; intermediates into ``w``. zs_ddot = (C Q1 - cb Q2) / (C den), theta_ddot = ((ms + mu) Q2 -
     mu C cb Q1) / (mu C^2 den), den = ms + mu sin^2(beta) (Eqs 20-22)."""
+    cb, sb = arm_cos_sin(d, x[2])
+    corner_eval_cs(d, x, u, xd, w, cb, sb)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def corner_eval_cs(d: np.ndarray, x: np.ndarray, u: np.ndarray, xd: np.ndarray, w: np.ndarray, cb: float,
+                   sb: float) -> None:
+    """:func:`corner_eval` given cb, sb = :func:`arm_cos_sin` (d, x[2]) (no libm call)."""
     ms, mu, C = d[R_MS], d[R_MU], d[R_C]
-    q1 = geometry_forces(d, x[0], x[2], x[3], u[0], w, 0)
-    q2, cb, sb = w[W_Q2], w[W_CB], w[W_SB]
+    q1 = geometry_forces_cs(d, x[0], x[3], u[0], cb, sb, w, 0)
+    q2 = w[W_Q2]
     den = ms + mu * sb * sb
     xd[0] = x[1]
     xd[1] = (C * q1 - cb * q2) / (C * den)
@@ -174,6 +197,16 @@ def geometry_angles(d: np.ndarray, cb: float, sb: float) -> tuple:
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def geometry_angle_outputs(d: np.ndarray, w: np.ndarray, wo: int, y: np.ndarray, o: int) -> None:
+    """camber, caster, kingpin (three atan2) into y[o + Y_CAMBER/CASTER/KINGPIN] from the intermediates w[wo + W_*]
+    of ``geometry_forces``."""
+    camber, caster, kingpin = geometry_angles(d, w[wo + W_CB], w[wo + W_SB])
+    y[o + Y_CAMBER] = camber
+    y[o + Y_CASTER] = caster
+    y[o + Y_KINGPIN] = kingpin
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def geometry_outputs(d: np.ndarray, zs: float, th: float, thd: float, thdd: float, zsdd: float, w: np.ndarray,
                      wo: int, y: np.ndarray, o: int, angles: bool) -> None:
     """The 15 corner outputs (``OUTPUTS``) of a geometry corner into y[o:o + 15] (SuspensionState signs), from
@@ -191,10 +224,7 @@ def geometry_outputs(d: np.ndarray, zs: float, th: float, thd: float, thdd: floa
     y[o + Y_D] = -rel
     y[o + Y_V] = -C * cb * thd
     if angles:
-        camber, caster, kingpin = geometry_angles(d, cb, sb)
-        y[o + Y_CAMBER] = camber
-        y[o + Y_CASTER] = caster
-        y[o + Y_KINGPIN] = kingpin
+        geometry_angle_outputs(d, w, wo, y, o)
     else:
         y[o + Y_CAMBER] = 0.0
         y[o + Y_CASTER] = 0.0
