@@ -453,15 +453,20 @@ def test_metadata_written_at_open_and_close(bag: Path) -> None:
 
 
 def test_metadata_text_is_one_yaml_dump(tmp_path: Path) -> None:
-    """The writer's metadata text (per-topic dumps reused) is exactly PyYAML's dump of the whole map."""
+    """The writer's metadata text (a template per bag shape, numbers and name filled in) is exactly PyYAML's dump
+    of the whole map: no topics, each added topic with counts, odd custom data, names YAML must quote."""
     from rig_sim import topics
     from rig_sim.bag import writer as bag_writer
 
-    with bag_writer.BagWriter(tmp_path / "b", custom_data={"note": "a: b, c #d", "n": "1"}) as bag:
-        meta = bag.bag_metadata()
-        assert bag_writer.metadata_text(meta) == bag_writer._dump(meta)  # no topics: []
-        for i, name in enumerate(topics.RECORDED):
-            bag.add_topic(name, topics.RECORDED[name][0])
-            bag.topics[name].count = 7 * i
-            meta = bag.bag_metadata()
-            assert bag_writer.metadata_text(meta) == bag_writer._dump(meta)
+    for name, custom in [("b", {"note": "a: b, c #d", "n": "1"}), ("-x y", {}), ("2026-12-19", {"k": "é"}),
+                         ("true", None), ("run_12.5", {"": "'"})]:
+        with bag_writer.BagWriter(tmp_path / name, custom_data=custom) as bag:
+            assert bag._metadata_text() == bag_writer._dump(bag.bag_metadata())  # no topics: []
+            for i, topic in enumerate(topics.RECORDED):
+                bag.add_topic(topic, topics.RECORDED[topic][0])
+                bag.topics[topic].count = 7 * i
+                bag._count, bag._start, bag._end = 7 * i + 1, 10**18 + i, 10**18 + 10**9 * i
+                assert bag._metadata_text() == bag_writer._dump(bag.bag_metadata()), (name, topic)
+            bag._count = 0
+        text = (tmp_path / name / "metadata.yaml").read_text()
+        assert yaml.safe_load(text)["rosbag2_bagfile_information"]["relative_file_paths"] == [f"{name}_0.mcap"]

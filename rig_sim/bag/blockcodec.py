@@ -5,11 +5,12 @@ a few scalars and tens of ``float64[]``/``uint8[]`` sequences of 1000 samples. r
 exact, but around it go a size pass, a message object per nested type (dict -> object -> bytes on write,
 bytes -> object -> arrays on read) and a copy of the result. This codec compiles the flat field list into
 one straight-line Python function each way: every array goes into the output with one buffer copy (write) or
-comes out as a read-only ``np.frombuffer`` view (read). Measured by ``python bench/bench_bag.py`` (its "block
-codec" lines, campaign bag, interleaved, CPU medians): encode + decode of a bag's block messages 3.16 ms with
-rosbags' serde vs 1.41 ms here, x2.2 (encode SensorFrame x2.4, SuspensionState x1.9 -- there the 440 kB copy
-into the message bytes is most of the time --; decode x2.2 / x2.8). That is ~1.7 ms of the ~16 ms write+read
-of a campaign bag; without it (``--no-block-codec``) the bag write+read is x1.91 main's instead of x2.19.
+comes out as a read-only ``np.frombuffer`` view (read); :meth:`BlockCodec.fill_series` encodes a whole run's
+messages of one layout in place (one numpy copy per field for all of them: ``rig_sim.batch.write_run_bag``).
+Measured by ``python bench/bench_bag.py --repeats 15`` (its "block codec" lines, campaign bag, CPU medians,
+2026-12-19): encode + decode of a bag's block messages 4.62 ms with rosbags' serde vs 1.44 ms here, x3.2
+(encode SensorFrame x2.2, SuspensionState x2.8; decode x3.4 / x4.6); see docs/logs.md for the bag end to end
+with and without it (``--no-block-codec``).
 It is used only for types whose every field it supports (primitive scalars,
 unbounded strings, nested messages, unbounded sequences of primitives); any other type returns ``None``
 from :func:`codec_for` and goes through rosbags.

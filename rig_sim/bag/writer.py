@@ -23,9 +23,15 @@ full, metadata records, the summary at close). So every finished chunk is in the
 hands as soon as it is finished and survives a SIGKILL of the process (``fsync=True`` also makes it
 survive a power cut). A chunk is finished when it reaches ``chunk_size`` bytes (uncompressed) or, for
 slow topics, when ``flush_interval`` seconds have passed since the last one. ``metadata.yaml`` is
-written at open (atomically, via rename), so the directory is a bag even after a SIGKILL (without topics
-and with zero counts: readers must take the topics and counts from the MCAP file, as ours does), and
-rewritten with the topics and final counts at close -- as rosbag2 does.
+written at open (one write into the new directory), so the directory is a bag even after a SIGKILL (without
+topics and with zero counts: readers must take the topics and counts from the MCAP file, as ours does), and
+rewritten with the topics and final counts at close -- as rosbag2 does (in place, one ``pwrite``; with
+``fsync=True`` a fsynced new file renamed over it).
+
+Speed (campaigns write thousands of bags): the metadata text is filled into a template per bag shape instead
+of a YAML dump; QoS texts are cached; :meth:`BagWriter.reserve` lets ``rig_sim.batch.write_run_bag`` encode a
+run's block messages straight into one buffer kept from bag to bag (fresh memory costs a page fault per 4 KiB,
+~2.5 us on this VM), from which the mcap writer takes them. Measured in docs/logs.md ("Performance").
 """
 
 from __future__ import annotations
@@ -652,11 +658,6 @@ def _nested(text: str) -> str:
 
 def _dump(value: Any) -> str:
     return yaml.dump(value, Dumper=_DUMPER, sort_keys=False, default_flow_style=False)
-
-
-def metadata_text(meta: Mapping[str, Any]) -> str:
-    """``yaml.dump`` of a :meth:`BagWriter.bag_metadata` map (block style, keys in order, no anchors)."""
-    return _dump(dict(meta))
 
 
 def _plain(value: Any) -> Any:
