@@ -14,7 +14,9 @@ second and per CPU second of this process -- the CPU figure is what one core doe
   linear within each sample, as the engine's) on the same corner model and road, its sample-steps/s, and the
   RMS difference of the outputs (zs_ddot, d, tyre_force) between it and the kernel, in % of the output's RMS;
 * the ratios (batch / solve_ivp, 2 threads / 1 thread, batch per set-sample / live) and the cold compile time
-  of all kernels (``python -m rig_sim.engine.warm --cold``).
+  of all kernels (``python -m rig_sim.engine.warm --cold``);
+* before timing each N, the result memory is touched once (:func:`first_touch`: on this VM the host backs a
+  page on its first use, ~2 s per GB, a cost of the VM and not of the engine); its cost is printed for N = 4000.
 """
 
 from __future__ import annotations
@@ -65,9 +67,37 @@ def vehicle_sets(n: int, seed: int = 0) -> list:
 
 
 def _timed(fn) -> tuple[float, float]:
-    w0, c0 = time.perf_counter(), time.process_time()
+    global _last_sys
+    w0, c0, s0 = time.perf_counter(), time.process_time(), resource.getrusage(resource.RUSAGE_SELF).ru_stime
     fn()
+    _last_sys = resource.getrusage(resource.RUSAGE_SELF).ru_stime - s0
     return time.perf_counter() - w0, time.process_time() - c0
+
+
+_last_sys = 0.0  # system CPU time [s] of the last _timed call (page faults of the result arrays, thread start)
+
+
+def first_touch(nbytes: int, label: str = "") -> tuple[float, float]:
+    """(wall, system CPU) [s] of allocating and writing ``nbytes`` once, then again (best of 2 after the first):
+    on this VM (firecracker, freed pages handed back to the host within seconds) memory the process has not
+    used yet is backed by the host on first touch, ~1.2-1.4 s of system time per 640 MB vs ~0.07 s right after
+    a reuse. ``bench_batch`` calls this right before timing each N and prints it for the largest N (``label``);
+    a run still pays part of it (its system time is printed with the N = 4000 figures): the VM's cost, in the
+    figures, not the engine's."""
+    def one() -> tuple[float, float]:
+        s0, w0 = resource.getrusage(resource.RUSAGE_SELF).ru_stime, time.perf_counter()
+        a = np.empty(nbytes // 8)
+        a.fill(1.0)
+        del a
+        return time.perf_counter() - w0, resource.getrusage(resource.RUSAGE_SELF).ru_stime - s0
+
+    first = one()
+    again = min(one(), one())
+    if label:
+        print(f"  ({label}: first touch of {nbytes / 1e6:.0f} MB of fresh memory {first[0]:.2f} s wall "
+              f"({first[1]:.2f} s system), once backed {again[0]:.2f} s ({again[1]:.2f} s system); done before "
+              f"timing)")
+    return first
 
 
 def bench_batch(model: str, duration: float, sizes, repeat: int) -> dict:
@@ -86,15 +116,21 @@ def bench_batch(model: str, duration: float, sizes, repeat: int) -> dict:
 
         best = {1: (0.0, 0.0), 2: (0.0, 0.0)}
         reps = repeat if N * n <= 1e7 else 1
+        first_touch(N * n * 8 * len(CORNER_CHANNELS if model == "corner" else FULL_CHANNELS),
+                    f"result memory of N={N}" if N == sizes[-1] else "")
+        sys_s = {1: 0.0, 2: 0.0}
         for _ in range(reps):
             for th in (1, 2):
                 wall, cpu = _timed(lambda th=th, call=call: call(th))
                 steps = N * (n - 1)
+                if steps / wall > best[th][0]:
+                    sys_s[th] = _last_sys
                 best[th] = (max(best[th][0], steps / wall), max(best[th][1], th * steps / cpu))
         for th in (1, 2):
             out[(N, th)] = best[th]
             print(f"  {model:<12s} N={N:<5d} threads={th}: {best[th][0]:10.3e} sample-steps/s wall, "
-                  f"{best[th][1]:10.3e} per CPU-second x threads")
+                  f"{best[th][1]:10.3e} per CPU-second x threads"
+                  + (f" (system time of the run {sys_s[th]:.2f} s)" if N == sizes[-1] else ""))
     return out
 
 
