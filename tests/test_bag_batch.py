@@ -117,3 +117,13 @@ def test_lean_fields_and_many_groups(result, tmp_path: Path, monkeypatch) -> Non
     assert new == ref
     with open(next((tmp_path / "new").glob("*.mcap")), "rb") as f:
         assert len(make_reader(f).get_summary().chunk_indexes) >= 1
+
+
+def test_full_vehicle(tmp_path: Path) -> None:
+    """Full vehicle (rear corners without geometry: other per-corner scalars) in place == one dict per block."""
+    spec = TestSpec(test_id="fv", profile="iso_shaping", road_class="C", speed=20.0, duration=0.5, start_delay=0.0,
+                    model="full_vehicle", seed=5)
+    res = run_test(spec, load_vehicle())
+    write_run_bag(res, tmp_path / "new", 10**18, 64)
+    _reference(res, tmp_path / "ref", 10**18, 64, None)
+    assert _content(tmp_path / "new") == _content(tmp_path / "ref")
