@@ -104,11 +104,6 @@ def _session(bag: Path, extra: list[str], timeout: float = 120) -> subprocess.Co
                           capture_output=True, text=True, timeout=timeout)
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    "OPEN BUG (issue 12): with the foxglove node started before a session, the session's recorder intermittently "
-    "receives nothing from the suspension (2 of 5 runs here; the recorder and the summary report it), or the "
-    "foxglove node misses statuses; cause not found (not the SHM transport: also seen with UDPv4 only). Kept "
-    "running so every CI log shows XPASS/XFAIL."))
 def test_client_receives_every_sample_with_the_bags_values(tmp_path: Path, ros_domain: int) -> None:
     port = _free_port()
     node = rosproc.start("foxglove", {"port": port}, log=tmp_path / "foxglove.log")

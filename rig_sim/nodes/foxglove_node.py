@@ -36,7 +36,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from rig_sim import topics
-from rig_sim.nodes import qos
+from rig_sim.nodes import nodeutil, qos
 from rig_sim.nodes.convert import from_ros
 from rig_sim.nodes.typeutil import message_class
 
@@ -270,6 +270,7 @@ class FoxgloveNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Entry point of ``ros2 run rig_sim foxglove``."""
+    nodeutil.use_dds_profile()
     rclpy.init(args=args)
     node = None
     try:

@@ -20,6 +20,7 @@ import functools
 import os
 import signal
 import sys
+import time
 import traceback
 from collections.abc import Callable, Sequence
 from typing import Any, NamedTuple
@@ -172,10 +173,11 @@ def stop_requested() -> bool:
 
 
 def init_ros(args: Sequence[str] | None) -> None:
-    """``rclpy.init`` without rclpy's own signal handlers (ours only set the stop flag)."""
+    """``rclpy.init`` (with :func:`use_dds_profile`) without rclpy's own signal handlers (ours only set the flag)."""
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
+    use_dds_profile()
     install_signal_handlers()
     rclpy.init(args=None if args is None else list(args), signal_handler_options=SignalHandlerOptions.NO)
 
@@ -239,3 +241,70 @@ def _where(exc: BaseException) -> str:
         return "no traceback"
     f = tb[-1]
     return f"at {os.path.basename(f.filename)}:{f.lineno}"
+
+
+# --------------------------------------------------------------------------------------------- DDS
+#: the Fast DDS profile of every rig_sim process, under ``rig_sim.paths.config_dir()`` (why: in the file)
+DDS_PROFILE = "dds/fastdds.xml"
+#: the variables Fast DDS reads a profile file from (2.x, 3.x); a user's own choice is never overridden
+PROFILE_VARIABLES = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
+
+
+def use_dds_profile(environ: Any = None) -> str | None:
+    """Point Fast DDS at ``config/dds/fastdds.xml`` (participant announcements every 0.25 s instead of 3 s, so
+    a participant whose first discovery answer was lost is found within 0.25 s), unless a profile file is set.
+
+    Call before ``rclpy.init`` (Fast DDS reads the variable when the first participant is created); children
+    inherit it. Returns the file now in use, or None when the user's own profile (or none) stays.
+    """
+    env = os.environ if environ is None else environ
+    if any(env.get(v) for v in PROFILE_VARIABLES):
+        return None
+    from rig_sim.paths import config_dir
+
+    try:
+        path = config_dir() / DDS_PROFILE
+    except FileNotFoundError:
+        return None
+    if not path.is_file():
+        return None
+    env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(path)
+    return str(path)
+
+
+def present(consumer: str, node_names: set[str]) -> bool:
+    """Whether a node name of the graph stands for ``consumer`` (``suspension``; ``test_listener`` for ``listener``)."""
+    return any(n == consumer or n.endswith("_" + consumer) for n in node_names)
+
+
+def flush(node: Any, publishers: Sequence[Any], timeout_s: float, subscribers: Sequence[str] = (),
+          topics: Sequence[str] | None = None) -> list[str]:
+    """On the way out of a node: wait, at most ``timeout_s`` [s] in all, until
+
+    1. each node named in ``subscribers`` subscribes to each of ``topics`` (default: every publisher's topic), as
+       this node's DDS graph shows it -- so it has discovered this node and its reliable readers are matched --,
+    2. every matched reliable reader has acknowledged everything the ``publishers`` sent.
+
+    Without step 1, a reader whose discovery is still under way is not waited for, and leaving takes the data it
+    was about to fetch from the publisher's history with it. Returns what is still missing (empty: all
+    delivered). A second SIGINT / SIGTERM ends the wait.
+    """
+    from rclpy.duration import Duration
+
+    deadline = time.monotonic() + timeout_s
+    missing: list[str] = []
+
+    def subscribed(name: str, topic: str) -> bool:
+        return present(name, {i.node_name for i in node.get_subscriptions_info_by_topic(topic)})
+
+    for topic in (topics if topics is not None else [p.topic_name for p in publishers]):
+        for name in subscribers:
+            while not subscribed(name, topic) and time.monotonic() < deadline and _Signals.count < 2:
+                time.sleep(0.02)
+            if not subscribed(name, topic):
+                missing.append(f"{name} never subscribed to {topic}")
+    for pub in publishers:
+        left = max(deadline - time.monotonic(), 0.0)
+        if _Signals.count >= 2 or not pub.wait_for_all_acked(Duration(seconds=left)):
+            missing.append(f"{pub.topic_name}: not acknowledged by every reader")
+    return missing

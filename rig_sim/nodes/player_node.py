@@ -150,6 +150,8 @@ def main(args: list[str] | None = None) -> None:
         deadline = time.monotonic() + 1.0  # let reliable subscribers fetch the tail
         while _ok() and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.05)
+        if _ok():  # and wait (<= 5 s) until every reliable reader acknowledged all of it
+            nodeutil.flush(node, list(node.pubs.values()), 5.0)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:

@@ -328,7 +328,7 @@ def main(args: list[str] | None = None) -> None:
             while rclpy.ok() and time.monotonic() < deadline and not nodeutil.stop_requested():
                 rclpy.spin_once(node, timeout_sec=0.05)
             # and every reliable reader of the diagnostics (the rig, a monitor) has acknowledged it (<= 5 s)
-            node._diag_pub.wait_for_all_acked(Duration(seconds=5.0))
+            nodeutil.flush(node, [node._diag_pub], 5.0)
     finally:
         node.close()
         node.destroy_node()

@@ -31,7 +31,6 @@ import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
@@ -166,9 +165,7 @@ class RunningTest:
         return [c for c in self.consumers if c not in self.lost]
 
 
-def _present(consumer: str, node_names: set[str]) -> bool:
-    """Whether a subscriber node name stands for ``consumer`` (``suspension``, ``test_listener`` for ``listener``)."""
-    return any(n == consumer or n.endswith("_" + consumer) for n in node_names)
+_present = nodeutil.present
 
 
 STATE_NAMES = {RigStatus.IDLE: "idle", RigStatus.SETTLING: "settling", RigStatus.RUNNING: "running",
@@ -228,13 +225,15 @@ class RigNode(Node):
         wanted = len(consumers)
         waited = time.monotonic() - self._autostart_t0
         limit = self.get_parameter("autostart_wait").value
-        # every consumer listens to the actuator stream and to the (latched) test description
-        ready = min(self._pub_state.get_subscription_count(), self._pub_test.get_subscription_count())
-        if ready < wanted and waited < limit:
+        # every consumer, by name, listens to the actuator stream and to the (latched) test description. Not a
+        # count of subscribers: any other one (a foxglove node, a monitor) would stand in for a consumer whose
+        # discovery is still under way, and the test would start without it (issue 12)
+        names = self._subscriber_names(qos.TOPIC_ACTUATOR) & self._subscriber_names(qos.TOPIC_TEST)
+        missing = [c for c in consumers if not _present(c, names)]
+        ready = wanted - len(missing)
+        if missing and waited < limit:
             if waited - self._autostart_logged >= 2.0 or self._autostart_logged < 0:
                 self._autostart_logged = waited
-                names = self._subscriber_names(qos.TOPIC_ACTUATOR) & self._subscriber_names(qos.TOPIC_TEST)
-                missing = [c for c in consumers if not _present(c, names)] or ["(a subscriber)"]
                 self.get_logger().info(f"waiting for consumers: missing {', '.join(missing)} ({ready} of {wanted}"
                                        f" subscribed, {waited:.1f} s of {limit:.1f} s)")
             return
@@ -467,11 +466,11 @@ class RigNode(Node):
         if self.get_parameter("exit_on_finish").value:
             self.finished = True
 
-    def flush(self, timeout_s: float) -> bool:
-        """Wait up to ``timeout_s`` [s] (per publisher) until every reliable subscriber has acknowledged the
-        samples, the description and the final status (a loaded machine may need more than the 1 s linger)."""
-        wait = Duration(seconds=timeout_s)
-        return all([pub.wait_for_all_acked(wait) for pub in (self._pub_state, self._pub_test, self._pub_status)])
+    def flush(self, timeout_s: float) -> list[str]:
+        """Wait up to ``timeout_s`` [s] until every reliable subscriber has acknowledged the samples, the description
+        and the final status (``nodeutil.flush``); returns what is missing. (Every consumer subscribed before the
+        test started, see ``_autostart``, so its readers are among those waited for.)"""
+        return nodeutil.flush(self, (self._pub_state, self._pub_test, self._pub_status), timeout_s)
 
     def interrupt(self, signame: str) -> None:
         """A SIGINT / SIGTERM: a running test ends in FAULT (posts frozen) with that reason."""
@@ -572,7 +571,9 @@ def main(args: list[str] | None = None) -> None:
         while rclpy.ok() and time.monotonic() < deadline and nodeutil._Signals.count < 2:
             rclpy.spin_once(node, timeout_sec=0.05)
         if node.finished and nodeutil._Signals.count < 2:
-            node.flush(5.0)
+            missing = node.flush(5.0)
+            if missing:
+                node.get_logger().warning("leaving before every consumer got everything: " + "; ".join(missing))
         if nodeutil.stop_requested():
             code = nodeutil.EXIT_OK  # stopped cleanly by a signal (the test, if any, ended in FAULT)
         elif node.refused:

@@ -118,7 +118,9 @@ def main(argv: list[str] | None = None) -> int:
     vehicle = ["-p", f"vehicle:={args.vehicle}"] if args.vehicle else []
     if args.foxglove is not None:
         launch("foxglove", ["-p", f"port:={args.foxglove}"])
-    launch("suspension", ["-p", "exit_on_finish:=true", *vehicle])
+    # the suspension leaves only once the recorder has subscribed to its outputs and acknowledged every sample
+    consumers_of_suspension = ["-p", "consumers:=['recorder']"] if not args.no_record else []
+    launch("suspension", ["-p", "exit_on_finish:=true", *consumers_of_suspension, *vehicle])
     if not args.no_record:
         launch("recorder", ["-p", f"output:={bag}", "-p", "stop_on_finish:=true"])
     launch("rig", ["--params-file", str(params_file)])

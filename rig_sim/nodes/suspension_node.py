@@ -57,6 +57,10 @@ PARAMETERS: list[Param] = [
           "processed", None),
     Param("switch_after", 1.0, "blocks of another test are taken only after the followed test ended or its stream "
           "was silent this long [s]", (0.0, 3600.0)),
+    Param("consumers", [""], "nodes that must have every published sample before the node leaves (exit_on_finish, "
+          "a signal): e.g. ['recorder']; [''] = none named (every matched reader is still waited for)", None),
+    Param("flush_timeout", 10.0, "on the way out, wait at most this long [s] for the consumers to subscribe and for "
+          "every reliable reader to acknowledge the last samples", (0.0, 3600.0)),
 ]
 SUMMARY = __doc__.split("\n\n")[0]
 
@@ -105,7 +109,21 @@ class SuspensionNode(Node):
         self.finished = False
         self._rig_done_test = ""
         self._started_ns = time.time_ns()
-        self.create_timer(0.1, nodeutil.guarded(self, "timer", lambda: self._drain()))
+        self._consumers_seen: set[str] = set()  # named consumers seen subscribed to both outputs
+        self.create_timer(0.1, nodeutil.guarded(self, "timer", self._tick))
+
+    def _tick(self) -> None:
+        self._watch_consumers()
+        self._drain()
+
+    def _watch_consumers(self) -> None:
+        """Note the named ``consumers`` that subscribe to both outputs (one that has, and left, is not waited for)."""
+        wanted = [c for c in self.get_parameter("consumers").value if c and c not in self._consumers_seen]
+        if not wanted:
+            return
+        names = ({i.node_name for i in self.get_subscriptions_info_by_topic(qos.TOPIC_SENSORS)}
+                 & {i.node_name for i in self.get_subscriptions_info_by_topic(qos.TOPIC_STATE)})
+        self._consumers_seen.update(c for c in wanted if nodeutil.present(c, names))
 
     # ------------------------------------------------------------------ inputs
     def _on_test(self, msg: TestDescription) -> None:
@@ -271,6 +289,22 @@ class SuspensionNode(Node):
                                f"{run.processed} samples computed, published from sample {run.publish_from} to "
                                f"{run.next - 1}, gaps {self.gaps}, duplicates ignored {self.duplicates}")
 
+    def flush(self) -> list[str]:
+        """Before leaving: the named ``consumers`` subscribe to the outputs and every reliable reader has acknowledged
+        every sample and diagnostic (``nodeutil.flush``, <= ``flush_timeout``); what is missing is logged."""
+        if self._run is None and not self._pending:
+            return []  # nothing was ever published
+        timeout = float(self.get_parameter("flush_timeout").value)
+        self._watch_consumers()
+        consumers = [c for c in self.get_parameter("consumers").value if c and c not in self._consumers_seen]
+        if nodeutil.stop_requested():  # stopped by a signal: the consumers are being stopped too; be brief
+            timeout, consumers = min(timeout, 1.0), []
+        missing = nodeutil.flush(self, (self._pub_sensors, self._pub_state, self._pub_diag), timeout, consumers,
+                                 topics=(qos.TOPIC_SENSORS, qos.TOPIC_STATE))
+        if missing:
+            self.get_logger().warning("leaving before every consumer got every sample: " + "; ".join(missing))
+        return missing
+
     def done(self) -> bool:
         """True once the rig has finished the current test and every received block is processed."""
         run = self._run
@@ -306,6 +340,7 @@ def main(args: list[str] | None = None) -> None:
             deadline = time.monotonic() + 0.5
             while rclpy.ok() and time.monotonic() < deadline and not nodeutil.stop_requested():
                 rclpy.spin_once(node, timeout_sec=0.05)
+        node.flush()
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
