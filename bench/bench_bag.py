@@ -18,10 +18,6 @@ target use zstd's single-threaded speed).
 uncompressed bytes over the whole write (incl. serialisation, metadata, the file) or read (incl. decoding
 into per-sample arrays). A table of zstd levels on the same bytes justifies the default level.
 
-*mcap* (while the fused-chunk experiment is in the tree): this tree with ``rig_sim.bag.writer.FUSED_CHUNKS`` off,
-i.e. the block messages go through ``mcap.writer.Writer.add_message`` (its chunk buffer, compression and records)
-instead of chunks compressed straight from the in-place buffer; interleaved with the other two sides.
-
 ``--keep-heap``: glibc keeps freed memory for reuse (``analysis.campaign.executor.keep_heap``), as the campaign's
 workers do -- without it (the default) each side also pays page faults for memory the other side freed.
 
@@ -55,7 +51,6 @@ from mcap.records import Chunk  # noqa: E402
 from mcap.stream_reader import StreamReader  # noqa: E402
 
 import rig_sim.batch as batch  # noqa: E402
-from rig_sim.bag import writer as bag_writer  # noqa: E402
 from rig_sim.bag.reader import _decompress, open_bag  # noqa: E402
 from rig_sim.bag.writer import parse_compression  # noqa: E402
 from rig_sim.engine.run import run_test  # noqa: E402
@@ -133,12 +128,7 @@ def write_bag(result, path: Path, compression: str, side: str, old: types.Simple
         finally:
             mcap.writer.zlib = saved
         return
-    saved_fused = bag_writer.FUSED_CHUNKS
-    bag_writer.FUSED_CHUNKS = side != "mcap"
-    try:
-        batch.write_run_bag(result, path, 10**18, BLOCK, include=TOPICS, compression=compression)
-    finally:
-        bag_writer.FUSED_CHUNKS = saved_fused
+    batch.write_run_bag(result, path, 10**18, BLOCK, include=TOPICS, compression=compression)
 
 
 def read_bag(path: Path, old: types.SimpleNamespace | None) -> int:
@@ -259,12 +249,12 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="bench_bag_") as tmpdir:
         tmp = Path(tmpdir)
         old = load_old(args.old, tmp)
-        sides = ("old", "new", "mcap")
+        sides = ("old", "new")
         times: dict[str, list[float]] = {f"{s} {op}": [] for s in sides for op in ("write", "read")}
         walls: dict[str, list[float]] = {s: [] for s in sides}
         samples = {}
         for i in range(args.repeats):
-            for side in sides if i % 2 == 0 else sides[::-1]:  # interleaved: old, new, mcap, mcap, new, old, ...
+            for side in sides if i % 2 == 0 else sides[::-1]:  # interleaved: old, new, new, old, ...
                 o = old if side == "old" else None
                 path = tmp / f"{side}_bag_{i}"  # a new bag each time, as a campaign writes them
                 spec_c = method if side == "old" else args.compression
@@ -272,7 +262,7 @@ def main() -> None:
                 times[f"{side} write"].append(timed(lambda p=path, s=side, c=spec_c: write_bag(result, p, c, s, old)))
                 walls[side].append(time.perf_counter() - w0)
                 times[f"{side} read"].append(timed(lambda p=path, o=o, s=side: samples.__setitem__(s, read_bag(p, o))))
-        assert samples["old"] == samples["new"] == samples["mcap"], samples
+        assert samples["old"] == samples["new"], samples
         med = {k: statistics.median(v) for k, v in times.items()}
         chunks = chunk_bytes(tmp / "new_bag_0")
         raw = sum(len(c) for c in chunks)
@@ -290,16 +280,13 @@ def main() -> None:
                   f"{raw / r / 1e6:13.0f}{size[side] / 1e6:10.2f}{statistics.median(walls[side]) * 1e3:17.2f}")
         speedup = (med["old write"] + med["old read"]) / (med["new write"] + med["new read"])
         print(f"\nwrite + read: new is x{speedup:.2f} main's (target >= 2)")
-        print(f"write: new (fused chunks) is x{med['mcap write'] / med['new write']:.2f} mcap (this tree on mcap's "
-              "add_message; bar for keeping the fused chunk writer: x2)")
         if method == "zstd":
             zc, zd, ratio = zstd_speeds(chunks, level, args.repeats)
             w_speed, r_speed = raw / med["new write"] / 1e6, raw / med["new read"] / 1e6
             print(f"zstd level {level} alone on the same bytes (1 thread): compress {zc:.0f} MB/s, decompress "
                   f"{zd:.0f} MB/s, ratio {ratio:.2f}")
             print(f"new write = {100 * w_speed / zc:.0f} % of zstd's compression speed (target >= 60 %); "
-                  f"new read = {100 * r_speed / zd:.0f} % of its decompression speed; mcap write = "
-                  f"{100 * raw / med['mcap write'] / 1e6 / zc:.0f} %")
+                  f"new read = {100 * r_speed / zd:.0f} % of its decompression speed")
             write_min = raw / zc / 1e6
             print(f"  (60 % of zstd's speed = a whole write in {write_min / 0.6 * 1e3:.2f} ms; zstd alone takes "
                   f"{write_min * 1e3:.2f} ms of the {med['new write'] * 1e3:.2f} ms)")

@@ -39,7 +39,6 @@ from __future__ import annotations
 import os
 import re
 import shutil
-import struct
 import threading
 import time
 from collections.abc import Iterator, Mapping, Sequence
@@ -52,13 +51,12 @@ import mcap.writer
 import numpy as np
 import yaml
 import zstandard
-from mcap.records import ChunkIndex
 from mcap.writer import LIBRARY_IDENTIFIER as MCAP_LIBRARY
 from mcap.writer import CompressionType, IndexType
 from mcap.writer import Writer as McapWriter
 
 from rig_sim.bag import qos, serde, typesys
-from rig_sim.bag.checksum import ZLIB_FOR_MCAP, crc32
+from rig_sim.bag.checksum import ZLIB_FOR_MCAP
 
 ROS_DISTRO = "jazzy"
 METADATA_VERSION = 9
@@ -90,56 +88,17 @@ class _ZstdAtLevel:
 
     def compress(self, data: bytes, level: int | None = None) -> bytes:
         lvl = level if level is not None else getattr(self.local, "level", None)
-        return self.compressor(3 if lvl is None else lvl).compress(data)
-
-    def compressor(self, level: int) -> zstandard.ZstdCompressor:
-        """This thread's compressor at ``level`` (kept)."""
+        lvl = 3 if lvl is None else lvl
         cache = self.local.__dict__.setdefault("compressors", {})
-        comp = cache.get(level)
+        comp = cache.get(lvl)
         if comp is None:
-            comp = cache[level] = zstandard.ZstdCompressor(level=level)
-        return comp
+            comp = cache[lvl] = zstandard.ZstdCompressor(level=lvl)
+        return comp.compress(data)
 
 
 _ZSTD = _ZstdAtLevel()
 mcap.writer.zstandard = _ZSTD  # type: ignore[assignment]
 mcap.writer.zlib = ZLIB_FOR_MCAP  # type: ignore[assignment]  # zlib-ng's crc32 (rig_sim.bag.checksum)
-
-#: experiment: :meth:`BagWriter.reserve` writes zstd chunks itself from the caller's buffer (False: mcap's add_message)
-FUSED_CHUNKS = True
-#: MCAP record heads: Message (opcode, length, channel, sequence, log time, publish time), Chunk (opcode, length,
-#: start, end, uncompressed size and CRC, compression string, data length), Message Index (opcode, length, channel,
-#: records length)
-_MESSAGE_HEAD = struct.Struct("<BQHIQQ")
-_CHUNK_HEAD = struct.Struct("<BQQQQII4sQ")
-_INDEX_HEAD = struct.Struct("<BQHI")
-
-
-class _McapState:
-    """The summary state of an ``mcap.writer.Writer`` (its private attributes) for chunks written beside it."""
-
-    def __init__(self, writer: McapWriter) -> None:
-        self.writer = writer
-        self.stats = writer._Writer__statistics  # type: ignore[attr-defined]
-        self.indexes = writer._Writer__chunk_indices  # type: ignore[attr-defined]
-
-    def count(self, channel_id: int, log_time: int) -> None:
-        """One message in the statistics (as ``Writer.add_message`` counts it)."""
-        st = self.stats
-        st.message_start_time = log_time if st.message_count == 0 else min(log_time, st.message_start_time)
-        st.message_end_time = max(log_time, st.message_end_time)
-        st.channel_message_counts[channel_id] += 1
-        st.message_count += 1
-
-    def chunk(self, index: ChunkIndex, written: Sequence[bytes]) -> None:
-        """A chunk written to the file: its index, the chunk count and the data-section CRC of its bytes."""
-        self.indexes.append(index)
-        self.stats.chunk_count += 1
-        w = self.writer
-        crc = w._Writer__data_section_crc  # type: ignore[attr-defined]
-        for part in written:
-            crc = crc32(part, crc)
-        w._Writer__data_section_crc = crc  # type: ignore[attr-defined]
 
 
 def parse_compression(spec: str) -> tuple[str, int]:
@@ -187,19 +146,6 @@ class _DirectFile:
         self.pos += total
         if self.fsync and total:
             os.fsync(self.fd)
-        return total
-
-    def writev(self, parts: list[bytes]) -> int:
-        total = sum(len(p) for p in parts)
-        done = os.writev(self.fd, parts)
-        if done < total:  # a short write: the rest one by one
-            rest = b"".join(parts)[done:]
-            self.pos += done
-            self.write(rest)
-        else:
-            self.pos += total
-            if self.fsync:
-                os.fsync(self.fd)
         return total
 
     def tell(self) -> int:
@@ -288,7 +234,6 @@ class BagWriter:
     ) -> None:
         self.path = Path(path)
         method, self.zstd_level = parse_compression(compression)
-        self.method = method
         if chunk_size <= 0:
             raise ValueError(f"chunk_size={chunk_size!r} is invalid: allowed > 0 bytes")
         try:
@@ -470,11 +415,6 @@ class BagWriter:
         of each entry's data in it; the caller fills every entry given by its size there (e.g.
         :meth:`rig_sim.bag.blockcodec.BlockCodec.fill_series`) -- the entries given as bytes are in place already.
         When the ``with`` block ends the messages are written, in order.
-
-        With zstd and :data:`FUSED_CHUNKS` (experiment), each entry's MCAP message record header is laid out in
-        front of its data, so the buffer holds the chunks' uncompressed bytes: they are compressed and CRC'd from
-        slices of it and written with one ``writev`` per chunk (:meth:`_write_fused`); otherwise each message goes
-        through the mcap writer's ``add_message``.
         """
         infos = []
         for topic, log_ns, _ in entries:
@@ -484,17 +424,11 @@ class BagWriter:
             if log_ns < 0:
                 raise ValueError(f"log_time_ns={log_ns} is invalid: allowed >= 0 ns")
             infos.append(info)
-        fused = FUSED_CHUNKS and self.method == "zstd"
-        head = _MESSAGE_HEAD.size if fused else 0
         sizes = [d if isinstance(d, int) else len(d) for _, _, d in entries]
-        buf = _buffer(sum(sizes) + head * len(sizes))
+        buf = _buffer(sum(sizes))
         try:
             offsets, at = [], 0
-            pack = _MESSAGE_HEAD.pack_into
-            for info, (_, t, d), n in zip(infos, entries, sizes, strict=True):
-                if fused:
-                    pack(buf, at, 0x05, 22 + n, info.channel_id, 0, int(t), int(t))
-                    at += head
+            for (_, _, d), n in zip(entries, sizes, strict=True):
                 if not isinstance(d, int):
                     buf[at : at + n] = d
                 offsets.append(at)
@@ -503,65 +437,14 @@ class BagWriter:
             view = memoryview(buf)
             with self._locked():
                 self._check_open()
-                if fused:
-                    self._write_fused(view, infos, [int(t) for _, t, _ in entries], sizes)
-                else:
-                    add = self._writer.add_message
-                    for info, (_, t, _), n, off in zip(infos, entries, sizes, offsets, strict=True):
-                        add(channel_id=info.channel_id, log_time=int(t), data=view[off : off + n],
-                            publish_time=int(t))
-                        self._counted(info, 1, int(t), int(t))
+                add = self._writer.add_message
+                for info, (_, t, _), n, off in zip(infos, entries, sizes, offsets, strict=True):
+                    add(channel_id=info.channel_id, log_time=int(t), data=view[off : off + n], publish_time=int(t))
+                    self._counted(info, 1, int(t), int(t))
                 self._maybe_flush_by_time()
             view.release()
         finally:
             _give_back(buf)
-
-    def _write_fused(self, view: memoryview, infos: list[WrittenTopic], times: list[int], sizes: list[int]) -> None:
-        """Chunks straight from ``view`` (message records back to back), split where the mcap writer splits (after
-        the message that takes a chunk past ``chunk_size``); the chunk indexes and statistics go into the mcap
-        writer's summary state."""
-        w = self._writer
-        w.flush()  # the chunk in progress (schemas, channels, first messages) is finished first
-        state = _McapState(w)
-        comp = _ZSTD.compressor(self.zstd_level)
-        f = self._file
-        head = _MESSAGE_HEAD.size
-        start = k = 0
-        m = len(sizes)
-        while k < m:
-            index: dict[int, list[int]] = {}
-            t0, t1 = 2**64, 0
-            end = start
-            j = k
-            while j < m:
-                t = times[j]
-                index.setdefault(infos[j].channel_id, []).extend((t, end - start))
-                t0, t1 = min(t0, t), max(t1, t)
-                end += head + sizes[j]
-                self._counted(infos[j], 1, t, t)
-                state.count(infos[j].channel_id, t)
-                j += 1
-                if end - start > self.chunk_size:
-                    break
-            chunk = view[start:end]
-            data = comp.compress(chunk)
-            record = _CHUNK_HEAD.pack(0x06, 44 + len(data), t0, t1, end - start, crc32(chunk), 4, b"zstd", len(data))
-            pos = f.pos + len(record) + len(data)
-            offsets: dict[int, int] = {}
-            indexes = []
-            for channel, entries in index.items():
-                arr = np.asarray(entries, dtype="<u8").tobytes()
-                offsets[channel] = pos
-                indexes.append(_INDEX_HEAD.pack(0x07, 6 + len(arr), channel, len(arr)) + arr)
-                pos += len(indexes[-1])
-            tail = b"".join(indexes)
-            chunk_start = f.pos
-            f.writev([record, data, tail])
-            state.chunk(ChunkIndex(message_start_time=t0, message_end_time=t1, chunk_start_offset=chunk_start,
-                                   chunk_length=len(record) + len(data), message_index_offsets=offsets,
-                                   message_index_length=len(tail), compression="zstd", compressed_size=len(data),
-                                   uncompressed_size=end - start), (record, data, tail))
-            start, k = end, j
 
     def _maybe_flush_by_time(self) -> None:
         if self._file.pos != self._last_pos:  # the mcap writer just wrote a chunk
