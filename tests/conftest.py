@@ -1,47 +1,69 @@
-"""Shared pytest set-up: DDS isolation and the colcon install location."""
+"""Shared pytest set-up: DDS isolation, rig_sim's Fast DDS profile and the colcon install location."""
 
 from __future__ import annotations
 
-import itertools
+import fcntl
 import os
+import time
 from pathlib import Path
 
 import pytest
 
+from rig_sim.nodes import nodeutil
+
 ROOT = Path(__file__).resolve().parents[1]
 INSTALL = ROOT / "install"
 
-# Concurrent DDS tests must never hear each other (ROS_ENV.md, item 8): each test that asks for
-# `ros_domain` gets its own ROS_DOMAIN_ID, starting at an offset taken from the process id so two
-# pytest runs on one machine rarely collide either.
-_domains = itertools.count(1 + (os.getpid() % 50))
+# Concurrent DDS tests must never hear each other (ROS_ENV.md, item 8): each test that asks for `ros_domain`
+# gets a ROS_DOMAIN_ID (1..100) that no other test -- of this pytest run or of any other on this machine -- holds
+# at the same time: a domain is claimed by an exclusive flock on DOMAIN_LOCKS/<id>.lock, held for the test and
+# released by the kernel when the holder ends, even killed (no stale claims).
+DOMAIN_LOCKS = Path(os.environ.get("RIG_SIM_DOMAIN_LOCKS", "/tmp/rig_sim_ros_domains"))
+DOMAINS = range(1, 101)
+_next = [os.getpid() % len(DOMAINS)]  # where this run starts looking: concurrent runs rarely even try the same one
+
+
+def claim_domain(timeout_s: float = 600.0) -> tuple[int, int]:
+    """(domain id, fd of its held lock file): the first free id from this run's position on; waits while all are
+    held (at most ``timeout_s`` [s])."""
+    DOMAIN_LOCKS.mkdir(parents=True, exist_ok=True)
+    deadline = time.monotonic() + timeout_s
+    while True:
+        for k in range(len(DOMAINS)):
+            domain = DOMAINS[(_next[0] + k) % len(DOMAINS)]
+            fd = os.open(DOMAIN_LOCKS / f"{domain}.lock", os.O_RDWR | os.O_CREAT, 0o666)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                os.close(fd)
+                continue
+            _next[0] = (_next[0] + k + 1) % len(DOMAINS)  # the next test takes the next id (nothing lingers on it)
+            os.ftruncate(fd, 0)
+            os.write(fd, f"{os.getpid()}\n".encode())
+            return domain, fd
+        if time.monotonic() > deadline:
+            raise RuntimeError(f"no free ROS domain in {DOMAINS} for {timeout_s} s (locks in {DOMAIN_LOCKS})")
+        time.sleep(0.2)
 
 
 def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line("markers", "dds: needs ROS 2 / Fast DDS (rclpy, built rig_interfaces); CI runs them all")
     config.addinivalue_line("markers", "slow: takes more than ~10 s")
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-
-
-def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """A failed DDS test runs once more (pytest-rerunfailures), and the summary line counts it as a *rerun*.
-
-    Measured here: in 6 fresh-clone CI runs of this suite, a DDS test failed on a message that one node sent and
-    its peer never received (a different test each time; the same tests pass alone and in the other runs), the
-    open DDS-delivery problem noted on issues 11/12. A real regression fails both runs.
-    """
-    for item in items:
-        if item.get_closest_marker("dds") and not item.get_closest_marker("flaky"):
-            item.add_marker(pytest.mark.flaky(reruns=1, reruns_delay=1))
+    # the test's own listeners and every node it starts use the nodes' Fast DDS profile (config/dds/fastdds.xml)
+    nodeutil.use_dds_profile()
 
 
 @pytest.fixture
-def ros_domain(monkeypatch: pytest.MonkeyPatch) -> int:
-    """A ROS_DOMAIN_ID (0..101) private to this test, set in os.environ for subprocesses and rclpy."""
-    domain = next(_domains) % 100 + 1
+def ros_domain(monkeypatch: pytest.MonkeyPatch):
+    """A ROS_DOMAIN_ID (1..100) private to this test, set in os.environ for subprocesses and rclpy."""
+    domain, fd = claim_domain()
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    return domain
+    try:
+        yield domain
+    finally:
+        os.close(fd)  # releases the claim
 
 
 @pytest.fixture

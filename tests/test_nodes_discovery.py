@@ -1,0 +1,148 @@
+"""Discovery and delivery on the way in and out (issue 12's lost suspension stream, the CI's lost messages).
+
+Each test fails on the code before the fix (commit 926b5b3):
+- participants that join an idle one on the domain must meet it quickly: Fast DDS answers a new participant once,
+  the idle participant's answer is often lost, and without ``config/dds/fastdds.xml`` the pair met only at the next
+  announcement, up to 3 s later;
+- the rig starts a test only once its consumers, by name, subscribe: any other subscriber (a foxglove node) used to
+  count as one of them;
+- a suspension with named ``consumers`` leaves only after they have every sample.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.dds
+rclpy = pytest.importorskip("rclpy")
+
+import rosproc  # noqa: E402
+
+PROBE = r'''
+import json, sys, time, rclpy
+from std_msgs.msg import Int64
+from rig_sim.nodes import nodeutil, qos
+i, n, seconds = int(sys.argv[1]), int(sys.argv[2]), float(sys.argv[3])
+nodeutil.use_dds_profile()
+rclpy.init()
+node = rclpy.create_node(f"probe{i}")
+pub = node.create_publisher(Int64, f"/probe_{i}", qos.STREAM)
+node.create_timer(0.02, lambda: pub.publish(Int64(data=i)))
+print(json.dumps({"ready": time.time()}), flush=True)
+end = time.monotonic() + seconds
+while time.monotonic() < end:
+    rclpy.spin_once(node, timeout_sec=0.01)
+'''
+
+
+@pytest.mark.slow
+def test_participants_joining_an_idle_one_meet_it_within_a_second(ros_node) -> None:
+    """The test's listener is the idle, older participant; three probes start at once, three times. Measured
+    before the profile: in 10 of 20 such rounds a probe was heard only 2.3-2.8 s after it started."""
+    from std_msgs.msg import Int64
+
+    from rig_sim.nodes import qos
+
+    node, executor = ros_node
+    worst = 0.0
+    for round_ in range(3):
+        first: dict[int, float] = {}
+
+        def heard(msg: Int64, first: dict[int, float] = first) -> None:
+            first.setdefault(msg.data, time.time())
+
+        subs = [node.create_subscription(Int64, f"/probe_{i}", heard, qos.STREAM) for i in range(3)]
+        rosproc.spin_until(executor, lambda: False, 1.5)  # idle: its own initial announcements are over
+        procs = [subprocess.Popen([sys.executable, "-c", PROBE, str(i), "3", "4"], stdout=subprocess.PIPE, text=True)
+                 for i in range(3)]
+        try:
+            rosproc.spin_until(executor, lambda first=first: len(first) == 3, 6.0)
+        finally:
+            ready = [json.loads(p.communicate(timeout=30)[0].splitlines()[0])["ready"] for p in procs]
+        for s in subs:
+            node.destroy_subscription(s)
+        assert len(first) == 3, f"round {round_}: heard only probes {sorted(first)}"
+        worst = max(worst, *(first[i] - ready[i] for i in range(3)))
+    assert worst < 1.0, f"a probe was heard {worst:.2f} s after it started (the 3 s announcement gap)"
+
+
+def test_rig_waits_for_its_consumers_by_name_not_for_any_subscriber(ros_node, tmp_path: Path) -> None:
+    """An extra subscriber of the actuator stream and the test topic (here the test's listener, in the issue the
+    foxglove node) must not let the rig start before the named consumer subscribed."""
+    from rig_interfaces.msg import ActuatorState, RigStatus, TestDescription
+    from rig_sim.nodes import qos
+
+    node, executor = ros_node
+    status: list = []
+    node.create_subscription(ActuatorState, qos.TOPIC_ACTUATOR, lambda _m: None, qos.STREAM)
+    node.create_subscription(TestDescription, qos.TOPIC_TEST, lambda _m: None, qos.LATCHED)
+    node.create_subscription(RigStatus, qos.TOPIC_STATUS, status.append, qos.LATCHED)
+    log = tmp_path / "rig.log"
+    rig = rosproc.start("rig", {"profile": "step", "duration": 0.5, "start_delay": 0.0, "autostart": True,
+                                "consumers": ["suspension"], "autostart_wait": 60.0}, log=log)
+    susp = None
+    try:
+        assert rosproc.spin_until(executor, lambda: "waiting for consumers: missing suspension" in log.read_text(),
+                                  60.0), log.read_text()
+        rosproc.spin_until(executor, lambda: "started" in log.read_text(), 3.0)
+        assert "started" not in log.read_text(), f"the rig started without the suspension:\n{log.read_text()}"
+        susp = rosproc.start("suspension", {}, log=tmp_path / "suspension.log")
+        assert rosproc.spin_until(executor, lambda: any(s.state_name == "finished" for s in status), 60.0), \
+            log.read_text()
+    finally:
+        rosproc.stop(rig)
+        if susp is not None:
+            rosproc.stop(susp)
+
+
+def test_suspension_leaves_only_after_its_named_consumer_has_every_sample(ros_domain, tmp_path: Path) -> None:
+    """The consumer ('probe') joins only after the test ended; the suspension (exit_on_finish) used to leave 1 s
+    after the end, taking the samples in its history with it. Now it waits for 'probe' and its acknowledgements."""
+    from rig_interfaces.msg import SensorFrame, SuspensionState
+    from rig_sim.nodes import qos
+
+    susp_log = tmp_path / "suspension.log"
+    susp = rosproc.start("suspension", {"exit_on_finish": True, "consumers": ["probe"], "flush_timeout": 60.0},
+                         log=susp_log)
+    rig = rosproc.start("rig", {"profile": "step", "duration": 0.5, "start_delay": 0.0, "autostart": True,
+                                "exit_on_finish": True, "consumers": ["suspension"], "autostart_wait": 60.0},
+                        log=tmp_path / "rig.log")
+    context = None
+    try:
+        assert rosproc.wait_exit(rig, 60.0) == 0, (tmp_path / "rig.log").read_text()
+        deadline = time.monotonic() + 30.0
+        while "ended (finished)" not in susp_log.read_text() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert "ended (finished)" in susp_log.read_text(), susp_log.read_text()
+        time.sleep(2.0)  # before the fix the suspension had left 1 s after the end
+        assert susp.poll() is None, f"the suspension left before its consumer came:\n{susp_log.read_text()}"
+        context = rclpy.Context()
+        rclpy.init(context=context)
+        node = rclpy.create_node("probe", context=context)
+        executor = rclpy.executors.SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        frames: list = []
+        states: list = []
+        node.create_subscription(SensorFrame, qos.TOPIC_SENSORS, frames.append, qos.STREAM)
+        node.create_subscription(SuspensionState, qos.TOPIC_STATE, states.append, qos.STREAM)
+        rosproc.spin_until(executor, lambda: sum(f.count for f in frames) >= 501 and sum(s.count for s in states)
+                           >= 501, 30.0)
+        code = None
+        deadline = time.monotonic() + 30.0
+        while code is None and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)  # acknowledge what arrives while the suspension finishes
+            code = susp.poll()
+    finally:
+        rosproc.stop(rig)
+        rosproc.stop(susp)
+        if context is not None:
+            rclpy.shutdown(context=context)
+    assert sum(f.count for f in frames) == 501 and sum(s.count for s in states) == 501
+    assert code == 0, susp_log.read_text()
+    assert "leaving before" not in susp_log.read_text(), susp_log.read_text()
