@@ -59,8 +59,9 @@ class MacphersonCorner:
         self.A, self.B, self.C = f(params.A), f(params.B), f(params.C)
         self.alpha, self.theta0 = f(params.alpha), f(params.theta0)
         self.kinematics = MacphersonKinematics(params, kinematics)
-        #: parameter vectors of the compiled equations (rig_sim.model.corner_eqs), one row per set: (N or 1, P)
-        self.vectors = self.kinematics.vectors
+        #: parameter vectors of the compiled equations (rig_sim.model.corner_eqs), one row per set: (N or 1, P);
+        #: the one array every call hands them (writable, C-contiguous: one compiled signature)
+        self.vectors = eq.kernel_array(self.kinematics.vectors, self.kinematics.vectors.shape)
         d = self.vectors.T
         pick = (lambda col: d[col].copy()) if self.batch_size else (lambda col: float(d[col][0]))
         self.a, self.b, self.phi = pick(eq.P_A2), pick(eq.P_B2), pick(eq.P_PHI)
@@ -89,13 +90,16 @@ class MacphersonCorner:
         one = np.ndim(theta) == 0 and not self.batch_size
         th = np.asarray(theta, dtype=float).reshape(-1)
         n = max(th.size, self.batch_size or 1)
-        out = eq.strut_many(self._rows(n), np.ascontiguousarray(np.broadcast_to(th, (n,))))
+        out = eq.strut_many(self._rows(n, "theta"), eq.kernel_array(th, (n,)))
         return (float(out[0, 0]), float(out[1, 0])) if one else (out[0], out[1])
 
-    def _rows(self, n: int) -> np.ndarray:
-        """Parameter rows for n columns: one row for a single corner, else one per set (n == N)."""
-        return self.vectors if not self.batch_size else np.ascontiguousarray(
-            np.broadcast_to(self.vectors, (n, eq.N_PARAMS)))
+    def _rows(self, n: int, field: str = "x") -> np.ndarray:
+        """Parameter rows for n columns (the compiled functions read row k, or row 0 of a single row): one row
+        for a single corner, else one per set (n == N)."""
+        rows = self.vectors.shape[0]
+        if rows > 1 and n != rows:
+            raise ParameterError(field, f"{n} columns", f"{rows} columns, one per parameter set of this batch")
+        return self.vectors
 
     def key_points(self, x: np.ndarray) -> dict[str, np.ndarray | float]:
         """Eq. 4: displacements [m] of the key points w, p, q from their static positions (y outboard, z up)."""
@@ -124,8 +128,8 @@ class MacphersonCorner:
         x = self._check_x(x)
         X = x.reshape(4, -1)
         n = max(X.shape[1], np.size(zr), self.batch_size or 1)
-        X = np.ascontiguousarray(np.broadcast_to(X, (4, n)))
-        ZR = np.ascontiguousarray(np.broadcast_to(np.asarray(zr, dtype=float).reshape(-1), (n,)))
+        X = eq.kernel_array(X, (4, n))
+        ZR = eq.kernel_array(np.asarray(zr, dtype=float).reshape(-1), (n,))
         XD, Y = eq.corner_eval_many(self._rows(n), X, ZR, angles)
         return XD, Y, one
 
@@ -155,8 +159,8 @@ class MacphersonCorner:
         one = getattr(x, "ndim", np.ndim(x)) == 1 and np.ndim(zr) == 0 and not self.batch_size
         X = self._check_x(x).reshape(4, -1)
         n = max(X.shape[1], np.size(zr), self.batch_size or 1)
-        X = np.ascontiguousarray(np.broadcast_to(X, (4, n)))
-        ZR = np.ascontiguousarray(np.broadcast_to(np.asarray(zr, dtype=float).reshape(-1), (n,)))
+        X = eq.kernel_array(X, (4, n))
+        ZR = eq.kernel_array(np.asarray(zr, dtype=float).reshape(-1), (n,))
         E = eq.energy_many(self._rows(n), X, ZR)
         return float(E[0]) if one else E
 

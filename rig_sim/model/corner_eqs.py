@@ -73,6 +73,17 @@ N_OUTPUTS = 15
 ANGLE_OUTPUTS = ("camber", "caster", "kingpin")
 
 
+def kernel_array(a: object, shape: tuple) -> np.ndarray:
+    """``a`` broadcast to ``shape`` as the compiled functions take every array: float64, C-contiguous, writable.
+
+    One array type per argument, so each entry point compiles one signature (numba types a read-only array,
+    e.g. a ``np.broadcast_to`` view, apart from a writable one). No copy when ``a`` already is such an array."""
+    arr = np.asarray(a, dtype=float)
+    if arr.shape == shape and arr.flags.c_contiguous and arr.flags.writeable:
+        return arr
+    return np.array(np.broadcast_to(arr, shape), dtype=float, order="C")
+
+
 @njit(cache=True, error_model="numpy")
 def corner_derive(raw: np.ndarray, d: np.ndarray) -> None:
     """Fill ``d`` (N_PARAMS,) from ``raw`` (N_RAW,): the raw fields, then the derived constants ``P_*``."""

@@ -160,7 +160,7 @@ class FullVehicle:
         U = U.reshape(4, -1)
         if U.shape[1] != X.shape[1]:
             raise ParameterError("zr4", U.shape, f"post displacements of shape (4, {X.shape[1]})")
-        return vq.vehicle_eval_many(self.vector, np.ascontiguousarray(X), np.ascontiguousarray(U), angles)
+        return vq.vehicle_eval_many(self.vector, ceq.kernel_array(X, X.shape), ceq.kernel_array(U, U.shape), angles)
 
     def derivatives(self, x: np.ndarray, zr4: np.ndarray) -> np.ndarray:
         """xdot (14,) for state x (14,) and post displacements zr4 (4,) [m] (FL, FR, RL, RR); (14, n) for

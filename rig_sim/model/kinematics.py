@@ -30,6 +30,7 @@ import math
 
 import numpy as np
 
+from rig_sim.errors import ParameterError
 from rig_sim.model import corner_eqs as eq
 from rig_sim.model.params import CornerParams, KinematicsParams
 
@@ -81,10 +82,9 @@ class MacphersonKinematics:
         one = np.ndim(theta) == 0 and self.vectors.shape[0] == 1
         th = np.asarray(theta, dtype=float).reshape(-1)
         n = max(th.size, self.vectors.shape[0])
-        th = np.ascontiguousarray(np.broadcast_to(th, (n,)))
-        D = self.vectors if self.vectors.shape[0] == 1 else np.ascontiguousarray(
-            np.broadcast_to(self.vectors, (n, eq.N_PARAMS)))
-        out = eq.angles_many(D, th)
+        if self.vectors.shape[0] > 1 and n != self.vectors.shape[0]:
+            raise ParameterError("theta", f"{th.size} values", f"{self.vectors.shape[0]}, one per parameter set")
+        out = eq.angles_many(self.vectors, eq.kernel_array(th, (n,)))  # row k, or row 0 of a single set
         if one:
             return float(out[0, 0]), float(out[1, 0]), float(out[2, 0])
         return out[0], out[1], out[2]
