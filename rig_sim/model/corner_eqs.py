@@ -100,7 +100,8 @@ def corner_derive(raw: np.ndarray, d: np.ndarray) -> None:
     d[P_COS0] = math.cos(th0)
     # the static strut length and lever exactly as strut() gives them at theta = 0, so that x = 0 is an
     # equilibrium to the last bit
-    l0, dl0 = strut(d, math.cos(-th0), math.sin(-th0))
+    cb0, sb0 = arm_cos_sin(d, 0.0)
+    l0, dl0 = strut(d, cb0, sb0)
     d[P_L0] = l0
     d[P_DL0] = dl0
     wy = A * d[P_COSA]
@@ -252,6 +253,12 @@ def corner_outputs(d: np.ndarray, x: np.ndarray, xd: np.ndarray, w: np.ndarray, 
 
 
 # ---------------------------------------------------------------------------------- vectorised wrappers
+@njit(cache=True, error_model="numpy", inline="always")
+def param_row(D: np.ndarray, k: int) -> np.ndarray:
+    """The parameters of column k of a vectorised call: D[k] of rows (N, P), or D[0] of a single row (1, P)."""
+    return D[k] if D.shape[0] > 1 else D[0]
+
+
 @njit(cache=True, error_model="numpy")
 def corner_eval_many(D: np.ndarray, X: np.ndarray, ZR: np.ndarray, angles: bool) -> tuple:
     """Per column k: parameters D[k or 0] (rows (N, N_PARAMS) or (1, N_PARAMS)), state X[:, k], post ZR[k]:
@@ -265,7 +272,7 @@ def corner_eval_many(D: np.ndarray, X: np.ndarray, ZR: np.ndarray, angles: bool)
     w = np.empty(N_WORK)
     y = np.empty(N_OUTPUTS)
     for k in range(n):
-        d = D[k] if D.shape[0] > 1 else D[0]
+        d = param_row(D, k)
         for i in range(4):
             x[i] = X[i, k]
         u[0] = ZR[k]
@@ -284,9 +291,9 @@ def angles_many(D: np.ndarray, theta: np.ndarray) -> np.ndarray:
     n = theta.shape[0]
     out = np.empty((3, n))
     for k in range(n):
-        d = D[k] if D.shape[0] > 1 else D[0]
-        beta = theta[k] - d[R_THETA0]
-        camber, caster, kingpin = geometry_angles(d, math.cos(beta), math.sin(beta))
+        d = param_row(D, k)
+        cb, sb = arm_cos_sin(d, theta[k])
+        camber, caster, kingpin = geometry_angles(d, cb, sb)
         out[0, k] = camber
         out[1, k] = caster
         out[2, k] = kingpin
@@ -299,9 +306,9 @@ def strut_many(D: np.ndarray, theta: np.ndarray) -> np.ndarray:
     n = theta.shape[0]
     out = np.empty((2, n))
     for k in range(n):
-        d = D[k] if D.shape[0] > 1 else D[0]
-        beta = theta[k] - d[R_THETA0]
-        lth, dl = strut(d, math.cos(beta), math.sin(beta))
+        d = param_row(D, k)
+        cb, sb = arm_cos_sin(d, theta[k])
+        lth, dl = strut(d, cb, sb)
         out[0, k] = lth
         out[1, k] = dl
     return out
@@ -315,7 +322,7 @@ def energy_many(D: np.ndarray, X: np.ndarray, ZR: np.ndarray) -> np.ndarray:
     out = np.empty(n)
     w = np.empty(N_WORK)
     for k in range(n):
-        d = D[k] if D.shape[0] > 1 else D[0]
+        d = param_row(D, k)
         zsd, thd = X[1, k], X[3, k]
         geometry_forces(d, X[0, k], X[2, k], thd, ZR[k], w, 0)
         ms, mu, C = d[R_MS], d[R_MU], d[R_C]

@@ -43,6 +43,7 @@ from rig_sim.model.corner_eqs import (
     Y_ZU_DDOT,
     geometry_forces,
     geometry_outputs,
+    param_row,
 )
 
 # ---------------------------------------------------------------------------------- parameter vector
@@ -248,7 +249,7 @@ def vehicle_eval_many(D: np.ndarray, X: np.ndarray, U: np.ndarray, angles: bool)
     w = np.empty(N_VWORK)
     y = np.empty(ny)
     for k in range(n):
-        d = D[k] if D.shape[0] > 1 else D[0]
+        d = param_row(D, k)
         for i in range(14):
             x[i] = X[i, k]
         for i in range(4):
