@@ -107,3 +107,12 @@ def test_bad_actuator_parameters():
         ServoParams(bandwidth=600.0, sample_period=0.001)
     with pytest.raises(ParameterError, match="cmd_disp"):
         ActuatorBank().step_block(np.zeros((3, 5)))
+
+
+@pytest.mark.parametrize(("cls", "group", "name"), [(ActuatorLimits, "limits", n) for n in ("stroke", "velocity",
+                                                                                             "acceleration")]
+                         + [(ServoParams, "servo", n) for n in ("bandwidth", "damping", "sample_period")])
+@pytest.mark.parametrize("value", [0.0, -1.0, float("nan"), float("inf"), "1.0", None])
+def test_every_limit_and_servo_field_must_be_a_finite_positive_number(cls, group, name, value):
+    with pytest.raises(ParameterError, match=rf"{group}\.{name}"):
+        cls(**{name: value})

@@ -35,6 +35,14 @@ FLAG_ACCELERATION_LIMIT = 4
 FLAG_FAULT = 128
 
 
+def _require_positive(obj: object, group: str, names: tuple[str, ...]) -> None:
+    """ParameterError naming ``group.name`` unless each field ``name`` of ``obj`` is a finite number > 0."""
+    for name in names:
+        v = getattr(obj, name)
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0.0):
+            raise ParameterError(f"{group}.{name}", v, "a finite number > 0")
+
+
 @dataclass(frozen=True)
 class ActuatorLimits:
     """Post limits: stroke [m] (|displacement| from mid-stroke), velocity [m/s], acceleration [m/s^2]."""
@@ -44,10 +52,7 @@ class ActuatorLimits:
     acceleration: float = RigParameters.acceleration_limit
 
     def __post_init__(self) -> None:
-        for name in ("stroke", "velocity", "acceleration"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0.0):
-                raise ParameterError(f"limits.{name}", v, "a finite number > 0")
+        _require_positive(self, "limits", ("stroke", "velocity", "acceleration"))
 
     @classmethod
     def from_rig(cls, rig: RigParameters) -> ActuatorLimits:
@@ -66,10 +71,7 @@ class ServoParams:
     actuator: str = RigParameters.actuator
 
     def __post_init__(self) -> None:
-        for name in ("bandwidth", "damping", "sample_period"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0.0):
-                raise ParameterError(f"servo.{name}", v, "a finite number > 0")
+        _require_positive(self, "servo", ("bandwidth", "damping", "sample_period"))
         if self.bandwidth >= 0.5 / self.sample_period:
             raise ParameterError("servo.bandwidth", self.bandwidth, f"< Nyquist {0.5 / self.sample_period} Hz")
         if self.actuator not in ACTUATORS:
