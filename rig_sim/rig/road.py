@@ -71,6 +71,17 @@ def _apply_envelope(z, dz, d2z, x, speed, taper_length):
     return w * z, dw_t * z + w * dz, d2w_t * z + 2.0 * dw_t * dz + w * d2z
 
 
+def _post_distance(tau: np.ndarray, speed: float, wheelbase: float) -> np.ndarray:
+    """Distance x [m] along the road of each post (4, n) at times tau [s]: FL, FR at v tau, RL, RR at
+    v tau - wheelbase."""
+    return np.vstack([speed * tau] * 2 + [speed * tau - wheelbase] * 2)
+
+
+def _right_track(left: np.ndarray, indep: np.ndarray, coherence: float) -> np.ndarray:
+    """The right track c left + sqrt(1 - c^2) indep, c = coherence (samples, or harmonic coefficients)."""
+    return coherence * left + math.sqrt(max(0.0, 1.0 - coherence * coherence)) * indep
+
+
 def _sample_ou(times: np.ndarray, lam: float, sigma: float, normals: np.ndarray) -> np.ndarray:
     """Exact samples of the Ornstein-Uhlenbeck process dz/dt = -lam z + w at sorted ``times``.
 
@@ -138,7 +149,7 @@ def shaping_filter_road(
         return disp, disp.copy(), disp.copy()
     left = _sample_ou(times, lam, sigma, rng.standard_normal(times.size))
     indep = _sample_ou(times, lam, sigma, rng.standard_normal(times.size))
-    right = coherence * left + math.sqrt(max(0.0, 1.0 - coherence * coherence)) * indep
+    right = _right_track(left, indep, coherence)
     i_front = inverse[: front.size]
     i_rear = inverse[front.size:]
     m_front = tau >= 0.0
@@ -151,8 +162,7 @@ def shaping_filter_road(
     vel = np.gradient(disp, dt, axis=1) if tau.size > 1 else np.zeros_like(disp)
     acc = np.gradient(vel, dt, axis=1) if tau.size > 1 else np.zeros_like(disp)
     if taper_length > 0.0:
-        x = np.vstack([speed * tau] * 2 + [speed * tau - wheelbase] * 2)
-        disp, vel, acc = _apply_envelope(disp, vel, acc, x, speed, taper_length)
+        disp, vel, acc = _apply_envelope(disp, vel, acc, _post_distance(tau, speed, wheelbase), speed, taper_length)
     return disp, vel, acc
 
 
@@ -195,7 +205,7 @@ def psd_road(
     phase_ind = rng.uniform(0.0, 2.0 * np.pi, freqs.size)
     c_left = amp * np.exp(1j * phase_left)
     c_ind = amp * np.exp(1j * phase_ind)
-    c_right = coherence * c_left + math.sqrt(max(0.0, 1.0 - coherence * coherence)) * c_ind
+    c_right = _right_track(c_left, c_ind, coherence)
     omega = 2.0 * np.pi * freqs * speed  # temporal angular frequency of each harmonic [rad/s]
     shift_rear = np.exp(-2j * np.pi * freqs * wheelbase)
     disp = np.zeros((4, n))
@@ -205,8 +215,8 @@ def psd_road(
         for out, factor in ((disp, 1.0), (vel, 1j * omega), (acc, -(omega**2))):
             spec = coef * factor * (m / 2.0)
             out[post, i0:] = np.fft.irfft(spec, m)[:n_road]
-    x = np.vstack([speed * tau] * 2 + [speed * tau - wheelbase] * 2)
-    return _apply_envelope(disp, vel, acc, x, speed, taper_length)  # also zeroes x < 0 (before the road)
+    # also zeroes x < 0 (before the road)
+    return _apply_envelope(disp, vel, acc, _post_distance(tau, speed, wheelbase), speed, taper_length)
 
 
 def shaping_filter_psd(road_class: str, speed: float):
