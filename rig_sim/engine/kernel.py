@@ -251,7 +251,8 @@ def simulate_sets(model: int, D: np.ndarray, U: np.ndarray, dt: float, substeps:
     for s in range(i0, i1):
         x = np.zeros(ns)
         up = np.zeros(4)
-        k = simulate(model, D[s], x, up, False, U, dt, substeps, bound, sel, angles, Y[s],
+        has_up = s < 0  # False, typed a plain bool (a literal False compiles simulate again, ~1.4 s cold)
+        k = simulate(model, D[s], x, up, has_up, U, dt, substeps, bound, sel, angles, Y[s],
                      S[s] if store_state else S[0], store_state)
         fault_k[s] = k
         if k >= 0:
