@@ -36,7 +36,7 @@ def test_parameters_ranges_refusals_and_limit_fault(ros_node, tmp_path) -> None:
         for d in numeric:
             assert d.floating_point_range or d.integer_range, f"{d.name} declared without a range"
             assert d.description, f"{d.name} has no description"
-        for name in ("profile", "mode", "road_class", "sweep_type", "model"):
+        for name in ("profile", "mode", "road_class", "sweep_type", "model", "actuator"):
             d = next(x for x in described if x.name == name)
             assert d.additional_constraints.startswith("one of"), name
 
@@ -86,5 +86,82 @@ def test_parameters_ranges_refusals_and_limit_fault(ros_node, tmp_path) -> None:
             executor.spin_once(timeout_sec=0.05)
             assert time.monotonic() < deadline, "abort did not end in a fault status"
         assert "aborted: operator" in status[-1].reason
+    finally:
+        rosproc.stop(rig)
+
+
+def _run_test(node, executor, status: list, blocks: list, test_id: str) -> list:
+    """Start a 0.6 s step test ``test_id`` on the running rig, wait until it ends; return its ActuatorState blocks."""
+    from rig_interfaces.msg import RigStatus
+    from rig_interfaces.srv import StartTest
+
+    req = StartTest.Request()
+    req.test.profile, req.test.duration, req.test.start_delay, req.test.test_id = "step", 0.6, 0.1, test_id
+    resp = rosproc.call(node, executor, StartTest, "/rig/start_test", req)
+    assert resp.accepted, resp.message
+    ended = rosproc.spin_until(executor, lambda: any(
+        s.test_id == test_id and s.state in (RigStatus.FINISHED, RigStatus.FAULT) for s in status), 30.0)
+    assert ended, f"test {test_id} did not end"
+    assert next(s for s in status if s.test_id == test_id and s.state in (RigStatus.FINISHED, RigStatus.FAULT)
+                ).state == RigStatus.FINISHED
+    n = round(0.6 / 1e-3) + 1
+    rosproc.spin_until(executor, lambda: sum(b.count for b in blocks) >= n, 10.0)
+    got = list(blocks)
+    blocks.clear()
+    assert sum(b.count for b in got) == n, f"{test_id}: {sum(b.count for b in got)} of {n} samples"
+    return got
+
+
+def test_actuator_parameter_ideal_servo_and_refusal(ros_node, tmp_path) -> None:
+    """``actuator``: ideal posts move exactly as commanded, the servo lags; a bad value is refused naming it."""
+    import numpy as np
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+
+    from rig_interfaces.msg import ActuatorState, RigStatus, TestDescription
+    from rig_sim.nodes import qos
+
+    node, executor = ros_node
+    status: list = []
+    blocks: list = []
+    tests: list = []
+    node.create_subscription(RigStatus, qos.TOPIC_STATUS, status.append, qos.LATCHED)
+    node.create_subscription(ActuatorState, qos.TOPIC_ACTUATOR, blocks.append, qos.STREAM)
+    node.create_subscription(TestDescription, qos.TOPIC_TEST, tests.append, qos.LATCHED)
+
+    # a bad value at start-up: exit 2 with one line naming the parameter and the allowed values
+    bad = rosproc.start("rig", {"actuator": "magic"}, log=tmp_path / "bad.log")
+    try:
+        assert rosproc.wait_exit(bad, 30.0) == 2
+    finally:
+        rosproc.stop(bad)
+    text = (tmp_path / "bad.log").read_text()
+    assert "actuator='magic' is invalid: allowed one of ['servo', 'ideal']" in text and "Traceback" not in text
+
+    rig = rosproc.start("rig", {"consumers": ["nobody"], "actuator": "ideal", "real_time_factor": 4.0},
+                        log=tmp_path / "rig.log")
+    try:
+        def cmd_and_measured(got: list) -> tuple[np.ndarray, np.ndarray]:
+            cmd = np.concatenate([np.array(getattr(b, p).command_displacement) for b in got
+                                  for p in ("fl", "fr", "rl", "rr")])
+            meas = np.concatenate([np.array(getattr(b, p).displacement) for b in got for p in ("fl", "fr", "rl", "rr")])
+            return cmd, meas
+
+        cmd, meas = cmd_and_measured(_run_test(node, executor, status, blocks, "ideal-posts"))
+        assert np.max(np.abs(cmd)) > 0.01  # the 12.5 mm step was commanded
+        np.testing.assert_array_equal(meas, cmd)  # ideal: measured = commanded, bit for bit
+        assert "actuator: ideal" in next(t for t in tests if t.test_id == "ideal-posts").parameters_yaml
+
+        def set_actuator(value: str):
+            v = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
+            req = SetParameters.Request(parameters=[Parameter(name="actuator", value=v)])
+            return rosproc.call(node, executor, SetParameters, "/rig/set_parameters", req).results[0]
+
+        r = set_actuator("magic")
+        assert not r.successful and "actuator" in r.reason and "'servo'" in r.reason and "'ideal'" in r.reason
+        assert set_actuator("servo").successful
+        cmd, meas = cmd_and_measured(_run_test(node, executor, status, blocks, "servo-posts"))
+        assert np.max(np.abs(meas - cmd)) > 1e-3  # the 30 Hz servo lags the step's ramp by millimetres
+        assert "actuator" not in next(t for t in tests if t.test_id == "servo-posts").parameters_yaml  # the default
     finally:
         rosproc.stop(rig)

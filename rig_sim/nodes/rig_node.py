@@ -45,7 +45,16 @@ from rig_sim.nodes.convert import to_ros
 from rig_sim.nodes.nodeutil import Param
 from rig_sim.paths import config_dir
 from rig_sim.rig.actuator import ActuatorBank, ActuatorLimits, ServoParams
-from rig_sim.rig.description import MODELS, MODES, PROFILES, ROAD_CLASSES, SWEEP_TYPES, RigParameters, TestSpec
+from rig_sim.rig.description import (
+    ACTUATORS,
+    MODELS,
+    MODES,
+    PROFILES,
+    ROAD_CLASSES,
+    SWEEP_TYPES,
+    RigParameters,
+    TestSpec,
+)
 from rig_sim.rig.profiles import command_track, ramp_down
 
 #: exit code of the rig when its (exit_on_finish) test ended in a fault
@@ -93,12 +102,9 @@ RIG_PARAMETERS: list[Param] = [
     Param("sensor_lowpass", _RIG.sensor_lowpass, "DAQ anti-alias low-pass cut-off [Hz], 0 = off", (0.0, 1e4)),
     Param("sensor_lowpass_order", _RIG.sensor_lowpass_order, "anti-alias filter order (1 or 2)", (1, 2)),
     Param("sensor_seed", _RIG.sensor_seed, "sensor noise seed, -1 = from the test seed", (-1, 2**31 - 1)),
+    Param("actuator", _RIG.actuator, "post dynamics: servo (2nd-order servo) or ideal (measured = commanded "
+          "motion); the limits apply to both", ACTUATORS),
 ]
-if hasattr(_RIG, "actuator"):  # servo or ideal posts (RigParameters.actuator)
-    from rig_sim.rig.description import ACTUATORS
-
-    RIG_PARAMETERS.append(Param("actuator", _RIG.actuator, "post dynamics: servo, or ideal (measured = commanded)",
-                                ACTUATORS))
 NODE_PARAMETERS: list[Param] = [
     Param("block_size", 50, "samples per published message (1 = one message per sample) [-]", (1, 10000)),
     Param("real_time_factor", 1.0, "test time / wall time [-]; 0 = as fast as the consumers allow", (0.0, 1000.0)),
