@@ -302,7 +302,15 @@ def test_recorder_io_error_is_a_rig_fault_with_the_reason(ros_node, tmp_path) ->
         warnings.simplefilter("ignore")  # "truncated MCAP file": there was no room for the summary
         with open_bag(bag) as b:
             sensors = b.read("/suspension/sensors")
+            in_file = {name: t.count for name, t in b.topics.items()}
+            info = b.info
     assert len(sensors) > 500 and sensors.index[0] == 0 and np.all(np.diff(sensors.index) == 1)
+    # metadata.yaml counts the messages that are in the file (it said 0: the one written at open stayed)
+    listed = {t["topic_metadata"]["name"]: t["message_count"] for t in info["topics_with_message_count"]}
+    assert {k: v for k, v in listed.items() if v} == {k: v for k, v in in_file.items() if v}, (listed, in_file)
+    assert info["message_count"] == sum(in_file.values()) > 0
+    assert info["files"][0]["message_count"] == info["message_count"] and info["duration"]["nanoseconds"] > 0
+    assert f"{info['message_count']} messages" in text
 
 
 # ------------------------------------------------------------------------------------------ item 6

@@ -36,6 +36,7 @@ run's block messages straight into one buffer kept from bag to bag (fresh memory
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import shutil
@@ -578,22 +579,57 @@ class BagWriter:
             raise ValueError(f"bag {self.path} is closed")
 
     def close(self) -> None:
-        """Finish the MCAP file (last chunk, ``rosbag2`` metadata record, summary) and metadata.yaml."""
+        """Finish the MCAP file (last chunk, ``rosbag2`` metadata record, summary) and metadata.yaml.
+
+        When the MCAP file cannot be finished (an ``OSError``: disk full, file too large -- here or at an earlier
+        write whose chunk is lost), metadata.yaml gets the messages that are in the file, as
+        :mod:`rig_sim.bag.reader` reads them (:meth:`_count_from_file`), if it can be written at all; then the
+        error is raised."""
         with self._locked():
             if self._closed:
                 return
             self._closed = True
             try:
                 try:
-                    text = self._metadata_text()
-                    self._writer.flush()
-                    self._writer.add_metadata("rosbag2", {"serialized_metadata": text})
-                    self._writer.finish()
-                finally:
-                    self._file.close()
-                self._write_metadata_yaml(_nested(text).encode())  # not when the MCAP file could not be finished
+                    try:
+                        text = self._metadata_text()
+                        self._writer.flush()
+                        self._writer.add_metadata("rosbag2", {"serialized_metadata": text})
+                        self._writer.finish()
+                    finally:
+                        self._file.close()
+                except OSError:
+                    if self._count_from_file():
+                        with contextlib.suppress(OSError):  # no room for it either: the one at open stays
+                            self._write_metadata_yaml(_nested(self._metadata_text()).encode())
+                    raise
+                self._write_metadata_yaml(_nested(text).encode())
             finally:
                 os.close(self._meta_fd)
+
+    def _count_from_file(self) -> bool:
+        """Set the message counts and the time span to those of the messages the unfinished MCAP file holds (what
+        the reader reads: complete records up to the first unreadable one). False when it cannot be read."""
+        import warnings
+
+        from rig_sim.bag.reader import Bag
+
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # "truncated MCAP file": it is, that is why we are here
+                bag = Bag(self.mcap_path)
+                try:
+                    counts = {name: info.count for name, info in bag.topics.items()}
+                    times = [t for _, t, _, _ in bag.raw_messages(list(bag.topics))]
+                finally:
+                    bag.close()
+        except Exception:  # unreadable (not even the header): counts unknown, metadata.yaml left as at open
+            return False
+        for t in self.topics.values():
+            t.count = counts.get(t.name, 0)
+        self._count = sum(t.count for t in self.topics.values())
+        self._start, self._end = (min(times), max(times)) if times else (2**63 - 1, 0)
+        return True
 
     def _write_metadata_yaml(self, data: bytes) -> None:
         """metadata.yaml at close: with ``fsync``, a new file fsynced and renamed over the old (survives a power

@@ -305,9 +305,10 @@ class RecorderNode(Node):
         try:
             self.writer.close()
         except Exception as exc:  # after an I/O error the summary may not fit any more
+            # the writer recounted the file: metadata.yaml (if it could be written) has these messages
             self.get_logger().error(f"bag {self.output} could not be closed cleanly ({exc}): the "
-                                    "chunks written before the error are readable (analysis.reader tolerates the "
-                                    "missing summary)")
+                                    f"{self.writer.message_count} messages in the chunks written before the error "
+                                    "are readable (analysis.reader tolerates the missing summary)")
             return
         dup = f"; {self.duplicates} duplicate blocks not written" if self.duplicates else ""
         self.get_logger().info(f"bag closed: {self.output} ({self.writer.message_count} messages{dup})")
