@@ -78,6 +78,39 @@ def test_loop_plays_again(ros_node, tmp_path, batch_bag) -> None:
     assert code in (0, -2)
 
 
+def test_wait_for_subscribers_waits_for_the_first_played_topic_only(ros_node, tmp_path, batch_bag) -> None:
+    """wait_for_subscribers: the player waits for subscribers of the first played topic (as its --help says), not
+    of the others; it plays once that topic has them."""
+    import subprocess
+
+    from rig_interfaces.msg import ActuatorState, SensorFrame
+    from rig_sim.nodes import qos
+
+    helptext = subprocess.run([str(rosproc.LIB / "player"), "--help"], capture_output=True, text=True).stdout
+    line = next(x for x in helptext.splitlines() if x.strip().startswith("wait_for_subscribers"))
+    assert "first played topic" in line and "not waited for" in line, line
+
+    node, executor = ros_node
+    got = _listen(node, {"/rig/actuator_state": (ActuatorState, qos.STREAM)})
+    log = tmp_path / "player.log"
+    player = rosproc.start("player", {"bag": str(batch_bag), "topics": ["/suspension/sensors", "/rig/actuator_state"],
+                                      "rate": 0.0, "wait_for_subscribers": 1}, log=log)
+    try:
+        waiting = rosproc.spin_until(executor, lambda: "waiting for 1 subscriber(s) of /suspension/sensors" in
+                                     log.read_text(), 30.0)
+        assert waiting, log.read_text()
+        rosproc.spin_until(executor, lambda: False, 2.0)  # a subscriber of the 2nd topic only: nothing is played
+        assert player.poll() is None and not got["/rig/actuator_state"], log.read_text()
+        sensors: list = []
+        node.create_subscription(SensorFrame, qos.TOPIC_SENSORS, sensors.append, qos.STREAM)
+        rosproc.spin_until(executor, lambda: len(got["/rig/actuator_state"]) >= 41 and len(sensors) >= 41, 30.0)
+        code = rosproc.wait_exit(player, 20)
+    finally:
+        rosproc.stop(player)
+    assert len(got["/rig/actuator_state"]) == 41 and len(sensors) == 41, (len(got["/rig/actuator_state"]), len(sensors))
+    assert code == 0, log.read_text()
+
+
 def _foreign_bag(path):
     """Our ActuatorState blocks plus a topic of a type not installed here (as in real Jazzy recordings)."""
     import sys

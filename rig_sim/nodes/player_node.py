@@ -38,7 +38,8 @@ PARAMETERS: list[Param] = [
     Param("topics", [""], "topics to play; [''] = all", None),
     Param("remap", [""], "topic remappings 'from:=to'", None),
     Param("clock", True, "publish /clock from the bag time", None),
-    Param("wait_for_subscribers", 0, "wait until the first stream topic has this many subscribers before playing [-]",
+    Param("wait_for_subscribers", 0, "wait until the first played topic (the first of 'topics' that is played, or "
+          "of the bag's topics) has this many subscribers before playing; the other topics are not waited for [-]",
           (0, 1000)),
     Param("publish_status", False, "republish /rig/status from the bag (off: only the live rig publishes it)", None),
 ]
@@ -98,8 +99,11 @@ class PlayerNode(Node):
         rate = float(self.get_parameter("rate").value)
         offset_ns = int(float(self.get_parameter("start_offset").value) * 1e9)
         need = int(self.get_parameter("wait_for_subscribers").value)
-        if need:
+        if need:  # the first played topic only (the Param text says so)
             first = self.pubs[self.topics[0]]
+            if first.get_subscription_count() < need:
+                self.get_logger().info(f"waiting for {need} subscriber(s) of {first.topic_name} (the first played "
+                                       "topic, wait_for_subscribers) before playing")
             while _ok() and first.get_subscription_count() < need:
                 rclpy.spin_once(self, timeout_sec=0.05)
         count = 0
