@@ -81,7 +81,7 @@ def write_run_bag(result: RunResult, path: str | Path, start_ns: int = 0, block_
     (``BlockCodec.plan`` of its first block) and its full blocks are encoded straight into the bag's chunk buffer
     (``BagWriter.reserve`` + ``BlockCodec.fill_series``: one numpy copy per field for up to _GROUP_BYTES of
     messages); only a last, shorter block goes through the message dict. Same bytes as encoding the dict of every
-    block (tests/test_batch.py).
+    block (tests/test_bag_batch.py, whose plain message-per-dict writer is the oracle).
     """
     spec = result.spec
     wanted = set(include) if include is not None else set(topics.RECORDED)
