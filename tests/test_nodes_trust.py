@@ -261,7 +261,7 @@ def test_recorder_io_error_is_a_rig_fault_with_the_reason(ros_node, tmp_path) ->
     status: list = []
     diags: list = []
     node.create_subscription(RigStatus, qos.TOPIC_STATUS, status.append, qos.LATCHED)
-    node.create_subscription(DiagnosticStatus, "/recorder/diagnostics", diags.append, qos.PROGRESS)
+    diag_sub = node.create_subscription(DiagnosticStatus, "/recorder/diagnostics", diags.append, qos.PROGRESS)
     bag = tmp_path / "bag"
     limit = 300_000  # bytes per file: a few chunks of the test, then "File too large"
 
@@ -273,6 +273,10 @@ def test_recorder_io_error_is_a_rig_fault_with_the_reason(ros_node, tmp_path) ->
         rec = subprocess.Popen([str(rosproc.LIB / "recorder"), *rosproc.ros_args(
             {"output": str(bag), "stop_on_finish": True, "flush_interval": 0.2, "chunk_size": 65536})],
             stdout=out, stderr=subprocess.STDOUT, env=os.environ.copy(), preexec_fn=small_files)
+    # this monitor must be matched before the error: a volatile diagnostic reaches the readers matched when it is
+    # published (the recorder then waits for their acks); one matched late cannot have it
+    assert rosproc.spin_until(executor, lambda: diag_sub.get_publisher_count() >= 1, 60.0), \
+        "the recorder's diagnostics never matched"
     susp = rosproc.start("suspension", {}, log=tmp_path / "suspension.log")
     rig = rosproc.start("rig", {"profile": "sine", "amplitude": 0.01, "duration": 60.0, "autostart": True,
                                 "test_id": "diskfull", "consumers": ["suspension", "recorder"],

@@ -45,8 +45,12 @@ from rig_sim.rig.description import MODELS, TestSpec
 
 #: gaps, model blow-ups and foreign input are reported here (and in the log)
 TOPIC_DIAGNOSTICS = "/suspension/diagnostics"
-#: wait at most this long [s] for the test description (and the rig's status) of a new test
-DESCRIPTION_WAIT = 2.0
+#: wait at most this long [s] for the test description (and the rig's status) of a new test. Normally the latched
+#: /rig/test arrives within ~10 ms of the first block; a suspension restarted mid-test under CPU load was seen to get
+#: its first blocks > 2 s before the description (1 of 6 runs of test_nodes_trust's restart test at load 4; its
+#: latched reader matched late -- a repaired discovery message, we think: Fast DDS repairs after a heartbeat,
+#: 3 s by default). Blocks wait queued meanwhile, so a longer wait costs latency, never samples.
+DESCRIPTION_WAIT = 5.0
 
 PARAMETERS: list[Param] = [
     Param("vehicle", "", "vehicle YAML file; empty = the Logan default (config/vehicles/logan.yaml)", None),
@@ -107,7 +111,7 @@ class SuspensionNode(Node):
         self.gaps = 0
         self.duplicates = 0
         self.finished = False
-        self._rig_done_test = ""
+        self._rig_done_test: str | None = None  # test id of the rig's last finished/fault status
         self._started_ns = time.time_ns()
         self._consumers_seen: set[str] = set()  # named consumers seen subscribed to both outputs
         self.create_timer(0.1, nodeutil.guarded(self, "timer", self._tick))
@@ -308,10 +312,14 @@ class SuspensionNode(Node):
     def done(self) -> bool:
         """True once the rig has finished the current test and every received block is processed."""
         run = self._run
-        if run is None or self._rig_done_test != run.spec.test_id or self._pending:
+        if run is None or self._rig_done_test is None or self._pending:
+            return False
+        silent = time.monotonic() - run.last_input > 2.0  # what is missing will not come
+        if not run.spec.test_id:  # a stream without its description: which test ended cannot be told
+            return silent
+        if self._rig_done_test != run.spec.test_id:
             return False
         status = self._status.get(run.spec.test_id)
-        silent = time.monotonic() - run.last_input > 2.0  # what is missing will not come
         return status is None or run.next >= int(status.samples) or silent
 
 
