@@ -44,6 +44,8 @@ PARAMETERS: list[Param] = [
     Param("publish_status", False, "republish /rig/status from the bag (off: only the live rig publishes it)", None),
 ]
 SUMMARY = __doc__.split("\n\n")[0]
+#: after wait_for_subscribers is met, wait this long [s] before the first message, for the readers' side of the match
+MATCH_SETTLE = 0.5
 
 
 def _ok() -> bool:
@@ -105,6 +107,11 @@ class PlayerNode(Node):
                 self.get_logger().info(f"waiting for {need} subscriber(s) of {first.topic_name} (the first played "
                                        "topic, wait_for_subscribers) before playing")
             while _ok() and first.get_subscription_count() < need:
+                rclpy.spin_once(self, timeout_sec=0.05)
+            # the player's writer sees a reader before that reader has matched the writer; a volatile reader drops
+            # what it is sent until then (seen: 40 of 41 blocks on each topic, 1 of 5 fresh-clone runs): settle first
+            settle_until = time.monotonic() + MATCH_SETTLE
+            while _ok() and time.monotonic() < settle_until:
                 rclpy.spin_once(self, timeout_sec=0.05)
         count = 0
         while _ok():
