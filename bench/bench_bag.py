@@ -51,6 +51,7 @@ from mcap.records import Chunk  # noqa: E402
 from mcap.stream_reader import StreamReader  # noqa: E402
 
 import rig_sim.batch as batch  # noqa: E402
+from rig_sim.bag import checksum  # noqa: E402
 from rig_sim.bag.reader import _decompress, open_bag  # noqa: E402
 from rig_sim.bag.writer import parse_compression  # noqa: E402
 from rig_sim.engine.run import run_test  # noqa: E402
@@ -172,6 +173,47 @@ def zstd_speeds(chunks: list[bytes], level: int, repeats: int) -> tuple[float, f
     return total / tc / 1e6, total / td / 1e6, total / sum(len(p) for p in packed)
 
 
+def write_floor(chunks: list[bytes], metadata_yaml: bytes, level: int, repeats: int, tmp: Path) -> dict[str, float]:
+    """Median CPU times [s] of the floor of any bag writer on this machine, interleaved with zstd alone.
+
+    "zstd": the chunks compressed, nothing else (the target's reference); "floor": a new bag directory, each chunk's
+    CRC-32 and zstd, the compressed bytes written to a new file, metadata.yaml written twice (at open and at close,
+    as rosbag2 and our writer do) -- no MCAP records, no serialisation, no layout; "floor + copy": the same with the
+    uncompressed bytes first copied once into a chunk buffer (the least any writer does to lay samples out that it
+    did not produce itself in the bag's byte layout).
+    """
+    comp = zstandard.ZstdCompressor(level=level)
+    raw = sum(len(c) for c in chunks)
+
+    def zstd_only() -> None:
+        for c in chunks:
+            comp.compress(c)
+
+    def floor(i: int, copy: bool) -> None:
+        bag = tmp / f"floor_{int(copy)}_{i}"
+        bag.mkdir()
+        buf = bytearray(max(len(c) for c in chunks)) if copy else None
+        with open(bag / "floor.mcap", "wb") as fh:
+            for c in chunks:
+                data: bytes | memoryview = c
+                if buf is not None:
+                    view = memoryview(buf)[:len(c)]
+                    view[:] = c
+                    data = view
+                checksum.crc32(data)
+                fh.write(comp.compress(data))
+        (bag / "metadata.yaml").write_bytes(metadata_yaml)
+        (bag / "metadata.yaml").write_bytes(metadata_yaml)
+
+    times: dict[str, list[float]] = {"zstd": [], "floor": [], "floor + copy": []}
+    for i in range(repeats):
+        times["zstd"].append(timed(zstd_only))
+        times["floor"].append(timed(lambda i=i: floor(i, False)))
+        times["floor + copy"].append(timed(lambda i=i: floor(i, True)))
+    assert raw > 0
+    return {k: statistics.median(v) for k, v in times.items()}
+
+
 def zstd_threaded(chunks: list[bytes], level: int, repeats: int) -> tuple[float, float]:
     """(CPU s, wall s) of zstandard with ``threads=2`` compressing ``chunks`` (median of repeats)."""
     comp = zstandard.ZstdCompressor(level=level, threads=2)
@@ -290,6 +332,13 @@ def main() -> None:
             write_min = raw / zc / 1e6
             print(f"  (60 % of zstd's speed = a whole write in {write_min / 0.6 * 1e3:.2f} ms; zstd alone takes "
                   f"{write_min * 1e3:.2f} ms of the {med['new write'] * 1e3:.2f} ms)")
+            fl = write_floor(chunks, (tmp / "new_bag_0" / "metadata.yaml").read_bytes(), level, args.repeats, tmp)
+            print("the floor of any writer here (interleaved with zstd alone: "
+                  f"{fl['zstd'] * 1e3:.2f} ms, the 60 % budget {fl['zstd'] / 0.6 * 1e3:.2f} ms):")
+            for name, what in (("floor", "zstd + CRC + new directory, file and metadata.yaml, no MCAP records"),
+                               ("floor + copy", "the same + one copy of the bytes into a chunk buffer")):
+                print(f"  {name:13s}{fl[name] * 1e3:6.2f} ms = {100 * fl['zstd'] / fl[name]:3.0f} % of zstd's speed "
+                      f"({what})")
             tc_cpu, tc_wall = zstd_threaded(chunks, level, args.repeats)
             print(f"zstd with threads=2 on the same chunks (for reference, not used by the writer): "
                   f"{raw / tc_wall / 1e6:.0f} MB/s wall, {raw / tc_cpu / 1e6:.0f} MB/s per CPU-second")
