@@ -6,6 +6,8 @@ import os
 import signal
 import subprocess
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -54,6 +56,27 @@ def wait_exit(proc: subprocess.Popen, timeout: float) -> int | None:
         time.sleep(0.05)
     return None
 
+
+@contextmanager
+def listener(name: str) -> Iterator[tuple[Any, Any]]:
+    """(node, executor) of a node ``name`` in its own rclpy context in this test process (on the domain that
+    ``ROS_DOMAIN_ID`` names); node, executor and context are shut down on leaving, also after a failure."""
+    import rclpy
+    import rclpy.executors
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        node = rclpy.create_node(name, context=context)
+        executor = rclpy.executors.SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        try:
+            yield node, executor
+        finally:
+            executor.shutdown()
+            node.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)
 
 def spin_until(executor, cond, timeout: float) -> bool:
     """Spin ``executor`` until ``cond()`` is true or ``timeout`` [s] passes; return ``cond()``."""

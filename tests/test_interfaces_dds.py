@@ -13,6 +13,7 @@ import pytest
 pytestmark = pytest.mark.dds
 
 rclpy = pytest.importorskip("rclpy")
+import rosproc  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from ros_fill import as_plain, fill  # noqa: E402
 
@@ -28,55 +29,42 @@ def test_every_message_type_and_service_crosses_processes(ros_domain: int) -> No
 
     peer = subprocess.Popen([sys.executable, str(PEER), str(SEED)], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                             text=True)
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    node = rclpy.create_node("interface_checker", context=context)
-    executor = rclpy.executors.SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    try:
-        assert peer.stdout.readline().strip() == "ready"
-        # the peer builds its messages from the same seeded generator, in the same order
-        rng = random.Random(SEED)
-        expected = {name: fill(getattr(rim, name)(), rng) for name in MESSAGE_TYPES}
-        received: dict[str, object] = {}
-        qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        for name in MESSAGE_TYPES:
-            node.create_subscription(getattr(rim, name), f"/peer/{name}",
-                                     lambda msg, name=name: received.setdefault(name, msg), qos)
-        deadline = time.monotonic() + 30.0
-        while len(received) < len(MESSAGE_TYPES) and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.1)
-        assert sorted(received) == sorted(MESSAGE_TYPES), f"missing: {set(MESSAGE_TYPES) - set(received)}"
-        for name in MESSAGE_TYPES:
-            got, want = as_plain(received[name]), as_plain(expected[name])
-            for field in want:
-                assert got[field] == want[field], f"{name}.{field}: {got[field]!r} != {want[field]!r}"
-            assert received[name] == expected[name]
-
-        start = node.create_client(ris.StartTest, "/peer/start_test")
-        stop = node.create_client(ris.StopTest, "/peer/stop")
-        assert start.wait_for_service(timeout_sec=20.0) and stop.wait_for_service(timeout_sec=20.0)
-        request = ris.StartTest.Request()
-        request.test.test_id = "step-001"
-        request.test.profile = "step"
-        request.test.amplitude = 0.0125
-        request.test.duration = 2.0
-        future = start.call_async(request)
-        executor.spin_until_future_complete(future, timeout_sec=20.0)
-        response = future.result()
-        assert response is not None
-        assert (response.accepted, response.message, response.test_id) == (True, "profile=step amplitude=0.0125",
-                                                                             "100-pets")
-        future = stop.call_async(ris.StopTest.Request(reason="operator"))
-        executor.spin_until_future_complete(future, timeout_sec=20.0)
-        assert future.result() is not None and future.result().message == "stopped: operator"
-    finally:
-        peer.stdin.close()
+    with rosproc.listener("interface_checker") as (node, executor):
         try:
-            peer.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            peer.kill()
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.shutdown(context=context)
+            assert peer.stdout.readline().strip() == "ready"
+            # the peer builds its messages from the same seeded generator, in the same order
+            rng = random.Random(SEED)
+            expected = {name: fill(getattr(rim, name)(), rng) for name in MESSAGE_TYPES}
+            received: dict[str, object] = {}
+            qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+            for name in MESSAGE_TYPES:
+                node.create_subscription(getattr(rim, name), f"/peer/{name}",
+                                         lambda msg, name=name: received.setdefault(name, msg), qos)
+            deadline = time.monotonic() + 30.0
+            while len(received) < len(MESSAGE_TYPES) and time.monotonic() < deadline:
+                executor.spin_once(timeout_sec=0.1)
+            assert sorted(received) == sorted(MESSAGE_TYPES), f"missing: {set(MESSAGE_TYPES) - set(received)}"
+            for name in MESSAGE_TYPES:
+                got, want = as_plain(received[name]), as_plain(expected[name])
+                for field in want:
+                    assert got[field] == want[field], f"{name}.{field}: {got[field]!r} != {want[field]!r}"
+                assert received[name] == expected[name]
+
+            request = ris.StartTest.Request()
+            request.test.test_id = "step-001"
+            request.test.profile = "step"
+            request.test.amplitude = 0.0125
+            request.test.duration = 2.0
+            response = rosproc.call(node, executor, ris.StartTest, "/peer/start_test", request, 20.0)
+            assert (response.accepted, response.message, response.test_id) == (True, "profile=step amplitude=0.0125",
+                                                                                 "100-pets")
+            stopped = rosproc.call(node, executor, ris.StopTest, "/peer/stop", ris.StopTest.Request(reason="operator"),
+                                   20.0)
+            assert stopped.message == "stopped: operator"
+        finally:
+            peer.stdin.close()
+            try:
+                peer.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                peer.kill()

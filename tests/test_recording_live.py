@@ -101,35 +101,24 @@ def test_live_recording_equals_batch_and_replays(ros_domain: int, tmp_path: Path
             assert "rig_interfaces/msg/SuspensionState" in schemas
 
     # replay the live actuator stream into a fresh suspension node: the recorded sensor frames come back
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    node = rclpy.create_node("replay_listener", context=context)
-    executor = rclpy.executors.SingleThreadedExecutor(context=context)
-    executor.add_node(node)
     from rig_interfaces.msg import SensorFrame
     from rig_sim.nodes import qos
     from rig_sim.nodes.convert import from_ros
 
     frames: list = []
-    node.create_subscription(SensorFrame, qos.TOPIC_SENSORS, frames.append, qos.STREAM)
-    susp = rosproc.start("suspension", {}, log=tmp_path / "replay-suspension.log")
-    player = None
-    try:
-        deadline = time.monotonic() + 30
-        while node.count_publishers(qos.TOPIC_SENSORS) < 1 and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.1)
-        player = rosproc.start("player", {"bag": str(live), "topics": ["/rig/test", "/rig/actuator_state"],
-                                          "rate": 2.0, "wait_for_subscribers": 1}, log=tmp_path / "player.log")
-        deadline = time.monotonic() + 60
-        while sum(f.count for f in frames) < 2001 and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.05)
-    finally:
-        if player is not None:
-            rosproc.stop(player)
-        rosproc.stop(susp)
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.shutdown(context=context)
+    with rosproc.listener("replay_listener") as (node, executor):
+        node.create_subscription(SensorFrame, qos.TOPIC_SENSORS, frames.append, qos.STREAM)
+        susp = rosproc.start("suspension", {}, log=tmp_path / "replay-suspension.log")
+        player = None
+        try:
+            rosproc.spin_until(executor, lambda: node.count_publishers(qos.TOPIC_SENSORS) >= 1, 30.0)
+            player = rosproc.start("player", {"bag": str(live), "topics": ["/rig/test", "/rig/actuator_state"],
+                                              "rate": 2.0, "wait_for_subscribers": 1}, log=tmp_path / "player.log")
+            rosproc.spin_until(executor, lambda: sum(f.count for f in frames) >= 2001, 60.0)
+        finally:
+            if player is not None:
+                rosproc.stop(player)
+            rosproc.stop(susp)
     replayed = [from_ros(f) for f in frames]
     _assert_same_messages(replayed, _decoded(live, "/suspension/sensors"), "replayed /suspension/sensors")
 
