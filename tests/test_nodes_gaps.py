@@ -18,9 +18,7 @@ def test_gap_is_reported_and_bridged(ros_node, tmp_path) -> None:
     from diagnostic_msgs.msg import DiagnosticStatus
 
     from rig_interfaces.msg import ActuatorState, SensorFrame
-    from rig_sim import streams
     from rig_sim.nodes import qos
-    from rig_sim.nodes.convert import to_ros
     from rig_sim.nodes.suspension_node import TOPIC_DIAGNOSTICS
 
     node, executor = ros_node
@@ -33,19 +31,13 @@ def test_gap_is_reported_and_bridged(ros_node, tmp_path) -> None:
     susp = rosproc.start("suspension", {"model": "corner", "use_test_description": False},
                          log=tmp_path / "suspension.log")
     try:
-        deadline = time.monotonic() + 30
-        while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.1)
+        rosproc.spin_until(executor, lambda: pub.get_subscription_count() >= 1, 30.0)
         n, start_ns = 20, 5_000_000_000
         for first in (0, 20, 40, 100, 120):  # samples 60..99 never sent
             k = first + np.arange(n)
             disp = np.tile(0.01 * np.sin(2 * np.pi * 1.0 * k * 1e-3), (4, 1))
-            block = type("B", (), {})()
-            block.first_index, block.sample_period, block.count = first, 1e-3, n
-            for name in streams.POST_ARRAYS:
-                setattr(block, name, disp if name in ("displacement", "command_displacement") else 0 * disp)
-            block.flags = np.zeros((4, n), dtype=np.uint8)
-            pub.publish(to_ros(ActuatorState(), streams.actuator_state_dict(block, start_ns)))
+            pub.publish(rosproc.actuator_state_msg(first, n, start_ns,
+                                                   arrays={"displacement": disp, "command_displacement": disp}))
             executor.spin_once(timeout_sec=0.01)
         deadline = time.monotonic() + 20
         while (len(frames) < 5 or not diags) and time.monotonic() < deadline:

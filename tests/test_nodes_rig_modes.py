@@ -53,11 +53,9 @@ def test_stop_ramps_posts_to_zero(ros_node, tmp_path) -> None:
                                 "consumers": ["listener"], "autostart_wait": 60.0}, log=tmp_path / "rig.log")
     try:
         assert rosproc.spin_until(executor, lambda: sum(b.count for b in blocks) >= 1300, 60.0)
-        client = node.create_client(StopTest, qos.SERVICE_STOP)
-        assert client.wait_for_service(timeout_sec=20.0)
-        future = client.call_async(StopTest.Request(reason="operator request"))
-        executor.spin_until_future_complete(future, timeout_sec=20.0)
-        assert future.result().success, future.result().message
+        stopped = rosproc.call(node, executor, StopTest, qos.SERVICE_STOP, StopTest.Request(reason="operator request"),
+                               20.0)
+        assert stopped.success, stopped.message
         assert rosproc.spin_until(executor, lambda: any(s.state_name in ("finished", "fault") for s in status), 30.0)
         rosproc.spin_until(executor, lambda: False, 0.5)
     finally:
