@@ -502,3 +502,43 @@ def test_block_rule_wrong_length_skipped_empty_left_out(tmp_path: Path, path: st
     assert list(s.index) == [*range(n), *range(2 * n, 3 * n)] and s.blocks == 2
     assert "disp_strut_fr" not in s.fields
     np.testing.assert_array_equal(s["acc_cg"], np.r_[chans["acc_cg"][:n], chans["acc_cg"][2 * n :]])
+
+
+def test_a_failed_write_leaves_the_bag_truncated_and_counted_from_the_file(tmp_path: Path) -> None:
+    """Disk full in the middle of a chunk, then room again: the bag takes no more messages and is not finished
+    after the broken record (a summary behind half a chunk would be mid-file corruption: the whole bag a
+    ``BagError``); close raises, metadata.yaml counts what the file holds, and the reader reads that prefix."""
+    import errno
+    import os
+
+    from bag_samples import T0_NS
+
+    topic, typ = next(iter(TOPICS.items()))
+    w = BagWriter(tmp_path / "full", chunk_size=16 * 1024, flush_interval=None)
+    w.add_topic(topic, typ)
+    for b in range(5):
+        w.write_message(topic, block(typ, b * N, N), T0_NS + b)
+    w.flush()
+    file = w._file
+    real = file.write
+
+    def disk_full(data: bytes | memoryview) -> int:  # half of the chunk reaches the disk, then ENOSPC
+        view = memoryview(data)
+        os.write(file.fd, view[: len(view) // 2])
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    file.write = disk_full  # type: ignore[method-assign]
+    with pytest.raises(OSError, match="No space left"):
+        for b in range(5, 500):  # until the next chunk is written
+            w.write_message(topic, block(typ, b * N, N), T0_NS + b)
+    file.write = real  # type: ignore[method-assign]  # room again
+    with pytest.raises(OSError, match="takes no more messages: an earlier write failed"):
+        w.write_message(topic, block(typ, 0, N), T0_NS)
+    with pytest.raises(OSError, match="not finished: an earlier write failed"):
+        w.close()
+    with pytest.warns(BagWarning, match="no footer"):
+        with open_bag(tmp_path / "full") as bag:
+            got = bag.read(topic)
+            info = bag.info
+    assert len(got) == 5 * N and np.all(np.diff(got.index) == 1)
+    assert info["message_count"] == 5 and info["topics_with_message_count"][0]["message_count"] == 5

@@ -264,6 +264,9 @@ class BagWriter:
         self._end = 0
         self._count = 0
         self._closed = False
+        #: the first ``OSError`` of a write (disk full, file too large): the file may end in part of a record, so
+        #: the bag takes nothing more and :meth:`close` counts what the file holds instead of finishing it
+        self._io_error: OSError | None = None
         self._file = _DirectFile(self.mcap_path, fsync)
         self._writer = McapWriter(
             self._file,  # type: ignore[arg-type]
@@ -293,6 +296,10 @@ class BagWriter:
             _ZSTD.local.level = self.zstd_level
             try:
                 yield
+            except OSError as exc:
+                if self._io_error is None and not self._closed:
+                    self._io_error = exc
+                raise
             finally:
                 _ZSTD.local.level = None
 
@@ -577,14 +584,19 @@ class BagWriter:
     def _check_open(self) -> None:
         if self._closed:
             raise ValueError(f"bag {self.path} is closed")
+        if self._io_error is not None:
+            exc = self._io_error
+            raise OSError(exc.errno, f"bag {self.path} takes no more messages: an earlier write failed "
+                          f"({exc.strerror or exc})")
 
     def close(self) -> None:
         """Finish the MCAP file (last chunk, ``rosbag2`` metadata record, summary) and metadata.yaml.
 
-        When the MCAP file cannot be finished (an ``OSError``: disk full, file too large -- here or at an earlier
-        write whose chunk is lost), metadata.yaml gets the messages that are in the file, as
-        :mod:`rig_sim.bag.reader` reads them (:meth:`_count_from_file`), if it can be written at all; then the
-        error is raised."""
+        When the MCAP file cannot be finished (an ``OSError``: disk full, file too large), or an earlier write
+        failed (its chunk is lost and the file may end in part of a record: it is left as it is, a truncated file,
+        not finished after the broken record even if there is room again), metadata.yaml gets the messages that
+        are in the file, as :mod:`rig_sim.bag.reader` reads them (:meth:`_count_from_file`), if it can be written
+        at all; then the error is raised."""
         with self._locked():
             if self._closed:
                 return
@@ -592,6 +604,10 @@ class BagWriter:
             try:
                 try:
                     try:
+                        if self._io_error is not None:
+                            exc = self._io_error
+                            raise OSError(exc.errno, f"bag {self.path} not finished: an earlier write failed "
+                                          f"({exc.strerror or exc}); it ends with the last complete record")
                         text = self._metadata_text()
                         self._writer.flush()
                         self._writer.add_metadata("rosbag2", {"serialized_metadata": text})
