@@ -80,15 +80,3 @@ def ros_node(ros_domain: int):
     node.destroy_node()
     rclpy.shutdown(context=context)
 
-
-def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """A failed DDS test runs once more (pytest-rerunfailures), and the summary line counts it as a *rerun*.
-
-    The participant-discovery gap behind most of the former losses is fixed (config/dds/fastdds.xml), but on
-    2026-12-19 two of five fresh-clone CI runs still failed once each, on single endpoint pairs that matched seconds
-    after the rest (a restarted suspension got its blocks > 2 s before the latched /rig/test; a player's writer
-    missed a reader created 2 s earlier: 40 of 41 blocks). Cause not found; open. A real regression fails both runs.
-    """
-    for item in items:
-        if item.get_closest_marker("dds") and not item.get_closest_marker("flaky"):
-            item.add_marker(pytest.mark.flaky(reruns=1, reruns_delay=1))

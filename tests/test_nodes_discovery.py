@@ -6,7 +6,11 @@ Each test fails on the code before the fix (commit 926b5b3):
   announcement, up to 3 s later;
 - the rig starts a test only once its consumers, by name, subscribe: any other subscriber (a foxglove node) used to
   count as one of them;
-- a suspension with named ``consumers`` leaves only after they have every sample.
+- a suspension with named ``consumers`` leaves only after they have every sample;
+- a late joiner (a restarted suspension) gets the latched test description together with the stream's history:
+  the history burst overflowed the writer's 512 KiB shared-memory segment, the one description sample was dropped
+  and Fast DDS repaired it only at the writer's next periodic heartbeat, 3 s by default (fails with the profile of
+  commit 73247b3).
 """
 
 from __future__ import annotations
@@ -146,3 +150,63 @@ def test_suspension_leaves_only_after_its_named_consumer_has_every_sample(ros_do
     assert sum(f.count for f in frames) == 501 and sum(s.count for s in states) == 501
     assert code == 0, susp_log.read_text()
     assert "leaving before" not in susp_log.read_text(), susp_log.read_text()
+
+
+JOINER = r'''
+import json, sys, time, rclpy
+from rig_interfaces.msg import ActuatorState, TestDescription
+from rig_sim.nodes import nodeutil, qos
+nodeutil.use_dds_profile()
+rclpy.init()
+node = rclpy.create_node("joiner")
+t0 = time.time()
+first = {}
+node.create_subscription(ActuatorState, qos.TOPIC_ACTUATOR, lambda m: first.setdefault("block", time.time() - t0),
+                         qos.STREAM)
+node.create_subscription(TestDescription, qos.TOPIC_TEST, lambda m: first.setdefault("test", time.time() - t0),
+                         qos.LATCHED)
+end = time.monotonic() + float(sys.argv[1])
+while time.monotonic() < end and len(first) < 2:
+    rclpy.spin_once(node, timeout_sec=0.01)
+print(json.dumps(first), flush=True)
+'''
+
+
+@pytest.mark.slow
+def test_late_joiners_get_the_latched_description_with_the_stream_history(ros_node) -> None:
+    """The test's node plays the rig: 300 blocks (~3 MB) of ~10 kB actuator blocks already sent, more at 20 Hz
+    (reliable, transient local), and one latched test description. Joiners (a restarted suspension, a recorder)
+    arrive two at a time; each must get the description within 1 s of its first block. With the profile of commit
+    73247b3 this failed in 8 of 10 runs (3 of 3 with these 8 rounds): in about 1 of 6 joins the description came
+    2.5-3.0 s after the first block (the history burst overflowed the sender's 512 KiB shared-memory segment; the
+    description was repaired at its writer's next heartbeat, 3 s by default); with config/dds/fastdds.xml 0 of 8."""
+    from rig_interfaces.msg import ActuatorState, TestDescription
+    from rig_sim.nodes import qos
+
+    node, executor = ros_node
+    blocks = node.create_publisher(ActuatorState, qos.TOPIC_ACTUATOR, qos.STREAM)
+    latched = node.create_publisher(TestDescription, qos.TOPIC_TEST, qos.LATCHED)
+    latched.publish(TestDescription(test_id="late_join", sample_period=1e-3))
+    sent = [0]
+
+    def tick() -> None:
+        blocks.publish(rosproc.actuator_state_msg(sent[0] * 50, 50, 10**9))
+        sent[0] += 1
+
+    for _ in range(300):  # 15 s of the test already sent: ~3 MB of history for every joiner
+        tick()
+    node.create_timer(0.05, tick)
+    rosproc.spin_until(executor, lambda: False, 1.0)
+    limit_s = 6.0
+    late: list[str] = []
+    for round_ in range(8):
+        procs = [subprocess.Popen([sys.executable, "-c", JOINER, str(limit_s)], stdout=subprocess.PIPE, text=True)
+                 for _ in range(2)]
+        rosproc.spin_until(executor, lambda procs=procs: all(p.poll() is not None for p in procs), 2 * limit_s + 30)
+        for p in procs:
+            first = json.loads(p.communicate(timeout=30)[0].strip().splitlines()[-1])
+            assert "block" in first, f"round {round_}: a joiner got no actuator block in {limit_s} s"
+            delay = first.get("test", limit_s) - first["block"]
+            if delay > 1.0:
+                late.append(f"round {round_}: description {delay:.2f} s after the first block")
+    assert not late, "; ".join(late)

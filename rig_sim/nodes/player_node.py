@@ -44,7 +44,9 @@ PARAMETERS: list[Param] = [
     Param("publish_status", False, "republish /rig/status from the bag (off: only the live rig publishes it)", None),
 ]
 SUMMARY = __doc__.split("\n\n")[0]
-#: after wait_for_subscribers is met, wait this long [s] before the first message, for the readers' side of the match
+#: after wait_for_subscribers is met, wait this long [s] before the first message, for the readers' side of the match:
+#: a bag's streams are transient local, so they are replayed with the latched QoS (depth 1), and a depth-1 writer
+#: keeps no earlier block for a reader that matches it after the first blocks were sent
 MATCH_SETTLE = 0.5
 
 
@@ -108,8 +110,8 @@ class PlayerNode(Node):
                                        "topic, wait_for_subscribers) before playing")
             while _ok() and first.get_subscription_count() < need:
                 rclpy.spin_once(self, timeout_sec=0.05)
-            # the player's writer sees a reader before that reader has matched the writer; a volatile reader drops
-            # what it is sent until then (seen: 40 of 41 blocks on each topic, 1 of 5 fresh-clone runs): settle first
+            # the player's writer can see a reader before that reader has matched the writer; what it is sent until
+            # then is lost for good with a depth-1 writer (MATCH_SETTLE): settle first
             settle_until = time.monotonic() + MATCH_SETTLE
             while _ok() and time.monotonic() < settle_until:
                 rclpy.spin_once(self, timeout_sec=0.05)

@@ -45,12 +45,12 @@ from rig_sim.rig.description import MODELS, TestSpec
 
 #: gaps, model blow-ups and foreign input are reported here (and in the log)
 TOPIC_DIAGNOSTICS = "/suspension/diagnostics"
-#: wait at most this long [s] for the test description (and the rig's status) of a new test. Normally the latched
-#: /rig/test arrives within ~10 ms of the first block; a suspension restarted mid-test under CPU load was seen to get
-#: its first blocks > 2 s before the description (1 of 6 runs of test_nodes_trust's restart test at load 4; its
-#: latched reader matched late -- a repaired discovery message, we think: Fast DDS repairs after a heartbeat,
-#: 3 s by default). Blocks wait queued meanwhile, so a longer wait costs latency, never samples.
-DESCRIPTION_WAIT = 5.0
+#: wait at most this long [s] for the test description (and the rig's status) of a new test. The latched /rig/test
+#: arrives within ~0.1 s of the first block (a restarted suspension, 20 runs at load 4: worst 0.07 s). It used to come
+#: 2.6-3.0 s late now and then: the stream history's burst overflowed the rig's shared-memory segment and the one
+#: description sample was repaired at its writer's next heartbeat, 3 s by default (config/dds/fastdds.xml now).
+#: Blocks wait queued meanwhile, so a longer wait costs latency, never samples.
+DESCRIPTION_WAIT = 2.0
 
 PARAMETERS: list[Param] = [
     Param("vehicle", "", "vehicle YAML file; empty = the Logan default (config/vehicles/logan.yaml)", None),
