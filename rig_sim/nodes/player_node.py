@@ -3,8 +3,10 @@
 Publishes the bag's messages as recorded (the serialized CDR bytes, never re-encoded) with their
 original timing (receive times of the recording), scaled by ``rate``, from ``start_offset`` seconds
 into the bag, optionally in a ``loop``, with topic remapping (``remap: ['/a:=/b']``) and ``/clock``
-(the recording's time at each message, like ``ros2 bag play --clock``). Latched topics (offered
-TRANSIENT_LOCAL in the recording) are republished latched.
+(the recording's time at each message, like ``ros2 bag play --clock``). rig_sim's own topics are
+republished with their QoS of :mod:`rig_sim.topics` (its streams: transient local, depth 1000, so a reader that
+matches after the first blocks still gets them); other topics offered TRANSIENT_LOCAL in the recording are
+republished latched (depth 1), the rest with the streams' QoS.
 
 Like ``ros2 bag play``: a topic whose message type is not installed here is skipped with one warning and
 the rest plays. A bag that cannot be read, is truncated (an unfinished recording: ``mcap recover`` or
@@ -29,6 +31,7 @@ from rig_sim.bag.reader import BagError, open_bag
 from rig_sim.nodes import nodeutil, qos
 from rig_sim.nodes.nodeutil import Param
 from rig_sim.nodes.typeutil import message_class
+from rig_sim.topics import RECORDED
 
 PARAMETERS: list[Param] = [
     Param("bag", "", "bag directory or .mcap file to play (required)", None),
@@ -44,10 +47,6 @@ PARAMETERS: list[Param] = [
     Param("publish_status", False, "republish /rig/status from the bag (off: only the live rig publishes it)", None),
 ]
 SUMMARY = __doc__.split("\n\n")[0]
-#: after wait_for_subscribers is met, wait this long [s] before the first message, for the readers' side of the match:
-#: a bag's streams are transient local, so they are replayed with the latched QoS (depth 1), and a depth-1 writer
-#: keeps no earlier block for a reader that matches it after the first blocks were sent
-MATCH_SETTLE = 0.5
 
 
 def _ok() -> bool:
@@ -89,7 +88,10 @@ class PlayerNode(Node):
             except ValueError as exc:  # as ros2 bag play: warn once, play the rest
                 self.get_logger().warning(f"topic {t} skipped: {exc}")
                 continue
-            profile = qos.LATCHED if _latched(info.qos) else qos.STREAM
+            # rig_sim's own topics keep their QoS (rig_sim.topics): its streams are transient local too, but a
+            # depth-1 (latched) writer drops every block a reader has not acknowledged yet when the next is sent
+            known = RECORDED.get(t)
+            profile = qos.profile(known[1]) if known else qos.LATCHED if _latched(info.qos) else qos.STREAM
             self.pubs[t] = self.create_publisher(cls, remap.get(t, t), profile)
         self.topics = list(self.pubs)
         if not any(self.bag.topics[t].count for t in self.topics):
@@ -109,11 +111,6 @@ class PlayerNode(Node):
                 self.get_logger().info(f"waiting for {need} subscriber(s) of {first.topic_name} (the first played "
                                        "topic, wait_for_subscribers) before playing")
             while _ok() and first.get_subscription_count() < need:
-                rclpy.spin_once(self, timeout_sec=0.05)
-            # the player's writer can see a reader before that reader has matched the writer; what it is sent until
-            # then is lost for good with a depth-1 writer (MATCH_SETTLE): settle first
-            settle_until = time.monotonic() + MATCH_SETTLE
-            while _ok() and time.monotonic() < settle_until:
                 rclpy.spin_once(self, timeout_sec=0.05)
         count = 0
         while _ok():
