@@ -11,11 +11,12 @@
 
   2. A shared-memory transport with an 8 MiB segment (Fast DDS default 512 KiB). Everything a participant sends to
      another process on this machine goes through its one segment; a burst bigger than the segment (a late joiner
-     asking for the transient-local history of a stream: up to 400 blocks of ~10 kB; a player replaying a bag as fast
-     as it can) overwrites buffers the readers have not taken yet ("Buffer is being invalidated, segment_size may be
-     insufficient" with Fast DDS warnings on), and those samples are lost on the wire. 8 MiB holds two streams'
-     whole history. rmw_fastrtps adds its own 512 KiB one under LOCALHOST; this one is listed first and carries the
-     traffic (measured: 1 overflow warning in 20 late joins instead of 2361). Cost: ~8 MB more resident memory per
+     asking for the transient-local history of a stream: up to 1000 blocks of 10-24 kB; a player replaying a bag as
+     fast as it can) overwrites buffers the readers have not taken yet ("Buffer is being invalidated, segment_size may
+     be insufficient" with Fast DDS warnings on), and those samples are lost on the wire until a heartbeat (3.) makes
+     the reader ask again. 8 MiB holds 17-40 s of one stream's blocks at the default 20 blocks/s (512 KiB: 1-2 s).
+     rmw_fastrtps adds its own 512 KiB one under LOCALHOST; this one is listed first and carries the traffic
+     (measured: 1 overflow warning in 20 late joins instead of 2361). Cost: ~8 MB more resident memory per
      process; CPU unchanged within noise.
 
   3. Writer heartbeat period 0.1 s (Fast DDS default 3 s). A reliable reader repairs a lost sample only after a
