@@ -69,14 +69,9 @@ def ros_domain(monkeypatch: pytest.MonkeyPatch):
 @pytest.fixture
 def ros_node(ros_domain: int):
     """(node, executor) of a listener node in this test process, on the test's private ROS domain."""
-    rclpy = pytest.importorskip("rclpy")
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    node = rclpy.create_node("test_listener", context=context)
-    executor = rclpy.executors.SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    yield node, executor
-    executor.shutdown()
-    node.destroy_node()
-    rclpy.shutdown(context=context)
+    pytest.importorskip("rclpy")
+    import rosproc
+
+    with rosproc.listener("test_listener") as (node, executor):
+        yield node, executor
 

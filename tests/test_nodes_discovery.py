@@ -117,7 +117,9 @@ def test_suspension_leaves_only_after_its_named_consumer_has_every_sample(ros_do
     rig = rosproc.start("rig", {"profile": "step", "duration": 0.5, "start_delay": 0.0, "autostart": True,
                                 "exit_on_finish": True, "consumers": ["suspension"], "autostart_wait": 60.0},
                         log=tmp_path / "rig.log")
-    context = None
+    frames: list = []
+    states: list = []
+    code = None
     try:
         assert rosproc.wait_exit(rig, 60.0) == 0, (tmp_path / "rig.log").read_text()
         deadline = time.monotonic() + 30.0
@@ -126,27 +128,18 @@ def test_suspension_leaves_only_after_its_named_consumer_has_every_sample(ros_do
         assert "ended (finished)" in susp_log.read_text(), susp_log.read_text()
         time.sleep(2.0)  # before the fix the suspension had left 1 s after the end
         assert susp.poll() is None, f"the suspension left before its consumer came:\n{susp_log.read_text()}"
-        context = rclpy.Context()
-        rclpy.init(context=context)
-        node = rclpy.create_node("probe", context=context)
-        executor = rclpy.executors.SingleThreadedExecutor(context=context)
-        executor.add_node(node)
-        frames: list = []
-        states: list = []
-        node.create_subscription(SensorFrame, qos.TOPIC_SENSORS, frames.append, qos.STREAM)
-        node.create_subscription(SuspensionState, qos.TOPIC_STATE, states.append, qos.STREAM)
-        rosproc.spin_until(executor, lambda: sum(f.count for f in frames) >= 501 and sum(s.count for s in states)
-                           >= 501, 30.0)
-        code = None
-        deadline = time.monotonic() + 30.0
-        while code is None and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.05)  # acknowledge what arrives while the suspension finishes
-            code = susp.poll()
+        with rosproc.listener("probe") as (node, executor):
+            node.create_subscription(SensorFrame, qos.TOPIC_SENSORS, frames.append, qos.STREAM)
+            node.create_subscription(SuspensionState, qos.TOPIC_STATE, states.append, qos.STREAM)
+            rosproc.spin_until(executor, lambda: sum(f.count for f in frames) >= 501
+                               and sum(s.count for s in states) >= 501, 30.0)
+            deadline = time.monotonic() + 30.0
+            while code is None and time.monotonic() < deadline:
+                executor.spin_once(timeout_sec=0.05)  # acknowledge what arrives while the suspension finishes
+                code = susp.poll()
     finally:
         rosproc.stop(rig)
         rosproc.stop(susp)
-        if context is not None:
-            rclpy.shutdown(context=context)
     assert sum(f.count for f in frames) == 501 and sum(s.count for s in states) == 501
     assert code == 0, susp_log.read_text()
     assert "leaving before" not in susp_log.read_text(), susp_log.read_text()
