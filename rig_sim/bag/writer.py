@@ -585,9 +585,13 @@ class BagWriter:
         if self._closed:
             raise ValueError(f"bag {self.path} is closed")
         if self._io_error is not None:
-            exc = self._io_error
-            raise OSError(exc.errno, f"bag {self.path} takes no more messages: an earlier write failed "
-                          f"({exc.strerror or exc})")
+            raise self._after_io_error("takes no more messages")
+
+    def _after_io_error(self, what: str, more: str = "") -> OSError:
+        """The error for anything asked of the bag after a write failed (``what`` it does not do, ``more`` to say)."""
+        exc = self._io_error
+        assert exc is not None
+        return OSError(exc.errno, f"bag {self.path} {what}: an earlier write failed ({exc.strerror or exc}){more}")
 
     def close(self) -> None:
         """Finish the MCAP file (last chunk, ``rosbag2`` metadata record, summary) and metadata.yaml.
@@ -603,17 +607,7 @@ class BagWriter:
             self._closed = True
             try:
                 try:
-                    try:
-                        if self._io_error is not None:
-                            exc = self._io_error
-                            raise OSError(exc.errno, f"bag {self.path} not finished: an earlier write failed "
-                                          f"({exc.strerror or exc}); it ends with the last complete record")
-                        text = self._metadata_text()
-                        self._writer.flush()
-                        self._writer.add_metadata("rosbag2", {"serialized_metadata": text})
-                        self._writer.finish()
-                    finally:
-                        self._file.close()
+                    text = self._finish_file()
                 except OSError:
                     if self._count_from_file():
                         with contextlib.suppress(OSError):  # no room for it either: the one at open stays
@@ -622,6 +616,20 @@ class BagWriter:
                 self._write_metadata_yaml(_nested(text).encode())
             finally:
                 os.close(self._meta_fd)
+
+    def _finish_file(self) -> str:
+        """Finish and close the MCAP file; return the metadata text it ends with. After a failed write the file is
+        only closed (it ends with the last complete record) and the OSError says so."""
+        try:
+            if self._io_error is not None:
+                raise self._after_io_error("not finished", "; it ends with the last complete record")
+            text = self._metadata_text()
+            self._writer.flush()
+            self._writer.add_metadata("rosbag2", {"serialized_metadata": text})
+            self._writer.finish()
+            return text
+        finally:
+            self._file.close()
 
     def _count_from_file(self) -> bool:
         """Set the message counts and the time span to those of the messages the unfinished MCAP file holds (what
