@@ -1,4 +1,4 @@
-"""Time waveform replication demo (issue 14, docs/twr.md): prints the figures, asserts nothing.
+"""Time waveform replication demo (issue 14, docs/control.md): prints the figures, asserts nothing.
 
 Target: the full vehicle's response to the ISO class C road test (config/tests/iso_road.yaml: 20 m/s, 20 s,
 wheelbase delay), control channels the four strut/shock accelerometers, both string pots and acc_cg.
@@ -30,7 +30,7 @@ from rig_sim.engine.run import run_test
 from rig_sim.model.params import load_vehicle
 from rig_sim.paths import config_dir
 from rig_sim.rig.description import load_test
-from rig_sim.twr import identify, iterate, target
+from rig_sim.control import identify, iterate, target
 
 
 def perturbed(v):
@@ -138,9 +138,9 @@ def main() -> None:
                               work / "e")
     table("E: band 0.1-60 Hz, one-octave edges (acceleration limit)", res_e, times_e)
 
-    from rig_sim.batch import write_run_bag
+    from rig_sim.recording import write_run_bag
 
-    _, r = __import__("rig_sim.twr.drive", fromlist=["run_drive"]).run_drive(
+    _, r = __import__("rig_sim.control.drive", fromlist=["run_drive"]).run_drive(
         res_a.best.drive, iterate.base_spec(tg), v, work / "bag_drive.csv")
     t0 = time.perf_counter()
     write_run_bag(r, work / "bag", overwrite=True)

@@ -1,7 +1,7 @@
 """H1 frequency-response estimation from sampled inputs and outputs: the one implementation of H1 in the project.
 
 Used by the per-test summary (``analysis/spectra.py``: one post -> one response, the transmissibility read from a
-bag) and by time waveform replication (``rig_sim/twr/identify.py``: four posts -> the response channels).
+bag) and by time waveform replication (``rig_sim/control/identify.py``: four posts -> the response channels).
 
 Why this place: the estimator is plain signal processing on arrays, the same for a bag's columns and for a
 simulated run. The analysis computes its numbers from logs only and must not import the simulator (engine, model,

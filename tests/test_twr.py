@@ -1,4 +1,4 @@
-"""Time waveform replication (rig_sim.twr): bands, metrics, H1 FRF, regularised inverse, limits, target files,
+"""Time waveform replication (rig_sim.control): bands, metrics, H1 FRF, regularised inverse, limits, target files,
 and the whole iteration on the full vehicle (a short ISO road record; the full demo is bench/bench_twr.py)."""
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from scipy import signal
 from rig_sim.errors import ParameterError
 from rig_sim.rig.description import RigParameters, TestSpec, load_test
 from rig_sim.rig.profiles import load_drive_file
-from rig_sim.twr import bands, drive, identify, inverse, iterate, metrics, target
+from rig_sim.control import bands, drive, identify, inverse, iterate, metrics, target
 
 DT = 0.001
 
@@ -264,7 +264,7 @@ def test_cli_twr_on_a_csv_target(short_demo, tmp_path, capsys):
 
 
 def test_target_from_a_bag_equals_the_run(short_demo, tmp_path):
-    from rig_sim.batch import write_run_bag
+    from rig_sim.recording import write_run_bag
 
     tg, run = short_demo[0], short_demo[4]
     bag = write_run_bag(run, tmp_path / "bag", start_ns=1_700_000_000_000_000_000)

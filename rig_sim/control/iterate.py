@@ -26,12 +26,12 @@ import numpy as np
 
 from rig_sim.errors import ParameterError
 from rig_sim.rig.description import TestSpec
-from rig_sim.twr.bands import band_energy, check_band, edge_taper
-from rig_sim.twr.drive import LimitNote, fit_to_limits, run_drive
-from rig_sim.twr.identify import FRF
-from rig_sim.twr.inverse import METHODS, Inverse, pseudo_inverse
-from rig_sim.twr.metrics import ChannelMetrics, channel_metrics, drive_error
-from rig_sim.twr.target import Target
+from rig_sim.control.bands import band_energy, check_band, edge_taper
+from rig_sim.control.drive import LimitNote, fit_to_limits, run_drive
+from rig_sim.control.identify import FRF
+from rig_sim.control.inverse import METHODS, Inverse, pseudo_inverse
+from rig_sim.control.metrics import ChannelMetrics, channel_metrics, drive_error
+from rig_sim.control.target import Target
 
 
 @dataclass(frozen=True)

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from rig_sim.twr.iterate import TWRResult
-from rig_sim.twr.plotting import new_figure, save_png
+from rig_sim.control.iterate import TWRResult
+from rig_sim.control.plotting import new_figure, save_png
 
 
 def convergence_plot(res: TWRResult, path: str | Path) -> Path:

@@ -70,10 +70,10 @@ def write_drive_test(path: Path, spec, drive_name: str) -> Path:
 
 def cmd_twr(args) -> int:
     """Run the ``twr`` subcommand (see the module doc)."""
-    from rig_sim.batch import write_run_bag
+    from rig_sim.recording import write_run_bag
     from rig_sim.model.params import load_vehicle
     from rig_sim.rig.description import apply_overrides
-    from rig_sim.twr import identify, iterate, report, target
+    from rig_sim.control import identify, iterate, report, target
 
     t_start = time.perf_counter()
     out = Path(args.output)
@@ -120,7 +120,7 @@ def cmd_twr(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Stand-alone entry (``python -m rig_sim.twr.command ARGS`` = ``python -m rig_sim.cli twr ARGS``, with the
+    """Stand-alone entry (``python -m rig_sim.control.command ARGS`` = ``python -m rig_sim.cli twr ARGS``, with the
     CLI's one handling of bad input and errors)."""
     from rig_sim.cli import main as cli_main
 

@@ -25,10 +25,10 @@ from rig_sim.dsp import h1
 from rig_sim.errors import ParameterError
 from rig_sim.rig.actuator import POSTS
 from rig_sim.rig.description import TestSpec
-from rig_sim.twr.bands import band_weight, check_band, edge_taper
-from rig_sim.twr.drive import LimitNote, fit_to_limits, run_drive
-from rig_sim.twr.plotting import new_figure, save_png
-from rig_sim.twr.target import check_channels, unit_of
+from rig_sim.control.bands import band_weight, check_band, edge_taper
+from rig_sim.control.drive import LimitNote, fit_to_limits, run_drive
+from rig_sim.control.plotting import new_figure, save_png
+from rig_sim.control.target import check_channels, unit_of
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from rig_sim.twr.bands import band_energy, band_filter, bandpass
+from rig_sim.control.bands import band_energy, band_filter, bandpass
 
 
 def trac(target: np.ndarray, response: np.ndarray) -> np.ndarray:

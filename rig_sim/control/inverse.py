@@ -22,8 +22,8 @@ import numpy as np
 from scipy import fft as sfft
 
 from rig_sim.errors import ParameterError
-from rig_sim.twr.bands import band_weight, check_band
-from rig_sim.twr.identify import FRF
+from rig_sim.control.bands import band_weight, check_band
+from rig_sim.control.identify import FRF
 
 METHODS = ("tikhonov", "svd")
 
