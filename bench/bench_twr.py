@@ -26,11 +26,11 @@ from pathlib import Path
 
 import numpy as np
 
+from rig_sim.control import identify, iterate, target
 from rig_sim.engine.run import run_test
 from rig_sim.model.params import load_vehicle
 from rig_sim.paths import config_dir
 from rig_sim.rig.description import load_test
-from rig_sim.control import identify, iterate, target
 
 
 def perturbed(v):

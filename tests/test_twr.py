@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 from scipy import signal
 
+from rig_sim.control import bands, drive, identify, inverse, iterate, metrics, target
 from rig_sim.errors import ParameterError
 from rig_sim.rig.description import RigParameters, TestSpec, load_test
 from rig_sim.rig.profiles import load_drive_file
-from rig_sim.control import bands, drive, identify, inverse, iterate, metrics, target
 
 DT = 0.001
 

@@ -70,10 +70,10 @@ def write_drive_test(path: Path, spec, drive_name: str) -> Path:
 
 def cmd_twr(args) -> int:
     """Run the ``twr`` subcommand (see the module doc)."""
-    from rig_sim.recording import write_run_bag
-    from rig_sim.model.params import load_vehicle
-    from rig_sim.rig.description import apply_overrides
     from rig_sim.control import identify, iterate, report, target
+    from rig_sim.model.params import load_vehicle
+    from rig_sim.recording import write_run_bag
+    from rig_sim.rig.description import apply_overrides
 
     t_start = time.perf_counter()
     out = Path(args.output)

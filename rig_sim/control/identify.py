@@ -21,14 +21,14 @@ from pathlib import Path
 
 import numpy as np
 
-from rig_sim.dsp import h1
-from rig_sim.errors import ParameterError
-from rig_sim.rig.actuator import POSTS
-from rig_sim.rig.description import TestSpec
 from rig_sim.control.bands import band_weight, check_band, edge_taper
 from rig_sim.control.drive import LimitNote, fit_to_limits, run_drive
 from rig_sim.control.plotting import new_figure, save_png
 from rig_sim.control.target import check_channels, unit_of
+from rig_sim.dsp import h1
+from rig_sim.errors import ParameterError
+from rig_sim.rig.actuator import POSTS
+from rig_sim.rig.description import TestSpec
 
 
 @dataclass(frozen=True)

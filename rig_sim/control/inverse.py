@@ -21,9 +21,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import fft as sfft
 
-from rig_sim.errors import ParameterError
 from rig_sim.control.bands import band_weight, check_band
 from rig_sim.control.identify import FRF
+from rig_sim.control.spectra import interp_lines
+from rig_sim.errors import ParameterError
 
 METHODS = ("tikhonov", "svd")
 
@@ -43,13 +44,7 @@ class Inverse:
 
     def on_grid(self, freqs: np.ndarray) -> np.ndarray:
         """H+ interpolated to ``freqs`` [Hz] (linear in real and imaginary parts; 0 beyond the FRF grid)."""
-        out = np.zeros((freqs.size, *self.Hinv.shape[1:]), dtype=complex)
-        flat = self.Hinv.reshape(self.f.size, -1)
-        o = out.reshape(freqs.size, -1)
-        for k in range(flat.shape[1]):
-            o[:, k] = (np.interp(freqs, self.f, flat[:, k].real, left=0.0, right=0.0)
-                       + 1j * np.interp(freqs, self.f, flat[:, k].imag, left=0.0, right=0.0))
-        return out
+        return interp_lines(freqs, self.f, self.Hinv)
 
     def apply(self, e: np.ndarray, dt: float, pad: int | None = None) -> np.ndarray:
         """Drive (4, n) [m] for the response record ``e`` (n_ch, n) sampled every ``dt`` [s]."""
@@ -63,6 +58,26 @@ class Inverse:
         G = self.on_grid(freqs)  # (nf, 4, n_ch)
         U = np.einsum("fpc,cf->pf", G, E)
         return sfft.irfft(U, nfft, axis=1)[:, :n]
+
+
+def regularised_pinv(A: np.ndarray, beta: float | np.ndarray = 1e-3, method: str = "tikhonov") -> np.ndarray:
+    """Regularised pseudo-inverse A+ (nf, n_in, n_out) of ``A`` (nf, n_out, n_in) per frequency by its SVD
+    A = U S V^H: ``tikhonov`` 1/s -> s / (s^2 + (beta s_max)^2), ``svd`` 1/s kept for s >= beta s_max, else 0
+    (module doc). ``beta`` [-]: a number or one per frequency (nf,). beta = 0: the Moore-Penrose inverse.
+    The one inverse of the project: the drive iteration and the random controller both call it."""
+    if method not in METHODS:
+        raise ParameterError("method", method, f"one of {list(METHODS)}")
+    U, s, Vh = np.linalg.svd(A, full_matrices=False)  # U (nf, n_out, r), s (nf, r), Vh (nf, r, n_in)
+    smax = s[:, :1]
+    b = np.broadcast_to(np.asarray(beta, dtype=float), (A.shape[0],))[:, None]
+    if method == "tikhonov":
+        den = s * s + (b * smax) ** 2
+        inv_s = np.where(den > 0, s / np.where(den > 0, den, 1.0), 0.0)
+    else:
+        keep = (s >= b * smax) & (s > 0)
+        inv_s = np.where(keep, 1.0 / np.where(s > 0, s, 1.0), 0.0)
+    inv_s = np.where(smax > 0, inv_s, 0.0)
+    return np.einsum("frp,fr,fcr->fpc", np.conj(Vh), inv_s, np.conj(U))
 
 
 def pseudo_inverse(frf: FRF, band: tuple[float, float] = (0.5, 30.0), weights: np.ndarray | None = None,
@@ -82,16 +97,6 @@ def pseudo_inverse(frf: FRF, band: tuple[float, float] = (0.5, 30.0), weights: n
     w = np.asarray(frf.weights if weights is None else weights, dtype=float)
     if w.shape != (len(frf.channels),) or not np.all(np.isfinite(w) & (w > 0)):
         raise ParameterError("weights", w, f"{len(frf.channels)} finite values > 0")
-    A = frf.H * w[None, :, None]  # (nf, n_ch, 4)
-    U, s, Vh = np.linalg.svd(A, full_matrices=False)  # U (nf, n_ch, r), s (nf, r), Vh (nf, r, 4)
-    smax = s[:, :1]
-    if method == "tikhonov":
-        inv_s = s / (s * s + (beta * smax) ** 2)
-    else:
-        keep = s >= beta * smax
-        inv_s = np.where(keep & (s > 0), 1.0 / np.where(s > 0, s, 1.0), 0.0)
-    inv_s = np.where(smax > 0, inv_s, 0.0)
-    # A+ = V diag(inv_s) U^H ; H+ = A+ W
-    Ainv = np.einsum("frp,fr,fcr->fpc", np.conj(Vh), inv_s, np.conj(U))
+    Ainv = regularised_pinv(frf.H * w[None, :, None], beta, method)  # A = W H, A+ (nf, 4, n_ch)
     Hinv = Ainv * w[None, None, :] * band_weight(frf.f, band, edge)[:, None, None]
     return Inverse(frf.f, Hinv, band, edge, method, beta, w)

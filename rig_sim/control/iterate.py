@@ -24,14 +24,14 @@ from pathlib import Path
 
 import numpy as np
 
-from rig_sim.errors import ParameterError
-from rig_sim.rig.description import TestSpec
 from rig_sim.control.bands import band_energy, check_band, edge_taper
 from rig_sim.control.drive import LimitNote, fit_to_limits, run_drive
 from rig_sim.control.identify import FRF
 from rig_sim.control.inverse import METHODS, Inverse, pseudo_inverse
 from rig_sim.control.metrics import ChannelMetrics, channel_metrics, drive_error
 from rig_sim.control.target import Target
+from rig_sim.errors import ParameterError
+from rig_sim.rig.description import TestSpec
 
 
 @dataclass(frozen=True)
