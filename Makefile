@@ -18,7 +18,7 @@ test-fast: setup
 	@source tools/env.sh && python -m pytest -q -m "not dds" $(PYTEST_ARGS)
 
 lint: setup
-	@source tools/env.sh && ruff check .
+	@source tools/env.sh && ruff check . && lint-imports
 
 # every benchmark but the 30-minute soak (make soak)
 bench: setup

@@ -2,7 +2,7 @@
 
 A *campaign-like bag* is what ``analysis campaign`` writes per run (config/campaigns/paper_table3.yaml's bag
 settings): one 10 s test at 1 kHz (corner model, class C road at 20 m/s), topics /rig/test, /rig/status,
-/suspension/sensors, /suspension/state in blocks of 1000 samples, written by ``rig_sim.batch.write_run_bag``
+/suspension/sensors, /suspension/state in blocks of 1000 samples, written by ``rig_sim.recording.write_run_bag``
 and read back as the metrics do (``open_bag(path, strict=True).read_many()``).
 
 *Main's code* is taken from git (``--old``, default the last commit before issue 10): its ``rig_sim/bag/*.py``
@@ -50,7 +50,7 @@ import mcap.writer  # noqa: E402
 from mcap.records import Chunk  # noqa: E402
 from mcap.stream_reader import StreamReader  # noqa: E402
 
-import rig_sim.batch as batch  # noqa: E402
+import rig_sim.recording as batch  # noqa: E402
 from rig_sim.bag import checksum  # noqa: E402
 from rig_sim.bag.reader import _decompress, open_bag  # noqa: E402
 from rig_sim.bag.writer import parse_compression  # noqa: E402

@@ -13,7 +13,7 @@ ones (an index written more than once). Prints the figures and whether each targ
     source tools/env.sh && python bench/bench_soak.py [--duration 1800] [--rss-period 10] [--workdir DIR]
                                                      [--json FILE]
 
-The nodes are the ones on the import path (``python -m rig_sim.nodes.session``), so a soak of a given commit
+The nodes are the ones on the import path (``python -m rig_sim.apps.session``), so a soak of a given commit
 runs from an export of it: ``PYTHONPATH=<export> python <export>/bench/bench_soak.py``. Exit status 0 when every
 target is met, 1 when one is not, 2 when the session could not be run.
 """
@@ -234,7 +234,7 @@ def _commit() -> str:
 def run(duration: float, rss_period: float, workdir: Path, test: Path, commit: str | None = None) -> SoakResult:
     """Run the soak session in ``workdir``; sample the nodes; count the bag's samples."""
     bag = workdir / "soak_bag"
-    cmd = [sys.executable, "-m", "rig_sim.nodes.session", "--test", str(test), "--set", f"duration={duration:g}",
+    cmd = [sys.executable, "-m", "rig_sim.apps.session", "--test", str(test), "--set", f"duration={duration:g}",
            "--output", str(bag), "--no-summary"]  # the offline summary of the bag is not part of the live chain
     out = open(workdir / "session.out", "w")
     t0_wall, t0 = time.time(), time.monotonic()

@@ -2,6 +2,6 @@
 
 import sys
 
-from rig_sim.cli import main
+from rig_sim.apps.cli import main
 
 sys.exit(main())

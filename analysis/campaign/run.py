@@ -307,7 +307,7 @@ def _write_and_read(c: Campaign, job: Job, spec0, seed: int, names: list[str], r
                     batch, want, topics, campaign_rec, runs: Path, scratch: Path, out_rows: list, timings: list
                     ) -> None:
     """Write each run's bag (kept: DIR/runs, else scratch), read it back for its metrics, delete the scratch."""
-    from rig_sim.batch import write_run_bag
+    from rig_sim.recording import write_run_bag
     from rig_sim.engine.sensors import SensorModel
 
     sens = SensorModel.from_rig(spec0.rig(), spec0.seed, spec0.sample_period)

@@ -166,7 +166,7 @@ def cmd_run(args) -> int:
     summary["csv"], summary["png"] = str(csv_path), str(png_path)
     if not args.no_summary:  # the test's bag and its one-page summary (analysis.summary), as after a live session
         from analysis.summary import run_after_test
-        from rig_sim.batch import write_run_bag
+        from rig_sim.recording import write_run_bag
 
         bag = write_run_bag(result, outdir / f"{stem}_bag", block_size=args.block_size, overwrite=True)
         page = run_after_test(bag, outdir / f"{stem}_summary", log=lambda m: print(m, file=sys.stderr))
@@ -201,7 +201,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--no-summary", action="store_true",
                    help="skip the bag + one-page summary (DIR/<test>_bag, DIR/<test>_summary/summary.html)")
     r.set_defaults(func=cmd_run)
-    from rig_sim.twr.command import add_parser as add_twr_parser  # time waveform replication (docs/twr.md)
+    from rig_sim.control.command import add_parser as add_twr_parser  # time waveform replication (docs/control.md)
 
     add_twr_parser(sub)
     return p

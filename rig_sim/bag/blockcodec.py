@@ -6,7 +6,7 @@ exact, but around it go a size pass, a message object per nested type (dict -> o
 bytes -> object -> arrays on read) and a copy of the result. This codec compiles the flat field list into
 one straight-line Python function each way: every array goes into the output with one buffer copy (write) or
 comes out as a read-only ``np.frombuffer`` view (read); :meth:`BlockCodec.fill_series` encodes a whole run's
-messages of one layout in place (one numpy copy per field for all of them: ``rig_sim.batch.write_run_bag``).
+messages of one layout in place (one numpy copy per field for all of them: ``rig_sim.recording.write_run_bag``).
 Measured by ``python bench/bench_bag.py --repeats 15`` (its "block codec" lines, campaign bag, CPU medians,
 2026-12-19): encode + decode of a bag's block messages 4.62 ms with rosbags' serde vs 1.44 ms here, x3.2
 (encode SensorFrame x2.2, SuspensionState x2.8; decode x3.4 / x4.6); see docs/logs.md for the bag end to end

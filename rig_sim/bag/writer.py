@@ -29,7 +29,7 @@ rewritten with the topics and final counts at close -- as rosbag2 does (in place
 ``fsync=True`` a fsynced new file renamed over it).
 
 Speed (campaigns write thousands of bags): the metadata text is filled into a template per bag shape instead
-of a YAML dump; QoS texts are cached; :meth:`BagWriter.reserve` lets ``rig_sim.batch.write_run_bag`` encode a
+of a YAML dump; QoS texts are cached; :meth:`BagWriter.reserve` lets ``rig_sim.recording.write_run_bag`` encode a
 run's block messages straight into one buffer kept from bag to bag (fresh memory costs a page fault per 4 KiB,
 ~2.5 us on this VM), from which the mcap writer takes them. Measured in docs/logs.md ("Performance").
 """

@@ -126,7 +126,7 @@ class BatchResult:
 
     def run_result(self, j: int, spec: TestSpec, sensor_model: SensorModel | None = None,
                    sensors: bool = True) -> RunResult:
-        """Set ``j`` as the ``RunResult`` of one test (what ``rig_sim.batch.write_run_bag`` turns into a bag's
+        """Set ``j`` as the ``RunResult`` of one test (what ``rig_sim.recording.write_run_bag`` turns into a bag's
         streams): the corner-mode layout of ``Simulator.step_block`` (the one corner in all four slots -- the
         same arrays, not copies; heave = zs [m], pitch = roll = 0 [rad]) and the nine sensor channels of
         ``sensors.ideal_channels`` through the test's ``SensorModel`` (``sensor_model``: one to reuse, reset here;

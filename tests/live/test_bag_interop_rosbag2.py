@@ -15,12 +15,12 @@ from mcap.reader import make_reader
 from mcap.records import Chunk, Header
 from mcap.stream_reader import StreamReader
 
-sys.path.insert(0, str(Path(__file__).parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from fixtures_rosbag2 import LATENCY_NS, LIBRARY, MOCAP, UNKNOWN, write_rosbag2_bag
 
 from analysis.reader import BagError, open_bag
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 FOREIGN = {"/mocap/rigid_bodies": MOCAP, "/vendor/status": UNKNOWN}
 
 

@@ -13,7 +13,7 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-BENCH = Path(__file__).resolve().parents[1] / "bench" / "bench_live.py"
+BENCH = Path(__file__).resolve().parents[2] / "bench" / "bench_live.py"
 MS = 1_000_000
 
 

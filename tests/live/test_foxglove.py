@@ -26,7 +26,7 @@ pytestmark = [pytest.mark.dds, pytest.mark.slow]
 websockets = pytest.importorskip("websockets")
 
 SUBPROTOCOLS = ["foxglove.sdk.v1", "foxglove.websocket.v1"]
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _free_port() -> int:

@@ -17,7 +17,7 @@ import rosproc  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from ros_fill import as_plain, fill  # noqa: E402
 
-PEER = Path(__file__).parent / "peers" / "interface_peer.py"
+PEER = Path(__file__).resolve().parents[1] / "peers" / "interface_peer.py"
 SEED = 20261212
 
 

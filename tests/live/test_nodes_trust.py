@@ -19,7 +19,7 @@ rclpy = pytest.importorskip("rclpy")
 
 import rosproc  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _no_traceback(*logs: Path) -> None:
@@ -222,7 +222,7 @@ def test_foreign_test_is_ignored_by_recorder_and_suspension(ros_node, tmp_path) 
 def test_player_does_not_republish_rig_status_by_default(ros_node, tmp_path) -> None:
     """Item 4: a replay must not look like the live rig's status (publish_status:=true brings it back)."""
     from rig_interfaces.msg import RigStatus, TestDescription
-    from rig_sim.batch import write_run_bag
+    from rig_sim.recording import write_run_bag
     from rig_sim.engine.run import run_test
     from rig_sim.model.params import load_vehicle
     from rig_sim.nodes import qos
@@ -466,7 +466,7 @@ def test_each_node_ends_cleanly_on_a_signal(ros_domain, tmp_path, case: str) -> 
     elif name == "suspension":
         params, ready = {}, None
     else:
-        from rig_sim.batch import write_run_bag
+        from rig_sim.recording import write_run_bag
         from rig_sim.engine.run import run_test
         from rig_sim.model.params import load_vehicle
         from rig_sim.rig.description import TestSpec

@@ -15,7 +15,7 @@ import rosproc  # noqa: E402
 
 @pytest.fixture(scope="module")
 def batch_bag(tmp_path_factory):
-    from rig_sim.batch import write_run_bag
+    from rig_sim.recording import write_run_bag
     from rig_sim.engine.run import run_test
     from rig_sim.model.params import load_vehicle
     from rig_sim.rig.description import TestSpec
@@ -116,7 +116,7 @@ def _foreign_bag(path):
     import sys
     from pathlib import Path
 
-    sys.path.insert(0, str(Path(__file__).parent))
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
     from bag_samples import ACTUATOR, block
 
     from rig_sim.bag.writer import BagWriter

@@ -61,7 +61,7 @@ def test_live_recording_equals_batch_and_replays(ros_domain: int, tmp_path: Path
     from rosbags.highlevel import AnyReader
 
     from analysis.reader import open_bag
-    from rig_sim.batch import write_run_bag
+    from rig_sim.recording import write_run_bag
     from rig_sim.engine.run import run_test
     from rig_sim.model.params import load_vehicle
     from rig_sim.rig.description import TestSpec

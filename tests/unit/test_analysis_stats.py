@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy import stats as st
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 from analysis import stats as S
 

@@ -13,7 +13,7 @@ from mcap.reader import make_reader
 from rig_sim import streams, topics
 from rig_sim.bag import qos as bag_qos
 from rig_sim.bag.writer import BagWriter
-from rig_sim.batch import _ActuatorView, _block, status_dict, write_run_bag
+from rig_sim.recording import _ActuatorView, _block, status_dict, write_run_bag
 from rig_sim.engine.run import run_test
 from rig_sim.model.params import load_vehicle
 from rig_sim.rig.description import TestSpec
@@ -101,7 +101,7 @@ def test_same_messages_as_one_dict_per_block(result, tmp_path: Path, block_size:
 
 def test_lean_fields_and_many_groups(result, tmp_path: Path, monkeypatch) -> None:
     """Empty (not recorded) fields, and runs split into several reserve groups."""
-    import rig_sim.batch as batch
+    import rig_sim.recording as batch
 
     monkeypatch.setattr(batch, "_GROUP_BYTES", 20_000)
     empty = np.empty(0)

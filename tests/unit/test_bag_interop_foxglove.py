@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-JS = Path(__file__).parent / "js"
+JS = Path(__file__).resolve().parents[1] / "js"
 _STAMP = JS / "node_modules" / ".rig_sim_lock_sha256"
 
 
@@ -108,18 +108,18 @@ def bags(tmp_path_factory) -> dict[str, Path]:
     import sys
 
     from analysis.campaign import Campaign, load_campaign, run_campaign, run_id
-    from rig_sim.batch import write_run_bag
+    from rig_sim.recording import write_run_bag
     from rig_sim.engine.run import run_test
     from rig_sim.model.params import load_vehicle
 
-    sys.path.insert(0, str(Path(__file__).parent))
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
     from bag_samples import write_sample_bag
 
     d = tmp_path_factory.mktemp("fox")
     out = {"live": d / "live"}
     write_sample_bag(out["live"], blocks=8, n=50, chunk_size=16 * 1024)
     out["batch"] = write_run_bag(run_test(_run_spec(), load_vehicle()), d / "batch", 1_765_000_000_000_000_000, 50)
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     c = load_campaign(root / "config" / "campaigns" / "paper_table3.yaml", n=1, seed=7, roads=1)  # one 0.6 s run
     doc = c.to_dict()
     doc["test"] = {**doc["test"], "duration": 0.6}
@@ -198,7 +198,7 @@ def test_foxglove_libraries_read_the_rosbag2_fixture(tmp_path: Path) -> None:
     foreign mocap type from its stored definition); the `unknown` schema is not decodable by either."""
     import sys
 
-    sys.path.insert(0, str(Path(__file__).parent))
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
     from fixtures_rosbag2 import write_rosbag2_bag
 
     write_rosbag2_bag(tmp_path / "jazzy")

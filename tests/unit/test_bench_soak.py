@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-BENCH = Path(__file__).resolve().parents[1] / "bench" / "bench_soak.py"
+BENCH = Path(__file__).resolve().parents[2] / "bench" / "bench_soak.py"
 
 
 @pytest.fixture(scope="module")
@@ -26,7 +26,7 @@ def soak():
 
 @pytest.fixture(scope="module")
 def good_bag(tmp_path_factory) -> Path:
-    from rig_sim.batch import write_run_bag
+    from rig_sim.recording import write_run_bag
     from rig_sim.engine.run import run_test
     from rig_sim.model.params import load_vehicle
     from rig_sim.rig.description import TestSpec

@@ -25,7 +25,7 @@ import pytest
 
 websockets = pytest.importorskip("websockets")
 pytestmark = pytest.mark.slow
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
                   "--disable-background-networking", "--disable-component-update", "--disable-sync",
@@ -153,7 +153,7 @@ def _assert_clean(page: Path, seen: dict, min_images: int) -> None:
 
 def _summary_page(tmp: Path) -> Path:
     from analysis.summary import write_summary
-    from rig_sim.batch import write_run_bag
+    from rig_sim.recording import write_run_bag
     from rig_sim.engine.run import run_test
     from rig_sim.model.params import load_vehicle
     from rig_sim.paths import config_dir
@@ -165,7 +165,7 @@ def _summary_page(tmp: Path) -> Path:
 
 
 def _report_page(tmp: Path) -> Path:
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
     from test_analysis_report import NAMES, _campaign
 
     from analysis import paper as P

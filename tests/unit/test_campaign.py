@@ -24,7 +24,7 @@ from analysis.campaign import (
     run_id,
 )
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 TABLE3_YAML = ROOT / "config" / "campaigns" / "paper_table3.yaml"
 
 
@@ -262,7 +262,7 @@ def test_dask_local_cluster_equals_local_pool(reference: Path, tmp_path: Path) -
 
 def test_metrics_params_csv_for_bags_without_metadata(tmp_path: Path) -> None:
     """A recording without rig_sim.sample / rig_sim.campaign records takes its parameters from --params."""
-    from rig_sim.batch import write_run_bag
+    from rig_sim.recording import write_run_bag
     from rig_sim.engine.run import run_test
     from rig_sim.model.params import load_vehicle
 

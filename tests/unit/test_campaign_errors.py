@@ -11,7 +11,7 @@ import pytest
 from analysis.campaign import CampaignError, load_campaign
 from analysis.cli import main
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 TABLE3_YAML = ROOT / "config" / "campaigns" / "paper_table3.yaml"
 
 

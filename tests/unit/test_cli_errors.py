@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from rig_sim import batch, cli
+from rig_sim.apps import batch, cli
 from rig_sim.errors import ParameterError
 from rig_sim.model.params import load_vehicle
 from rig_sim.paths import config_dir
@@ -124,7 +124,7 @@ def test_bad_vehicle_file(tmp_path, capsys, content, words):
     _one_line_error(capsys.readouterr().err, *words)
     import signal
 
-    from rig_sim.nodes import session  # refused before any node starts or any bag is opened
+    from rig_sim.apps import session  # refused before any node starts or any bag is opened
 
     handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
     try:  # session.main installs its stop flag for SIGINT/SIGTERM: not left behind in pytest's process
@@ -154,7 +154,7 @@ def test_cli_output_is_a_file(tmp_path, capsys):
     assert target.read_text() == "not a folder"
 
 
-@pytest.mark.parametrize("tool", ["rig_sim.cli", "rig_sim.batch"])
+@pytest.mark.parametrize("tool", ["rig_sim.cli", "rig_sim.apps.batch"])
 def test_executable_prints_one_line_not_a_traceback(tmp_path, tool):
     bad = tmp_path / "tagged.yaml"
     bad.write_text("profile: !!python/object/apply:os.system ['echo pwned']\n")

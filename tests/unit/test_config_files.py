@@ -10,7 +10,7 @@ import yaml
 from rig_sim.rig.description import RIG_NODE_ONLY, RigParameters, TestSpec, load_test, unwrap_ros_parameters
 from rig_sim.rig.profiles import command_track
 
-CONFIG = Path(__file__).resolve().parents[1] / "config"
+CONFIG = Path(__file__).resolve().parents[2] / "config"
 
 
 @pytest.mark.parametrize("path", sorted((CONFIG / "tests").glob("*.yaml")), ids=lambda p: p.stem)

@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from rig_sim.cli import main
+from rig_sim.apps.cli import main
 from rig_sim.paths import config_dir
 
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 ament_index_python = pytest.importorskip("ament_index_python")
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def console_scripts() -> dict[str, str]:

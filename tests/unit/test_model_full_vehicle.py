@@ -10,7 +10,7 @@ from rig_sim.model.corner import MacphersonCorner
 from rig_sim.model.full_vehicle import FullVehicle
 from rig_sim.model.linear import modes
 from rig_sim.model.params import load_vehicle
-from tests.test_model_kinematics import pulse
+from tests.unit.test_model_kinematics import pulse
 
 
 def fd(f, x0, h=1e-7):

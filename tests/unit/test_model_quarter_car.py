@@ -9,7 +9,7 @@ from rig_sim.model.corner import MacphersonCorner
 from rig_sim.model.linear import frequency_response, modes
 from rig_sim.model.params import load_vehicle
 from rig_sim.model.quarter_car import QuarterCar
-from tests.test_model_corner import random_params
+from tests.unit.test_model_corner import random_params
 
 
 def test_quarter_car_equivalent_rates():

@@ -18,14 +18,14 @@ import pytest
 
 from analysis import spectra as SP
 from analysis.summary import summarize, write_summary
-from rig_sim.batch import write_run_bag
-from rig_sim.cli import modes_table
+from rig_sim.recording import write_run_bag
+from rig_sim.apps.cli import modes_table
 from rig_sim.engine.run import run_test
 from rig_sim.model.params import load_vehicle
 from rig_sim.paths import config_dir
 from rig_sim.rig.description import apply_overrides, load_test
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _bag(tmp: Path, test: str, sets: list[str], name: str) -> Path:
@@ -203,7 +203,7 @@ def test_cli_summary_and_bad_bag(tmp_path: Path, sweep_bag: Path) -> None:
 
 
 def test_batch_writes_the_summary_unless_told_not_to(tmp_path: Path) -> None:
-    from rig_sim.batch import main
+    from rig_sim.apps.batch import main
 
     assert main(["--test", str(config_dir() / "tests" / "step.yaml"), "--set", "duration=2", "-o",
                  str(tmp_path / "b")]) == 0

@@ -6,7 +6,7 @@ import numpy as np
 
 from analysis.reader import open_bag
 from analysis.unblock import unblock
-from rig_sim.batch import write_run_bag
+from rig_sim.recording import write_run_bag
 from rig_sim.engine.run import run_test
 from rig_sim.model.params import load_vehicle
 from rig_sim.rig.description import TestSpec
@@ -34,7 +34,7 @@ def _sample(tmp_path):
     import sys
     from pathlib import Path
 
-    sys.path.insert(0, str(Path(__file__).parent))
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
     from bag_samples import write_sample_bag
 
     write_sample_bag(tmp_path / "src", blocks=6, n=10, chunk_size=2000)

@@ -1,0 +1,1 @@
+"""Entry points: every argparse main of rig_sim (the only room of the package that may import ``analysis``)."""
