@@ -9,7 +9,7 @@ because this is the facts layer: no rosbags, no rclpy.
 from __future__ import annotations
 
 import re
-from functools import lru_cache
+from functools import cache
 
 from rig_sim.paths import interfaces_dir
 
@@ -21,7 +21,7 @@ PRIMITIVES = frozenset({
 _FIELD = re.compile(r"^\s*([A-Za-z0-9_/]+)(<=\d+)?(\[[^\]]*\])?\s+([A-Za-z_][A-Za-z0-9_]*)\s*(=)?")
 
 
-@lru_cache(maxsize=None)
+@cache
 def msg_fields(msg: str) -> tuple[tuple[str, str, bool], ...]:
     """Fields of ``rig_interfaces/msg/<msg>.msg`` in file order: (type, name, is_array); constants skipped."""
     text = (interfaces_dir() / "msg" / f"{msg}.msg").read_text(encoding="utf-8")
