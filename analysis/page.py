@@ -1,5 +1,5 @@
 """The frame of the project's self-contained HTML pages, shared by the campaign report (``analysis/report.py``)
-and the one-test summary (``analysis/summary.py``): one stylesheet, the page head, PNGs embedded as data URIs
+and the one-test summary (``analysis/summary/page.py``): one stylesheet, the page head, PNGs embedded as data URIs
 (a page is one file that opens anywhere, no external resources)."""
 
 from __future__ import annotations

@@ -1,18 +1,16 @@
-"""Figures of the one-test summary (:mod:`analysis.summary`): time histories, PSDs, transmissibility, step.
+"""Figures of the one-test summary: time histories, PSDs, transmissibility, step.
 
 Each function returns (PNG bytes, alt text); the alt text says what the figure shows and its main numbers.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
-from .figures import new_figure, png_bytes
-
-if TYPE_CHECKING:  # pragma: no cover
-    from .summary import TestSummary
+from ..figures import new_figure, png_bytes
+from .result import TestSummary
 
 __all__ = ["all_figures", "frf_figure", "psd_figure", "step_figure", "time_figure"]
 
