@@ -20,7 +20,9 @@ import yaml
 
 from rig_sim.errors import ParameterError, parse_yaml, read_yaml_file
 
-PROFILES = ("step", "sine", "sweep", "bounce", "iso_shaping", "iso_psd", "drive_file")
+PROFILES = ("step", "sine", "sweep", "bounce", "iso_shaping", "iso_psd", "drive_file", "measured")
+#: measured road tracks to posts (rig_sim.rig.measured): left/right, or the left or right track on all four
+ROAD_TRACKS = ("left_right", "left", "right")
 MODES = ("heave", "pitch", "roll", "warp")
 SWEEP_TYPES = ("log", "linear")
 ROAD_CLASSES = ("A", "B", "C", "D", "E", "F", "G", "H")
@@ -72,6 +74,8 @@ class RigParameters:
     sensor_seed: seed of the sensor noise (-1: derived from the test seed).
     actuator: post dynamics, ``servo`` (the 2nd-order servo above: a real rig) or ``ideal`` (the measured post
     motion is the commanded one, i.e. the road at the tyre, as in the paper's model); the limits apply to both.
+    road_tracks: which track of a measured road (``profile: measured``) drives which post (``ROAD_TRACKS``).
+    tyre_contact_length [m]: contact-patch length of the measured road's tyre enveloping filter (0: off).
     """
 
     servo_bandwidth: float = 30.0
@@ -91,6 +95,8 @@ class RigParameters:
     sensor_lowpass_order: int = 2
     sensor_seed: int = -1
     actuator: str = "servo"
+    road_tracks: str = "left_right"
+    tyre_contact_length: float = 0.0
 
     def validate(self) -> RigParameters:
         """Raise ``ParameterError`` (field ``parameters_yaml.<name>``) for any bad value; return self."""
@@ -100,7 +106,7 @@ class RigParameters:
         rf = _finite(p + "ramp_fraction", self.ramp_fraction)
         if not 0.0 < rf <= 1.0:
             raise ParameterError(p + "ramp_fraction", self.ramp_fraction, "0 < ramp_fraction <= 1")
-        for name in ("taper", "sensor_noise_acc", "sensor_noise_disp", "sensor_lowpass"):
+        for name in ("taper", "sensor_noise_acc", "sensor_noise_disp", "sensor_lowpass", "tyre_contact_length"):
             _non_negative(p + name, getattr(self, name))
         _finite(p + "sensor_bias_acc", self.sensor_bias_acc)
         _finite(p + "sensor_bias_disp", self.sensor_bias_disp)
@@ -114,6 +120,8 @@ class RigParameters:
             raise ParameterError(p + "sensor_seed", self.sensor_seed, "an integer >= -1")
         if self.actuator not in ACTUATORS:
             raise ParameterError(p + "actuator", self.actuator, f"one of {list(ACTUATORS)}")
+        if self.road_tracks not in ROAD_TRACKS:
+            raise ParameterError(p + "road_tracks", self.road_tracks, f"one of {list(ROAD_TRACKS)}")
         return self
 
     @classmethod
@@ -227,7 +235,7 @@ class TestSpec:
                 raise ParameterError("frequency_end", self.frequency_end, f"> frequency ({self.frequency} Hz)")
             if f1 >= nyquist:
                 raise ParameterError("frequency_end", self.frequency_end, f"< Nyquist {nyquist} Hz")
-        if self.profile in ("iso_shaping", "iso_psd"):
+        if self.profile in ("iso_shaping", "iso_psd", "measured"):
             sp = _positive("speed", self.speed)
             if sp > 100.0:
                 raise ParameterError("speed", self.speed, "0 < speed <= 100 m/s")
@@ -238,6 +246,8 @@ class TestSpec:
             raise ParameterError("seed", self.seed, "an integer 0 .. 2**32-1 (uint32)")
         if self.profile == "drive_file" and not self.drive_file:
             raise ParameterError("drive_file", self.drive_file, "a CSV path (t, fl, fr, rl, rr) for profile drive_file")
+        if self.profile == "measured" and not self.drive_file:
+            raise ParameterError("road_file", self.drive_file, "a .csv or .crg road for profile measured")
         st = _finite("start_stamp", self.start_stamp)
         if st < 0.0:
             raise ParameterError("start_stamp", self.start_stamp, ">= 0 s")
@@ -259,7 +269,7 @@ class TestSpec:
         """
         if not isinstance(data, dict):
             raise ParameterError("test", data, "a mapping of TestDescription fields")
-        data = dict(data)
+        data = _road_file_alias(dict(data))
         if "parameters" in data:
             if "parameters_yaml" in data:
                 raise ParameterError("parameters", data["parameters"], "either parameters or parameters_yaml, not both")
@@ -316,6 +326,16 @@ def unwrap_ros_parameters(data: dict, where: str = "test file") -> dict:
     return out
 
 
+def _road_file_alias(data: dict) -> dict:
+    """``road_file`` (a test file's name for the road of ``profile: measured``) -> ``drive_file``, the message field
+    that carries every file a test drives."""
+    if "road_file" in data:
+        if data.get("drive_file"):
+            raise ParameterError("road_file", data["road_file"], "either road_file or drive_file, not both")
+        data = {k: v for k, v in data.items() if k != "road_file"} | {"drive_file": data["road_file"]}
+    return data
+
+
 def load_test(path: str | Path) -> TestSpec:
     """Load a test YAML (a mapping of ``TestSpec`` fields; missing fields keep the defaults).
 
@@ -329,7 +349,7 @@ def load_test(path: str | Path) -> TestSpec:
                                                       "(write '{}' to run every default)")
     if not isinstance(data, dict):
         raise ParameterError("test file", str(path), "a YAML mapping of TestDescription fields")
-    data = unwrap_ros_parameters(data, str(path))
+    data = _road_file_alias(unwrap_ros_parameters(data, str(path)))
     data.setdefault("test_id", path.stem)
     drive = data.get("drive_file")
     if drive and not Path(drive).is_absolute():
@@ -351,7 +371,7 @@ def apply_overrides(spec: TestSpec, sets: list[str]) -> TestSpec:
         if "=" not in item:
             raise ParameterError("--set", item, "key=value")
         key, text = item.split("=", 1)
-        key = key.strip()
+        key = "drive_file" if key.strip() == "road_file" else key.strip()
         value = parse_yaml(text, f"--set {key}") if text.strip() else ""
         if key in spec_fields:
             changes[key] = value

@@ -41,8 +41,8 @@ from scipy.ndimage import uniform_filter1d
 from rig_sim.errors import ParameterError
 from rig_sim.formats import FormatWarning, crg, csvfile, si_unit
 from rig_sim.rig import road
+from rig_sim.rig.description import ROAD_TRACKS, TestSpec
 
-ROAD_TRACKS = ("left_right", "left", "right")
 #: anti-alias cut-off as a fraction of the rig samples' spatial Nyquist frequency 1 / (2 v_max dt)
 ANTI_ALIAS_FRACTION = 0.8
 _SPEED_NAMES = ("v", "speed")
@@ -116,7 +116,7 @@ def _load_csv(p: Path, road_tracks: str) -> RoadProfile:
     steps = np.diff(x)
     if np.any(steps <= 0.0):
         k = int(np.argmax(steps <= 0.0))
-        raise ParameterError(f"{what}: x step at row {k + 2}", f"{steps[k]:.6g} m", "strictly increasing distance")
+        raise ParameterError(f"{what}: x step at data row {k + 2}", f"{steps[k]:.6g} m", "strictly increasing distance")
     speed = None
     track_cols, track_names = [], []
     for j, (name, unit) in enumerate(zip(names[1:], units[1:]), start=1):
@@ -130,7 +130,7 @@ def _load_csv(p: Path, road_tracks: str) -> RoadProfile:
     z = np.vstack(track_cols)
     if speed is not None and not np.all(speed > 0.0):
         k = int(np.argmax(~(speed > 0.0)))
-        raise ParameterError(f"{what}: speed at row {k + 2}", f"{speed[k]:.6g} m/s", "> 0 m/s on every row")
+        raise ParameterError(f"{what}: speed at data row {k + 1}", f"{speed[k]:.6g} m/s", "> 0 m/s on every row")
     x, z, speed = _uniform(x - x[0], z, speed, p)
     names_t = tuple(track_names)
     return RoadProfile(x, z, names_t, _assign(names_t, road_tracks), speed, str(p))
@@ -274,6 +274,15 @@ def measured_road(tau: np.ndarray, profile: RoadProfile, speed: float, wheelbase
         vel[post] = np.where(on, g1 * s_dot, 0.0)
         acc[post] = np.where(on, g2 * s_dot * s_dot + g1 * s_ddot, 0.0)
     return disp, vel, acc
+
+
+def spec_road(tau: np.ndarray, spec: TestSpec, wheelbase: float, tracks: tuple[float, float] | None):
+    """The measured road of ``spec`` (``profile: measured``, road file in ``drive_file``, rig parameters
+    ``road_tracks``, ``tyre_contact_length``, ``taper``) at the profile times ``tau`` [s]: (disp, vel, acc)."""
+    rig = spec.rig()
+    profile = load_profile(spec.drive_file, tracks, rig.road_tracks)
+    return measured_road(tau, profile, spec.speed, wheelbase, spec.sample_period, rig.taper,
+                         rig.tyre_contact_length)
 
 
 # --------------------------------------------------------------------------------------------- ISO 8608 class

@@ -253,6 +253,11 @@ def command_track(spec: TestSpec, vehicle_or_wheelbase=2.63) -> CommandTrack:
                 tau, spec.road_class, spec.speed, wb, spec.coherence, rng,
                 n_min=rig.psd_n_min, n_max=rig.psd_n_max, taper_length=taper_len,
             )
+    elif prof == "measured":
+        from rig_sim.rig import measured  # the format libraries load only for a measured road
+
+        disp, vel, acc = measured.spec_road(tau, spec, wheelbase_of(vehicle_or_wheelbase),
+                                            measured.vehicle_tracks(vehicle_or_wheelbase))
     else:
         disp, vel, acc = drive_file_track(tau, spec.drive_file)
     return CommandTrack(t=t, displacement=np.ascontiguousarray(disp), velocity=np.ascontiguousarray(vel),
