@@ -201,9 +201,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--no-summary", action="store_true",
                    help="skip the bag + one-page summary (DIR/<test>_bag, DIR/<test>_summary/summary.html)")
     r.set_defaults(func=cmd_run)
-    from rig_sim.control.command import add_parser as add_twr_parser  # time waveform replication (docs/control.md)
+    from rig_sim.apps.control import add_parsers as add_control_parsers  # twr, random (docs/control.md)
 
-    add_twr_parser(sub)
+    add_control_parsers(sub)
     return p
 
 

@@ -16,7 +16,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import shutil
-import sys
 import time
 from pathlib import Path
 
@@ -25,8 +24,13 @@ import yaml
 from rig_sim.errors import ParameterError
 
 
-def add_parser(sub) -> argparse.ArgumentParser:
-    """Register the ``twr`` subcommand on an argparse subparsers object."""
+def add_parsers(sub) -> None:
+    """Register the ``twr`` and ``random`` subcommands on an argparse subparsers object."""
+    add_twr_parser(sub)
+
+
+def add_twr_parser(sub) -> argparse.ArgumentParser:
+    """Register the ``twr`` subcommand."""
     p = sub.add_parser("twr", help="time waveform replication: iterate the post drives to reproduce a target",
                        description=__doc__.split("\n\n")[0])
     p.add_argument("--target", required=True, help="target: a bag (directory or .mcap) or a CSV 't [s], <channel> "
@@ -117,15 +121,3 @@ def cmd_twr(args) -> int:
           f"wrote {out / 'drive.csv'}, {rep}")
     last = res.iterations[-1]
     return 0 if cfg.tolerance <= 0.0 or last.worst_in_band <= cfg.tolerance else 1
-
-
-def main(argv: list[str] | None = None) -> int:
-    """Stand-alone entry (``python -m rig_sim.control.command ARGS`` = ``python -m rig_sim.cli twr ARGS``, with the
-    CLI's one handling of bad input and errors)."""
-    from rig_sim.cli import main as cli_main
-
-    return cli_main(["twr", *(argv if argv is not None else sys.argv[1:])])
-
-
-if __name__ == "__main__":
-    sys.exit(main())
