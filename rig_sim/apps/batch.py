@@ -18,6 +18,7 @@ from rig_sim.errors import ParameterError, SimulationError
 from rig_sim.model.params import load_vehicle
 from rig_sim.paths import config_dir
 from rig_sim.recording import write_run_bag
+from rig_sim.rig import preflight
 from rig_sim.rig.description import apply_overrides, load_test
 
 
@@ -34,6 +35,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--overwrite", action="store_true", help="replace an existing bag")
     parser.add_argument("--no-summary", action="store_true",
                         help="skip the one-page test summary (default: written to <output>_summary/summary.html)")
+    parser.add_argument(preflight.OPT_IN_FLAG, action="store_true", help=preflight.OPT_IN_HELP)
     args = parser.parse_args(argv)
     try:
         if args.block_size < 1:
@@ -44,8 +46,10 @@ def main(argv: list[str] | None = None) -> int:
         if not spec.test_id:
             spec = dataclasses.replace(spec, test_id=f"{spec.profile}-batch")
         start_ns = args.start_stamp if args.start_stamp is not None else (time.time_ns() // 1_000_000) * 1_000_000
+        vehicle = load_vehicle(args.vehicle)
+        preflight.gate(spec, vehicle, args.run_into_limits, lambda m: print(f"batch: {m}", file=sys.stderr))
         t0 = time.perf_counter()
-        result = run_test(spec, load_vehicle(args.vehicle))
+        result = run_test(spec, vehicle)
         t1 = time.perf_counter()
         path = write_run_bag(result, args.output, start_ns, args.block_size, overwrite=args.overwrite)
         t2 = time.perf_counter()
