@@ -15,15 +15,9 @@ from __future__ import annotations
 import numpy as np
 
 from rig_sim.errors import ParameterError
+from rig_sim.layout import ACC_CHANNELS, DISP_CHANNELS  # noqa: F401 (DISP_CHANNELS: for rig_sim.control)
+from rig_sim.layout import SENSOR_CHANNELS as CHANNELS
 from rig_sim.rig.description import RigParameters
-
-#: Channel names, exactly as in SensorFrame.msg, in message order.
-CHANNELS = (
-    "acc_strut_fl", "acc_strut_fr", "acc_shock_rl", "acc_shock_rr", "acc_seat", "acc_cg", "acc_hub_fl",
-    "disp_strut_fl", "disp_strut_fr",
-)
-ACC_CHANNELS = CHANNELS[:7]
-DISP_CHANNELS = CHANNELS[7:]
 
 
 class SensorModel:

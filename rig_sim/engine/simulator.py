@@ -25,18 +25,14 @@ from rig_sim.engine import kernel
 from rig_sim.engine.integrator import advance
 from rig_sim.engine.sensors import ideal_channels
 from rig_sim.errors import ParameterError, SimulationError
+from rig_sim.layout import BODY_FIELDS, CORNERS
+from rig_sim.layout import CORNER_STATE_FIELDS as CORNER_FIELDS
 from rig_sim.model.corner_eqs import N_OUTPUTS as N_CORNER_OUTPUTS
 from rig_sim.model.corner_eqs import OUTPUTS as CORNER_OUTPUTS
 from rig_sim.model.vehicle_eqs import BODY_OUTPUTS, VY_CORNER, VY_SENSOR
 
-CORNERS = ("fl", "fr", "rl", "rr")
-#: CornerState.msg float fields, plus the accelerations the DAQ needs.
-CORNER_FIELDS = (
-    "zs", "theta", "theta_dot", "theta_ddot", "zu", "strut_length_change", "strut_length_rate", "d", "v",
-    "camber", "caster", "kingpin",
-)
+#: the accelerations the DAQ needs beside CornerState.msg's fields (``CORNER_FIELDS``)
 CORNER_EXTRA = ("zs_ddot", "zu_ddot")
-BODY_FIELDS = ("heave", "pitch", "roll")
 MODELS = ("full_vehicle", "corner")
 CORNER_INDEX = {f: i for i, f in enumerate(CORNER_OUTPUTS)}
 VEHICLE_INDEX = {f: i for i, f in enumerate(BODY_OUTPUTS)}

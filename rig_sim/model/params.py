@@ -20,22 +20,11 @@ from typing import Any
 import numpy as np
 
 from rig_sim.errors import ParameterError, read_yaml_file
+from rig_sim.layout import POST_LABELS as CORNERS
+from rig_sim.layout import SENSOR_CHANNELS as SENSOR_NAMES
 from rig_sim.paths import config_dir
 
 Scalar = float | np.ndarray
-
-CORNERS = ("FL", "FR", "RL", "RR")
-SENSOR_NAMES = (
-    "acc_strut_fl",
-    "acc_strut_fr",
-    "acc_shock_rl",
-    "acc_shock_rr",
-    "acc_seat",
-    "acc_cg",
-    "acc_hub_fl",
-    "disp_strut_fl",
-    "disp_strut_fr",
-)
 
 
 def _bad_elements(value: Scalar, ok: np.ndarray) -> object | None:
