@@ -52,7 +52,8 @@ from mcap.stream_reader import StreamReader  # noqa: E402
 
 import rig_sim.recording as batch  # noqa: E402
 from rig_sim.bag import checksum  # noqa: E402
-from rig_sim.bag.reader import _decompress, open_bag  # noqa: E402
+from rig_sim.bag.chunks import decompress  # noqa: E402
+from rig_sim.bag.reader import open_bag  # noqa: E402
 from rig_sim.bag.writer import parse_compression  # noqa: E402
 from rig_sim.engine.run import run_test  # noqa: E402
 from rig_sim.model.params import load_vehicle  # noqa: E402
@@ -143,7 +144,7 @@ def chunk_bytes(path: Path) -> list[bytes]:
     """The uncompressed records of every chunk of the bag's MCAP file."""
     mcap_file = next(path.glob("*.mcap"))
     with open(mcap_file, "rb") as fh:
-        return [_decompress(mcap_file, r, 0) for r in StreamReader(fh, emit_chunks=True).records
+        return [decompress(mcap_file, r, 0) for r in StreamReader(fh, emit_chunks=True).records
                 if isinstance(r, Chunk)]
 
 

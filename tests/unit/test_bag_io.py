@@ -477,7 +477,7 @@ def test_block_rule_wrong_length_skipped_empty_left_out(tmp_path: Path, path: st
     """One rule for both decode paths: an array of another length than ``count`` skips its block (one warning),
     an empty array is a field not recorded (left out)."""
     from rig_sim import streams
-    from rig_sim.bag import reader as bag_reader
+    from rig_sim.bag import decoders
 
     n = 10
     rng = np.random.default_rng(1)
@@ -491,14 +491,14 @@ def test_block_rule_wrong_length_skipped_empty_left_out(tmp_path: Path, path: st
                 blk["acc_seat"] = blk["acc_seat"][:5]  # wrong length: block 1 is skipped
             w.write_message("/suspension/sensors", streams.sensor_frame_dict(10**9, k * n, 1e-3, blk), 10**9 + k)
     if path == "rosbags object":
-        monkeypatch.setattr(bag_reader.Codec, "block_codec", lambda self, msgtype: None)
-        bag_reader._DECODER_CACHE.clear()
+        monkeypatch.setattr(decoders.Codec, "block_codec", lambda self, msgtype: None)
+        decoders.DECODER_CACHE.clear()
     try:
         with open_bag(tmp_path / "b") as bag, pytest.warns(BagWarning, match="field acc_seat has 5 samples, count "
                                                                                "is 10: block skipped"):
             s = bag.read("/suspension/sensors")
     finally:
-        bag_reader._DECODER_CACHE.clear()
+        decoders.DECODER_CACHE.clear()
     assert list(s.index) == [*range(n), *range(2 * n, 3 * n)] and s.blocks == 2
     assert "disp_strut_fr" not in s.fields
     np.testing.assert_array_equal(s["acc_cg"], np.r_[chans["acc_cg"][:n], chans["acc_cg"][2 * n :]])
