@@ -322,6 +322,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("bag", help="bag directory or .mcap file")
     p.add_argument("-o", "--output", default=None, help="output directory (default <BAG>_summary)")
     p.set_defaults(fn=_cmd_summary)
+    from .export import add_parser as add_export_parser  # python -m analysis export BAG --to rsp|mf4|csv
+    add_export_parser(sub)
     p = sub.add_parser("all", help="campaign -> metrics -> report")
     run_opts(p)
     p.add_argument("--limit", type=int, default=None)
