@@ -8,6 +8,7 @@
     python -m analysis all config/campaigns/paper_table3.yaml -o DIR
     python -m analysis unblock BAG OUT     (one message per sample, for dashboards)
     python -m analysis summary BAG [-o DIR] (one test: HTML page, PNGs, summary.json, spectra CSV)
+    python -m analysis reindex BAG         (rebuild metadata.yaml from the MCAP file, as ros2 bag reindex)
 
 Exit codes: 0 success; 1 finished with failed samples or unreadable bags (reported, the rest processed);
 2 invalid input (campaign file, directory).
@@ -324,6 +325,9 @@ def _parser() -> argparse.ArgumentParser:
     p.set_defaults(fn=_cmd_summary)
     from .export import add_parser as add_export_parser  # python -m analysis export BAG --to rsp|mf4|csv
     add_export_parser(sub)
+    p = sub.add_parser("reindex", help="rebuild a bag's metadata.yaml from its MCAP file (as ros2 bag reindex)")
+    p.add_argument("bag", help="bag directory")
+    p.set_defaults(fn=_cmd_reindex)
     p = sub.add_parser("all", help="campaign -> metrics -> report")
     run_opts(p)
     p.add_argument("--limit", type=int, default=None)
@@ -354,6 +358,15 @@ def _cmd_unblock(args: argparse.Namespace) -> int:
     for topic, n in counts.items():
         print(f"{topic}: {'not copied (type unknown here)' if n < 0 else f'{n} messages'}")
     print(f"wrote {args.dst}")
+    return 0
+
+
+def _cmd_reindex(args: argparse.Namespace) -> int:
+    from rig_sim.bag.reindex import reindex
+
+    meta = reindex(args.bag)
+    topics = ", ".join(f"{t['topic_metadata']['name']} {t['message_count']}" for t in meta["topics_with_message_count"])
+    print(f"{Path(args.bag) / 'metadata.yaml'}: {meta['message_count']} messages ({topics or 'no topics'})")
     return 0
 
 

@@ -22,11 +22,14 @@ writes whole records (the header at start, then each chunk with its message inde
 full, metadata records, the summary at close). So every finished chunk is in the operating system's
 hands as soon as it is finished and survives a SIGKILL of the process (``fsync=True`` also makes it
 survive a power cut). A chunk is finished when it reaches ``chunk_size`` bytes (uncompressed) or, for
-slow topics, when ``flush_interval`` seconds have passed since the last one. ``metadata.yaml`` is
-written at open (one write into the new directory), so the directory is a bag even after a SIGKILL (without
-topics and with zero counts: readers must take the topics and counts from the MCAP file, as ours does), and
-rewritten with the topics and final counts at close -- as rosbag2 does (in place, one ``pwrite``; with
-``fsync=True`` a fsynced new file renamed over it).
+slow topics, when ``flush_interval`` seconds have passed since the last one. A write that fails (disk full,
+file too large) is cut off the file again (``ftruncate`` to the end of the last whole record), so the file
+never ends in part of a record. ``metadata.yaml`` is written atomically (a temporary file renamed over it) at
+open, after every finished chunk and at close, so a SIGKILL or a full disk leaves a parseable file whose counts
+are those of the messages in the MCAP file; when even that small file cannot be written any more, the MCAP file
+is cut back to the chunks the existing metadata.yaml counts. Between a chunk's write and its metadata.yaml
+rename (tens of microseconds) a SIGKILL leaves metadata.yaml one chunk behind: ``python -m analysis reindex``
+(:func:`rig_sim.bag.reindex.reindex`) rebuilds it from the file, as ``ros2 bag reindex`` does.
 
 Speed (campaigns write thousands of bags): the metadata text is filled into a template per bag shape instead
 of a YAML dump; QoS texts are cached; :meth:`BagWriter.reserve` lets ``rig_sim.recording.write_run_bag`` encode a
@@ -141,9 +144,13 @@ class _DirectFile:
     def write(self, data: bytes | memoryview) -> int:
         view = memoryview(data)
         total = len(view)
-        while view:
-            n = os.write(self.fd, view)
-            view = view[n:]
+        try:
+            while view:
+                n = os.write(self.fd, view)
+                view = view[n:]
+        except OSError:
+            self.cut(self.pos)  # the part that was written is not a whole record: the file ends before it
+            raise
         self.pos += total
         if self.fsync and total:
             os.fsync(self.fd)
@@ -151,6 +158,13 @@ class _DirectFile:
 
     def tell(self) -> int:
         return self.pos
+
+    def cut(self, pos: int) -> None:
+        """Shorten the file to ``pos`` bytes (the end of a whole record); frees what a failed write took."""
+        with contextlib.suppress(OSError):
+            os.ftruncate(self.fd, pos)
+            os.lseek(self.fd, pos, os.SEEK_SET)
+            self.pos = pos
 
     def flush(self) -> None:
         if self.fsync:
@@ -283,11 +297,16 @@ class BagWriter:
         self._writer.start(profile="ros2", library=LIBRARY)
         text = self._metadata_text()
         self._writer.add_metadata("rosbag2", {"serialized_metadata": text})
-        # the directory is new: metadata.yaml is written directly (one small write) and kept open for close
-        self._meta_fd = os.open(self.path / "metadata.yaml", os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
-        self._meta_len = os.write(self._meta_fd, _nested(text).encode())
+        self._write_metadata_yaml(_nested(text).encode())
+        #: MCAP file size [bytes] that the metadata.yaml on disk describes (every message before it is counted)
+        self._meta_pos = self._file.pos
+        #: (messages, topics) that the metadata.yaml on disk counts
+        self._meta_state = (0, 0)
         self._last_pos = self._file.pos
         self._last_chunk_time = time.monotonic()
+        #: metadata.yaml written after each finished chunk (see the module doc); its time [s] in all, for benches
+        self.metadata_writes = 0
+        self.metadata_seconds = 0.0
 
     @contextmanager
     def _locked(self) -> Iterator[None]:
@@ -336,7 +355,7 @@ class BagWriter:
             ValueError: the topic exists with another type, or the type is unknown and no schema given.
         """
         msgtype = typesys.full_name(msgtype)
-        with self._lock:
+        with self._locked():
             self._check_open()
             if name in self.topics:
                 if self.topics[name].msgtype != msgtype:
@@ -362,6 +381,7 @@ class BagWriter:
                 metadata={"offered_qos_profiles": text, "topic_type_hash": type_hash},
             )
             self.topics[name] = WrittenTopic(name, msgtype, channel_id, profiles, type_hash, qos_text=text)
+            self._after_write()
             return channel_id
 
     # ------------------------------------------------------------------ messages
@@ -446,9 +466,12 @@ class BagWriter:
             with self._locked():
                 self._check_open()
                 add = self._writer.add_message
+                file = self._file
                 for info, (_, t, _), n, off in zip(infos, entries, sizes, offsets, strict=True):
                     add(channel_id=info.channel_id, log_time=int(t), data=view[off : off + n], publish_time=int(t))
                     self._counted(info, 1, int(t), int(t))
+                    if file.pos != self._last_pos:  # a chunk was written: metadata.yaml counts up to this message
+                        self._after_write()
                 self._maybe_flush_by_time()
             view.release()
         finally:
@@ -456,20 +479,41 @@ class BagWriter:
 
     def _maybe_flush_by_time(self) -> None:
         if self._file.pos != self._last_pos:  # the mcap writer just wrote a chunk
-            self._last_pos = self._file.pos
-            self._last_chunk_time = time.monotonic()
+            self._after_write()
         elif self.flush_interval is not None and time.monotonic() - self._last_chunk_time > self.flush_interval:
             self._writer.flush()
+            self._after_write()
+
+    def _after_write(self) -> None:
+        """After the mcap writer wrote to the file (a chunk, a metadata record): every message counted so far is in
+        the file, so metadata.yaml is rewritten with these counts (atomically). When it cannot be written, the file
+        is cut back to what the metadata.yaml on disk counts, and the bag takes nothing more."""
+        self._last_chunk_time = time.monotonic()
+        if self._file.pos == self._last_pos:
+            return
+        self._last_pos = self._file.pos
+        if self._meta_state == (self._count, len(self.topics)):  # e.g. a metadata record: the same text on disk
+            self._meta_pos = self._file.pos
+            return
+        t0 = time.perf_counter()
+        try:
+            self._write_metadata_yaml(_nested(self._metadata_text()).encode())
+        except OSError:
+            self._file.cut(self._meta_pos)
             self._last_pos = self._file.pos
-            self._last_chunk_time = time.monotonic()
+            raise
+        finally:
+            self.metadata_seconds += time.perf_counter() - t0
+            self.metadata_writes += 1
+        self._meta_pos = self._file.pos
+        self._meta_state = (self._count, len(self.topics))
 
     def flush(self) -> None:
         """Finish the chunk in progress and hand it to the OS (fsync too if ``fsync``)."""
         with self._locked():
             self._check_open()
             self._writer.flush()
-            self._last_pos = self._file.pos
-            self._last_chunk_time = time.monotonic()
+            self._after_write()
 
     # ------------------------------------------------------------------ metadata
     def write_metadata(self, name: str, data: Mapping[str, Any]) -> None:
@@ -484,46 +528,14 @@ class BagWriter:
             self._check_open()
             self._writer.flush()  # keep the record after the data written so far
             self._writer.add_metadata(name, record)
-            self._last_pos = self._file.pos
-            self._last_chunk_time = time.monotonic()
+            self._after_write()
 
     def bag_metadata(self) -> dict:
         """Return the rosbag2 ``BagMetadata`` map (version 9) for the current state of the bag."""
         start = self._start if self._count else 0
         duration = self._end - self._start if self._count else 0
-        return {
-            "version": METADATA_VERSION,
-            "storage_identifier": "mcap",
-            "duration": {"nanoseconds": duration},
-            "starting_time": {"nanoseconds_since_epoch": start},
-            "message_count": self._count,
-            "topics_with_message_count": [
-                {
-                    "topic_metadata": {
-                        "name": t.name,
-                        "type": t.msgtype,
-                        "serialization_format": "cdr",
-                        "offered_qos_profiles": t.qos_profiles,
-                        "type_description_hash": t.type_hash,
-                    },
-                    "message_count": t.count,
-                }
-                for t in self.topics.values()
-            ],
-            "compression_format": "",
-            "compression_mode": "",
-            "relative_file_paths": [self.mcap_name],
-            "files": [
-                {
-                    "path": self.mcap_name,
-                    "starting_time": {"nanoseconds_since_epoch": start},
-                    "duration": {"nanoseconds": duration},
-                    "message_count": self._count,
-                }
-            ],
-            "custom_data": dict(self.custom_data) or None,
-            "ros_distro": self.ros_distro,
-        }
+        return metadata_map([(t.name, t.msgtype, t.qos_profiles, t.type_hash, t.count) for t in self.topics.values()],
+                            [(self.mcap_name, start, duration, self._count)], self.custom_data, self.ros_distro)
 
     def _metadata_text(self) -> str:
         """``yaml.dump`` of :meth:`bag_metadata` (block style, keys in order) -- from a template.
@@ -606,16 +618,23 @@ class BagWriter:
                 return
             self._closed = True
             try:
-                try:
-                    text = self._finish_file()
-                except OSError:
-                    if self._count_from_file():
-                        with contextlib.suppress(OSError):  # no room for it either: the one at open stays
-                            self._write_metadata_yaml(_nested(self._metadata_text()).encode())
-                    raise
-                self._write_metadata_yaml(_nested(text).encode())
-            finally:
-                os.close(self._meta_fd)
+                text = self._finish_file()
+            except OSError:
+                self._metadata_after_failure()
+                raise
+            self._write_metadata_yaml(_nested(text).encode())
+
+    def _metadata_after_failure(self) -> None:
+        """metadata.yaml of a file that could not be finished: the counts of what it holds; if that cannot be
+        written, the file is cut back to the size the metadata.yaml on disk describes (they agree either way)."""
+        counted = self._count_from_file()
+        try:
+            if not counted:
+                raise OSError("the file could not be read back")
+            self._write_metadata_yaml(_nested(self._metadata_text()).encode())
+        except OSError:
+            with contextlib.suppress(OSError):
+                os.truncate(self.mcap_path, self._meta_pos)
 
     def _finish_file(self) -> str:
         """Finish and close the MCAP file; return the metadata text it ends with. After a failed write the file is
@@ -656,23 +675,86 @@ class BagWriter:
         return True
 
     def _write_metadata_yaml(self, data: bytes) -> None:
-        """metadata.yaml at close: with ``fsync``, a new file fsynced and renamed over the old (survives a power
-        cut); else the open file overwritten in one ``pwrite`` -- the text at close is never shorter than the
-        one at open (same keys, more topics, larger numbers), so a SIGKILL leaves one or the other (rosbag2
-        itself rewrites the file truncating it first)."""
-        if self.fsync:
-            tmp = self.path / "metadata.yaml.tmp"
-            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
-            try:
-                os.write(fd, data)
+        """metadata.yaml replaced atomically by :func:`write_atomic` (a SIGKILL or a full disk leaves the old
+        text or the new one, never part of one; rosbag2 itself rewrites the file in place)."""
+        write_atomic(self.path / "metadata.yaml", data, fsync=self.fsync)
+
+
+def write_atomic(path: Path, data: bytes, fsync: bool = False) -> None:
+    """Replace ``path`` by ``data`` atomically: a temporary file beside it, written whole (and fsynced with
+    ``fsync``), renamed over it. On an OSError (disk full) the temporary file is removed and ``path`` is as it was.
+    """
+    tmp = path.with_name(path.name + ".tmp")
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+    try:
+        try:
+            view = memoryview(data)
+            while view:
+                view = view[os.write(fd, view):]
+            if fsync:
                 os.fsync(fd)
-            finally:
-                os.close(fd)
-            os.replace(tmp, self.path / "metadata.yaml")
-            return
-        os.pwrite(self._meta_fd, data, 0)
-        if len(data) < self._meta_len:
-            os.ftruncate(self._meta_fd, len(data))
+        finally:
+            os.close(fd)
+        os.replace(tmp, path)
+    except OSError:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def metadata_map(topics: Sequence[tuple[str, str, list[dict], str, int]],
+                 files: Sequence[tuple[str, int, int, int]], custom_data: Mapping[str, str] | None = None,
+                 ros_distro: str = ROS_DISTRO) -> dict:
+    """The rosbag2 ``BagMetadata`` map (version 9, the layout rosbag2 writes).
+
+    Args:
+        topics: (name, type, offered QoS profiles, RIHS01 type hash, message count) per topic.
+        files: (file name, start [ns since the epoch], duration [ns], message count) per MCAP file.
+        custom_data: the ``custom_data`` map (str -> str).
+        ros_distro: ``ros_distro``.
+    """
+    counted = [f for f in files if f[3]]
+    start = min(f[1] for f in counted) if counted else 0
+    end = max(f[1] + f[2] for f in counted) if counted else 0
+    return {
+        "version": METADATA_VERSION,
+        "storage_identifier": "mcap",
+        "duration": {"nanoseconds": end - start},
+        "starting_time": {"nanoseconds_since_epoch": start},
+        "message_count": sum(f[3] for f in files),
+        "topics_with_message_count": [
+            {
+                "topic_metadata": {
+                    "name": name,
+                    "type": msgtype,
+                    "serialization_format": "cdr",
+                    "offered_qos_profiles": profiles,
+                    "type_description_hash": type_hash,
+                },
+                "message_count": count,
+            }
+            for name, msgtype, profiles, type_hash, count in topics
+        ],
+        "compression_format": "",
+        "compression_mode": "",
+        "relative_file_paths": [f[0] for f in files],
+        "files": [
+            {
+                "path": name,
+                "starting_time": {"nanoseconds_since_epoch": t0},
+                "duration": {"nanoseconds": dt},
+                "message_count": n,
+            }
+            for name, t0, dt, n in files
+        ],
+        "custom_data": dict(custom_data) if custom_data else None,
+        "ros_distro": ros_distro,
+    }
+
+
+def metadata_yaml_text(meta: Mapping[str, Any]) -> str:
+    """The text of ``metadata.yaml`` for a :func:`metadata_map` map."""
+    return _nested(_dump(dict(meta)))
 
 
 #: (profiles, their YAML text) by (topic, Qos objects): campaigns add the same topics to thousands of bags

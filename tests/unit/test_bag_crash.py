@@ -79,8 +79,9 @@ def test_sigkill_mid_recording(tmp_path: Path, chunk_size: int, flush_interval: 
     on_disk = reported[-1]  # blocks the child saw reach the file before it died
 
     meta = yaml.safe_load((path / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
-    # written at open only (rosbag2 rewrites it at close): a bag, with its topics and counts in the MCAP file
-    assert meta["version"] == 9 and meta["relative_file_paths"] == ["killed_0.mcap"] and meta["message_count"] == 0
+    # rewritten after every chunk: a bag whose counts are those of the chunks on disk (tests/unit/test_trust2_bag.py)
+    assert meta["version"] == 9 and meta["relative_file_paths"] == ["killed_0.mcap"]
+    assert meta["message_count"] >= on_disk
     with pytest.warns(BagWarning, match=r"killed_0\.mcap"):
         bag = open_bag(path)
     with bag:
