@@ -1,4 +1,6 @@
-"""``python -m rig_sim.cli twr``: replicate a target (bag or CSV) on the rig and write the drive, FRF, bags and report.
+"""``python -m rig_sim.cli twr`` and ``random``: the rig-control commands (docs/control.md).
+
+``twr``: replicate a target (bag or CSV) on the rig and write the drive, FRF, bags and report.
 
     twr --target BAG_OR_CSV [--channels C ...] [--band 0.5 30] [--edge 1] -o DIR [--vehicle FILE] [--frf FRF.npz]
         [--iterations 8] [--tolerance 0] [--gain 1] [--method tikhonov|svd] [--beta 1e-3]
@@ -27,6 +29,7 @@ from rig_sim.errors import ParameterError
 def add_parsers(sub) -> None:
     """Register the ``twr`` and ``random`` subcommands on an argparse subparsers object."""
     add_twr_parser(sub)
+    add_random_parser(sub)
 
 
 def add_twr_parser(sub) -> argparse.ArgumentParser:
@@ -121,3 +124,93 @@ def cmd_twr(args) -> int:
           f"wrote {out / 'drive.csv'}, {rep}")
     last = res.iterations[-1]
     return 0 if cfg.tolerance <= 0.0 or last.worst_in_band <= cfg.tolerance else 1
+
+
+def add_random_parser(sub) -> argparse.ArgumentParser:
+    """Register the ``random`` subcommand (MIMO random vibration control, ``rig_sim.control.random_control``)."""
+    from rig_sim.control.random_control import RandomConfig
+
+    d = RandomConfig()
+    p = sub.add_parser("random", help="MIMO random vibration control: drive the posts until the response CPSD "
+                                      "meets a spec (ASD breakpoints + coherence, or a CPSD table)",
+                       description="Random vibration control: spec -> FRF -> pseudo-inverse -> frames of random "
+                                   "drive, corrected per frame. DIR gets drive.csv/.yaml, bag/, frf.npz, report.md/"
+                                   ".json, spectra.npz, asd.png, coherence.png, db_history.png. Exit 0: every "
+                                   "channel within --tolerance-db at the end; 1: not reached or aborted; 2: bad "
+                                   "input or a spec the limits cannot reach (refused before the rig moves).")
+    p.add_argument("--spec", required=True, help="spec: YAML (ASD breakpoints per channel, coherence pairs) or CSV")
+    p.add_argument("--channels", nargs="+", default=None, help="control channels (default: the spec's)")
+    p.add_argument("-o", "--output", required=True, help="output folder")
+    p.add_argument("--vehicle", help="vehicle YAML on the rig (default config/vehicles/logan.yaml)")
+    p.add_argument("--frf", help="stored FRF (.npz of an earlier twr/random run) instead of identifying")
+    p.add_argument("--frames", type=int, default=d.frames, help=f"control frames, ramp included (default {d.frames})")
+    p.add_argument("--frame", type=int, default=d.frame, help=f"samples per frame (default {d.frame})")
+    p.add_argument("--nperseg", type=int, default=d.nperseg,
+                   help=f"samples per CPSD segment: line spacing 1/(nperseg dt) (default {d.nperseg})")
+    p.add_argument("--start-db", type=float, default=d.start_db, help=f"open-loop level [dB] (default {d.start_db:g})")
+    p.add_argument("--ramp-frames", type=int, default=d.ramp_frames,
+                   help=f"frames from the start level to full (default {d.ramp_frames})")
+    p.add_argument("--averages", type=int, default=d.averages, help=f"frames averaged (default {d.averages})")
+    p.add_argument("--gain", type=float, default=d.gain, help=f"correction gain 0..1 (default {d.gain:g})")
+    p.add_argument("--beta", type=float, default=d.beta, help=f"inverse regularisation (default {d.beta:g})")
+    p.add_argument("--seed", type=int, default=d.seed, help="seed of the random phases")
+    p.add_argument("--tolerance-db", type=float, default=1.0,
+                   help="RMS dB error per channel that counts as reached (default 1.0 dB)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a rig parameter")
+    p.add_argument("--no-bag", action="store_true", help="do not write the response bag")
+    p.set_defaults(func=cmd_random)
+    return p
+
+
+def cmd_random(args) -> int:
+    """Run the ``random`` subcommand (see its help)."""
+    from rig_sim.control import identify, random_report, random_spec
+    from rig_sim.control.drive import run_drive, write_drive_file
+    from rig_sim.control.random_control import RandomConfig, run_random
+    from rig_sim.model.params import load_vehicle
+    from rig_sim.recording import write_run_bag
+    from rig_sim.rig.description import TestSpec, apply_overrides
+
+    t_start = time.perf_counter()
+    out = Path(args.output)
+    if out.exists() and not out.is_dir():
+        raise ParameterError("-o", str(out), "a folder (it is a file)")
+    spec = random_spec.load_spec(args.spec)
+    if args.channels:
+        spec = spec.select(args.channels)
+    cfg = RandomConfig(frame=args.frame, nperseg=args.nperseg, frames=args.frames, start_db=args.start_db,
+                       ramp_frames=args.ramp_frames, averages=args.averages, gain=args.gain, beta=args.beta,
+                       seed=args.seed).validate()
+    vehicle = load_vehicle(args.vehicle)
+    base = apply_overrides(TestSpec(profile="drive_file", drive_file="-", start_delay=0.0), args.set)
+    out.mkdir(parents=True, exist_ok=True)
+    if args.frf:
+        frf = identify.FRF.load(args.frf)
+        print(f"random: FRF from {args.frf}")
+    else:
+        frf, _, note = identify.identify(vehicle, base, spec.channels, identify.IdentifyConfig(), out)
+        if note is not None:
+            print(f"random: identification {note.message}")
+        print(f"random: FRF identified ({frf.info['segments']} averages)")
+    frf.save(out / "frf.npz")
+    frf.plot(out / "frf.png", spec.band)
+    res = run_random(frf, spec, vehicle, base, cfg, log=lambda s: print(f"random: {s}"))
+    run_spec, run = run_drive(res.drive, base, vehicle, out / "drive.csv", test_id="random")
+    write_drive_file(out / "drive.csv", res.drive, base.sample_period,
+                     comment="drive of random vibration control (python -m rig_sim.cli random); t = 0 at rest")
+    write_drive_test(out / "drive.yaml", run_spec, "drive.csv")
+    if not args.no_bag:
+        write_run_bag(run, out / "bag", overwrite=True)
+    extra = {"vehicle": args.vehicle or "config/vehicles/logan.yaml", "FRF": args.frf or "identified (frf.npz)",
+             "wall time end to end [s]": f"{time.perf_counter() - t_start:.1f}"}
+    rep = random_report.write_report(res, out, args.tolerance_db, extra)
+    final = res.rms_db[-1]
+    worst = int(final.argmax())
+    if res.aborted or final[worst] > args.tolerance_db:
+        why = res.aborted or (f"{spec.channels[worst]} at {final[worst]:.2f} dB RMS > --tolerance-db "
+                              f"{args.tolerance_db:g} after {len(res.rms_db)} frames")
+        print(f"random: NOT reached: {why}; wrote {rep}")
+        return 1
+    print(f"random: reached: every channel within {args.tolerance_db:g} dB RMS (worst {spec.channels[worst]} "
+          f"{final[worst]:.2f} dB) from frame {res.converged_frame(args.tolerance_db)}; wrote {rep}")
+    return 0

@@ -17,7 +17,8 @@ from pathlib import Path
 import numpy as np
 
 from rig_sim.errors import ParameterError
-from rig_sim.rig.actuator import POSTS, ActuatorBank, ActuatorLimits, ServoParams
+from rig_sim.layout import POST_LABELS
+from rig_sim.rig.actuator import ActuatorBank, ActuatorLimits, ServoParams
 from rig_sim.rig.description import RigParameters, TestSpec
 
 _LIMIT_UNITS = {"stroke": "m", "velocity": "m/s", "acceleration": "m/s^2"}
@@ -73,7 +74,7 @@ def fit_to_limits(u: np.ndarray, rig: RigParameters, dt: float,
     p = int(np.argmax(r[name]))
     lim = {"stroke": rig.stroke_limit, "velocity": rig.velocity_limit, "acceleration": rig.acceleration_limit}[name]
     scale = 1.0 / worst
-    return u * scale, LimitNote(scale, POSTS[p], name, worst * fraction * lim, fraction * lim)
+    return u * scale, LimitNote(scale, POST_LABELS[p], name, worst * fraction * lim, fraction * lim)
 
 
 def write_drive_file(path: str | Path, u: np.ndarray, dt: float, comment: str = "") -> Path:

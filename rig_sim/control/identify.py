@@ -27,7 +27,7 @@ from rig_sim.control.plotting import new_figure, save_png
 from rig_sim.control.target import check_channels, unit_of
 from rig_sim.dsp import h1
 from rig_sim.errors import ParameterError
-from rig_sim.rig.actuator import POSTS
+from rig_sim.layout import POST_LABELS
 from rig_sim.rig.description import TestSpec
 
 
@@ -129,7 +129,7 @@ class FRF:
         ax = fig.subplots(n_ch + 2, 1, sharex=True)
         m = self.f > 0
         for i, c in enumerate(self.channels):
-            for j, post in enumerate(POSTS):
+            for j, post in enumerate(POST_LABELS):
                 ax[i].loglog(self.f[m], np.abs(self.H[m, i, j]), label=post)
             ax[i].set_ylabel(f"|{c}/z| [{self.units[i]}]", fontsize=8)
         ax[0].legend(fontsize=7, ncol=4)

@@ -11,6 +11,7 @@ import numpy as np
 
 from rig_sim.control.iterate import TWRResult
 from rig_sim.control.plotting import new_figure, save_png
+from rig_sim.layout import POST_LABELS
 
 
 def convergence_plot(res: TWRResult, path: str | Path) -> Path:
@@ -47,7 +48,7 @@ def time_plot(res: TWRResult, path: str | Path) -> Path:
         ax[i].set_ylabel(f"{c}\n[{u}]", fontsize=7)
     ax[0].legend(fontsize=7, loc="upper right")
     win = slice(res.n_pre, res.n_pre + tg.n)
-    for j, post in enumerate(("FL", "FR", "RL", "RR")):
+    for j, post in enumerate(POST_LABELS):
         ax[-1].plot(t, 1e3 * best.drive[j, win], lw=0.6, label=post)
     if tg.true_drive is not None:
         ax[-1].plot(t, 1e3 * tg.true_drive[0], "k:", lw=0.6, label="true FL")
@@ -115,7 +116,7 @@ def write_report(res: TWRResult, out_dir: str | Path, extra: dict | None = None)
     if last.drive_error is not None:
         lines += ["", f"Drive error against the true drive ({cfg.drive_band[0]:g}-{cfg.drive_band[1]:g} Hz, "
                       f"{cfg.drive_edge:g} s edges left out), iteration {last.index}: "
-                  + ", ".join(f"{p} {100 * e:.2f} %" for p, e in zip(("FL", "FR", "RL", "RR"), last.drive_error))]
+                  + ", ".join(f"{p} {100 * e:.2f} %" for p, e in zip(POST_LABELS, last.drive_error))]
     lines += ["", "Floor: the target's RMS outside the control band / its RMS (full-band error of a perfect "
                   "in-band controller; the cosine edges act a little beyond the band, so it can be undercut).", "",
               "![time histories](time_histories.png)", ""]

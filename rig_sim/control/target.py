@@ -15,8 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from rig_sim.engine.sensors import CHANNELS, DISP_CHANNELS
 from rig_sim.errors import ParameterError
+from rig_sim.layout import DISP_CHANNELS
+from rig_sim.layout import SENSOR_CHANNELS as CHANNELS
 from rig_sim.rig.description import TestSpec
 
 #: The demo's control channels: the four strut/shock accelerometers, both string pots and acc_cg.
