@@ -3,27 +3,28 @@ before anything moves.
 
 The command track is deterministic (``profiles.command_track``: the same spec and seed give the same samples),
 and so is the posts' response to it (``actuator.ActuatorBank``: the servo, or the ideal posts). The check runs
-the very bank the rig runs, with the limits lifted, over the whole track: its peaks are the ones the rig will
-measure, bit for bit, and the first sample beyond a limit is the one at which the rig would fault. A test that
-would breach a limit is refused (:class:`PreflightError`, one line naming the post, the limit, the peak and the
-time) unless the user asks to run into the limit; then the breach is stated (:meth:`Preflight.breach_text`).
+the posts' servo recursion (or the ideal posts) over the whole track with no limit to stop it: its peaks are the
+ones the rig will measure (to rounding), and the first sample beyond a limit is the one at which the rig faults.
+A test that would breach a limit is refused (:class:`PreflightError`, one line naming the post, the limit, the
+peak and the time) unless the user asks to run into the limit; then the breach is stated (``breach_text``).
 """
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import signal
 
 from rig_sim.errors import ParameterError
-from rig_sim.rig.actuator import POSTS, ActuatorBank, ActuatorLimits, ServoParams
+from rig_sim.layout import POST_LABELS as POSTS
+from rig_sim.rig.actuator import ServoParams
 from rig_sim.rig.description import RigParameters, TestSpec
 from rig_sim.rig.profiles import CommandTrack, command_track
 
 __all__ = ["LIMITS", "OPT_IN_FLAG", "OPT_IN_HELP", "Peak", "Preflight", "PreflightError", "check", "check_track",
-           "gate", "require"]
+           "gate", "require", "servo_response"]
 
 #: the command-line flag of every entry point that runs a test into a limit on purpose, and its help text
 OPT_IN_FLAG = "--run-into-limits"
@@ -32,7 +33,6 @@ OPT_IN_HELP = ("run the test even if the pre-flight check finds a post beyond a 
 #: the three limits: (name, unit, RigParameters field)
 LIMITS = (("stroke", "m", "stroke_limit"), ("velocity", "m/s", "velocity_limit"),
           ("acceleration", "m/s^2", "acceleration_limit"))
-_UNLIMITED = sys.float_info.max
 
 
 class PreflightError(ParameterError):
@@ -120,11 +120,38 @@ class Preflight:
         return f"pre-flight ({self.actuator} posts): " + ", ".join(parts)
 
 
+def servo_response(u: np.ndarray, servo: ServoParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Measured displacement, velocity, acceleration (4, n) [m, m/s, m/s^2] of posts at rest at 0 driven by the
+    commanded displacements ``u`` (4, n) [m]: the recursion of ``ActuatorBank.step_block`` (x_k = Phi x_{k-1} +
+    G0 u_{k-1} + G1 (u_k - u_{k-1}), x_0 = 0) as IIR filters over the whole track at once -- the same numbers to
+    rounding (tests/unit/test_preflight.py), in milliseconds where the bank's per-sample loop takes seconds on a
+    long test. Ideal posts: the commands themselves (their velocity and acceleration are the caller's)."""
+    phi, g0, g1 = servo.discrete()
+    n = u.shape[1]
+    # w_k = x_k - G1 u_k obeys w_k = Phi w_{k-1} + B u_{k-1}, B = Phi G1 + G0 - G1; from x_0 = 0, w_0 = -G1 u_0
+    b = phi @ g1 + g0 - g1
+    num, den = signal.ss2tf(phi, b[:, None], np.eye(2), np.zeros((2, 1)))
+    free_num, _ = signal.ss2tf(phi, (-g1)[:, None], np.eye(2), np.zeros((2, 1)))
+    impulse = np.zeros(n + 1)
+    impulse[0] = 1.0
+    x = np.empty((2, 4, n))
+    for i in range(2):  # i = 0: displacement, 1: velocity
+        forced = signal.lfilter(num[i], den, u, axis=1)  # zero state, w_0 = 0; delays u by one sample
+        free = signal.lfilter(free_num[i], den, impulse)[1:]  # C Phi^k (-G1) for k = 0..n-1
+        x[i] = forced + free[None, :] * u[:, :1] + g1[i] * u
+    x[:, :, 0] = 0.0  # the rest state at sample 0, whatever the first command
+    wn = 2.0 * np.pi * servo.bandwidth
+    acc = wn * wn * (u - x[0]) - 2.0 * servo.damping * wn * x[1]
+    return x[0], x[1], acc
+
+
 def check_track(track: CommandTrack, rig: RigParameters, sample_period: float) -> Preflight:
-    """The peaks of the posts driven by ``track`` on the rig ``rig`` (limits lifted: the whole test is seen)."""
-    bank = ActuatorBank(ActuatorLimits(_UNLIMITED, _UNLIMITED, _UNLIMITED), ServoParams.from_rig(rig, sample_period))
-    block = bank.step_block(track.displacement, track.velocity, track.acceleration)
-    series = (block.displacement, block.velocity, block.acceleration)
+    """The peaks of the posts driven by ``track`` on the rig ``rig`` over the whole test (no limit stops it)."""
+    servo = ServoParams.from_rig(rig, sample_period)
+    if servo.actuator == "ideal":
+        series = (track.displacement, track.velocity, track.acceleration)
+    else:
+        series = servo_response(np.asarray(track.displacement, dtype=float), servo)
     peaks = []
     for (name, unit, attr), x in zip(LIMITS, series):
         limit = float(getattr(rig, attr))
