@@ -12,6 +12,7 @@ import pytest
 import rpc3
 from asammdf import MDF
 
+from analysis.cli import main as analysis_main
 from rig_sim import formats, topics
 from rig_sim.bag.reader import open_bag
 from rig_sim.engine.run import run_test
@@ -34,9 +35,7 @@ def bag(tmp_path_factory):
 
 
 def export(bag_path, fmt, out):
-    r = subprocess.run([sys.executable, "-m", "analysis", "export", str(bag_path), "--to", fmt, "-o", str(out)],
-                       capture_output=True, text=True, timeout=120)
-    assert r.returncode == 0, r.stderr
+    assert analysis_main(["export", str(bag_path), "--to", fmt, "-o", str(out)]) == 0
     return out
 
 
