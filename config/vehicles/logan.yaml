@@ -55,3 +55,32 @@ sensors:  # the paper's 7 accelerometers and 2 displacement sensors (Section 3.2
   acc_hub_fl: {x: {value: 0.0, unit: m, source: "FL wheel centre"}, y: {value: 0.733, unit: m, source: "half front track"}, body: unsprung, corner: FL}
   disp_strut_fl: {x: {value: 0.0454, unit: m, source: "assumed: along the FL strut"}, y: {value: 0.530, unit: m, source: "assumed"}, corner: FL, quantity: displacement}
   disp_strut_fr: {x: {value: 0.0454, unit: m, source: "assumed: along the FR strut"}, y: {value: -0.530, unit: m, source: "assumed"}, corner: FR, quantity: displacement}
+
+multibody:   # the open multibody twin of the front-left corner (rig_sim/multibody, docs/validation.md)
+  # Corner frame of rig_sim/model/kinematics.py: origin at the arm pivot o, x rearward, y outboard, z up; static
+  # equilibrium. q, s and w are derived from Table 1 (front: A, B, C, alpha, theta0) and kinematics.top_mount_x;
+  # the loader checks them against those to 1e-6 m / 1e-6 rad, so a changed Table 1 value names the point to move.
+  hard_points:
+    o: {value: [0.0, 0.0, 0.0], unit: m, source: "lower-arm pivot o, the origin (Fig. 6)"}
+    arm_axis: {value: [1.0, 0.0, 0.0], unit: "1", source: "assumed: pivot axis longitudinal (the 2-D model's hinge; no anti-dive)"}
+    q: {value: [0.0, 0.3095752, -0.0162241], unit: m, source: "derived: lower ball joint, C (cos theta0, -sin theta0), Table 1"}
+    s: {value: [0.0, 0.2616409, -0.0137120], unit: m, source: "derived: strut axis meets the arm B from o, B (cos theta0, -sin theta0), Table 1 (the modified model's p); fixed in the knuckle"}
+    w: {value: [0.0454, 0.1813694, 0.6325102], unit: m, source: "derived: top mount, A (cos alpha, sin alpha), Table 1; x = kinematics.top_mount_x (4.0 deg caster)"}
+    wheel_centre: {value: [0.0, 0.3845752, 0.0837759], unit: m, source: "assumed: wheel plane 75 mm outboard of q (as body.front_strut_y), centre 100 mm above q"}
+    contact: {value: [0.0, 0.3845752, -0.2272241], unit: m, source: "assumed: tyre 185/65 R15, loaded radius 0.311 m below the wheel centre"}
+  bodies:   # the paper's mu = 22.5 kg split into arm + knuckle assembly; the rod is taken from ms
+    arm:
+      mass: {value: 3.0, unit: kg, source: "assumed: pressed-steel lower arm with bushings"}
+      cg: {value: [0.0, 0.1547876, -0.0081121], unit: m, source: "assumed: mid-way o-q"}
+      inertia: {value: [0.024, 0.002, 0.024], unit: kg m^2, source: "assumed: slender 0.31 m bar about its cg (x, y, z)"}
+    knuckle:
+      mass: {value: 19.5, unit: kg, source: "assumed: mu - arm: knuckle, hub, brake, wheel, tyre, strut tube"}
+      cg: {value: [0.0, 0.3645752, 0.0837759], unit: m, source: "assumed: 20 mm inboard of the wheel centre"}
+      inertia: {value: [0.65, 0.95, 0.65], unit: kg m^2, source: "assumed: wheel + tyre (spin 0.95, diametral 0.65) about the cg"}
+    rod:
+      mass: {value: 1.0, unit: kg, source: "assumed: piston rod, upper spring seat, top-mount bearing (taken from ms)"}
+      cg: {value: [0.0227, 0.2215052, 0.3093991], unit: m, source: "assumed: mid-way s-w"}
+      inertia: {value: [0.013, 0.013, 0.0002], unit: kg m^2, source: "assumed: 0.4 m rod about its cg"}
+  limits:
+    strut_compression: {value: 0.080, unit: m, source: "assumed: bump-stop contact 80 mm of strut compression from static"}
+    strut_extension: {value: 0.090, unit: m, source: "assumed: rebound stop 90 mm of strut extension from static"}

@@ -26,7 +26,9 @@ def sub(parent: ET.Element, tag: str, **attrs: object) -> ET.Element:
             continue
         if isinstance(v, str):
             out[k] = v
-        elif isinstance(v, (int, float, np.floating, np.integer)) and not isinstance(v, bool):
+        elif isinstance(v, (int, np.integer)) and not isinstance(v, bool):
+            out[k] = str(int(v))
+        elif isinstance(v, (float, np.floating)):
             out[k] = num(v)
         else:
             out[k] = vec(v)

@@ -41,8 +41,9 @@ class Trajectory:
 
     outputs [SI]: zs, zs_dot, theta, theta_dot, zs_ddot, theta_ddot, zu (q's vertical displacement), d = zs - zu,
     v = d_dot, tyre_force (change of the vertical tyre load from static, + compression), tyre_load (total load,
-    = tyre_force without gravity), strut_length_change (+ extension; macpherson only), closure_error (top-mount
-    gap |w_rod - w_body| [m], macpherson only). ``qpos`` (n, nq), ``qvel`` (n, nv): the full state.
+    = tyre_force without gravity), strut_length_change (+ extension; macpherson only), closure_error (gap of
+    the loop's ball joint q, arm side - knuckle side [m], macpherson only). ``qpos`` (n, nq), ``qvel`` (n, nv):
+    the full state.
     """
 
     name: str
@@ -77,10 +78,22 @@ def simulate(twins: Sequence[Twin], zr: np.ndarray, dt: float, threads: int = 1)
     ctrl = np.zeros((len(twins), n, 1))
     ctrl[:, :-1, 0] = np.diff(zr, axis=1) / dt
     x0 = np.stack([_initial_state(tw, z0) for tw, z0 in zip(twins, zr[:, 0], strict=True)])
-    datas = [mujoco.MjData(twins[0].model) for _ in range(max(1, int(threads)))]
-    models = twins if len(twins) > 1 else twins[0]
-    state, sens = rollout.rollout([tw.model for tw in twins] if len(twins) > 1 else models.model, datas, x0, ctrl)
-    return [_trajectory(tw, x0[i], state[i], sens[i], dt) for i, tw in enumerate(twins)]
+    out: list[Trajectory | None] = [None] * len(twins)
+    groups: dict[tuple, list[int]] = {}
+    for i, tw in enumerate(twins):  # one rollout call per data layout (rollout's requirement)
+        groups.setdefault(_layout(tw.model), []).append(i)
+    for idx in groups.values():
+        datas = [mujoco.MjData(twins[idx[0]].model) for _ in range(max(1, min(int(threads), len(idx))))]
+        models = [twins[i].model for i in idx]
+        state, sens = rollout.rollout(models if len(models) > 1 else models[0], datas, x0[idx], ctrl[idx])
+        for j, i in enumerate(idx):
+            out[i] = _trajectory(twins[i], x0[i], state[j], sens[j], dt)
+    return out
+
+
+def _layout(m: mujoco.MjModel) -> tuple:
+    """What must be equal for models to share one rollout call (sizes of mjData)."""
+    return (m.nq, m.nv, m.na, m.nu, m.nbody, m.njnt, m.ntendon, m.neq, m.nsensordata, m.nsite, m.nwrap)
 
 
 def _trajectory(tw: Twin, x0: np.ndarray, state: np.ndarray, sens: np.ndarray, dt: float) -> Trajectory:
@@ -96,14 +109,15 @@ def _trajectory(tw: Twin, x0: np.ndarray, state: np.ndarray, sens: np.ndarray, d
     zu = read_component(tw, sens, "zq") - tw.zq0
     load = read_component(tw, sens, "tyre_force")
     out = {"zs": zs, "zs_dot": zs_dot, "theta": th, "theta_dot": th_dot,
-           "zs_ddot": read_component(tw, sens, "acc_zs"), "theta_ddot": read_component(tw, sens, "theta_ddot"),
+           "zs_ddot": read_component(tw, sens, "acc_zs") + float(m.opt.gravity[2]),
+           "theta_ddot": read_component(tw, sens, "theta_ddot"),
            "zu": zu, "d": zs - zu, "v": zs_dot - read_component(tw, sens, "zq_dot"),
            "tyre_force": load - tw.tyre_static, "tyre_load": load}
     if tw.strut_joint is not None:
         out["strut_length_change"] = qpos[:, tw.qpos_index(tw.strut_joint)]
         _check_strut(tw, out["strut_length_change"], t)
     if tw.closure:
-        gap = sens[:, tw.sensor("w_rod")] - sens[:, tw.sensor("w_body")]
+        gap = sens[:, tw.sensor("gap_arm")] - sens[:, tw.sensor("gap_knuckle")]
         out["closure_error"] = np.sqrt(np.sum(gap * gap, axis=1))
     return Trajectory(name=tw.name, t=t, outputs=out, qpos=qpos.copy(), qvel=qvel.copy())
 

@@ -9,7 +9,7 @@ import numpy as np
 
 #: sensors every twin defines (name -> MJCF sensor element, object type, object, component read)
 SENSORS = {
-    "acc_zs": ("framelinacc", "site", "body", 2),  # sprung-mass vertical acceleration [m/s^2], gravity excluded
+    "acc_zs": ("framelinacc", "site", "body", 2),  # sprung-mass vertical acceleration minus gravity [m/s^2]
     "theta_ddot": ("frameangacc", "site", "arm", 0),  # arm angular acceleration about x [rad/s^2]
     "zq": ("framepos", "site", "q", 2),  # ball joint q height in the corner frame [m]
     "zq_dot": ("framelinvel", "site", "q", 2),  # its vertical velocity [m/s]
@@ -24,8 +24,8 @@ class Twin:
     ``name``: what it is (for tables and messages); ``zq0`` static height of q [m]; ``tyre_static`` static tyre
     load [N] (0 when the model works about equilibrium without gravity); ``strut_joint``: name of the strut slide
     joint (None for the paper corner, whose strut is a tendon); ``strut_limits`` (compression, extension) [m] of
-    the strut travel from static, None = unlimited; ``closure``: the model closes a loop (top mount) and has
-    the sensors ``w_rod``/``w_body``; ``xml``: the MJCF text it was compiled from.
+    the strut travel from static, None = unlimited; ``closure``: the model closes a loop (ball joint q) and
+    has the sensors ``gap_arm``/``gap_knuckle`` (the two sides of that joint); ``xml``: its MJCF text.
     """
 
     name: str
@@ -54,7 +54,7 @@ class Twin:
 
 
 def add_sensors(sensor_el, closure: bool) -> None:
-    """The sensors of :data:`SENSORS` (and the two top-mount positions of a closed loop) into ``<sensor>``."""
+    """The sensors of :data:`SENSORS` (and both sides of a closed loop's joint) into ``<sensor>``."""
     from rig_sim.multibody.mjcf import sub
 
     for name, (tag, objtype, obj, _) in SENSORS.items():
@@ -63,8 +63,8 @@ def add_sensors(sensor_el, closure: bool) -> None:
         else:
             sub(sensor_el, tag, name=name, objtype=objtype, objname=obj)
     if closure:
-        sub(sensor_el, "framepos", name="w_rod", objtype="site", objname="w_rod")
-        sub(sensor_el, "framepos", name="w_body", objtype="site", objname="w_body")
+        sub(sensor_el, "framepos", name="gap_arm", objtype="site", objname="q")
+        sub(sensor_el, "framepos", name="gap_knuckle", objtype="site", objname="q_k")
 
 
 def compile_xml(xml: str, what: str) -> mujoco.MjModel:

@@ -1,0 +1,80 @@
+"""The Macpherson twin (rig_sim.multibody.macpherson): hard points match Table 1, the loop holds to 1e-6 m, the
+switched-to-2-DOF-assumptions linkage equals the 2-DOF model, bad input gives one-line errors."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from rig_sim.engine.run import run_test
+from rig_sim.errors import ParameterError
+from rig_sim.model.params import load_vehicle
+from rig_sim.multibody.hardpoints import check_table1, load_multibody
+from rig_sim.multibody.macpherson import Options, macpherson
+from rig_sim.multibody.simulate import StrutLimit, simulate
+from rig_sim.rig.description import TestSpec
+
+VEH = load_vehicle()
+MB = load_multibody(vehicle=VEH)
+IDEAL = "actuator: ideal\nacceleration_limit: 10000.0\nvelocity_limit: 10.0\n"
+TWO_DOF = Options(tyre="linear", gravity=False, masses="point", tyre_at="q", caster=False, strut="arm_point")
+
+
+def _moved(point: str, dx: np.ndarray):
+    return dataclasses.replace(MB, points=dict(MB.points, **{point: MB.point(point) + dx}))
+
+
+def test_hard_points_reproduce_table1_and_a_moved_point_is_named() -> None:
+    check_table1(MB, VEH.front, VEH.kinematics)  # the file's points: within 1e-6 m / rad
+    with pytest.raises(ParameterError) as info:
+        check_table1(_moved("w", np.array([0.0, 0.002, 0.0])), VEH.front, VEH.kinematics)
+    msg = str(info.value)
+    assert "multibody.hard_points.w" in msg and "A = 0.658" in msg and "\n" not in msg
+
+
+def test_static_equilibrium_holds_and_the_loop_closes_to_1e6() -> None:
+    tw = macpherson(MB, VEH.front, VEH.kinematics)
+    tr = simulate([tw], np.zeros(500), 0.001)[0]
+    assert np.max(np.abs(tr.outputs["zs"])) < 1e-6 and np.max(np.abs(tr.outputs["theta"])) < 1e-5
+    assert np.max(tr.outputs["closure_error"]) < 1e-6
+    assert tw.tyre_static == pytest.approx(9.81 * (float(VEH.front.ms) + float(VEH.front.mu)), rel=1e-9)
+
+
+def test_with_the_2dof_assumptions_the_linkage_equals_the_2dof_model() -> None:
+    """Every switch at the 2-DOF's assumption: the linkage reproduces run_test's corner on a road to 1e-3; the
+    true linkage differs by more than 5 % (the comparison can fail)."""
+    spec = TestSpec(profile="iso_shaping", model="corner", duration=1.5, seed=1, parameters_yaml=IDEAL)
+    ref = run_test(spec, VEH)
+    zr = ref.actuator["displacement"][0]
+    same, true = simulate([macpherson(MB, VEH.front, VEH.kinematics, TWO_DOF),
+                           macpherson(MB, VEH.front, VEH.kinematics)], zr, 0.001)
+    for ch in ("zs", "theta", "d", "v", "zs_ddot"):
+        r = ref.suspension["fl"][ch]
+        assert np.max(np.abs(same.outputs[ch] - r)) / np.max(np.abs(r)) < 1e-3, ch
+    r = ref.suspension["fl"]["v"]
+    assert np.max(np.abs(true.outputs["v"] - r)) / np.max(np.abs(r)) > 0.05
+
+
+def test_strut_bottoming_is_a_one_line_error_naming_the_limit() -> None:
+    zr = np.concatenate([np.zeros(10), np.linspace(0.0, 0.25, 200), np.full(300, 0.25)])
+    with pytest.raises(StrutLimit) as info:
+        simulate([macpherson(MB, VEH.front, VEH.kinematics)], zr, 0.001)
+    msg = str(info.value)
+    assert "multibody.limits.strut_compression" in msg and "\n" not in msg
+
+
+def test_hard_points_that_cannot_close_the_loop_are_named() -> None:
+    with pytest.raises(ParameterError) as info:
+        macpherson(_moved("s", MB.point("w") - MB.point("s") + np.array([0.0, 0.001, 0.0])), VEH.front,
+                   VEH.kinematics)
+    assert "multibody.hard_points.s" in str(info.value) and "\n" not in str(info.value)
+
+
+def test_unilateral_tyre_lifts_off_and_the_linear_one_pulls() -> None:
+    """A 60 mm post drop in 20 ms: the unilateral tyre's load stays >= 0 and reaches 0 (lift-off); the linear
+    tyre's total load goes negative (it pulls the wheel down)."""
+    zr = np.concatenate([np.zeros(10), np.linspace(0.0, -0.06, 20), np.full(400, -0.06)])
+    uni, lin = simulate([macpherson(MB, VEH.front, VEH.kinematics),
+                         macpherson(MB, VEH.front, VEH.kinematics, Options(tyre="linear"))], zr, 0.001)
+    assert np.min(uni.outputs["tyre_load"]) >= 0.0 and np.sum(uni.outputs["tyre_load"] == 0.0) > 5
+    assert np.min(lin.outputs["tyre_load"]) < -100.0
