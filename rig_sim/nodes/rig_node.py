@@ -44,6 +44,7 @@ from rig_sim.nodes import nodeutil, qos
 from rig_sim.nodes.convert import to_ros
 from rig_sim.nodes.nodeutil import Param
 from rig_sim.paths import config_dir
+from rig_sim.rig import preflight
 from rig_sim.rig.actuator import ActuatorBank, ActuatorLimits, ServoParams
 from rig_sim.rig.description import (
     ACTUATORS,
@@ -121,6 +122,9 @@ NODE_PARAMETERS: list[Param] = [
           "graph) does to the running test", ON_CONSUMER_LOST),
     Param("consumer_timeout", 5.0, "a consumer with work outstanding and no progress for this long is lost [s]",
           (0.1, 3600.0)),
+    Param("preflight", preflight.CHOICES[0], "a test whose posts would pass a stroke, velocity or acceleration "
+          "limit (pre-flight check of its command track before anything moves): refuse it, or allow it (run into the "
+          "limit: the rig faults there; stated in the log)", preflight.CHOICES),
 ]
 ALL_PARAMETERS = TEST_PARAMETERS + RIG_PARAMETERS + NODE_PARAMETERS
 SUMMARY = __doc__.split("\n\n")[0]
@@ -365,8 +369,15 @@ class RigNode(Node):
             rig = spec.rig()
             track = command_track(spec, self._vehicle)
             bank = ActuatorBank(ActuatorLimits.from_rig(rig), ServoParams.from_rig(rig, spec.sample_period))
+            checked = preflight.check_track(track, rig, spec.sample_period)
         except (ParameterError, FileNotFoundError, OSError) as exc:
             return False, f"test refused: {exc}", ""
+        if not checked.ok:
+            if self.get_parameter("preflight").value != "allow":
+                refusal = preflight.PreflightError(checked, "the rig parameter preflight:=allow")
+                return False, f"test refused: {refusal}", ""
+            self.get_logger().warning("pre-flight: running into the limit on purpose (preflight:=allow): "
+                                      f"{checked.breach_text()}")
         start_ns = (time.time_ns() // 1_000_000) * 1_000_000
         if not spec.test_id:
             spec = dataclasses.replace(spec, test_id=f"{spec.profile}-{start_ns // 1_000_000}")
