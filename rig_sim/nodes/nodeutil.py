@@ -272,6 +272,36 @@ def use_dds_profile(environ: Any = None) -> str | None:
     return str(path)
 
 
+# --------------------------------------------------------------------------------------------- one rig per domain
+#: a rig names itself on the first line of its test description's ``parameters_yaml`` -- a YAML comment, so every
+#: reader of the rig parameters skips it -- and in its status's ``header.frame_id``
+RIG_TAG = "# rig: "
+
+
+def new_rig_id(node_name: str) -> str:
+    """A rig's identity for this run: ``<node name>#<run id>`` (8 hex digits, new at every start of the node)."""
+    import uuid
+
+    return f"{node_name}#{uuid.uuid4().hex[:8]}"
+
+
+def tag_rig(parameters_yaml: str, rig_id: str) -> str:
+    """``parameters_yaml`` with the rig's identity on its first line (an empty map stays a map: ``{}``)."""
+    body = parameters_yaml.split("\n", 1)[1] if parameters_yaml.startswith(RIG_TAG) else parameters_yaml
+    return f"{RIG_TAG}{rig_id}\n{body if body.strip() else '{}' + chr(10)}"
+
+
+def rig_of_description(parameters_yaml: str) -> str:
+    """The identity of the rig that published a test description (from its ``parameters_yaml``; "" if untagged)."""
+    first = str(parameters_yaml).split("\n", 1)[0]
+    return first[len(RIG_TAG):].strip() if first.startswith(RIG_TAG) else ""
+
+
+def rig_of_status(frame_id: str) -> str:
+    """The identity of the rig that published a status (its ``header.frame_id``; "" for an untagged one)."""
+    return frame_id if "#" in frame_id else ""
+
+
 def present(consumer: str, node_names: set[str]) -> bool:
     """Whether a node name of the graph stands for ``consumer`` (``suspension``; ``test_listener`` for ``listener``)."""
     return any(n == consumer or n.endswith("_" + consumer) for n in node_names)
