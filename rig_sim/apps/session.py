@@ -28,6 +28,7 @@ from rig_sim.errors import ParameterError
 from rig_sim.model.params import load_vehicle
 from rig_sim.nodes import nodeutil
 from rig_sim.paths import config_dir
+from rig_sim.rig import preflight
 from rig_sim.rig.description import TestSpec, apply_overrides, load_test
 
 EXIT_FAULT = nodeutil.EXIT_FAULT
@@ -72,12 +73,14 @@ def main(argv: list[str] | None = None) -> int:
                         help="also start the foxglove node: live view on ws://127.0.0.1:PORT (default 8765)")
     parser.add_argument("--no-summary", action="store_true",
                         help="skip the one-page test summary written after the bag is closed")
+    parser.add_argument(preflight.OPT_IN_FLAG, action="store_true", help=preflight.OPT_IN_HELP)
     args = parser.parse_args(argv)
     nodeutil.install_signal_handlers()  # until the processes run: a signal only sets the stop flag
     try:
         spec = apply_overrides(load_test(args.test), args.set)
-        if args.vehicle:  # refused here, before any process starts or any bag is opened
-            load_vehicle(args.vehicle)
+        # refused here, before any process starts or any bag is opened
+        vehicle = load_vehicle(args.vehicle or None)
+        preflight.gate(spec, vehicle, args.run_into_limits, lambda m: print(f"session: {m}", flush=True))
     except ParameterError as exc:
         print(f"session: error: {exc}", file=sys.stderr)
         return 2
@@ -88,7 +91,8 @@ def main(argv: list[str] | None = None) -> int:
     consumers = ["suspension"] if args.no_record else ["suspension", "recorder"]
     params = rig_parameters(spec, {"autostart": True, "exit_on_finish": True, "consumers": consumers,
                                    "block_size": args.block_size, "real_time_factor": args.real_time_factor,
-                                   "vehicle": args.vehicle, "autostart_wait": 30.0})
+                                   "vehicle": args.vehicle, "autostart_wait": 30.0,
+                                   "preflight": "allow" if args.run_into_limits else "refuse"})
     params_file = logs / "rig_params.yaml"
     params_file.write_text(yaml.safe_dump({"rig": {"ros__parameters": params}}, sort_keys=False))
 
