@@ -54,6 +54,8 @@ POST_ARRAYS: tuple[str, ...] = tuple(n for k, n, a in msg_fields("PostBlock") if
 SENSOR_CHANNELS: tuple[str, ...] = array_fields("SensorFrame")
 ACC_CHANNELS: tuple[str, ...] = tuple(c for c in SENSOR_CHANNELS if c.startswith("acc_"))
 DISP_CHANNELS: tuple[str, ...] = tuple(c for c in SENSOR_CHANNELS if c.startswith("disp_"))
+#: the accelerometers on the body (every ``acc_*`` but the wheel hub's ``acc_hub_*``)
+BODY_ACC_CHANNELS: tuple[str, ...] = tuple(c for c in ACC_CHANNELS if not c.startswith("acc_hub_"))
 #: CornerState's per-sample fields (zs .. kingpin), in message order
 CORNER_STATE_FIELDS: tuple[str, ...] = array_fields("CornerState")
 #: SuspensionState's body fields (heave, pitch, roll)

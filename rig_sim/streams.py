@@ -11,11 +11,8 @@ from typing import Any
 
 import numpy as np
 
-from rig_sim.bag.serde import array_fields
-
-POST_FIELDS = ("fl", "fr", "rl", "rr")
-POST_ARRAYS = ("command_displacement", "command_velocity", "command_acceleration", "displacement", "velocity",
-               "acceleration")
+from rig_sim.layout import BODY_FIELDS, CORNER_STATE_FIELDS, POST_ARRAYS, SENSOR_CHANNELS
+from rig_sim.layout import POSTS as POST_FIELDS
 
 
 def period_ns(sample_period: float) -> int:
@@ -69,11 +66,6 @@ def actuator_arrays(msg: dict[str, Any]) -> tuple[int, int, float, np.ndarray, n
     return ns, int(msg["first_index"]), float(msg["sample_period"]), disp, vel
 
 
-#: SensorFrame's DAQ channels and CornerState's per-sample fields, in .msg order: from the .msg files (one place)
-SENSOR_CHANNELS: tuple[str, ...] = array_fields("rig_interfaces/msg/SensorFrame")
-CORNER_STATE_FIELDS: tuple[str, ...] = array_fields("rig_interfaces/msg/CornerState")
-
-
 def sensor_frame_dict(start_ns: int, first_index: int, sample_period: float, channels: dict[str, np.ndarray]
                       ) -> dict[str, Any]:
     """The nine DAQ channels of one block (``rig_sim.engine.sensors.SensorModel.process`` output) -> SensorFrame."""
@@ -89,7 +81,7 @@ def suspension_state_dict(start_ns: int, first_index: int, sample_period: float,
     """A ``Simulator.step_block`` output block -> SuspensionState fields."""
     count = int(np.asarray(block["heave"]).size)
     out = block_head(start_ns, first_index, sample_period, count, "vehicle")
-    for f in ("heave", "pitch", "roll"):
+    for f in BODY_FIELDS:
         out[f] = np.ascontiguousarray(block[f], dtype=np.float64)
     for c in POST_FIELDS:
         corner = block[c]

@@ -23,9 +23,8 @@ from pathlib import Path
 import numpy as np
 
 from rig_sim.errors import ParameterError, SimulationError
+from rig_sim.layout import CORNERS
 from rig_sim.rig.description import apply_overrides, load_test
-
-CORNER_NAMES = ("fl", "fr", "rl", "rr")
 
 
 def _load_vehicle(path: str | None):
@@ -59,7 +58,7 @@ def write_csv(result, path: Path) -> list[str]:
     units = {"command_displacement": "m", "command_velocity": "m_s", "command_acceleration": "m_s2",
              "displacement": "m", "velocity": "m_s", "acceleration": "m_s2", "flags": "bits"}
     for f, u in units.items():
-        for i, c in enumerate(CORNER_NAMES):
+        for i, c in enumerate(CORNERS):
             cols[f"post_{c}_{f}_{u}"] = result.actuator[f][i]
     cols["heave_m"] = result.suspension["heave"]
     cols["pitch_rad"] = result.suspension["pitch"]
@@ -67,7 +66,7 @@ def write_csv(result, path: Path) -> list[str]:
     cunits = {"zs": "m", "theta": "rad", "theta_dot": "rad_s", "theta_ddot": "rad_s2", "zu": "m",
               "strut_length_change": "m", "strut_length_rate": "m_s", "d": "m", "v": "m_s", "camber": "rad",
               "caster": "rad", "kingpin": "rad", "zs_ddot": "m_s2", "zu_ddot": "m_s2"}
-    for c in CORNER_NAMES:
+    for c in CORNERS:
         for f, u in cunits.items():
             cols[f"{c}_{f}_{u}"] = result.suspension[c][f]
     for name, val in result.sensors.items():
@@ -91,7 +90,7 @@ def plot_run(result, path: Path) -> None:
 
     t = result.t
     fig, ax = plt.subplots(4, 1, figsize=(10, 11), sharex=True)
-    for i, c in enumerate(CORNER_NAMES):
+    for i, c in enumerate(CORNERS):
         ax[0].plot(t, 1e3 * result.actuator["displacement"][i], label=f"post {c.upper()}")
     ax[0].plot(t, 1e3 * result.actuator["command_displacement"][0], "k:", lw=0.8, label="command FL")
     ax[0].set_ylabel("post displacement [mm]")

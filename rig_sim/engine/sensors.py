@@ -15,9 +15,14 @@ from __future__ import annotations
 import numpy as np
 
 from rig_sim.errors import ParameterError
-from rig_sim.layout import ACC_CHANNELS, DISP_CHANNELS  # noqa: F401 (DISP_CHANNELS: for rig_sim.control)
+from rig_sim.layout import ACC_CHANNELS, BODY_ACC_CHANNELS, DISP_CHANNELS
 from rig_sim.layout import SENSOR_CHANNELS as CHANNELS
 from rig_sim.rig.description import RigParameters
+
+#: the corner model's output each channel reads (model="corner", identical corners): the body accelerometers the
+#: sprung acceleration, the hub the unsprung one, the string pots the relative displacement d of their corner
+CORNER_SOURCES: dict[str, str] = {c: "zs_ddot" if c in BODY_ACC_CHANNELS else "zu_ddot" if c in ACC_CHANNELS else "d"
+                                  for c in CHANNELS}
 
 
 class SensorModel:
@@ -85,15 +90,12 @@ def ideal_channels(block: dict, model: str) -> dict[str, np.ndarray]:
     FL/FR relative displacement d). corner: every body accelerometer reads the
     corner's sprung acceleration zs_ddot, the hub its zu_ddot, both string pots its d (identical corners).
     """
-    fl, fr = block["fl"], block["fr"]
+    fl = block["fl"]
     if model != "corner":
         acc = block["sensor_acc"]
         missing = [c for c in CHANNELS if c not in acc]
         if missing:
             raise ParameterError("vehicle.sensors", missing, f"every SensorFrame channel: {list(CHANNELS)}")
         return {c: np.asarray(acc[c], dtype=float).copy() for c in CHANNELS}
-    out = {c: fl["zs_ddot"].copy() for c in ACC_CHANNELS[:6]}
-    out["acc_hub_fl"] = fl["zu_ddot"].copy()
-    out["disp_strut_fl"] = fl["d"].copy()
-    out["disp_strut_fr"] = fr["d"].copy()
-    return out
+    # a string pot reads its own corner (the suffix of its name), every accelerometer the one corner FL
+    return {c: (block[c.rsplit("_", 1)[1]] if c in DISP_CHANNELS else fl)[CORNER_SOURCES[c]].copy() for c in CHANNELS}

@@ -25,9 +25,9 @@ import numpy as np
 from scipy.linalg import expm
 
 from rig_sim.errors import ParameterError
+from rig_sim.layout import POST_LABELS
 from rig_sim.rig.description import ACTUATORS, RigParameters
 
-POSTS = ("FL", "FR", "RL", "RR")
 FLAG_NONE = 0
 FLAG_STROKE_LIMIT = 1
 FLAG_VELOCITY_LIMIT = 2
@@ -245,7 +245,7 @@ class ActuatorBank:
                 name, val, lv = "velocity", vs[p, k], lim.velocity
             else:
                 name, val, lv = "acceleration", acs[p, k], lim.acceleration
-            fault = ActuatorFault(POSTS[p], name, float(val), float(lv), idx * self.servo.sample_period, idx)
+            fault = ActuatorFault(POST_LABELS[p], name, float(val), float(lv), idx * self.servo.sample_period, idx)
             flags[:, k] = np.where(fk > 0, fk | FLAG_FAULT, 0).astype(np.uint8)  # the breaching posts
             count = k + 1
         if count:
