@@ -22,6 +22,7 @@ import numpy as np
 
 from rig_sim.errors import ParameterError
 from rig_sim.nodes import nodeutil
+from rig_sim.rig import preflight
 
 
 def format_status(msg: Any) -> str:
@@ -120,12 +121,27 @@ def _start(ctl: _Ctl, args: argparse.Namespace) -> int:
         print(f"ctl: error: {exc}", file=sys.stderr)
         return 2
     request = StartTest.Request(test=to_ros(TestDescription(), {**spec.to_dict(), "start_stamp": streams.time_dict(0)}))
+    if args.run_into_limits:  # the rig's pre-flight lets this one start (then back to refusing)
+        preflight.gate(spec, 2.63, True, lambda m: print(f"ctl: {m}", flush=True))
+        _set_rig_preflight(ctl, "allow", args.timeout)
     answer = ctl.call(StartTest, qos.SERVICE_START, request, args.timeout)
+    if args.run_into_limits:
+        _set_rig_preflight(ctl, "refuse", args.timeout)
     if answer is None:
         print(f"ctl: no answer from {qos.SERVICE_START} within {args.timeout} s (is the rig running?)", file=sys.stderr)
         return 1
     print(f"ctl: {answer.message}" + (f" (test id {answer.test_id})" if answer.test_id else ""), flush=True)
     return 0 if answer.accepted else 2
+
+
+def _set_rig_preflight(ctl: _Ctl, value: str, timeout: float) -> None:
+    """Set the rig's ``preflight`` parameter (refuse | allow) through its set_parameters service."""
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+
+    value_msg = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
+    ctl.call(SetParameters, "/rig/set_parameters", SetParameters.Request(
+        parameters=[Parameter(name="preflight", value=value_msg)]), timeout)
 
 
 def _stop(ctl: _Ctl, args: argparse.Namespace) -> int:
@@ -186,6 +202,7 @@ def main(argv: list[str] | None = None) -> int:
     s = sub.add_parser("start", help="start the test of a test YAML file")
     s.add_argument("file", help="test YAML file (config/tests/*.yaml)")
     s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a test field")
+    s.add_argument(preflight.OPT_IN_FLAG, action="store_true", help=preflight.OPT_IN_HELP)
     for name in ("stop", "abort"):
         p = sub.add_parser(name, help=f"{name} the running test")
         p.add_argument("--reason", default=f"{name} requested by ctl", help="why (recorded in the rig status)")
