@@ -204,7 +204,7 @@ def run_batch(spec: TestSpec, corner_params_batch=None, vehicle=None, chunk: int
     """One model over N parameter sets, compiled (``rig_sim.engine.kernel``), driven by the rig's measured posts.
 
     Corner (the default): ``corner_params_batch`` a list of ``CornerParams`` or one stacked ``CornerParams``
-    (fields (N,)); driven by post FL; ``vehicle`` (``VehicleParams`` or a wheelbase [m], default 2.63) gives
+    (fields (N,)); driven by post FL; ``vehicle`` (``VehicleParams`` or a wheelbase [m], default the Logan's) gives
     the road's wheelbase and the kinematics data. Full vehicle: ``vehicles`` a list of ``VehicleParams`` (any
     field may differ per set; sets whose wheelbase differs get their own road inputs).
 
@@ -221,7 +221,7 @@ def run_batch(spec: TestSpec, corner_params_batch=None, vehicle=None, chunk: int
     """
     from rig_sim.engine.simulator import BlowUp
     from rig_sim.model import corner_eqs as ceq
-    from rig_sim.model.params import CornerParams
+    from rig_sim.model.params import CornerParams, load_vehicle
 
     spec.validate()
     if not (isinstance(chunk, int) and chunk >= 1):
@@ -247,7 +247,7 @@ def run_batch(spec: TestSpec, corner_params_batch=None, vehicle=None, chunk: int
             raise ParameterError("corner_params_batch", corner_params_batch, "at least one CornerParams")
         D = _corner_vectors(items, vehicle)
         names = ceq.OUTPUTS
-        t, post, fault = _posts(spec, vehicle if vehicle is not None else 2.63)
+        t, post, fault = _posts(spec, vehicle if vehicle is not None else load_vehicle().wheelbase)
         posts, groups = post[None], np.zeros(len(items), dtype=np.int64)
     chans = tuple(names) if channels is None else tuple(channels)
     unknown = [c for c in chans if c not in names]
