@@ -24,6 +24,7 @@ import numpy as np
 
 from rig_sim.errors import ParameterError, SimulationError
 from rig_sim.layout import CORNERS
+from rig_sim.rig import preflight
 from rig_sim.rig.description import apply_overrides, load_test
 
 
@@ -150,6 +151,7 @@ def cmd_run(args) -> int:
 
     spec = apply_overrides(load_test(args.test), args.set or [])
     vehicle = _load_vehicle(args.vehicle)
+    preflight.gate(spec, vehicle, args.run_into_limits, lambda m: print(m, file=sys.stderr))
     outdir = Path(args.output)
     try:  # before the run: a bad output path is reported at once
         outdir.mkdir(parents=True, exist_ok=True)
@@ -199,6 +201,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--json", action="store_true", help="print the summary as JSON")
     r.add_argument("--no-summary", action="store_true",
                    help="skip the bag + one-page summary (DIR/<test>_bag, DIR/<test>_summary/summary.html)")
+    r.add_argument(preflight.OPT_IN_FLAG, action="store_true", help=preflight.OPT_IN_HELP)
     r.set_defaults(func=cmd_run)
     from rig_sim.apps.control import add_parsers as add_control_parsers  # twr, random (docs/control.md)
 

@@ -101,14 +101,17 @@ def test_ideal_posts_check_the_command_itself() -> None:
     assert vel.peak == np.max(np.abs(track.velocity[0]))
 
 
-@pytest.mark.parametrize("argv", [
-    [sys.executable, "-m", "rig_sim.apps.batch", "--test", str(TESTS / "sine.yaml"), "--set", "amplitude=0.5",
-     "--no-summary", "-o"],
+@pytest.mark.parametrize(("argv", "fault_code", "written"), [
+    ([sys.executable, "-m", "rig_sim.apps.batch", "--test", str(TESTS / "sine.yaml"), "--set", "amplitude=0.5",
+      "--no-summary", "-o"], 1, "metadata.yaml"),
+    ([sys.executable, "-m", "rig_sim.cli", "run", "--test", str(TESTS / "sine.yaml"), "--set", "amplitude=0.5",
+      "--no-summary", "-o"], 3, "sine.csv"),
 ])
-def test_entry_point_refuses_then_runs_with_the_opt_in(tmp_path: Path, argv: list[str]) -> None:
+def test_entry_point_refuses_then_runs_with_the_opt_in(tmp_path: Path, argv: list[str], fault_code: int,
+                                                       written: str) -> None:
     r = subprocess.run([*argv, str(tmp_path / "b")], capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and "Traceback" not in r.stderr and "pre-flight: post FL: stroke" in r.stderr
-    assert not (tmp_path / "b").exists()  # nothing recorded: refused before the run
+    assert not (tmp_path / "b").exists()  # nothing written: refused before the run
     r = subprocess.run([*argv, str(tmp_path / "b"), PF.OPT_IN_FLAG], capture_output=True, text=True, timeout=120)
-    assert r.returncode == 1 and "running into the limit on purpose" in r.stderr  # 1: the test ended in a fault
-    assert (tmp_path / "b" / "metadata.yaml").exists()
+    assert r.returncode == fault_code and "running into the limit on purpose" in r.stderr  # the test's fault
+    assert (tmp_path / "b" / written).exists()
