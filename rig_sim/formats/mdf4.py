@@ -7,7 +7,9 @@ with its name and unit. Read: every non-master channel of every group; all must 
 
 from __future__ import annotations
 
+import gc
 import os
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -20,15 +22,10 @@ _ALLOWED = "a readable ASAM MDF file (.mf4)"
 
 def read(path: str | os.PathLike) -> ChannelSet:
     """The channels of an MDF file on their common time base: names, units, rate [Hz], samples (n, ch)."""
-    from asammdf import MDF
-
     p = Path(path)
     if not p.is_file():
         raise ParameterError("mdf file", str(path), "an existing MDF file")
-    try:
-        mdf = MDF(str(p))
-    except Exception as exc:  # asammdf raises many types (MdfException, struct.error, ValueError) on bad files
-        raise ParameterError("mdf file", f"{p}: {type(exc).__name__}: {exc}", _ALLOWED) from None
+    mdf = _open(p)
     try:
         names, units, cols, times = [], [], [], None
         for gi, group in enumerate(mdf.groups):
@@ -53,6 +50,26 @@ def read(path: str | os.PathLike) -> ChannelSet:
         raise ParameterError("mdf file", str(p), "at least one channel")
     rate = uniform_rate(times, f"mdf file {p}")
     return checked(ChannelSet(tuple(names), tuple(units), rate, np.column_stack(cols)), f"mdf file {p}")
+
+
+def _open(p: Path):
+    """``asammdf.MDF`` of ``p``, or a one-line ParameterError. A failed ``MDF()`` leaves a half-built object whose
+    ``__del__`` raises AttributeError wherever it is finally freed, in a reference cycle, so possibly inside
+    another library's C code (there it corrupts CPython 3.11's AST recursion count): it is collected here, once
+    the exception is gone, with the unraisable noise of that ``__del__`` muted."""
+    from asammdf import MDF
+
+    hook = sys.unraisablehook
+    sys.unraisablehook = lambda _unraisable: None
+    try:
+        try:
+            return MDF(str(p))
+        except Exception as exc:  # asammdf raises many types (MdfException, struct.error, ValueError) on bad files
+            failure = f"{type(exc).__name__}: {exc}"
+        gc.collect()
+    finally:
+        sys.unraisablehook = hook
+    raise ParameterError("mdf file", f"{p}: {failure}", _ALLOWED)
 
 
 def write(path: str | os.PathLike, cs: ChannelSet, comment: str = "rig_sim") -> Path:

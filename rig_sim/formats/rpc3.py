@@ -7,7 +7,9 @@ channel after channel, as int16 with a per-channel ``SCALE.CHAN_n`` (value = int
 
 Reading: the library's reader; its errors (truncated file, missing keyword) become one-line ``ParameterError``s
 and int16 samples on the rail (|int| >= 32767: a saturated channel) are reported per channel with their count
-(``FormatWarning``). Writing: int16 (the format's default, what every RPC program reads), each channel scaled so
+(``FormatWarning``). The length is ``SAMPLES`` when the header has it, else FRAMES x PTS_PER_FRAME: the
+library's guess of the padding from repeated last values is not used (a drive that ends at rest repeats its last
+value too). Writing: int16 (the format's default, what every RPC program reads), each channel scaled so
 its peak is the full scale, so a value is kept to half an LSB = peak / (2 * 32752); ``.drv`` files are written
 with ``TIME_TYPE`` ``DRIVE``.
 """
@@ -46,7 +48,7 @@ def read(path: str | os.PathLike) -> ChannelSet:
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            channels, params = _rpc3.read(str(p))
+            channels, params = _rpc3.read(str(p), strip=False)
     except (_rpc3.FileFormatError, ValueError, UnicodeDecodeError) as exc:
         raise ParameterError("rpc3 file", f"{p}: {exc}", _ALLOWED) from None
     except KeyError as exc:
