@@ -206,6 +206,10 @@ def build_parser() -> argparse.ArgumentParser:
     from rig_sim.apps.control import add_parsers as add_control_parsers  # twr, random (docs/control.md)
 
     add_control_parsers(sub)
+    from rig_sim.apps.road import add_parser as add_road_parser  # measured-road preview (docs/measured_data.md)
+    add_road_parser(sub)
+    from rig_sim.apps.validate import add_parser as add_validate_parser  # the MuJoCo twins (docs/validation.md)
+    add_validate_parser(sub)
     return p
 
 

@@ -152,9 +152,11 @@ def macpherson_xml(mb: MultibodyParams, p: CornerParams, opts: Options, dt: floa
 
 
 def macpherson(mb: MultibodyParams, p: CornerParams, kin: KinematicsParams | None = None,
-               opts: Options = Options(), dt: float = 0.001, rederive: bool = False) -> Twin:
+               opts: Options = Options(), dt: float = 0.001, rederive: bool = False, check: bool = True) -> Twin:
     """The compiled linkage (``Twin``) with static preloads; ``rederive``: q, s, w from ``p`` and ``kin``
-    (:meth:`MultibodyParams.for_corner`, a Monte Carlo design), else the file's points as they are."""
+    (:meth:`MultibodyParams.for_corner`, a Monte Carlo design), else the file's points as they are; ``check``:
+    prove the loop closes over the strut travel first (~0.1 s; a batch of designs inside Table 3 may skip it --
+    a loop that fails in a run is still reported, as a blow-up)."""
     from rig_sim.multibody.sweep import check_closes, static_preloads
 
     opts.validate()
@@ -166,7 +168,8 @@ def macpherson(mb: MultibodyParams, p: CornerParams, kin: KinematicsParams | Non
     bare = compile_xml(macpherson_xml(mb, p, opts, dt), "multibody.hard_points")
     tw0 = Twin(name="macpherson", model=bare, xml="", zq0=float(mb.point("q")[2]), strut_joint="strut", closure=True,
                info={"options": opts})
-    check_closes(tw0, mb)
+    if check:
+        check_closes(tw0, mb)
     preload = static_preloads(tw0) if opts.gravity else (0.0, 0.0)
     xml = macpherson_xml(mb, p, opts, dt, preload)
     changed = [f"{f.name}={getattr(opts, f.name)}" for f in dataclasses.fields(opts)
