@@ -47,8 +47,6 @@ def claim_domain(timeout_s: float = 600.0) -> tuple[int, int]:
 
 
 def pytest_configure(config: pytest.Config) -> None:
-    config.addinivalue_line("markers", "dds: needs ROS 2 / Fast DDS (rclpy, built rig_interfaces); CI runs them all")
-    config.addinivalue_line("markers", "slow: takes more than ~10 s")
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     # the test's own listeners and every node it starts use the nodes' Fast DDS profile (config/dds/fastdds.xml)
     nodeutil.use_dds_profile()

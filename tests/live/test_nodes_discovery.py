@@ -80,13 +80,14 @@ def test_rig_waits_for_its_consumers_by_name_not_for_any_subscriber(ros_node, tm
     """An extra subscriber of the actuator stream and the test topic (here the test's listener, in the issue the
     foxglove node) must not let the rig start before the named consumer subscribed."""
     from rig_interfaces.msg import ActuatorState, RigStatus, TestDescription
+    from rig_sim import topics
     from rig_sim.nodes import qos
 
     node, executor = ros_node
     status: list = []
-    node.create_subscription(ActuatorState, qos.TOPIC_ACTUATOR, lambda _m: None, qos.STREAM)
-    node.create_subscription(TestDescription, qos.TOPIC_TEST, lambda _m: None, qos.LATCHED)
-    node.create_subscription(RigStatus, qos.TOPIC_STATUS, status.append, qos.LATCHED)
+    node.create_subscription(ActuatorState, topics.ACTUATOR, lambda _m: None, qos.STREAM)
+    node.create_subscription(TestDescription, topics.TEST, lambda _m: None, qos.LATCHED)
+    node.create_subscription(RigStatus, topics.STATUS, status.append, qos.LATCHED)
     log = tmp_path / "rig.log"
     rig = rosproc.start("rig", {"profile": "step", "duration": 0.5, "start_delay": 0.0, "autostart": True,
                                 "consumers": ["suspension"], "autostart_wait": 60.0}, log=log)
@@ -109,6 +110,7 @@ def test_suspension_leaves_only_after_its_named_consumer_has_every_sample(ros_do
     """The consumer ('probe') joins only after the test ended; the suspension (exit_on_finish) used to leave 1 s
     after the end, taking the samples in its history with it. Now it waits for 'probe' and its acknowledgements."""
     from rig_interfaces.msg import SensorFrame, SuspensionState
+    from rig_sim import topics
     from rig_sim.nodes import qos
 
     susp_log = tmp_path / "suspension.log"
@@ -129,8 +131,8 @@ def test_suspension_leaves_only_after_its_named_consumer_has_every_sample(ros_do
         time.sleep(2.0)  # before the fix the suspension had left 1 s after the end
         assert susp.poll() is None, f"the suspension left before its consumer came:\n{susp_log.read_text()}"
         with rosproc.listener("probe") as (node, executor):
-            node.create_subscription(SensorFrame, qos.TOPIC_SENSORS, frames.append, qos.STREAM)
-            node.create_subscription(SuspensionState, qos.TOPIC_STATE, states.append, qos.STREAM)
+            node.create_subscription(SensorFrame, topics.SENSORS, frames.append, qos.STREAM)
+            node.create_subscription(SuspensionState, topics.STATE, states.append, qos.STREAM)
             rosproc.spin_until(executor, lambda: sum(f.count for f in frames) >= 501
                                and sum(s.count for s in states) >= 501, 30.0)
             deadline = time.monotonic() + 30.0
@@ -148,15 +150,16 @@ def test_suspension_leaves_only_after_its_named_consumer_has_every_sample(ros_do
 JOINER = r'''
 import json, sys, time, rclpy
 from rig_interfaces.msg import ActuatorState, TestDescription
+from rig_sim import topics
 from rig_sim.nodes import nodeutil, qos
 nodeutil.use_dds_profile()
 rclpy.init()
 node = rclpy.create_node("joiner")
 t0 = time.time()
 first = {}
-node.create_subscription(ActuatorState, qos.TOPIC_ACTUATOR, lambda m: first.setdefault("block", time.time() - t0),
+node.create_subscription(ActuatorState, topics.ACTUATOR, lambda m: first.setdefault("block", time.time() - t0),
                          qos.STREAM)
-node.create_subscription(TestDescription, qos.TOPIC_TEST, lambda m: first.setdefault("test", time.time() - t0),
+node.create_subscription(TestDescription, topics.TEST, lambda m: first.setdefault("test", time.time() - t0),
                          qos.LATCHED)
 end = time.monotonic() + float(sys.argv[1])
 while time.monotonic() < end and len(first) < 2:
@@ -174,11 +177,12 @@ def test_late_joiners_get_the_latched_description_with_the_stream_history(ros_no
     2.5-3.0 s after the first block (the history burst overflowed the sender's 512 KiB shared-memory segment; the
     description was repaired at its writer's next heartbeat, 3 s by default); with config/dds/fastdds.xml 0 of 8."""
     from rig_interfaces.msg import ActuatorState, TestDescription
+    from rig_sim import topics
     from rig_sim.nodes import qos
 
     node, executor = ros_node
-    blocks = node.create_publisher(ActuatorState, qos.TOPIC_ACTUATOR, qos.STREAM)
-    latched = node.create_publisher(TestDescription, qos.TOPIC_TEST, qos.LATCHED)
+    blocks = node.create_publisher(ActuatorState, topics.ACTUATOR, qos.STREAM)
+    latched = node.create_publisher(TestDescription, topics.TEST, qos.LATCHED)
     latched.publish(TestDescription(test_id="late_join", sample_period=1e-3))
     sent = [0]
 

@@ -1,0 +1,15 @@
+"""Every test in tests/live talks over Fast DDS: marked ``dds`` here, so ``-m "not dds"`` is exactly tests/unit."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+HERE = Path(__file__).resolve().parent
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    for item in items:
+        if HERE in Path(str(item.fspath)).resolve().parents:
+            item.add_marker(pytest.mark.dds)
