@@ -43,6 +43,7 @@ from rig_sim.model.params import load_vehicle
 from rig_sim.nodes import nodeutil, qos
 from rig_sim.nodes.convert import to_ros
 from rig_sim.nodes.nodeutil import Param
+from rig_sim.nodes.peers import RigPeers
 from rig_sim.paths import config_dir
 from rig_sim.rig import preflight
 from rig_sim.rig.actuator import ActuatorBank, ActuatorLimits, ServoParams
@@ -62,6 +63,8 @@ from rig_sim.rig.profiles import command_track, ramp_down
 EXIT_FAULT = nodeutil.EXIT_FAULT
 #: period of the status while a test runs [s] (2 Hz)
 STATUS_PERIOD = 0.5
+#: autostart listens this long [s] for the status of another rig in the domain (4 DDS announcement periods)
+PEER_DISCOVERY = 1.0
 #: consumers' diagnostics topics the rig listens to (DiagnosticStatus; an ERROR about the running test ends it)
 DIAGNOSTICS_TOPICS = ("/suspension/diagnostics", "/recorder/diagnostics")
 ON_CONSUMER_LOST = ("abort", "continue")
@@ -200,6 +203,11 @@ class RigNode(Node):
         self._pub_clock = self.create_publisher(Clock, qos.TOPIC_CLOCK, qos.CLOCK)
         self.create_subscription(Progress, qos.TOPIC_PROGRESS,
                                  nodeutil.guarded(self, "/rig/progress", self._on_progress), qos.PROGRESS)
+        # one rig per domain (rig_sim.nodes.peers): this rig's identity, and every other rig's status
+        self.rig_id = nodeutil.new_rig_id(self.get_fully_qualified_name())
+        self._peers = RigPeers(self.rig_id)
+        self.create_subscription(RigStatus, qos.TOPIC_STATUS,
+                                 nodeutil.guarded(self, qos.TOPIC_STATUS, self._on_rig_status), qos.LATCHED)
         for topic in DIAGNOSTICS_TOPICS:
             self.create_subscription(DiagnosticStatus, topic,
                                      nodeutil.guarded(self, topic, self._on_diagnostics), qos.PROGRESS)
@@ -240,6 +248,8 @@ class RigNode(Node):
         # discovery is still under way, and the test would start without it (issue 12)
         names = self._subscriber_names(qos.TOPIC_ACTUATOR) & self._subscriber_names(qos.TOPIC_TEST)
         missing = [c for c in consumers if not _present(c, names)]
+        if (waited < PEER_DISCOVERY or self._peers.unheard(self.count_publishers(qos.TOPIC_STATUS))) and waited < limit:
+            return  # another rig may be running a test in this domain: hear its status first (one rig per domain)
         ready = wanted - len(missing)
         if missing and waited < limit:
             if waited - self._autostart_logged >= 2.0 or self._autostart_logged < 0:
@@ -351,6 +361,17 @@ class RigNode(Node):
             self._set_state(RigStatus.FAULT, f"consumer error after the test: {reason}")
             self.get_logger().error(self._reason)
 
+    def _on_rig_status(self, msg: RigStatus) -> None:
+        """Another rig's status (rig_sim.nodes.peers): noted and logged once; a test of ours that started after
+        another rig's running test (or with it, at a larger rig id) is aborted."""
+        line = self._peers.heard(msg, time.time_ns(), time.monotonic())
+        if line:
+            self.get_logger().warning(line)
+        if self._running():
+            reason = self._peers.must_yield(self._test.elapsed, time.monotonic())
+            if reason:
+                self._end(RigStatus.FAULT, reason)
+
     # -------------------------------------------------------------- the test
     def _running(self) -> bool:
         return self._state in (RigStatus.SETTLING, RigStatus.RUNNING)
@@ -359,6 +380,9 @@ class RigNode(Node):
         """Validate and start ``spec``; return (accepted, message, test id)."""
         if self._running():
             return False, f"test {self._test_id} is running: stop or abort it first", ""
+        other = self._peers.active(time.monotonic())
+        if other:
+            return False, f"test refused: {other} (one rig per domain: stop it, or use another ROS_DOMAIN_ID)", ""
         if spec.drive_file and not Path(spec.drive_file).is_absolute() and not Path(spec.drive_file).exists():
             # a relative drive file in a params file from config/tests/ is relative to that folder
             candidate = config_dir() / "tests" / spec.drive_file
@@ -381,7 +405,9 @@ class RigNode(Node):
         start_ns = (time.time_ns() // 1_000_000) * 1_000_000
         if not spec.test_id:
             spec = dataclasses.replace(spec, test_id=f"{spec.profile}-{start_ns // 1_000_000}")
-        description = to_ros(TestDescription(), {**spec.to_dict(), "start_stamp": streams.time_dict(start_ns)})
+        tagged = nodeutil.tag_rig(spec.parameters_yaml, self.rig_id)  # who runs it: one rig per domain
+        description = to_ros(TestDescription(), {**spec.to_dict(), "start_stamp": streams.time_dict(start_ns),
+                                                 "parameters_yaml": tagged})
         self._pub_test.publish(description)
         block = int(self.get_parameter("block_size").value)
         rtf = float(self.get_parameter("real_time_factor").value)
@@ -544,7 +570,7 @@ class RigNode(Node):
         msg = RigStatus(state=self._state, state_name=STATE_NAMES[self._state], reason=self._reason,
                         test_id=self._test_id, fault_post=post, fault_limit=limit)
         msg.header.stamp = self.get_clock().now().to_msg()
-        msg.header.frame_id = "rig"
+        msg.header.frame_id = self.rig_id
         test = self._test
         if test is not None:
             msg.samples = int(test.next)
