@@ -146,8 +146,15 @@ class SuspensionNode(Node):
         self._drain()
 
     def _on_status(self, msg: RigStatus) -> None:
-        self._status[msg.test_id] = msg
         run = self._run
+        followed = nodeutil.rig_of_description(run.spec.parameters_yaml) if run is not None else ""
+        rig = nodeutil.rig_of_status(msg.header.frame_id)
+        if followed and rig != followed and not self._ended(run):  # one rig per domain: a second one is not ours
+            who = rig or "a publisher without a rig id"
+            self.get_logger().warning(f"status '{msg.state_name}' of test {msg.test_id} from {who} ignored: following "
+                                      f"rig {followed}", once=True)
+            return
+        self._status[msg.test_id] = msg
         if msg.state in (RigStatus.FINISHED, RigStatus.FAULT):
             if run is not None and msg.test_id != run.spec.test_id and not self._ended(run) and run.spec.test_id:
                 self.get_logger().warning(f"status '{msg.state_name}' of test {msg.test_id} ignored: following "
