@@ -13,8 +13,9 @@ finished before it is readable (the writer hands each chunk to the OS when it is
 least every ``flush_interval`` seconds).
 
 Trust: the recorder follows one test (``test_id``, or the first it hears and then each next one once that has
-ended); the description or status of another test (e.g. a player replaying an old bag) is ignored with a
-warning. A block whose samples were already recorded (a restarted publisher, a replay) is not written again.
+ended) of one rig (the rig named in its description, ``rig_sim.nodes.peers``); the description or status of another
+test or another rig (e.g. a player replaying an old bag, a second rig in the domain) is ignored with a warning and not
+written. A block whose samples were already recorded (a restarted publisher, a replay) is not written again.
 An I/O error (disk full, file too large) ends the recording: what was written is closed as well as the
 error allows, an ERROR goes to ``/recorder/diagnostics`` (the rig then reports a fault) and the exit code is 4.
 """
@@ -105,6 +106,7 @@ class RecorderNode(Node):
         self._test_id = ""
         self._test_ended = True  # no test followed yet: the first one heard (or ``test_id``) is taken
         self._test_start: int | None = None  # start stamp of the followed test [ns]
+        self._rig = ""  # identity of the rig that runs the followed test ("" = untagged / none yet)
         self._warned: set[str] = set()
         self._written: dict[tuple[str, int], int] = {}  # (stream, start stamp [ns]) -> next sample index written
         self.duplicates = 0
@@ -191,19 +193,17 @@ class RecorderNode(Node):
                 return
         if topic == qos.TOPIC_TEST and not self._accept_test(serde.decode(msgtype, data)):
             return
+        status = serde.decode(msgtype, data) if topic == qos.TOPIC_STATUS else None
+        if status is not None and not self._accept_status(status):
+            return
         if topic not in self.writer.topics:
             self._register(topic, msgtype)
         sent = int((info or {}).get("source_timestamp", 0) or 0)
         self.writer.write(topic, data, now, sent if sent > 0 else now)
         if topic == qos.TOPIC_TEST:
             self._on_test(serde.decode(msgtype, data))
-        elif topic == qos.TOPIC_STATUS:
-            status = serde.decode(msgtype, data)
-            if status["state_name"] in ("finished", "fault"):
-                if status["test_id"] != self._test_id:
-                    self._warn_once(f"status:{status['test_id']}", f"status '{status['state_name']}' of test "
-                                    f"{status['test_id']!r} ignored: recording test {self._test_id!r}")
-                    return
+        elif status is not None:
+            if status["state_name"] in ("finished", "fault") and status["test_id"] == self._test_id:
                 self._final = (status["test_id"], int(status["samples"]))
                 self._final_since = time.monotonic()
                 self._test_ended = True
@@ -214,9 +214,25 @@ class RecorderNode(Node):
             if topic == qos.TOPIC_ACTUATOR:
                 self._progress_pub.publish(Progress(consumer=self.get_name(), test_id=self._test_id, next_index=nxt))
 
+    def _accept_status(self, status: dict[str, Any]) -> bool:
+        """Write this status? While a test is followed: only its own, from its rig (others: warned once, dropped)."""
+        tid, rig = str(status["test_id"]), nodeutil.rig_of_status(str(status["header"]["frame_id"]))
+        if self._test_ended or (tid == self._test_id and (not self._rig or rig == self._rig)):
+            return True
+        who = f"rig {rig}" if rig else "a publisher without a rig id (a replay?)"
+        self._warn_once(f"status:{tid}:{rig}", f"status '{status['state_name']}' of test {tid!r} from {who} ignored "
+                        f"(not written): recording test {self._test_id!r} of rig {self._rig or '?'}")
+        return False
+
     def _accept_test(self, desc: dict[str, Any]) -> bool:
-        """Follow this test description? (``test_id`` if set; else a new test only after the followed one ended.)"""
+        """Follow this test description? (``test_id`` if set; else a new test only after the followed one ended;
+        while one is followed, never a description of another rig.)"""
         tid = str(desc["test_id"])
+        rig = nodeutil.rig_of_description(str(desc["parameters_yaml"]))
+        if not self._test_ended and self._rig and rig != self._rig:
+            self._warn_once(f"rig:{rig}", f"test description of {tid!r} from a second rig in this domain "
+                            f"({rig or 'no rig id'}) ignored: recording test {self._test_id!r} of rig {self._rig}")
+            return False
         if tid == self._test_id:
             return True
         if (self._follow and tid != self._follow) or (not self._follow and not self._test_ended):
@@ -239,6 +255,7 @@ class RecorderNode(Node):
         if str(desc["test_id"]) != self._test_id:
             self.get_logger().info(f"recording test {desc['test_id']}")
         self._test_id = str(desc["test_id"])
+        self._rig = nodeutil.rig_of_description(str(desc["parameters_yaml"]))
         stamp = desc["start_stamp"]
         self._test_start = int(stamp["sec"]) * 1_000_000_000 + int(stamp["nanosec"])
         self._test_ended = False
@@ -311,7 +328,11 @@ class RecorderNode(Node):
                                     "are readable (analysis.reader tolerates the missing summary)")
             return
         dup = f"; {self.duplicates} duplicate blocks not written" if self.duplicates else ""
-        self.get_logger().info(f"bag closed: {self.output} ({self.writer.message_count} messages{dup})")
+        w, cpu = self.writer, time.process_time()
+        self.get_logger().info(f"bag closed: {self.output} ({w.message_count} messages{dup}); metadata.yaml rewritten "
+                               f"{w.metadata_writes} times in {w.metadata_seconds * 1e3:.1f} ms = "
+                               f"{100 * w.metadata_seconds / max(cpu, 1e-9):.2f} % of the recorder's CPU time "
+                               f"({cpu:.2f} s)")
 
 
 def main(args: list[str] | None = None) -> None:
