@@ -24,6 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
+from rig_sim.rig import preflight
+
 from . import paper as P
 from .campaign import (
     TIME_HISTORY_CHANNELS,
@@ -220,7 +222,7 @@ def campaign_report(d: str | Path, sobol_dir: str | Path | None = None, n_boot: 
 def _cmd_campaign(args) -> int:
     c = load_campaign(args.campaign, args.n, args.seed, args.roads)
     r = run_campaign(c, args.output, workers=args.workers, scheduler=args.scheduler, limit=args.limit,
-                     progress=not args.quiet)
+                     progress=not args.quiet, run_into_limits=args.run_into_limits)
     print(r.summary())
     if r.failures:
         print(f"{len(r.failures)} failed samples: {Path(args.output) / 'failures.csv'}")
@@ -287,6 +289,7 @@ def _parser() -> argparse.ArgumentParser:
         p.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
         p.add_argument("--scheduler", default=None, help="Dask scheduler address (tcp://host:8786) instead")
         p.add_argument("--quiet", action="store_true", help="no progress bar")
+        p.add_argument(preflight.OPT_IN_FLAG, action="store_true", help=preflight.OPT_IN_HELP)
 
     p = sub.add_parser("campaign", help="run (or resume) a campaign: one bag per sample")
     run_opts(p)

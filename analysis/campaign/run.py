@@ -111,17 +111,19 @@ def _prepare_dir(c: Campaign, out: Path, X: np.ndarray) -> str:
 
 def run_campaign(c: Campaign, out_dir: str | os.PathLike, *, workers: int | None = None,
                  scheduler: Any = None, limit: int | None = None, progress: bool = True,
-                 log: Callable[[str], None] | None = None) -> CampaignResult:
+                 log: Callable[[str], None] | None = None, run_into_limits: bool = False) -> CampaignResult:
     """Run (or resume) campaign ``c`` into ``out_dir`` (see the module doc).
 
     ``workers``: local processes (default: every core; 0: in this process); ``scheduler``: a Dask scheduler
     address (or a ``distributed.Client``) instead of the local pool; ``limit``: only design samples with index <
     limit, on every road (to split a campaign or to test resuming); ``progress``: tqdm bar on stderr; ``log``:
     console lines (stderr). Failures are written to ``out_dir/failures.csv`` and logged; they never stop the
-    campaign.
+    campaign. Before anything runs, every road's test is checked against the rig's limits
+    (:func:`preflight_roads`; ``run_into_limits`` lets a breaching road run, stated in the log).
     """
     log = log or (lambda s: print(s, file=sys.stderr))
     t_start = time.perf_counter()
+    preflight_roads(c, run_into_limits, log)
     out = Path(out_dir)
     X = design_matrix(c)
     fp = _prepare_dir(c, out, X)
@@ -146,6 +148,20 @@ def run_campaign(c: Campaign, out_dir: str | os.PathLike, *, workers: int | None
                           len(reports), time.perf_counter() - t_start, sum(r.simulate_s for r in reports),
                           sum(r.write_s for r in reports), sum(r.metrics_s for r in reports),
                           sum(r.bag_bytes for r in reports), {r.worker for r in reports})
+
+
+def preflight_roads(c: Campaign, run_into_limits: bool, log: Callable[[str], None]) -> None:
+    """Each road's test (the design varies the vehicle, not the rig's command) through the pre-flight check;
+    a breach raises :class:`CampaignError` naming the road, unless ``run_into_limits``."""
+    from rig_sim.model.params import load_vehicle
+    from rig_sim.rig import preflight
+
+    veh = load_vehicle(c.vehicle_path())
+    for road in range(c.roads):
+        try:
+            preflight.gate(c.spec(road), veh, run_into_limits, lambda m, r=road: log(f"{c.name}: road {r}: {m}"))
+        except preflight.PreflightError as exc:
+            raise CampaignError(f"{c.name}: road {road}: {exc}") from None
 
 
 def _run_jobs(jobs: list[Job], out: Path, name: str, workers: int | None, scheduler: Any,

@@ -115,3 +115,20 @@ def test_entry_point_refuses_then_runs_with_the_opt_in(tmp_path: Path, argv: lis
     r = subprocess.run([*argv, str(tmp_path / "b"), PF.OPT_IN_FLAG], capture_output=True, text=True, timeout=120)
     assert r.returncode == fault_code and "running into the limit on purpose" in r.stderr  # the test's fault
     assert (tmp_path / "b" / written).exists()
+
+
+def test_campaign_checks_every_road_before_any_run(tmp_path: Path) -> None:
+    from analysis.campaign import CampaignError, load_campaign, run_campaign
+
+    text = (config_dir() / "campaigns" / "paper_table3.yaml").read_text()
+    (tmp_path / "h.yaml").write_text(text.replace("road_class: C ", "road_class: H "))
+    c = load_campaign(tmp_path / "h.yaml", 2, None, 2)
+    with pytest.raises(CampaignError, match=r"road 0: pre-flight: post FL: stroke peak .* exceeds the limit 0.1 m"):
+        run_campaign(c, tmp_path / "out", workers=0, progress=False)
+    assert not (tmp_path / "out").exists()
+    default = load_campaign(config_dir() / "campaigns" / "paper_table3.yaml", 2, None, None)
+    from analysis.campaign.run import preflight_roads
+
+    said: list[str] = []
+    preflight_roads(default, False, said.append)  # the paper's class C roads are within the limits
+    assert said == []
