@@ -10,12 +10,15 @@ setup:
 run: setup
 	@source tools/env.sh && tools/run.sh $(ARGS)
 
+# the unit tests (tests/unit) and the live DDS tests (tests/live) in one run, spread over $(TEST_WORKERS) workers:
+# every live test claims a private ROS domain (tests/conftest.py), so they may run side by side
+TEST_WORKERS ?= 2
 test: setup
-	@source tools/env.sh && python -m pytest -q $(PYTEST_ARGS)
+	@source tools/env.sh && python -m pytest -q -n $(TEST_WORKERS) --dist worksteal $(PYTEST_ARGS)
 
-# a developer's quick loop: skip the tests that need DDS (CI runs them all)
+# a developer's quick loop: the unit tests only, no DDS (CI runs them all)
 test-fast: setup
-	@source tools/env.sh && python -m pytest -q -m "not dds" $(PYTEST_ARGS)
+	@source tools/env.sh && python -m pytest -q -n $(TEST_WORKERS) --dist worksteal tests/unit $(PYTEST_ARGS)
 
 lint: setup
 	@source tools/env.sh && ruff check . && lint-imports
