@@ -5,6 +5,7 @@ the wheelbase delay and a speed profile are sample-exact on a single bump; bad f
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import subprocess
 import sys
@@ -236,3 +237,29 @@ def test_cli_run_of_a_bad_road_exits_2_with_one_line(tmp_path):
     assert r.returncode == 2, r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and "strictly increasing distance" in r.stderr
     assert "Traceback" not in r.stderr
+
+
+# --------------------------------------------------------------------------------------------- road preview
+def test_road_preview_prints_class_and_post_peaks_against_limits(tmp_path, vehicle, capsys):
+    from rig_sim.apps.cli import main
+
+    x, (left, right) = iso_profile("C", 200.0, seed=3)
+    crg = write_crg(tmp_path / "c.crg", x, left, right, vehicle)
+    assert main(["road", str(crg), "--speed", "15", "--json", "--plot", str(tmp_path / "r.png")]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert [t["iso_class"] for t in info["tracks"]] == ["C"] * 4
+    assert info["ok"] and len(info["peaks"]) == 12 and info["wheelbase_m"] == vehicle.wheelbase
+    assert info["duration_s"] == pytest.approx(0.5 + 200.0 / 15.0, abs=DT)
+    assert (tmp_path / "r.png").stat().st_size > 10_000
+    assert main(["road", str(crg), "--speed", "40"]) == 3  # class C at 40 m/s: beyond 200 m/s^2
+    assert "LIMIT: post" in capsys.readouterr().out
+
+
+def test_road_preview_of_a_bad_file_is_one_line_exit_2(tmp_path, capsys):
+    from rig_sim.apps.cli import main
+
+    f = tmp_path / "neg.csv"
+    f.write_text("x [m],z [m]\n0,0\n0.05,0.001\n0.04,0.002\n0.1,0\n")
+    assert main(["road", str(f)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "strictly increasing distance" in err
