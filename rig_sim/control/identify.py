@@ -122,27 +122,44 @@ class FRF:
             except KeyError as exc:
                 raise ParameterError("frf", str(path), f"an FRF .npz (missing {exc})") from None
 
-    def plot(self, path: str | Path, band: tuple[float, float] | None = None) -> Path:
-        """PNG: |H| per channel and post, multiple coherence per channel, condition number (log f axes)."""
+    def excited(self, min_coherence: float = 0.5) -> np.ndarray:
+        """Lines (nf,) where the FRF means something: inside the identification drive's band (``info``) and every
+        channel's multiple coherence >= ``min_coherence`` (outside it H is noise over noise)."""
+        band = self.info.get("config", {}).get("band")
+        m = self.f > 0
+        if band:
+            m &= (self.f >= band[0]) & (self.f <= band[1])
+        return m & np.all(self.coherence >= min_coherence, axis=1)
+
+    def plot(self, path: str | Path, band: tuple[float, float] | None = None, max_points: int = 1500) -> Path:
+        """PNG: |H| per channel and post, multiple coherence per channel, condition number (log f axes), on the
+        excited lines only (``excited``; |H| and condition masked elsewhere, so an unexcited band's 1e5 is not
+        drawn), thinned to about ``max_points`` log-spaced lines."""
         n_ch = len(self.channels)
         fig = new_figure(9, 2.0 * (n_ch + 2))
         ax = fig.subplots(n_ch + 2, 1, sharex=True)
-        m = self.f > 0
+        ok = self.excited()
+        idx = np.flatnonzero(self.f > 0)
+        if idx.size > max_points:  # log-spaced: a 0.06 Hz grid has 1300 lines above 80 Hz and 16 below 1 Hz
+            want = np.geomspace(self.f[idx[0]], self.f[idx[-1]], max_points)
+            idx = np.unique(np.searchsorted(self.f, want).clip(idx[0], self.f.size - 1))
+        f = self.f[idx]
+        mask = np.where(ok[idx], 1.0, np.nan)
         for i, c in enumerate(self.channels):
             for j, post in enumerate(POST_LABELS):
-                ax[i].loglog(self.f[m], np.abs(self.H[m, i, j]), label=post)
+                ax[i].loglog(f, np.abs(self.H[idx, i, j]) * mask, label=post)
             ax[i].set_ylabel(f"|{c}/z| [{self.units[i]}]", fontsize=8)
         ax[0].legend(fontsize=7, ncol=4)
         for i, c in enumerate(self.channels):
-            ax[n_ch].semilogx(self.f[m], self.coherence[m, i], label=c)
+            ax[n_ch].semilogx(f, self.coherence[idx, i], label=c)
         ax[n_ch].set_ylabel("multiple coherence [-]", fontsize=8)
-        ax[n_ch].set_ylim(min(0.9, float(np.min(self.coherence[m]))), 1.005)
+        ax[n_ch].set_ylim(min(0.9, float(np.min(self.coherence[idx][ok[idx]], initial=0.9))), 1.005)
         ax[n_ch].legend(fontsize=6, ncol=3)
-        ax[n_ch + 1].loglog(self.f[m], self.cond[m])
+        ax[n_ch + 1].loglog(f, self.cond[idx] * mask)
         ax[n_ch + 1].set_ylabel("condition number [-]", fontsize=8)
-        ax[-1].set_xlabel("frequency [Hz]")
+        ax[-1].set_xlabel("frequency [Hz] (|H|, condition: excited lines only)")
         for a in ax:
-            a.grid(True, which="both", alpha=0.3)
+            a.grid(True, which="major", alpha=0.3)
             if band is not None:
                 a.axvspan(band[0], band[1], color="g", alpha=0.05)
         ax[0].set_title(f"H1 FRF: {self.info.get('segments', '?')} Welch averages, df = {self.f[1]:.3g} Hz")

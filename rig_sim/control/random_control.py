@@ -150,16 +150,20 @@ def realisability(f, H, Hp, S_spec, lines, channels) -> list[str]:
             f"the 4 posts can produce on {list(channels)} (rank {rank} there); it is met in the least-squares sense"]
 
 
-def cap_factor(bank, pending: np.ndarray, rising: np.ndarray, rig, fraction: float) -> tuple[float, str]:
-    """Largest scale 0..1 of the new segment's rising half ``rising`` (4, h) such that the servo, continuing from
-    ``bank``'s state on ``pending + scale * rising``, stays within ``fraction`` of every limit; and a note."""
+def cap_factor(bank, pending: np.ndarray, segment: np.ndarray, rig, fraction: float) -> tuple[float, str]:
+    """Largest scale 0..1 of the new windowed segment ``segment`` (4, 2h) such that the servo, continuing from
+    ``bank``'s state on [pending, 0] + scale * segment, stays within ``fraction`` of every limit over both
+    halves (the falling half alone must fit: the next segment can always be scaled to 0); and a note.
+    Superposition of the linear servo: the response from the state to [pending, 0] plus scale times the
+    response from rest to the segment."""
     big = ActuatorLimits(1e9, 1e9, 1e12)
     shadow = copy.deepcopy(bank)
     shadow.limits = big
     fresh = copy.deepcopy(bank)
     fresh.limits = big
     fresh.reset()
-    bp, bn = shadow.step_block(pending), fresh.step_block(rising)
+    bp = shadow.step_block(np.hstack([pending, np.zeros_like(pending)]))
+    bn = fresh.step_block(segment)
     allowed = {"stroke": rig.stroke_limit, "velocity": rig.velocity_limit, "acceleration": rig.acceleration_limit}
     best, note = 1.0, ""
     for name, fld in (("stroke", "displacement"), ("velocity", "velocity"), ("acceleration", "acceleration")):
@@ -229,7 +233,7 @@ def run_random(frf: FRF, spec: RandomSpec, vehicle, base: TestSpec, cfg: RandomC
         lv = cfg.level_db(k)
         a = 10.0 ** (lv / 10.0)
         seg = realise(pl.f, a * S_next, 2 * hop, dt, rng)
-        scale, why = cap_factor(bank, ola._pending, seg[:, :hop] * ola.window[:hop], rig, cfg.limit_fraction)
+        scale, why = cap_factor(bank, ola.pending, seg * ola.window, rig, cfg.limit_fraction)
         if scale < 1.0:
             res.notes.append(f"frame {k}: drive capped x{scale:.3f}: {why}")
             say(res.notes[-1])

@@ -62,7 +62,14 @@ class OverlapAdd:
         self._pending = s[:, self.hop:].copy()
         return frame
 
+    @property
+    def pending(self) -> np.ndarray:
+        """The falling half of the last segment (n_ch, hop), not yet output."""
+        return self._pending
+
     def tail(self) -> np.ndarray:
-        """The last segment's falling half (n_ch, hop): ends at 0."""
-        out, self._pending = self._pending, np.zeros_like(self._pending)
+        """The last segment's falling half and one sample at 0 (n_ch, hop + 1): the signal back at rest (the
+        periodic window's last sample is sin(pi / (2 hop)), not 0)."""
+        out = np.hstack([self._pending, np.zeros((self._pending.shape[0], 1))])
+        self._pending = np.zeros_like(self._pending)
         return out
