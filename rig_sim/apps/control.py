@@ -6,8 +6,9 @@
         [--iterations 8] [--tolerance 0] [--gain 1] [--method tikhonov|svd] [--beta 1e-3]
         [--pre-roll 1] [--post-roll 1] [--set KEY=VALUE ...] [--no-bags]
 
-DIR gets: ``drive.csv`` (the best drive, ``config/tests/drives`` format) and ``drive.yaml`` (its rig test file:
-``batch --test DIR/drive.yaml`` replays it), ``frf.npz`` + ``frf.png`` (identified unless ``--frf``),
+DIR gets: ``drive.csv`` (the best drive, ``config/tests/drives`` format), ``drive.drv`` (the same drive as RPC III)
+and ``drive.yaml`` (its rig test file: ``batch --test DIR/drive.yaml`` replays it), ``frf.npz`` + ``frf.png``
+(identified unless ``--frf``),
 ``iterations/drive_XX.csv``, ``bags/iteration_XX`` (one rosbag2 MCAP bag per run), ``report.md``, ``report.json``,
 ``convergence.png``, ``time_histories.png``. Exit status 0 when the last run's in-band error is at most
 ``--tolerance`` (or no tolerance was asked), 1 otherwise, 2 on bad input.
@@ -36,8 +37,8 @@ def add_twr_parser(sub) -> argparse.ArgumentParser:
     """Register the ``twr`` subcommand."""
     p = sub.add_parser("twr", help="time waveform replication: iterate the post drives to reproduce a target",
                        description=__doc__.split("\n\n")[0])
-    p.add_argument("--target", required=True, help="target: a bag (directory or .mcap) or a CSV 't [s], <channel> "
-                                                    "[<unit>], ...'")
+    p.add_argument("--target", required=True, help="target: a bag (directory or .mcap), a CSV 't [s], <channel> "
+                                                    "[<unit>], ...' or an RPC III .rsp / MDF4 .mf4 / TDMS .tdms")
     p.add_argument("--channels", nargs="+", default=None,
                    help="control channels (default: the CSV's columns; for a bag the four strut/shock "
                         "accelerometers, both string pots and acc_cg)")
@@ -78,9 +79,11 @@ def write_drive_test(path: Path, spec, drive_name: str) -> Path:
 def cmd_twr(args) -> int:
     """Run the ``twr`` subcommand (see the module doc)."""
     from rig_sim.control import identify, iterate, report, target
+    from rig_sim.formats import drives
     from rig_sim.model.params import load_vehicle
     from rig_sim.recording import write_run_bag
     from rig_sim.rig.description import apply_overrides
+    from rig_sim.rig.profiles import load_drive_file
 
     t_start = time.perf_counter()
     out = Path(args.output)
@@ -117,6 +120,7 @@ def cmd_twr(args) -> int:
     best = res.best
     shutil.copyfile(best.drive_file, out / "drive.csv")
     write_drive_test(out / "drive.yaml", dataclasses.replace(best.spec), "drive.csv")
+    drives.write_posts(out / "drive.drv", *load_drive_file(out / "drive.csv"))  # the same drive as RPC III
     extra = {"vehicle": args.vehicle or "config/vehicles/logan.yaml", "FRF": args.frf or "identified (frf.npz)",
              "wall time [s]": f"{time.perf_counter() - t_start:.1f}"}
     rep = report.write_report(res, out, extra)

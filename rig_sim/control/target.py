@@ -185,12 +185,40 @@ def from_csv(path: str | Path, channels=None) -> Target:
     return Target(chans, np.vstack(rows), dt, float(t[0]), source=str(path)).validate()
 
 
+def from_file(path: str | Path, channels=None) -> Target:
+    """Target from a measured-data file (RPC III ``.rsp``, MDF4 ``.mf4``, TDMS ``.tdms``: ``rig_sim.formats``), units
+    to SI. A channel is a SensorFrame channel by its name or its last ``/`` part (``analysis export`` names
+    ``/suspension/sensors/acc_cg``); ``channels`` None: every such channel of the file."""
+    from rig_sim import formats
+
+    cs = formats.to_si(formats.read_channels(path), f"target {path}")
+    by_name = {n.rsplit("/", 1)[-1]: i for i, n in enumerate(cs.names) if n.rsplit("/", 1)[-1] in CHANNELS}
+    chans = check_channels(channels if channels is not None else list(by_name))
+    missing = [c for c in chans if c not in by_name]
+    if missing:
+        raise ParameterError("channels", missing, f"SensorFrame channels of {path}: {sorted(by_name)}")
+    for c in chans:
+        if cs.units[by_name[c]] != unit_of(c):
+            raise ParameterError(f"target {path}: unit of {c}", cs.units[by_name[c]], f"a unit of {unit_of(c)}")
+    data = np.vstack([cs.data[:, by_name[c]] for c in chans])
+    return Target(chans, data, round(1.0 / cs.rate_hz, 12), 0.0, source=str(path)).validate()
+
+
 def load_target(path: str | Path, channels=None) -> Target:
-    """A bag (directory or ``.mcap``) or a CSV target. ``channels`` None: the CSV's columns / ``DEFAULT_CHANNELS``."""
+    """A bag (directory or ``.mcap``), a CSV, or an RPC III / MDF4 / TDMS file (``from_file``) target.
+    ``channels`` None: the file's SensorFrame columns / ``DEFAULT_CHANNELS`` for a bag."""
     p = Path(path)
     if p.is_dir() or p.suffix == ".mcap":
         return from_bag(p, channels if channels is not None else DEFAULT_CHANNELS)
+    if p.suffix.lower() != ".csv" and p.suffix.lower() in _channel_file_extensions():
+        return from_file(p, channels)
     return from_csv(p, channels)
+
+
+def _channel_file_extensions() -> tuple[str, ...]:
+    from rig_sim.formats import READERS
+
+    return tuple(READERS)
 
 
 def write_csv(target: Target, path: str | Path) -> Path:

@@ -146,28 +146,21 @@ def bounce_signal(tau: np.ndarray, amplitude: float, frequency: float):
 
 # --------------------------------------------------------------------------------------------- drive file
 def load_drive_file(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
-    """Read a drive file: CSV rows ``t, fl, fr, rl, rr`` [s, m] (an optional non-numeric header line).
+    """Read a drive file: CSV rows ``t, fl, fr, rl, rr`` [s, m] (an optional non-numeric header line), or an RPC III
+    ``.drv`` / ``.rsp`` (MDF4, TDMS) with the four posts as channels (``rig_sim.formats.drives``).
 
     Validated: 5 columns, >= 2 rows, finite, t strictly increasing from t[0] <= 0, |z| <= 1 m, posts at 0 at the
     first row (the rig starts at rest at 0). Returns t (m,), z (4, m).
     """
     p = Path(path)
     if not p.is_file():
-        raise ParameterError("drive_file", str(path), "an existing CSV file of t, fl, fr, rl, rr")
-    lines = [ln for ln in p.read_text().splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
-    rows = []
-    for i, ln in enumerate(lines):
-        parts = [c.strip() for c in ln.split(",")]
-        try:
-            rows.append([float(c) for c in parts])
-        except ValueError:
-            if i == 0:
-                continue  # header
-            raise ParameterError("drive_file", f"{path}: line {i + 1}: {ln!r}", "numbers t, fl, fr, rl, rr") from None
-        if len(parts) != 5:
-            raise ParameterError("drive_file", f"{path}: line {i + 1}: {len(parts)} columns",
-                                 "5 columns t, fl, fr, rl, rr")
-    data = np.array(rows, dtype=float).reshape(-1, 5)
+        raise ParameterError("drive_file", str(path), "an existing CSV file of t, fl, fr, rl, rr (or .drv/.rsp)")
+    from rig_sim.formats import drives  # RPC III / MDF4 / TDMS drives: the posts as channels FL, FR, RL, RR
+
+    if p.suffix.lower() in drives.DRIVE_EXTENSIONS:
+        data = drives.read_posts(p)
+    else:
+        data = _drive_csv_rows(p)
     if data.shape[0] < 2:
         raise ParameterError("drive_file", str(path), "at least 2 rows")
     if not np.all(np.isfinite(data)):
@@ -184,6 +177,24 @@ def load_drive_file(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     if np.max(np.abs(z0)) > 1e-6:
         raise ParameterError("drive_file", f"{path}: z(t=0)={z0.tolist()}", "0 m at t = 0 (posts start at rest)")
     return t, z
+
+
+def _drive_csv_rows(p: Path) -> np.ndarray:
+    """(m, 5) rows of a drive CSV ``t, fl, fr, rl, rr`` (an optional non-numeric header line, # comments)."""
+    lines = [ln for ln in p.read_text().splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    rows = []
+    for i, ln in enumerate(lines):
+        parts = [c.strip() for c in ln.split(",")]
+        try:
+            rows.append([float(c) for c in parts])
+        except ValueError:
+            if i == 0:
+                continue  # header
+            raise ParameterError("drive_file", f"{p}: line {i + 1}: {ln!r}", "numbers t, fl, fr, rl, rr") from None
+        if len(parts) != 5:
+            raise ParameterError("drive_file", f"{p}: line {i + 1}: {len(parts)} columns",
+                                 "5 columns t, fl, fr, rl, rr")
+    return np.array(rows, dtype=float).reshape(-1, 5)
 
 
 def drive_file_track(tau: np.ndarray, path: str | Path):

@@ -1,0 +1,69 @@
+"""TWR on measured-data files end to end: an RPC III ``.rsp`` target (a run's sensors written as int16) in,
+``python -m rig_sim.cli twr`` iterating on it, the best drive out as an RPC III ``.drv`` that a ``drive_file:``
+test replays like the CSV drive (to the drive's int16 resolution)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import rpc3
+
+from rig_sim import formats
+from rig_sim.apps.cli import main
+from rig_sim.control import identify, iterate, target
+from rig_sim.engine.run import run_test
+from rig_sim.model.params import load_vehicle
+from rig_sim.paths import config_dir
+from rig_sim.rig.description import load_test
+from rig_sim.rig.profiles import command_track, load_drive_file
+
+CHANNELS = ("acc_strut_fl", "acc_strut_fr", "acc_shock_rl", "acc_shock_rr", "disp_strut_fl", "disp_strut_fr")
+
+
+@pytest.fixture(scope="module")
+def rsp_target(tmp_path_factory):
+    """A 4 s ISO road run's sensor channels as an .rsp (accelerations in g, string pots in mm: units at the
+    edge), and an FRF identified on 20 s of random drives."""
+    work = tmp_path_factory.mktemp("twr_rsp")
+    vehicle = load_vehicle()
+    run = run_test(load_test(config_dir() / "tests" / "iso_road.yaml").replace(duration=4.0), vehicle)
+    g = 9.80665
+    data = np.column_stack([run.sensors[c] / g if c.startswith("acc") else run.sensors[c] * 1e3 for c in CHANNELS])
+    units = tuple("g" if c.startswith("acc") else "mm" for c in CHANNELS)
+    rsp = formats.write_channels(work / "road_measured.rsp", formats.ChannelSet(CHANNELS, units, 1000.0, data))
+    tg = target.load_target(rsp)
+    frf, _, _ = identify.identify(vehicle, iterate.base_spec(tg), tg.channels,
+                                  identify.IdentifyConfig(duration=20.0, nperseg=4096), work)
+    return rsp, run, frf.save(work / "frf.npz"), work
+
+
+def test_rsp_target_reads_to_si_within_half_an_lsb(rsp_target):
+    rsp, run, _, _ = rsp_target
+    tg = target.load_target(rsp)
+    assert tg.channels == CHANNELS and tg.dt == 1e-3 and tg.n == run.n
+    for i, c in enumerate(CHANNELS):
+        x = run.sensors[c]
+        lsb = np.max(np.abs(x)) / formats.rpc3.INT_FULL_SCALE
+        assert np.max(np.abs(tg.data[i] - x)) <= 0.5 * lsb * (1 + 1e-6) + 2.0**-24 * np.max(np.abs(x))
+
+
+@pytest.mark.slow  # two full-vehicle TWR runs of a 6 s drive plus the drive-file checks: 14 s at load 13
+def test_twr_on_an_rsp_target_writes_a_drv_drive_that_replays(rsp_target, tmp_path, capsys):
+    rsp, _, frf, _ = rsp_target
+    out = tmp_path / "out"
+    assert main(["twr", "--target", str(rsp), "--frf", str(frf), "--iterations", "2", "--no-bags", "-o",
+                 str(out)]) == 0
+    assert "best iteration" in capsys.readouterr().out
+    chans, params = rpc3.read(str(out / "drive.drv"))
+    assert params["TIME_TYPE"] == "DRIVE" and [c.name for c in chans] == ["FL", "FR", "RL", "RR"]
+    assert {c.unit for c in chans} == {"m"} and params["DELTA_T"] == pytest.approx(1e-3, rel=1e-12)
+    t_csv, z_csv = load_drive_file(out / "drive.csv")
+    t_drv, z_drv = load_drive_file(out / "drive.drv")
+    assert np.allclose(t_drv, t_csv, rtol=0, atol=1e-9)
+    lsb = np.max(np.abs(z_csv), axis=1, keepdims=True) / formats.rpc3.INT_FULL_SCALE
+    assert np.all(np.abs(z_drv - z_csv) <= 0.5 * lsb * (1 + 1e-6) + 2.0**-24 * np.abs(z_csv))
+    # drive_file: accepts the .drv -- the same test as the CSV drive, to the int16 resolution
+    csv_test = load_test(out / "drive.yaml")
+    drv_test = csv_test.replace(drive_file=str(out / "drive.drv"))
+    a, b = command_track(csv_test, 2.63), command_track(drv_test, 2.63)
+    assert np.max(np.abs(a.displacement - b.displacement)) <= np.max(lsb)
