@@ -3,14 +3,18 @@
 - :mod:`.spec`: the campaign file (YAML schema, ``extends``, validation, one-line errors) -> :class:`Campaign`;
 - :mod:`.design`: the sampled design (``scipy.stats.qmc`` / SALib), ``design.csv``;
 - :mod:`.executor`: the one executor (local pool, in-process, Dask) every parallel step uses;
-- :mod:`.run`: jobs (chunk, road) -> ``run_batch`` -> bags -> metrics read back from them; resumable;
+- :mod:`.jobs`: typed job records (chunk, road), the bag plan, what a resumed campaign still has to run;
+- :mod:`.execution`: one job simulated (``run_batch``, faults kept); :mod:`.roundtrip`: its bags written and
+  read back for their metrics;
+- :mod:`.run`: :func:`run_campaign` over them (resumable);
 - :mod:`.collect`: bags -> metrics rows -> ``metrics.csv``.
 """
 
 from .collect import MetricsResult, collect_metrics, load_dir_campaign, read_metrics_csv, read_run
 from .design import design_matrix, unit_design
 from .executor import executor
-from .run import CampaignResult, Failure, Job, JobReport, bag_finished, run_campaign, run_job
+from .jobs import Failure, Job, JobReport, bag_finished
+from .run import CampaignResult, run_campaign, run_job
 from .spec import (
     DEFAULT_CHANNELS,
     TIME_HISTORY_CHANNELS,

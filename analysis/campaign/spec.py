@@ -438,12 +438,6 @@ class Campaign:
         """The vehicle YAML file."""
         return _vehicle_path(self.vehicle, getattr(self, "_here", Path.cwd()))
 
-    def design(self) -> np.ndarray:
-        """(n_runs, k) sampled parameter values, columns in :attr:`names` order (see :mod:`.design`)."""
-        from .design import design_matrix
-
-        return design_matrix(self)
-
     def sobol_problem(self) -> dict:
         """SALib problem of the (uniform) parameters."""
         from ..sobol import make_problem

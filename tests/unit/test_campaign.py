@@ -19,6 +19,7 @@ from analysis.campaign import (
     Distribution,
     bag_finished,
     collect_metrics,
+    design_matrix,
     load_campaign,
     run_campaign,
     run_id,
@@ -88,7 +89,7 @@ def test_yaml_is_the_paper_protocol() -> None:
 
 def test_design_seeded_and_distributions() -> None:
     c = small(64)
-    X1, X2 = c.design(), c.design()
+    X1, X2 = design_matrix(c), design_matrix(c)
     assert np.array_equal(X1, X2) and X1.shape == (64, 8)
     for j, d in enumerate(c.parameters.values()):  # LHS: exactly one point per 1/n stratum
         u = (X1[:, j] - d.min) / (d.max - d.min)
@@ -192,32 +193,25 @@ def test_corrupt_bag_reported_by_name_rest_processed(tmp_path: Path) -> None:
         assert run_id(5) in fh.read()
 
 
-@pytest.mark.parametrize("with_attribute", [True, False])
-def test_failed_samples_reported_with_parameters(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
-                                                 with_attribute: bool) -> None:
-    """Impossible geometry and a blow-up are reported with their exact parameters; the blown-up set is found from
-    the exception's set_index attribute, or by halving when the engine does not give it; the others unchanged."""
+def test_failed_samples_reported_with_parameters(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Impossible geometry and a real blow-up are reported with their exact parameters; the blown-up set is the
+    engine's own fault (``on_fault="keep"``: ``BatchResult.faults``); the others unchanged."""
     import rig_sim.engine.run as engine
-    from rig_sim.errors import SimulationError
 
     c = small(16, roads=1)
     doc = c.to_dict()
     doc["parameters"]["B"] = {"dist": "uniform", "min": -0.2, "max": 0.37, "unit": "m"}  # B < 0: impossible
     c = Campaign.from_dict(doc, "bad", TABLE3_YAML.parent)
-    X = c.design()
+    X = design_matrix(c)
     bad_geom = {i for i in range(16) if X[i, c.names.index("B")] <= 0}
     assert bad_geom
     real = engine.run_batch
-    blow = min(i for i in range(16) if i not in bad_geom)  # one sample "blows up" (in-process run)
+    blow = min(i for i in range(16) if i not in bad_geom)  # this sample's tyre made stiff: RK4 blows up
     blow_cs = X[blow, c.names.index("cs")]
 
     def fake(spec, items, vehicle=None, **kw):
-        for j, p in enumerate(items):
-            if p.cs == blow_cs:
-                exc = SimulationError(f"corner batch blew up at t=0.1 s for parameter set {j + 1000}: state [...]")
-                if with_attribute:
-                    exc.set_index = j
-                raise exc
+        # kt 1e10 N/m on ~24 kg: omega * dt ~ 20 at 1 ms, far beyond RK4's stability limit (2.8)
+        items = [p.replace(kt=1e10) if p.cs == blow_cs else p for p in items]
         return real(spec, items, vehicle, **kw)
 
     monkeypatch.setattr(engine, "run_batch", fake)
@@ -262,9 +256,9 @@ def test_dask_local_cluster_equals_local_pool(reference: Path, tmp_path: Path) -
 
 def test_metrics_params_csv_for_bags_without_metadata(tmp_path: Path) -> None:
     """A recording without rig_sim.sample / rig_sim.campaign records takes its parameters from --params."""
-    from rig_sim.recording import write_run_bag
     from rig_sim.engine.run import run_test
     from rig_sim.model.params import load_vehicle
+    from rig_sim.recording import write_run_bag
 
     c = small()
     spec = c.spec()
