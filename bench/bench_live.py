@@ -37,6 +37,7 @@ import rosproc  # noqa: E402
 
 from rig_interfaces.msg import ActuatorState, RigStatus, SensorFrame, TestDescription  # noqa: E402
 from rig_interfaces.srv import StartTest  # noqa: E402
+from rig_sim import topics  # noqa: E402
 from rig_sim.nodes import qos  # noqa: E402
 from rig_sim.nodes.convert import stamp_ns  # noqa: E402
 
@@ -120,13 +121,13 @@ def run(duration: float, rtf: float, block: int, record: bool, workdir: Path, ri
     tests: list = []
     tag = f"rtf{rtf:g}"
     test_id = f"bench-{tag}"
-    subs = [node.create_subscription(SensorFrame, qos.TOPIC_SENSORS,
+    subs = [node.create_subscription(SensorFrame, topics.SENSORS,
                                      lambda m: sensor_rx.append((m.first_index, m.count, time.time_ns())), qos.STREAM),
-            node.create_subscription(ActuatorState, qos.TOPIC_ACTUATOR,
+            node.create_subscription(ActuatorState, topics.ACTUATOR,
                                      lambda m: act_rx.append((m.first_index, m.count, time.time_ns())), qos.STREAM),
-            node.create_subscription(RigStatus, qos.TOPIC_STATUS, status.append, qos.LATCHED),
-            node.create_subscription(TestDescription, qos.TOPIC_TEST, tests.append, qos.LATCHED)]
-    client = node.create_client(StartTest, qos.SERVICE_START)
+            node.create_subscription(RigStatus, topics.STATUS, status.append, qos.LATCHED),
+            node.create_subscription(TestDescription, topics.TEST, tests.append, qos.LATCHED)]
+    client = node.create_client(StartTest, topics.SERVICE_START)
     consumers = ["suspension", "recorder"] if record else ["suspension"]
     procs = {"suspension": rosproc.start("suspension", {}, log=workdir / f"{tag}-suspension.log")}
     if record:
@@ -150,7 +151,7 @@ def run(duration: float, rtf: float, block: int, record: bool, workdir: Path, ri
         # consumer (and the listener) subscribes to the actuator stream, the start service is up
         matched = rosproc.spin_until(
             executor, lambda: (all(s.get_publisher_count() > 0 for s in subs)
-                               and node.count_subscribers(qos.TOPIC_ACTUATOR) >= len(consumers) + 1
+                               and node.count_subscribers(topics.ACTUATOR) >= len(consumers) + 1
                                and client.service_is_ready()) or procs["rig"].poll() is not None, start_timeout)
         if not matched or procs["rig"].poll() is not None:
             error = (f"the rig exited (code {procs['rig'].returncode}) before the test started"

@@ -22,6 +22,11 @@ STATE = "/suspension/state"
 SERVICE_START = "/rig/start_test"
 SERVICE_STOP = "/rig/stop"
 SERVICE_ABORT = "/rig/abort"
+#: DiagnosticStatus of the rig's consumers (an ERROR whose hardware_id is the running test ends it in FAULT)
+DIAGNOSTICS_SUSPENSION = "/suspension/diagnostics"
+DIAGNOSTICS_RECORDER = "/recorder/diagnostics"
+#: the consumers' diagnostics topics the rig listens to
+DIAGNOSTICS = (DIAGNOSTICS_SUSPENSION, DIAGNOSTICS_RECORDER)
 
 #: THE QoS table, rmw names (history, depth, reliability, durability). ``rig_sim.nodes.qos`` converts an entry to
 #: an rclpy profile, ``rig_sim.bag.qos.offered`` to what rosbag2 records of a publisher offering it. "default" is
@@ -32,20 +37,18 @@ QOS = {
     "clock": {"history": "keep_last", "depth": 10, "reliability": "reliable", "durability": "volatile"},
     "progress": {"history": "keep_last", "depth": 100, "reliability": "reliable", "durability": "volatile"},
     "default": {"history": "keep_last", "depth": 10, "reliability": "reliable", "durability": "volatile"},
+    # a reader of another package's topic that is not offered transient local: a stream's depth, as it comes
+    "other": {"history": "keep_last", "depth": 1000, "reliability": "reliable", "durability": "volatile"},
 }
-STREAM_QOS = QOS["stream"]
-LATCHED_QOS = QOS["latched"]
-CLOCK_QOS = QOS["clock"]
-PROGRESS_QOS = QOS["progress"]
 
 #: recorded topics: name -> (type, QoS)
 RECORDED = {
-    TEST: ("rig_interfaces/msg/TestDescription", LATCHED_QOS),
-    STATUS: ("rig_interfaces/msg/RigStatus", LATCHED_QOS),
-    ACTUATOR: ("rig_interfaces/msg/ActuatorState", STREAM_QOS),
-    SENSORS: ("rig_interfaces/msg/SensorFrame", STREAM_QOS),
-    STATE: ("rig_interfaces/msg/SuspensionState", STREAM_QOS),
-    CLOCK: ("rosgraph_msgs/msg/Clock", CLOCK_QOS),
+    TEST: ("rig_interfaces/msg/TestDescription", QOS["latched"]),
+    STATUS: ("rig_interfaces/msg/RigStatus", QOS["latched"]),
+    ACTUATOR: ("rig_interfaces/msg/ActuatorState", QOS["stream"]),
+    SENSORS: ("rig_interfaces/msg/SensorFrame", QOS["stream"]),
+    STATE: ("rig_interfaces/msg/SuspensionState", QOS["stream"]),
+    CLOCK: ("rosgraph_msgs/msg/Clock", QOS["clock"]),
 }
 #: the block streams (first_index, sample_period, count)
 STREAMS = (ACTUATOR, SENSORS, STATE)

@@ -88,10 +88,11 @@ class _Ctl:
 
 def _status(ctl: _Ctl, args: argparse.Namespace) -> int:
     from rig_interfaces.msg import RigStatus
+    from rig_sim import topics
     from rig_sim.nodes import qos
 
     got: list = []
-    ctl.node.create_subscription(RigStatus, qos.TOPIC_STATUS, got.append, qos.LATCHED)
+    ctl.node.create_subscription(RigStatus, topics.STATUS, got.append, qos.LATCHED)
     if not ctl.spin_until(lambda: bool(got), args.timeout):
         print(f"ctl: no rig status within {args.timeout} s (is the rig running, with the same ROS_DOMAIN_ID?)",
               file=sys.stderr)
@@ -110,8 +111,7 @@ def _status(ctl: _Ctl, args: argparse.Namespace) -> int:
 def _start(ctl: _Ctl, args: argparse.Namespace) -> int:
     from rig_interfaces.msg import TestDescription
     from rig_interfaces.srv import StartTest
-    from rig_sim import streams
-    from rig_sim.nodes import qos
+    from rig_sim import streams, topics
     from rig_sim.nodes.convert import to_ros
     from rig_sim.rig.description import apply_overrides, load_test
 
@@ -124,11 +124,12 @@ def _start(ctl: _Ctl, args: argparse.Namespace) -> int:
     if args.run_into_limits:  # the rig's pre-flight lets this one start (then back to refusing)
         preflight.gate(spec, 2.63, True, lambda m: print(f"ctl: {m}", flush=True))
         _set_rig_preflight(ctl, "allow", args.timeout)
-    answer = ctl.call(StartTest, qos.SERVICE_START, request, args.timeout)
+    answer = ctl.call(StartTest, topics.SERVICE_START, request, args.timeout)
     if args.run_into_limits:
         _set_rig_preflight(ctl, "refuse", args.timeout)
     if answer is None:
-        print(f"ctl: no answer from {qos.SERVICE_START} within {args.timeout} s (is the rig running?)", file=sys.stderr)
+        print(f"ctl: no answer from {topics.SERVICE_START} within {args.timeout} s (is the rig running?)",
+              file=sys.stderr)
         return 1
     print(f"ctl: {answer.message}" + (f" (test id {answer.test_id})" if answer.test_id else ""), flush=True)
     return 0 if answer.accepted else 2
@@ -146,9 +147,9 @@ def _set_rig_preflight(ctl: _Ctl, value: str, timeout: float) -> None:
 
 def _stop(ctl: _Ctl, args: argparse.Namespace) -> int:
     from rig_interfaces.srv import StopTest
-    from rig_sim.nodes import qos
+    from rig_sim import topics
 
-    name = qos.SERVICE_STOP if args.command == "stop" else qos.SERVICE_ABORT
+    name = topics.SERVICE_STOP if args.command == "stop" else topics.SERVICE_ABORT
     answer = ctl.call(StopTest, name, StopTest.Request(reason=args.reason), args.timeout)
     if answer is None:
         print(f"ctl: no answer from {name} within {args.timeout} s (is the rig running?)", file=sys.stderr)
@@ -160,7 +161,6 @@ def _stop(ctl: _Ctl, args: argparse.Namespace) -> int:
 def _echo(ctl: _Ctl, args: argparse.Namespace) -> int:
     from rclpy.qos import DurabilityPolicy
 
-    from rig_sim import topics
     from rig_sim.nodes import qos
     from rig_sim.nodes.convert import from_ros
     from rig_sim.nodes.typeutil import message_class
@@ -176,7 +176,7 @@ def _echo(ctl: _Ctl, args: argparse.Namespace) -> int:
         return 1
     infos = ctl.node.get_publishers_info_by_topic(args.topic)
     latched = any(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
-    profile = qos.profile(topics.LATCHED_QOS if latched else {**topics.STREAM_QOS, "durability": "volatile"})
+    profile = qos.LATCHED if latched else qos.OTHER
     got: list = []
     ctl.node.create_subscription(message_class(types[0]), args.topic, got.append, profile)
     shown = 0

@@ -27,6 +27,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
+from rig_sim import topics
 from rig_sim.bag.reader import BagError, open_bag
 from rig_sim.nodes import nodeutil, qos
 from rig_sim.nodes.nodeutil import Param
@@ -76,9 +77,9 @@ class PlayerNode(Node):
         missing = [t for t in wanted if t not in self.bag.topics]
         if missing:
             raise SystemExit(f"player: topics {missing} are not in {path} (it has {sorted(self.bag.topics)})")
-        if qos.TOPIC_STATUS in wanted and not self.get_parameter("publish_status").value:
-            wanted.remove(qos.TOPIC_STATUS)
-            self.get_logger().info(f"{qos.TOPIC_STATUS} not republished (publish_status:=true to replay it)")
+        if topics.STATUS in wanted and not self.get_parameter("publish_status").value:
+            wanted.remove(topics.STATUS)
+            self.get_logger().info(f"{topics.STATUS} not republished (publish_status:=true to replay it)")
         remap = dict(r.split(":=", 1) for r in self.get_parameter("remap").value if r)
         self.pubs = {}
         for t in wanted:
@@ -97,8 +98,8 @@ class PlayerNode(Node):
         if not any(self.bag.topics[t].count for t in self.topics):
             raise SystemExit(f"player: {path} has no message to play on {self.topics or wanted} "
                              f"(topics in the bag: { {t: i.count for t, i in self.bag.topics.items()} })")
-        self.clock_pub = self.create_publisher(Clock, qos.TOPIC_CLOCK, qos.CLOCK) if (
-            self.get_parameter("clock").value and qos.TOPIC_CLOCK not in wanted) else None
+        self.clock_pub = self.create_publisher(Clock, topics.CLOCK, qos.CLOCK) if (
+            self.get_parameter("clock").value and topics.CLOCK not in wanted) else None
 
     def play(self) -> int:
         """Play (loops if asked); returns the number of messages published."""

@@ -48,7 +48,7 @@ from rig_sim.nodes.typeutil import message_class
 DEFAULT_TOPICS = list(topics.RECORDED)
 STREAMS = topics.STREAMS
 #: I/O errors are reported here (DiagnosticStatus ERROR, hardware_id = the test id); the rig listens
-TOPIC_DIAGNOSTICS = "/recorder/diagnostics"
+TOPIC_DIAGNOSTICS = topics.DIAGNOSTICS_RECORDER
 PARAMETERS: list[Param] = [
     Param("output", "bags/rig_<YYYYmmdd_HHMMSS>", "bag directory to create (must not exist)", None),
     Param("topics", DEFAULT_TOPICS, "topics to record (types found in the DDS graph)", None),
@@ -100,7 +100,7 @@ class RecorderNode(Node):
                                 flush_interval=float(self.get_parameter("flush_interval").value))
         self._wanted = list(self.get_parameter("topics").value)
         self._subscribed: set[str] = set()
-        self._progress_pub = self.create_publisher(Progress, qos.TOPIC_PROGRESS, qos.PROGRESS)
+        self._progress_pub = self.create_publisher(Progress, topics.PROGRESS, qos.PROGRESS)
         self._diag_pub = self.create_publisher(DiagnosticStatus, TOPIC_DIAGNOSTICS, qos.PROGRESS)
         self._follow = str(self.get_parameter("test_id").value)
         self._test_id = ""
@@ -138,7 +138,7 @@ class RecorderNode(Node):
                 msgtype = graph[topic][0]
                 infos = self.get_publishers_info_by_topic(topic)
                 latched = any(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
-                sub_qos = qos.LATCHED if latched else qos.profile({**topics.STREAM_QOS, "durability": "volatile"})
+                sub_qos = qos.LATCHED if latched else qos.OTHER
             else:
                 continue
             # two-argument callback: rclpy passes the message info too (source_timestamp = the send time)
@@ -191,16 +191,16 @@ class RecorderNode(Node):
                 self._warn_once(f"dup:{topic}", f"{topic}: block from sample {head['first_index']} is already "
                                                 f"recorded (next {self._written[key]}): not written again")
                 return
-        if topic == qos.TOPIC_TEST and not self._accept_test(serde.decode(msgtype, data)):
+        if topic == topics.TEST and not self._accept_test(serde.decode(msgtype, data)):
             return
-        status = serde.decode(msgtype, data) if topic == qos.TOPIC_STATUS else None
+        status = serde.decode(msgtype, data) if topic == topics.STATUS else None
         if status is not None and not self._accept_status(status):
             return
         if topic not in self.writer.topics:
             self._register(topic, msgtype)
         sent = int((info or {}).get("source_timestamp", 0) or 0)
         self.writer.write(topic, data, now, sent if sent > 0 else now)
-        if topic == qos.TOPIC_TEST:
+        if topic == topics.TEST:
             self._on_test(serde.decode(msgtype, data))
         elif status is not None:
             if status["state_name"] in ("finished", "fault") and status["test_id"] == self._test_id:
@@ -211,7 +211,7 @@ class RecorderNode(Node):
             nxt = int(head["first_index"]) + int(head["count"])
             self._written[key] = nxt
             self._last_index[topic] = max(self._last_index.get(topic, 0), nxt)
-            if topic == qos.TOPIC_ACTUATOR:
+            if topic == topics.ACTUATOR:
                 self._progress_pub.publish(Progress(consumer=self.get_name(), test_id=self._test_id, next_index=nxt))
 
     def _accept_status(self, status: dict[str, Any]) -> bool:

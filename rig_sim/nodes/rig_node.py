@@ -37,7 +37,7 @@ from rosgraph_msgs.msg import Clock
 
 from rig_interfaces.msg import ActuatorState, Progress, RigStatus, TestDescription
 from rig_interfaces.srv import StartTest, StopTest
-from rig_sim import streams
+from rig_sim import streams, topics
 from rig_sim.errors import ParameterError
 from rig_sim.model.params import load_vehicle
 from rig_sim.nodes import nodeutil, qos
@@ -66,7 +66,7 @@ STATUS_PERIOD = 0.5
 #: autostart listens this long [s] for the status of another rig in the domain (4 DDS announcement periods)
 PEER_DISCOVERY = 1.0
 #: consumers' diagnostics topics the rig listens to (DiagnosticStatus; an ERROR about the running test ends it)
-DIAGNOSTICS_TOPICS = ("/suspension/diagnostics", "/recorder/diagnostics")
+DIAGNOSTICS_TOPICS = topics.DIAGNOSTICS
 ON_CONSUMER_LOST = ("abort", "continue")
 _SPEC = TestSpec()
 _RIG = RigParameters()
@@ -197,25 +197,25 @@ class RigNode(Node):
         self.add_on_set_parameters_callback(self._check_parameters)
 
         self._vehicle = load_vehicle(self.get_parameter("vehicle").value or None)
-        self._pub_state = self.create_publisher(ActuatorState, qos.TOPIC_ACTUATOR, qos.STREAM)
-        self._pub_test = self.create_publisher(TestDescription, qos.TOPIC_TEST, qos.LATCHED)
-        self._pub_status = self.create_publisher(RigStatus, qos.TOPIC_STATUS, qos.LATCHED)
-        self._pub_clock = self.create_publisher(Clock, qos.TOPIC_CLOCK, qos.CLOCK)
-        self.create_subscription(Progress, qos.TOPIC_PROGRESS,
-                                 nodeutil.guarded(self, "/rig/progress", self._on_progress), qos.PROGRESS)
+        self._pub_state = self.create_publisher(ActuatorState, topics.ACTUATOR, qos.STREAM)
+        self._pub_test = self.create_publisher(TestDescription, topics.TEST, qos.LATCHED)
+        self._pub_status = self.create_publisher(RigStatus, topics.STATUS, qos.LATCHED)
+        self._pub_clock = self.create_publisher(Clock, topics.CLOCK, qos.CLOCK)
+        self.create_subscription(Progress, topics.PROGRESS,
+                                 nodeutil.guarded(self, topics.PROGRESS, self._on_progress), qos.PROGRESS)
         # one rig per domain (rig_sim.nodes.peers): this rig's identity, and every other rig's status
         self.rig_id = nodeutil.new_rig_id(self.get_fully_qualified_name())
         self._peers = RigPeers(self.rig_id)
-        self.create_subscription(RigStatus, qos.TOPIC_STATUS,
-                                 nodeutil.guarded(self, qos.TOPIC_STATUS, self._on_rig_status), qos.LATCHED)
+        self.create_subscription(RigStatus, topics.STATUS,
+                                 nodeutil.guarded(self, topics.STATUS, self._on_rig_status), qos.LATCHED)
         for topic in DIAGNOSTICS_TOPICS:
             self.create_subscription(DiagnosticStatus, topic,
                                      nodeutil.guarded(self, topic, self._on_diagnostics), qos.PROGRESS)
-        self.create_service(StartTest, qos.SERVICE_START,
+        self.create_service(StartTest, topics.SERVICE_START,
                             nodeutil.guarded_service(self, "start_test", self._on_start, self._refuse_start))
-        self.create_service(StopTest, qos.SERVICE_STOP,
+        self.create_service(StopTest, topics.SERVICE_STOP,
                             nodeutil.guarded_service(self, "stop", self._on_stop, self._refuse_stop))
-        self.create_service(StopTest, qos.SERVICE_ABORT,
+        self.create_service(StopTest, topics.SERVICE_ABORT,
                             nodeutil.guarded_service(self, "abort", self._on_abort, self._refuse_stop))
 
         self._test: RunningTest | None = None
@@ -246,9 +246,9 @@ class RigNode(Node):
         # every consumer, by name, listens to the actuator stream and to the (latched) test description. Not a
         # count of subscribers: any other one (a foxglove node, a monitor) would stand in for a consumer whose
         # discovery is still under way, and the test would start without it (issue 12)
-        names = self._subscriber_names(qos.TOPIC_ACTUATOR) & self._subscriber_names(qos.TOPIC_TEST)
+        names = self._subscriber_names(topics.ACTUATOR) & self._subscriber_names(topics.TEST)
         missing = [c for c in consumers if not _present(c, names)]
-        if (waited < PEER_DISCOVERY or self._peers.unheard(self.count_publishers(qos.TOPIC_STATUS))) and waited < limit:
+        if (waited < PEER_DISCOVERY or self._peers.unheard(self.count_publishers(topics.STATUS))) and waited < limit:
             return  # another rig may be running a test in this domain: hear its status first (one rig per domain)
         ready = wanted - len(missing)
         if missing and waited < limit:
@@ -532,7 +532,7 @@ class RigNode(Node):
         test = self._test
         now = time.monotonic()
         timeout = float(self.get_parameter("consumer_timeout").value)
-        names = self._subscriber_names(qos.TOPIC_ACTUATOR)
+        names = self._subscriber_names(topics.ACTUATOR)
         for c in test.consumers:
             if c in test.lost:
                 continue

@@ -34,7 +34,7 @@ from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from rclpy.node import Node
 
 from rig_interfaces.msg import ActuatorState, Progress, RigStatus, SensorFrame, SuspensionState, TestDescription
-from rig_sim import streams
+from rig_sim import streams, topics
 from rig_sim.engine.run import make_chain
 from rig_sim.errors import ParameterError, SimulationError
 from rig_sim.model.params import load_vehicle
@@ -44,7 +44,7 @@ from rig_sim.nodes.nodeutil import Param
 from rig_sim.rig.description import MODELS, TestSpec
 
 #: gaps, model blow-ups and foreign input are reported here (and in the log)
-TOPIC_DIAGNOSTICS = "/suspension/diagnostics"
+TOPIC_DIAGNOSTICS = topics.DIAGNOSTICS_SUSPENSION
 #: wait at most this long [s] for the test description (and the rig's status) of a new test. The latched /rig/test
 #: arrives within ~0.1 s of the first block (a restarted suspension, 20 runs at load 4: worst 0.07 s). It used to come
 #: 2.6-3.0 s late now and then: the stream history's burst overflowed the rig's shared-memory segment and the one
@@ -93,16 +93,16 @@ class SuspensionNode(Node):
         nodeutil.declare(self, PARAMETERS)
         nodeutil.check_choices(self, PARAMETERS)
         self._vehicle = load_vehicle(self.get_parameter("vehicle").value or None)
-        self._pub_sensors = self.create_publisher(SensorFrame, qos.TOPIC_SENSORS, qos.STREAM)
-        self._pub_state = self.create_publisher(SuspensionState, qos.TOPIC_STATE, qos.STREAM)
-        self._pub_progress = self.create_publisher(Progress, qos.TOPIC_PROGRESS, qos.PROGRESS)
+        self._pub_sensors = self.create_publisher(SensorFrame, topics.SENSORS, qos.STREAM)
+        self._pub_state = self.create_publisher(SuspensionState, topics.STATE, qos.STREAM)
+        self._pub_progress = self.create_publisher(Progress, topics.PROGRESS, qos.PROGRESS)
         self._pub_diag = self.create_publisher(DiagnosticStatus, TOPIC_DIAGNOSTICS, qos.PROGRESS)
-        self.create_subscription(TestDescription, qos.TOPIC_TEST,
-                                 nodeutil.guarded(self, qos.TOPIC_TEST, self._on_test), qos.LATCHED)
-        self.create_subscription(ActuatorState, qos.TOPIC_ACTUATOR,
-                                 nodeutil.guarded(self, qos.TOPIC_ACTUATOR, self._on_actuator), qos.STREAM)
-        self.create_subscription(RigStatus, qos.TOPIC_STATUS,
-                                 nodeutil.guarded(self, qos.TOPIC_STATUS, self._on_status), qos.LATCHED)
+        self.create_subscription(TestDescription, topics.TEST,
+                                 nodeutil.guarded(self, topics.TEST, self._on_test), qos.LATCHED)
+        self.create_subscription(ActuatorState, topics.ACTUATOR,
+                                 nodeutil.guarded(self, topics.ACTUATOR, self._on_actuator), qos.STREAM)
+        self.create_subscription(RigStatus, topics.STATUS,
+                                 nodeutil.guarded(self, topics.STATUS, self._on_status), qos.LATCHED)
         self._descriptions: dict[int, TestSpec] = {}  # start stamp [ns] -> spec
         self._status: dict[str, RigStatus] = {}  # test id -> the rig's last status about it
         self._pending: collections.deque = collections.deque()
@@ -125,8 +125,8 @@ class SuspensionNode(Node):
         wanted = [c for c in self.get_parameter("consumers").value if c and c not in self._consumers_seen]
         if not wanted:
             return
-        names = ({i.node_name for i in self.get_subscriptions_info_by_topic(qos.TOPIC_SENSORS)}
-                 & {i.node_name for i in self.get_subscriptions_info_by_topic(qos.TOPIC_STATE)})
+        names = ({i.node_name for i in self.get_subscriptions_info_by_topic(topics.SENSORS)}
+                 & {i.node_name for i in self.get_subscriptions_info_by_topic(topics.STATE)})
         self._consumers_seen.update(c for c in wanted if nodeutil.present(c, names))
 
     # ------------------------------------------------------------------ inputs
@@ -311,7 +311,7 @@ class SuspensionNode(Node):
         if nodeutil.stop_requested():  # stopped by a signal: the consumers are being stopped too; be brief
             timeout, consumers = min(timeout, 1.0), []
         missing = nodeutil.flush(self, (self._pub_sensors, self._pub_state, self._pub_diag), timeout, consumers,
-                                 topics=(qos.TOPIC_SENSORS, qos.TOPIC_STATE))
+                                 topics=(topics.SENSORS, topics.STATE))
         if missing:
             self.get_logger().warning("leaving before every consumer got every sample: " + "; ".join(missing))
         return missing

@@ -18,14 +18,15 @@ def test_gap_is_reported_and_bridged(ros_node, tmp_path) -> None:
     from diagnostic_msgs.msg import DiagnosticStatus
 
     from rig_interfaces.msg import ActuatorState, SensorFrame
+    from rig_sim import topics
     from rig_sim.nodes import qos
     from rig_sim.nodes.suspension_node import TOPIC_DIAGNOSTICS
 
     node, executor = ros_node
-    pub = node.create_publisher(ActuatorState, qos.TOPIC_ACTUATOR, qos.STREAM)
+    pub = node.create_publisher(ActuatorState, topics.ACTUATOR, qos.STREAM)
     frames: list = []
     diags: list = []
-    node.create_subscription(SensorFrame, qos.TOPIC_SENSORS, frames.append, qos.STREAM)
+    node.create_subscription(SensorFrame, topics.SENSORS, frames.append, qos.STREAM)
     node.create_subscription(DiagnosticStatus, TOPIC_DIAGNOSTICS, diags.append, qos.PROGRESS)
     # no test description: the node must fall back to its parameters (corner model here)
     susp = rosproc.start("suspension", {"model": "corner", "use_test_description": False},

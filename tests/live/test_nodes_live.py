@@ -18,6 +18,7 @@ import rosproc  # noqa: E402
 @pytest.mark.parametrize("model", ["full_vehicle", "corner"])
 def test_live_heave_step_equals_offline(ros_node, tmp_path, model: str) -> None:
     from rig_interfaces.msg import ActuatorState, RigStatus, SensorFrame, SuspensionState, TestDescription
+    from rig_sim import topics
     from rig_sim.engine.run import run_test
     from rig_sim.model.params import load_vehicle
     from rig_sim.nodes import qos
@@ -29,13 +30,13 @@ def test_live_heave_step_equals_offline(ros_node, tmp_path, model: str) -> None:
     states: list = []
     status: list = []
     tests: list = []
-    node.create_subscription(SensorFrame, qos.TOPIC_SENSORS, frames.append, qos.STREAM)
-    node.create_subscription(SuspensionState, qos.TOPIC_STATE, states.append, qos.STREAM)
-    node.create_subscription(RigStatus, qos.TOPIC_STATUS, status.append, qos.LATCHED)
-    node.create_subscription(TestDescription, qos.TOPIC_TEST, tests.append, qos.LATCHED)
+    node.create_subscription(SensorFrame, topics.SENSORS, frames.append, qos.STREAM)
+    node.create_subscription(SuspensionState, topics.STATE, states.append, qos.STREAM)
+    node.create_subscription(RigStatus, topics.STATUS, status.append, qos.LATCHED)
+    node.create_subscription(TestDescription, topics.TEST, tests.append, qos.LATCHED)
     # this listener is a consumer too: the rig starts once it (and the suspension) subscribe to the
     # actuator stream and the latched test topic, so nothing latched can be missed by a late discovery
-    node.create_subscription(ActuatorState, qos.TOPIC_ACTUATOR, lambda _m: None, qos.STREAM)
+    node.create_subscription(ActuatorState, topics.ACTUATOR, lambda _m: None, qos.STREAM)
     susp = rosproc.start("suspension", {}, log=tmp_path / "suspension.log")
     rig = None
     try:

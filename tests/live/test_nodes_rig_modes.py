@@ -13,13 +13,14 @@ import rosproc  # noqa: E402
 
 def test_as_fast_as_possible_loses_nothing(ros_node, tmp_path) -> None:
     from rig_interfaces.msg import RigStatus, SensorFrame
+    from rig_sim import topics
     from rig_sim.nodes import qos
 
     node, executor = ros_node
     frames: list = []
     status: list = []
-    node.create_subscription(SensorFrame, qos.TOPIC_SENSORS, frames.append, qos.STREAM)
-    node.create_subscription(RigStatus, qos.TOPIC_STATUS, status.append, qos.LATCHED)
+    node.create_subscription(SensorFrame, topics.SENSORS, frames.append, qos.STREAM)
+    node.create_subscription(RigStatus, topics.STATUS, status.append, qos.LATCHED)
     susp = rosproc.start("suspension", {}, log=tmp_path / "suspension.log")
     # the suspension is the one consumer: it gates the rig through /rig/progress (back-pressure)
     rig = rosproc.start("rig", {"profile": "iso_shaping", "duration": 6.0, "real_time_factor": 0.0, "autostart": True,
@@ -40,21 +41,22 @@ def test_as_fast_as_possible_loses_nothing(ros_node, tmp_path) -> None:
 def test_stop_ramps_posts_to_zero(ros_node, tmp_path) -> None:
     from rig_interfaces.msg import ActuatorState, RigStatus, TestDescription
     from rig_interfaces.srv import StopTest
+    from rig_sim import topics
     from rig_sim.nodes import qos
 
     node, executor = ros_node
     blocks: list = []
     status: list = []
-    node.create_subscription(ActuatorState, qos.TOPIC_ACTUATOR, blocks.append, qos.STREAM)
-    node.create_subscription(RigStatus, qos.TOPIC_STATUS, status.append, qos.LATCHED)
-    node.create_subscription(TestDescription, qos.TOPIC_TEST, lambda _m: None, qos.LATCHED)  # a full consumer
+    node.create_subscription(ActuatorState, topics.ACTUATOR, blocks.append, qos.STREAM)
+    node.create_subscription(RigStatus, topics.STATUS, status.append, qos.LATCHED)
+    node.create_subscription(TestDescription, topics.TEST, lambda _m: None, qos.LATCHED)  # a full consumer
     rig = rosproc.start("rig", {"profile": "sine", "mode": "pitch", "amplitude": 0.01, "frequency": 1.0,
                                 "duration": 60.0, "start_delay": 0.0, "taper": 0.0, "autostart": True,
                                 "consumers": ["listener"], "autostart_wait": 60.0}, log=tmp_path / "rig.log")
     try:
         assert rosproc.spin_until(executor, lambda: sum(b.count for b in blocks) >= 1300, 60.0)
-        stopped = rosproc.call(node, executor, StopTest, qos.SERVICE_STOP, StopTest.Request(reason="operator request"),
-                               20.0)
+        stopped = rosproc.call(node, executor, StopTest, topics.SERVICE_STOP,
+                               StopTest.Request(reason="operator request"), 20.0)
         assert stopped.success, stopped.message
         assert rosproc.spin_until(executor, lambda: any(s.state_name in ("finished", "fault") for s in status), 30.0)
         rosproc.spin_until(executor, lambda: False, 0.5)

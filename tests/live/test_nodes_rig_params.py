@@ -18,11 +18,12 @@ def test_parameters_ranges_refusals_and_limit_fault(ros_node, tmp_path) -> None:
 
     from rig_interfaces.msg import RigStatus
     from rig_interfaces.srv import StartTest, StopTest
+    from rig_sim import topics
     from rig_sim.nodes import qos
 
     node, executor = ros_node
     status: list = []
-    node.create_subscription(RigStatus, qos.TOPIC_STATUS, status.append, qos.LATCHED)
+    node.create_subscription(RigStatus, topics.STATUS, status.append, qos.LATCHED)
     rig = rosproc.start("rig", {"consumers": ["nobody"], "block_size": 50, "velocity_limit": 1.5},
                         log=tmp_path / "rig.log")
     try:
@@ -119,15 +120,16 @@ def test_actuator_parameter_ideal_servo_and_refusal(ros_node, tmp_path) -> None:
     from rcl_interfaces.srv import SetParameters
 
     from rig_interfaces.msg import ActuatorState, RigStatus, TestDescription
+    from rig_sim import topics
     from rig_sim.nodes import qos
 
     node, executor = ros_node
     status: list = []
     blocks: list = []
     tests: list = []
-    node.create_subscription(RigStatus, qos.TOPIC_STATUS, status.append, qos.LATCHED)
-    node.create_subscription(ActuatorState, qos.TOPIC_ACTUATOR, blocks.append, qos.STREAM)
-    node.create_subscription(TestDescription, qos.TOPIC_TEST, tests.append, qos.LATCHED)
+    node.create_subscription(RigStatus, topics.STATUS, status.append, qos.LATCHED)
+    node.create_subscription(ActuatorState, topics.ACTUATOR, blocks.append, qos.STREAM)
+    node.create_subscription(TestDescription, topics.TEST, tests.append, qos.LATCHED)
 
     # a bad value at start-up: exit 2 with one line naming the parameter and the allowed values
     bad = rosproc.start("rig", {"actuator": "magic"}, log=tmp_path / "bad.log")

@@ -48,28 +48,29 @@ def test_abort_then_a_second_test_keeps_the_rig_alive(ros_node, tmp_path) -> Non
     ``ValueError: Logger severity cannot be changed between calls``)."""
     from rig_interfaces.msg import RigStatus, TestDescription
     from rig_interfaces.srv import StartTest, StopTest
+    from rig_sim import topics
     from rig_sim.nodes import qos
 
     node, executor = ros_node
     status: list = []
-    node.create_subscription(RigStatus, qos.TOPIC_STATUS, status.append, qos.LATCHED)
+    node.create_subscription(RigStatus, topics.STATUS, status.append, qos.LATCHED)
     log = tmp_path / "rig.log"
     rig = rosproc.start("rig", {"consumers": ["nobody"]}, log=log)
     try:
-        r = rosproc.call(node, executor, StartTest, qos.SERVICE_START,
+        r = rosproc.call(node, executor, StartTest, topics.SERVICE_START,
                          StartTest.Request(test=TestDescription(test_id="first", profile="sine", duration=30.0)))
         assert r.accepted, r.message
         assert rosproc.spin_until(executor, lambda: any(s.test_id == "first" and s.state_name == "running"
                                                         for s in status), 30.0)
-        r = rosproc.call(node, executor, StopTest, qos.SERVICE_ABORT, StopTest.Request(reason="operator"))
+        r = rosproc.call(node, executor, StopTest, topics.SERVICE_ABORT, StopTest.Request(reason="operator"))
         assert r.success, r.message
-        r = rosproc.call(node, executor, StartTest, qos.SERVICE_START,
+        r = rosproc.call(node, executor, StartTest, topics.SERVICE_START,
                          StartTest.Request(test=TestDescription(test_id="second", duration=0.5, start_delay=0.1)))
         assert r.accepted, r.message
         assert rosproc.spin_until(executor, lambda: _final(status, "second") is not None, 30.0)
         rosproc.spin_until(executor, lambda: rig.poll() is not None, 2.0)
         assert rig.poll() is None, f"the rig died after the second test:\n{log.read_text()[-3000:]}"
-        r = rosproc.call(node, executor, StopTest, qos.SERVICE_STOP, StopTest.Request(reason="nothing runs"))
+        r = rosproc.call(node, executor, StopTest, topics.SERVICE_STOP, StopTest.Request(reason="nothing runs"))
         assert not r.success and "no test is running" in r.message
     finally:
         code = rosproc.stop(rig)
@@ -84,7 +85,7 @@ def test_bad_start_requests_are_refused_with_a_reason(ros_node, tmp_path) -> Non
     send it) is refused naming the field; the rig stays up and then accepts a valid test."""
     from rig_interfaces.msg import TestDescription
     from rig_interfaces.srv import StartTest
-    from rig_sim.nodes import qos
+    from rig_sim import topics
 
     node, executor = ros_node
     log = tmp_path / "rig.log"
@@ -92,12 +93,12 @@ def test_bad_start_requests_are_refused_with_a_reason(ros_node, tmp_path) -> Non
     try:
         for bad in ("[1,2", "!!python/object/apply:os.system ['echo pwned']", "servo_bandwidth: !custom 3",
                     "{servo_bandwidth: [1, 2]}"):
-            r = rosproc.call(node, executor, StartTest, qos.SERVICE_START,
+            r = rosproc.call(node, executor, StartTest, topics.SERVICE_START,
                              StartTest.Request(test=TestDescription(test_id="bad", parameters_yaml=bad)))
             assert not r.accepted and "parameters_yaml" in r.message, r.message
             rosproc.spin_until(executor, lambda: rig.poll() is not None, 0.3)
             assert rig.poll() is None, f"StartTest with parameters_yaml={bad!r} killed the rig"
-        r = rosproc.call(node, executor, StartTest, qos.SERVICE_START,
+        r = rosproc.call(node, executor, StartTest, topics.SERVICE_START,
                          StartTest.Request(test=TestDescription(test_id="good", duration=0.5, start_delay=0.1)))
         assert r.accepted, r.message
     finally:
@@ -145,11 +146,12 @@ def test_restarted_suspension_never_publishes_an_index_twice(ros_domain, tmp_pat
 def test_recorder_never_writes_a_sample_index_twice(ros_node, tmp_path) -> None:
     """Item 3: a duplicated block (a restarted publisher, a replay of the same test) is not written again."""
     from rig_interfaces.msg import ActuatorState, TestDescription
+    from rig_sim import topics
     from rig_sim.nodes import qos
 
     node, executor = ros_node
-    pub = node.create_publisher(ActuatorState, qos.TOPIC_ACTUATOR, qos.STREAM)
-    pub_test = node.create_publisher(TestDescription, qos.TOPIC_TEST, qos.LATCHED)
+    pub = node.create_publisher(ActuatorState, topics.ACTUATOR, qos.STREAM)
+    pub_test = node.create_publisher(TestDescription, topics.TEST, qos.LATCHED)
     bag = tmp_path / "bag"
     rec = rosproc.start("recorder", {"output": str(bag), "flush_interval": 0.2}, log=tmp_path / "recorder.log")
     try:
@@ -174,14 +176,15 @@ def test_foreign_test_is_ignored_by_recorder_and_suspension(ros_node, tmp_path) 
     """Item 4: a 'finished' status, a description and blocks of another test id (what a player in the same
     domain sends) neither end the live recording early nor switch the suspension."""
     from rig_interfaces.msg import ActuatorState, RigStatus, SensorFrame, TestDescription
+    from rig_sim import topics
     from rig_sim.nodes import qos
 
     node, executor = ros_node
     frames: list = []
-    node.create_subscription(SensorFrame, qos.TOPIC_SENSORS, frames.append, qos.STREAM)
-    pub = node.create_publisher(ActuatorState, qos.TOPIC_ACTUATOR, qos.STREAM)
-    pub_test = node.create_publisher(TestDescription, qos.TOPIC_TEST, qos.LATCHED)
-    pub_status = node.create_publisher(RigStatus, qos.TOPIC_STATUS, qos.LATCHED)
+    node.create_subscription(SensorFrame, topics.SENSORS, frames.append, qos.STREAM)
+    pub = node.create_publisher(ActuatorState, topics.ACTUATOR, qos.STREAM)
+    pub_test = node.create_publisher(TestDescription, topics.TEST, qos.LATCHED)
+    pub_status = node.create_publisher(RigStatus, topics.STATUS, qos.LATCHED)
     bag = tmp_path / "bag"
     duration = 6.0
     susp = rosproc.start("suspension", {"exit_on_finish": True}, log=tmp_path / "suspension.log")
@@ -222,18 +225,19 @@ def test_foreign_test_is_ignored_by_recorder_and_suspension(ros_node, tmp_path) 
 def test_player_does_not_republish_rig_status_by_default(ros_node, tmp_path) -> None:
     """Item 4: a replay must not look like the live rig's status (publish_status:=true brings it back)."""
     from rig_interfaces.msg import RigStatus, TestDescription
-    from rig_sim.recording import write_run_bag
+    from rig_sim import topics
     from rig_sim.engine.run import run_test
     from rig_sim.model.params import load_vehicle
     from rig_sim.nodes import qos
+    from rig_sim.recording import write_run_bag
     from rig_sim.rig.description import TestSpec
 
     node, executor = ros_node
     bag = write_run_bag(run_test(TestSpec(test_id="old", duration=1.0), load_vehicle()), tmp_path / "old", 10**18)
     status: list = []
     tests: list = []
-    node.create_subscription(RigStatus, qos.TOPIC_STATUS, status.append, qos.LATCHED)
-    node.create_subscription(TestDescription, qos.TOPIC_TEST, tests.append, qos.LATCHED)
+    node.create_subscription(RigStatus, topics.STATUS, status.append, qos.LATCHED)
+    node.create_subscription(TestDescription, topics.TEST, tests.append, qos.LATCHED)
     for publish_status in (False, True):
         status.clear()
         tests.clear()
@@ -258,12 +262,13 @@ def test_recorder_io_error_is_a_rig_fault_with_the_reason(ros_node, tmp_path) ->
     from diagnostic_msgs.msg import DiagnosticStatus
 
     from rig_interfaces.msg import RigStatus
+    from rig_sim import topics
     from rig_sim.nodes import qos
 
     node, executor = ros_node
     status: list = []
     diags: list = []
-    node.create_subscription(RigStatus, qos.TOPIC_STATUS, status.append, qos.LATCHED)
+    node.create_subscription(RigStatus, topics.STATUS, status.append, qos.LATCHED)
     diag_sub = node.create_subscription(DiagnosticStatus, "/recorder/diagnostics", diags.append, qos.PROGRESS)
     bag = tmp_path / "bag"
     limit = 300_000  # bytes per file: a few chunks of the test, then "File too large"
@@ -324,11 +329,12 @@ def test_recorder_io_error_is_a_rig_fault_with_the_reason(ros_node, tmp_path) ->
 def test_lost_consumer_aborts_the_test_and_says_so(ros_node, tmp_path) -> None:
     """Item 6: the suspension killed mid-test -> status fault naming it (on_consumer_lost=abort, the default)."""
     from rig_interfaces.msg import RigStatus
+    from rig_sim import topics
     from rig_sim.nodes import qos
 
     node, executor = ros_node
     status: list = []
-    node.create_subscription(RigStatus, qos.TOPIC_STATUS, status.append, qos.LATCHED)
+    node.create_subscription(RigStatus, topics.STATUS, status.append, qos.LATCHED)
     susp = rosproc.start("suspension", {}, log=tmp_path / "suspension.log")
     rig = rosproc.start("rig", {"profile": "sine", "amplitude": 0.01, "duration": 60.0, "autostart": True,
                                 "exit_on_finish": True, "test_id": "lost", "consumers": ["suspension"],
@@ -401,11 +407,12 @@ def test_status_at_2hz_with_progress_margins_and_log_lines(ros_node, tmp_path) -
     """Item 11: /rig/status at 2 Hz while running (elapsed, duration, %, margins, consumers); log lines for
     waiting, start, each 10 % and the end; ``python -m rig_sim.ctl`` status / start / echo / abort."""
     from rig_interfaces.msg import ActuatorState, RigStatus, TestDescription
+    from rig_sim import topics
     from rig_sim.nodes import qos
 
     node, executor = ros_node
     status: list = []
-    node.create_subscription(RigStatus, qos.TOPIC_STATUS, status.append, qos.LATCHED)
+    node.create_subscription(RigStatus, topics.STATUS, status.append, qos.LATCHED)
     log = tmp_path / "rig.log"
     rig = rosproc.start("rig", {"profile": "sine", "amplitude": 0.02, "frequency": 1.0, "duration": 4.0,
                                 "start_delay": 0.0, "autostart": True, "test_id": "talk",
@@ -414,8 +421,8 @@ def test_status_at_2hz_with_progress_margins_and_log_lines(ros_node, tmp_path) -
     try:
         rosproc.spin_until(executor, lambda: "waiting for consumers" in log.read_text(), 60.0)
         # now become the consumer the rig waits for
-        node.create_subscription(ActuatorState, qos.TOPIC_ACTUATOR, lambda _m: None, qos.STREAM)
-        node.create_subscription(TestDescription, qos.TOPIC_TEST, lambda _m: None, qos.LATCHED)
+        node.create_subscription(ActuatorState, topics.ACTUATOR, lambda _m: None, qos.STREAM)
+        node.create_subscription(TestDescription, topics.TEST, lambda _m: None, qos.LATCHED)
         assert rosproc.spin_until(executor, lambda: _final(status, "talk") is not None, 60.0)
         rosproc.spin_until(executor, lambda: False, 0.5)
         running = [s for s in status if s.test_id == "talk" and s.state_name == "running"]
@@ -466,9 +473,9 @@ def test_each_node_ends_cleanly_on_a_signal(ros_domain, tmp_path, case: str) -> 
     elif name == "suspension":
         params, ready = {}, None
     else:
-        from rig_sim.recording import write_run_bag
         from rig_sim.engine.run import run_test
         from rig_sim.model.params import load_vehicle
+        from rig_sim.recording import write_run_bag
         from rig_sim.rig.description import TestSpec
 
         bag = write_run_bag(run_test(TestSpec(test_id="play", duration=20.0), load_vehicle()), tmp_path / "b",

@@ -15,9 +15,9 @@ import rosproc  # noqa: E402
 
 @pytest.fixture(scope="module")
 def batch_bag(tmp_path_factory):
-    from rig_sim.recording import write_run_bag
     from rig_sim.engine.run import run_test
     from rig_sim.model.params import load_vehicle
+    from rig_sim.recording import write_run_bag
     from rig_sim.rig.description import TestSpec
 
     spec = TestSpec(test_id="play", profile="sine", amplitude=0.005, frequency=2.0, duration=2.0, start_delay=0.0,
@@ -84,6 +84,7 @@ def test_wait_for_subscribers_waits_for_the_first_played_topic_only(ros_node, tm
     import subprocess
 
     from rig_interfaces.msg import ActuatorState, SensorFrame
+    from rig_sim import topics
     from rig_sim.nodes import qos
 
     helptext = subprocess.run([str(rosproc.LIB / "player"), "--help"], capture_output=True, text=True).stdout
@@ -102,7 +103,7 @@ def test_wait_for_subscribers_waits_for_the_first_played_topic_only(ros_node, tm
         rosproc.spin_until(executor, lambda: False, 2.0)  # a subscriber of the 2nd topic only: nothing is played
         assert player.poll() is None and not got["/rig/actuator_state"], log.read_text()
         sensors: list = []
-        node.create_subscription(SensorFrame, qos.TOPIC_SENSORS, sensors.append, qos.STREAM)
+        node.create_subscription(SensorFrame, topics.SENSORS, sensors.append, qos.STREAM)
         rosproc.spin_until(executor, lambda: len(got["/rig/actuator_state"]) >= 41 and len(sensors) >= 41, 30.0)
         code = rosproc.wait_exit(player, 20)
     finally:

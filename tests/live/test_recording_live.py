@@ -61,9 +61,9 @@ def test_live_recording_equals_batch_and_replays(ros_domain: int, tmp_path: Path
     from rosbags.highlevel import AnyReader
 
     from analysis.reader import open_bag
-    from rig_sim.recording import write_run_bag
     from rig_sim.engine.run import run_test
     from rig_sim.model.params import load_vehicle
+    from rig_sim.recording import write_run_bag
     from rig_sim.rig.description import TestSpec
 
     live = tmp_path / "live"
@@ -102,16 +102,17 @@ def test_live_recording_equals_batch_and_replays(ros_domain: int, tmp_path: Path
 
     # replay the live actuator stream into a fresh suspension node: the recorded sensor frames come back
     from rig_interfaces.msg import SensorFrame
+    from rig_sim import topics
     from rig_sim.nodes import qos
     from rig_sim.nodes.convert import from_ros
 
     frames: list = []
     with rosproc.listener("replay_listener") as (node, executor):
-        node.create_subscription(SensorFrame, qos.TOPIC_SENSORS, frames.append, qos.STREAM)
+        node.create_subscription(SensorFrame, topics.SENSORS, frames.append, qos.STREAM)
         susp = rosproc.start("suspension", {}, log=tmp_path / "replay-suspension.log")
         player = None
         try:
-            rosproc.spin_until(executor, lambda: node.count_publishers(qos.TOPIC_SENSORS) >= 1, 30.0)
+            rosproc.spin_until(executor, lambda: node.count_publishers(topics.SENSORS) >= 1, 30.0)
             player = rosproc.start("player", {"bag": str(live), "topics": ["/rig/test", "/rig/actuator_state"],
                                               "rate": 2.0, "wait_for_subscribers": 1}, log=tmp_path / "player.log")
             rosproc.spin_until(executor, lambda: sum(f.count for f in frames) >= 2001, 60.0)
