@@ -115,3 +115,17 @@ def actuator_state_msg(first: int, count: int, start_ns: int, fill: float = 0.0,
         setattr(block, name, np.asarray((arrays or {}).get(name, np.full((4, count), fill)), dtype=float))
     block.flags = np.zeros((4, count), dtype=np.uint8)
     return to_ros(ActuatorState(), streams.actuator_state_dict(block, start_ns))
+
+
+def wait_test_elapsed(test_id: str, seconds: float, timeout: float = 90.0) -> bool:
+    """Until the rig's latched/2 Hz status says test ``test_id`` has run ``seconds`` [s] (a listener of its own
+    on the domain ``ROS_DOMAIN_ID`` names); True if it did within ``timeout`` [s]."""
+    from rig_interfaces.msg import RigStatus
+    from rig_sim import topics
+    from rig_sim.nodes import qos
+
+    with listener("elapsed_probe") as (node, executor):
+        seen: list = []
+        node.create_subscription(RigStatus, topics.STATUS, lambda s: seen.append(
+            s.test_id == test_id and s.elapsed >= seconds), qos.LATCHED)
+        return spin_until(executor, lambda: any(seen), timeout)

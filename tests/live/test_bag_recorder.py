@@ -31,6 +31,7 @@ def test_publish_time_is_the_send_time_and_qos_as_rosbag2(ros_node, tmp_path) ->
             sent.append(time.time_ns())
             pub.publish(String(data=f"m{i}"))
             executor.spin_once(timeout_sec=0.02)
+        # a DDS acknowledgement is not a written message: the recorder takes them in its executor, unobservable here
         rosproc.spin_until(executor, lambda: False, 1.0)
     finally:
         code = rosproc.stop(rec)

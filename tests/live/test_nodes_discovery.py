@@ -193,7 +193,7 @@ def test_late_joiners_get_the_latched_description_with_the_stream_history(ros_no
     for _ in range(300):  # 15 s of the test already sent: ~3 MB of history for every joiner
         tick()
     node.create_timer(0.05, tick)
-    rosproc.spin_until(executor, lambda: False, 1.0)
+    rosproc.spin_until(executor, lambda: False, 1.0)  # the stream running at 20 Hz before the first joiner
     limit_s = 6.0
     late: list[str] = []
     for round_ in range(8):

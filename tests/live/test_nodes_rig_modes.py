@@ -59,7 +59,7 @@ def test_stop_ramps_posts_to_zero(ros_node, tmp_path) -> None:
                                StopTest.Request(reason="operator request"), 20.0)
         assert stopped.success, stopped.message
         assert rosproc.spin_until(executor, lambda: any(s.state_name in ("finished", "fault") for s in status), 30.0)
-        rosproc.spin_until(executor, lambda: False, 0.5)
+        rosproc.spin_until(executor, lambda: False, 0.5)  # blocks still on their way after the final status
     finally:
         rosproc.stop(rig)
     final = next(s for s in status if s.state_name in ("finished", "fault"))

@@ -125,7 +125,7 @@ def test_restarted_suspension_never_publishes_an_index_twice(ros_domain, tmp_pat
         deadline = time.monotonic() + 90
         while "full_vehicle model" not in log1.read_text() and time.monotonic() < deadline:
             time.sleep(0.1)
-        time.sleep(3.0)  # ~3 s of the test computed and published
+        assert rosproc.wait_test_elapsed("restart", 3.0), "the test never ran 3 s"  # computed and published
         susp.send_signal(signal.SIGKILL)
         susp.wait()
         susp2 = rosproc.start("suspension", {}, log=tmp_path / "suspension-2.log")
@@ -162,8 +162,8 @@ def test_recorder_never_writes_a_sample_index_twice(ros_node, tmp_path) -> None:
         pub_test.publish(desc)
         for first in (0, 20, 0, 20, 40):  # blocks 0 and 20 sent twice
             pub.publish(rosproc.actuator_state_msg(first, 20, start_ns, fill=0.001 * first))
-            rosproc.spin_until(executor, lambda: False, 0.05)
-        rosproc.spin_until(executor, lambda: False, 2.0)
+            rosproc.spin_until(executor, lambda: False, 0.05)  # one block at a time, as the rig sends them
+        rosproc.spin_until(executor, lambda: False, 2.0)  # acknowledged is not written: the recorder's executor
     finally:
         assert rosproc.stop(rec) == 0
     idx = _indices(bag, "/rig/actuator_state")
@@ -253,9 +253,6 @@ def test_player_does_not_republish_rig_status_by_default(ros_node, tmp_path) -> 
 
 
 # ------------------------------------------------------------------------------------------ item 5
-# the monitor misses the volatile diagnostics ERROR in 2 of 12 runs (1 of 12 with the DDS profile of 73247b3, 2 of 12
-# with the writer before 4ff0993; a 1 s settle after the match did not help: 2 of 13) -- cause open, one rerun
-@pytest.mark.flaky(reruns=1, reruns_delay=1)
 def test_recorder_io_error_is_a_rig_fault_with_the_reason(ros_node, tmp_path) -> None:
     """Item 5: the bag file hits its size limit (EFBIG, as ENOSPC on a full disk): the recorder ends without a
     traceback (exit 4), reports ERROR on /recorder/diagnostics and the rig's status becomes fault with it."""
@@ -342,7 +339,6 @@ def test_lost_consumer_aborts_the_test_and_says_so(ros_node, tmp_path) -> None:
     try:
         assert rosproc.spin_until(executor, lambda: any(s.test_id == "lost" and s.state_name == "running"
                                                         and s.elapsed > 2.0 for s in status), 90.0)
-        time.sleep(0.5)
         susp.send_signal(signal.SIGKILL)
         killed_at = next(s.elapsed for s in reversed(status) if s.test_id == "lost")
         assert rosproc.spin_until(executor, lambda: _final(status, "lost") is not None, 60.0)
@@ -378,9 +374,9 @@ def test_session_sigint_in_every_state_is_clean(ros_domain, tmp_path, delay) -> 
                 (logs / "recorder.log").exists() and "recording /suspension/sensors" in (logs / "recorder.log")
                 .read_text()):
             time.sleep(0.1)
-        time.sleep(1.0)
+        time.sleep(1.0)  # the state under test is a time: 1 s into the recording, the test mid-way
     else:
-        time.sleep(delay)
+        time.sleep(delay)  # the state under test is a time: 0.3 s (importing) or 2.5 s (nodes starting)
     proc.send_signal(signal.SIGINT)
     try:
         out, _ = proc.communicate(timeout=60)
@@ -424,7 +420,7 @@ def test_status_at_2hz_with_progress_margins_and_log_lines(ros_node, tmp_path) -
         node.create_subscription(ActuatorState, topics.ACTUATOR, lambda _m: None, qos.STREAM)
         node.create_subscription(TestDescription, topics.TEST, lambda _m: None, qos.LATCHED)
         assert rosproc.spin_until(executor, lambda: _final(status, "talk") is not None, 60.0)
-        rosproc.spin_until(executor, lambda: False, 0.5)
+        rosproc.spin_until(executor, lambda: False, 0.5)  # statuses still on their way after the final one
         running = [s for s in status if s.test_id == "talk" and s.state_name == "running"]
         assert len(running) >= 0.7 * 2 * 4.0, f"{len(running)} running statuses in a 4 s test (2 Hz wanted)"
         idle = subprocess.run([*ctl, "status"], capture_output=True, text=True, timeout=120, env=os.environ.copy())
@@ -460,6 +456,23 @@ def test_status_at_2hz_with_progress_margins_and_log_lines(ros_node, tmp_path) -
         assert f"test talk: {p} %" in text, f"no {p} % log line"
 
 
+def _wait_until_running(name: str, log) -> None:
+    """Until the node is seen doing its job from outside: the suspension's sensor stream offered in the graph, the
+    player's first block received by a listener of its stream (at most 90 s)."""
+    from rig_interfaces.msg import ActuatorState
+    from rig_sim import topics
+    from rig_sim.nodes import qos
+
+    with rosproc.listener("state_probe") as (node, executor):
+        if name == "suspension":
+            seen = rosproc.spin_until(executor, lambda: node.count_publishers(topics.SENSORS) >= 1, 90.0)
+        else:
+            got: list = []
+            node.create_subscription(ActuatorState, topics.ACTUATOR, got.append, qos.STREAM)
+            seen = rosproc.spin_until(executor, lambda: bool(got), 90.0)
+    assert seen, f"{name} never came up:\n{log.read_text()[-2000:]}"
+
+
 @pytest.mark.parametrize("case", ["rig-waiting-SIGTERM", "rig-running-SIGINT", "suspension-idle-SIGINT",
                                   "player-playing-SIGTERM"])
 def test_each_node_ends_cleanly_on_a_signal(ros_domain, tmp_path, case: str) -> None:
@@ -489,7 +502,7 @@ def test_each_node_ends_cleanly_on_a_signal(ros_domain, tmp_path, case: str) -> 
                 time.sleep(0.1)
             assert ready in log.read_text(), log.read_text()[-2000:]
         else:
-            time.sleep(6.0)  # started and (player) playing
+            _wait_until_running(name, log)
         assert proc.poll() is None, log.read_text()[-2000:]
         proc.send_signal(getattr(signal, signame))
         code = rosproc.wait_exit(proc, 20.0)

@@ -135,7 +135,7 @@ def test_recorder_signals_leave_a_readable_bag(ros_domain: int, tmp_path: Path, 
         deadline = time.monotonic() + 60
         while "recording /suspension/sensors" not in rec_log.read_text() and time.monotonic() < deadline:
             time.sleep(0.1)  # the recorder logs each topic at its first message
-        time.sleep(3.0)  # ~3 s more of the test recorded
+        assert rosproc.wait_test_elapsed(f"sig-{sig}", 3.0), "the test never ran 3 s"  # ~3 s of it recorded
         rec.send_signal(sig)
         code = rosproc.wait_exit(rec, 20.0)
         assert code is not None, "recorder did not exit"
