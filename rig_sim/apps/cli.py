@@ -119,7 +119,7 @@ def plot_run(result, path: Path) -> None:
 
 
 def _summary(result) -> dict:
-    from rig_sim.engine.summary import rms_metrics, step_metrics
+    from analysis.run_metrics import rms_metrics, step_metrics
 
     out = {"test_id": result.spec.test_id, "profile": result.spec.profile, "model": result.spec.model,
            "status": result.status, "reason": result.reason, "samples": result.n,
@@ -210,6 +210,8 @@ def build_parser() -> argparse.ArgumentParser:
     add_road_parser(sub)
     from rig_sim.apps.validate import add_parser as add_validate_parser  # the MuJoCo twins (docs/validation.md)
     add_validate_parser(sub)
+    from analysis.info import add_parser as add_info_parser  # rig_sim bag info BAG (as ros2 bag info)
+    add_info_parser(sub.add_parser("bag", help="bag tools").add_subparsers(dest="bag_command", required=True))
     return p
 
 

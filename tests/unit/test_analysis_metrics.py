@@ -96,8 +96,8 @@ def test_metrics_row_window_and_detrend() -> None:
 def test_step_settling_time_is_measured_against_the_command() -> None:
     """Settling is judged against the commanded final value, so it does not depend on the test length (against
     zs at the end of the test, a still-converging value, it did); keys carry their units."""
+    from analysis.run_metrics import step_metrics
     from rig_sim.engine.run import run_test
-    from rig_sim.engine.summary import step_metrics
     from rig_sim.model.params import load_vehicle
     from rig_sim.rig.description import TestSpec
 

@@ -1,4 +1,5 @@
-"""Scalar summaries of a run for the docs table and the CLI: step-test peaks and settling, road RMS values.
+"""Scalar summaries of one simulated run (a ``RunResult``) for the docs table and ``rig_sim.cli run``: step-test
+peaks and settling, road RMS values (:func:`analysis.metrics.rms`, the one RMS).
 
 Every key carries its SI unit as a suffix (``_m``, ``_m_s2``, ``_rad``, ``_s``; ``_ratio`` for dimensionless).
 """
@@ -8,6 +9,8 @@ from __future__ import annotations
 import numpy as np
 
 from rig_sim.engine.run import RunResult
+
+from .metrics import rms as _rms
 
 
 def step_metrics(result: RunResult, band: float = 0.02) -> dict[str, float]:
@@ -53,7 +56,7 @@ def rms_metrics(result: RunResult, skip: float = 2.0) -> dict[str, float]:
     fl = result.suspension["fl"]
 
     def rms(x):
-        return float(np.sqrt(np.mean(np.asarray(x)[m] ** 2)))
+        return _rms(np.asarray(x)[m])
 
     return {
         "rms_zs_ddot_m_s2": rms(fl["zs_ddot"]), "rms_theta_rad": rms(fl["theta"]), "rms_d_m": rms(fl["d"] - fl["d"][0]),
