@@ -187,11 +187,13 @@ def from_csv(path: str | Path, channels=None) -> Target:
 
 def from_file(path: str | Path, channels=None) -> Target:
     """Target from a measured-data file (RPC III ``.rsp``, MDF4 ``.mf4``, TDMS ``.tdms``: ``rig_sim.formats``), units
-    to SI. A channel is a SensorFrame channel by its name or its last ``/`` part (``analysis export`` names
+    to SI, resampled to the rig's rate (``TestSpec.sample_period``) with a stated warning when the file has another.
+    A channel is a SensorFrame channel by its name or its last ``/`` part (``analysis export`` names
     ``/suspension/sensors/acc_cg``); ``channels`` None: every such channel of the file."""
     from rig_sim import formats
 
     cs = formats.to_si(formats.read_channels(path), f"target {path}")
+    cs = formats.resample(cs, 1.0 / TestSpec.sample_period, f"target {path}")
     by_name = {n.rsplit("/", 1)[-1]: i for i, n in enumerate(cs.names) if n.rsplit("/", 1)[-1] in CHANNELS}
     chans = check_channels(channels if channels is not None else list(by_name))
     missing = [c for c in chans if c not in by_name]

@@ -18,7 +18,7 @@ from pathlib import Path
 
 from rig_sim.errors import ParameterError
 from rig_sim.formats import csvfile, mdf4, rpc3, tdms
-from rig_sim.formats.base import ChannelSet, FormatWarning, checked
+from rig_sim.formats.base import ChannelSet, FormatWarning, checked, resample
 from rig_sim.formats.units import SI_UNITS, si_unit, to_si
 
 __all__ = [
@@ -30,6 +30,7 @@ __all__ = [
     "checked",
     "is_channel_file",
     "read_channels",
+    "resample",
     "si_unit",
     "to_si",
     "write_channels",

@@ -94,3 +94,24 @@ def uniform_rate(t: np.ndarray, where: str, rel_tol: float = 1e-6) -> float:
                              "a uniform sample rate (one time step)")
     # from the whole span, to 12 significant digits: a rate written as 1 kHz reads back as 1000.0, not 999.99..
     return float(f"{(t.size - 1) / (t[-1] - t[0]):.12g}")
+
+
+def resample(cs: ChannelSet, rate_hz: float, where: str, max_den: int = 1000) -> ChannelSet:
+    """``cs`` at ``rate_hz`` [Hz]: unchanged at that rate; else polyphase resampling by the exact ratio up / down
+    (``scipy.signal.resample_poly``: its anti-alias FIR, zero phase), stated with a ``FormatWarning``; a ratio
+    that is no fraction with a denominator <= ``max_den`` is refused (the samples would not land on the grid)."""
+    import warnings
+    from fractions import Fraction
+
+    from scipy import signal
+
+    if abs(cs.rate_hz - rate_hz) <= 1e-9 * rate_hz:
+        return cs
+    ratio = Fraction(rate_hz / cs.rate_hz).limit_denominator(max_den)
+    if abs(float(ratio) * cs.rate_hz - rate_hz) > 1e-9 * rate_hz:
+        raise ParameterError(f"{where}: sample rate", f"{cs.rate_hz:g} Hz", f"{rate_hz:g} Hz, or a rate in a "
+                             f"ratio up/down (down <= {max_den}) to it")
+    data = signal.resample_poly(cs.data, ratio.numerator, ratio.denominator, axis=0)
+    warnings.warn(FormatWarning(f"{where}: {cs.rate_hz:g} Hz resampled to the rig's {rate_hz:g} Hz (x "
+                                f"{ratio.numerator}/{ratio.denominator}, polyphase anti-alias filter)"), stacklevel=2)
+    return ChannelSet(cs.names, cs.units, float(rate_hz), data)

@@ -12,6 +12,7 @@ from rig_sim import formats
 from rig_sim.apps.cli import main
 from rig_sim.control import identify, iterate, target
 from rig_sim.engine.run import run_test
+from rig_sim.errors import ParameterError
 from rig_sim.model.params import load_vehicle
 from rig_sim.paths import config_dir
 from rig_sim.rig.description import load_test
@@ -67,3 +68,33 @@ def test_twr_on_an_rsp_target_writes_a_drv_drive_that_replays(rsp_target, tmp_pa
     drv_test = csv_test.replace(drive_file=str(out / "drive.drv"))
     a, b = command_track(csv_test, 2.63), command_track(drv_test, 2.63)
     assert np.max(np.abs(a.displacement - b.displacement)) <= np.max(lsb)
+
+
+def test_a_target_at_another_rate_is_resampled_with_a_warning_or_refused(tmp_path):
+    import warnings
+
+    t = np.arange(1000) / 500.0  # 2 s at 500 Hz
+    acc = np.sin(2 * np.pi * 3.0 * t)
+    f = formats.write_channels(tmp_path / "t500.mf4", formats.ChannelSet(("acc_cg",), ("m/s^2",), 500.0,
+                                                                         acc[:, None]))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        tg = target.load_target(f)
+    assert any("500 Hz resampled to the rig's 1000 Hz" in str(w.message) for w in caught)
+    assert tg.dt == 1e-3 and tg.n == 2000
+    mid = slice(200, 1800)  # away from the ends' filter transients
+    assert np.max(np.abs(tg.data[0][mid] - np.sin(2 * np.pi * 3.0 * tg.t[mid]))) < 1e-3
+    odd = formats.write_channels(tmp_path / "odd.mf4", formats.ChannelSet(("acc_cg",), ("m/s^2",),
+                                                                         1000 * 2**0.5, np.zeros((200, 1))))
+    with pytest.raises(ParameterError) as e:
+        target.load_target(odd)
+    assert "sample rate" in str(e.value) and "\n" not in str(e.value)
+
+
+def test_twr_on_a_truncated_rsp_is_one_line_exit_2(tmp_path, capsys):
+    f = formats.write_channels(tmp_path / "t.rsp", formats.ChannelSet(("acc_cg",), ("m/s^2",), 1000.0,
+                                                                      np.sin(np.arange(3000.0))[:, None]))
+    f.write_bytes(f.read_bytes()[:-2000])
+    assert main(["twr", "--target", str(f), "-o", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "truncated" in err and not (tmp_path / "out").exists()
