@@ -8,6 +8,7 @@
     python -m analysis all config/campaigns/paper_table3.yaml -o DIR
     python -m analysis unblock BAG OUT     (one message per sample, for dashboards)
     python -m analysis summary BAG [-o DIR] (one test: HTML page, PNGs, summary.json, spectra CSV)
+    python -m analysis info BAG            (as ros2 bag info: duration, topics, QoS; test id, status, samples)
     python -m analysis reindex BAG         (rebuild metadata.yaml from the MCAP file, as ros2 bag reindex)
 
 Exit codes: 0 success; 1 finished with failed samples or unreadable bags (reported, the rest processed);
@@ -328,6 +329,8 @@ def _parser() -> argparse.ArgumentParser:
     p.set_defaults(fn=_cmd_summary)
     from .export import add_parser as add_export_parser  # python -m analysis export BAG --to rsp|mf4|csv
     add_export_parser(sub)
+    from .info import add_parser as add_info_parser  # python -m analysis info BAG (as ros2 bag info)
+    add_info_parser(sub)
     p = sub.add_parser("reindex", help="rebuild a bag's metadata.yaml from its MCAP file (as ros2 bag reindex)")
     p.add_argument("bag", help="bag directory")
     p.set_defaults(fn=_cmd_reindex)
