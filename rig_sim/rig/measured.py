@@ -198,39 +198,40 @@ def anti_alias(z: np.ndarray, dx: float, v_max: float, dt: float) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------------------------- time <-> distance
+def _row_times(x: np.ndarray, speed: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per row interval of a speed profile linear in distance: its gradient a = dv/dx [1/s], whether a is
+    negligible (constant speed: dx / v), and the time [s] the axle reaches each row, from 0."""
+    dxs = np.diff(x)
+    grad = np.diff(speed) / dxs
+    flat = np.abs(grad) * dxs < 1e-9 * speed[:-1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        seg = np.where(flat, dxs / speed[:-1], np.log(speed[1:] / speed[:-1]) / grad)
+    return grad, flat, np.concatenate([[0.0], np.cumsum(seg)])
+
+
 def distance_of_time(tau: np.ndarray, x: np.ndarray, speed: np.ndarray) -> tuple[np.ndarray, np.ndarray,
                                                                                      np.ndarray]:
     """Front-axle distance x(tau) [m], speed [m/s] and acceleration [m/s^2] along a speed profile ``speed``(x)
     linear between the rows of ``x``, exactly: on a row interval v = v_i + a (x - x_i), tau(x) - tau_i =
     ln(v / v_i) / a, so x(tau) = x_i + v_i (exp(a (tau - tau_i)) - 1) / a and dv/dtau = a v.
-    tau < 0 (before the road) is at x = 0 with the first speed."""
-    dxs = np.diff(x)
-    grad = np.diff(speed) / dxs  # a per interval [1/s]
-    small = np.abs(grad) * dxs < 1e-9 * speed[:-1]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        seg = np.where(small, dxs / speed[:-1], np.log(speed[1:] / speed[:-1]) / grad)
-    t_row = np.concatenate([[0.0], np.cumsum(seg)])
+    tau < 0 (before the road) is at x = v_0 tau with the first speed."""
+    grad, flat, t_row = _row_times(x, speed)
     tt = np.maximum(tau, 0.0)
     i = np.clip(np.searchsorted(t_row, tt, side="right") - 1, 0, x.size - 2)
-    a, v0, h = grad[i], speed[i], tt - t_row[i]
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        grow = np.where(small[i], v0 * h, v0 * np.expm1(a * h) / np.where(small[i], 1.0, a))
-        v = np.where(small[i], v0, v0 * np.exp(a * h))
-    pos = x[i] + grow
-    acc = np.where(tau >= 0.0, np.where(small[i], 0.0, a * v), 0.0)
-    return np.where(tau >= 0.0, pos, speed[0] * tau), v, acc
+    a, v0, h, fl = grad[i], speed[i], tt - t_row[i], flat[i]
+    with np.errstate(over="ignore"):
+        grow = np.where(fl, v0 * h, v0 * np.expm1(a * h) / np.where(fl, 1.0, a))
+        v = np.where(fl, v0, v0 * np.exp(a * h))
+    acc = np.where((tau >= 0.0) & ~fl, a * v, 0.0)
+    return np.where(tau >= 0.0, x[i] + grow, speed[0] * tau), v, acc
 
 
 def travel_time(profile: RoadProfile, speed: float) -> float:
-    """Time [s] the front axle needs from the start to the end of the profile."""
+    """Time [s] the front axle needs from the start to the end of the profile (``speed`` [m/s] without a speed
+    column)."""
     if profile.speed is None:
         return profile.length / speed
-    grad = np.diff(profile.speed) / np.diff(profile.x)
-    v0, v1 = profile.speed[:-1], profile.speed[1:]
-    small = np.abs(grad) * np.diff(profile.x) < 1e-9 * v0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        seg = np.where(small, np.diff(profile.x) / v0, np.log(v1 / v0) / grad)
-    return float(np.sum(seg))
+    return float(_row_times(profile.x, profile.speed)[2][-1])
 
 
 # --------------------------------------------------------------------------------------------- the posts
