@@ -28,11 +28,12 @@ def ros_args(params: dict[str, Any]) -> list[str]:
 
 
 def start(executable: str, params: dict[str, Any] | None = None, extra: list[str] | None = None,
-          log: Path | None = None) -> subprocess.Popen:
-    """Start ``install/rig_sim/lib/rig_sim/<executable>`` with ROS parameters; output to ``log``."""
+          log: Path | None = None, env: dict[str, str] | None = None) -> subprocess.Popen:
+    """Start ``install/rig_sim/lib/rig_sim/<executable>`` with ROS parameters; output to ``log``; environment
+    ``env`` (default: this process's, so the test's ``ROS_DOMAIN_ID``)."""
     cmd = [str(LIB / executable), *(extra or []), *ros_args(params or {})]
     out = open(log, "w") if log else subprocess.DEVNULL
-    return subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, env=os.environ.copy())
+    return subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, env=env or os.environ.copy())
 
 
 def stop(proc: subprocess.Popen, sig: int = signal.SIGINT, timeout: float = 10.0) -> int:

@@ -298,7 +298,10 @@ def test_recorder_io_error_is_a_rig_fault_with_the_reason(ros_node, tmp_path) ->
         final.reason
     assert final.elapsed < 55.0, "the rig carried on to the end"
     assert code == 4, log.read_text()[-3000:]
-    assert any(d.level == DiagnosticStatus.ERROR and d.hardware_id == "diskfull" for d in diags)
+    # the ERROR may sit in this reader's queue, acknowledged but not yet taken: the executor stopped at the final
+    # status, so spin again until it is taken (it was published before the recorder exited)
+    assert rosproc.spin_until(executor, lambda: any(d.level == DiagnosticStatus.ERROR and d.hardware_id == "diskfull"
+                                                    for d in diags), 10.0), [d.message for d in diags]
     _no_traceback(log, tmp_path / "rig.log")
     text = log.read_text()
     assert "I/O error, recording ended" in text

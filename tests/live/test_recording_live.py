@@ -55,7 +55,10 @@ def _assert_same(x, y, where: str) -> None:
         assert x == y, f"{where}: {x!r} != {y!r}"
 
 
-def test_live_recording_equals_batch_and_replays(ros_domain: int, tmp_path: Path) -> None:
+def test_live_recording_equals_batch_and_replays(live_recording, ros_domain: int, tmp_path: Path) -> None:
+    """The session's shared live recording (tests/live/conftest.py) equals the batch bag of the test it describes,
+    message for message; both open with rosbags and mcap_ros2; replayed into a new suspension, its sensor frames
+    come back."""
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
     from rosbags.highlevel import AnyReader
@@ -66,23 +69,17 @@ def test_live_recording_equals_batch_and_replays(ros_domain: int, tmp_path: Path
     from rig_sim.recording import write_run_bag
     from rig_sim.rig.description import TestSpec
 
-    live = tmp_path / "live"
-    procs = _session(tmp_path, live, 2.0, "rec-step")
-    try:
-        assert rosproc.wait_exit(procs[1], 90.0) == 0, (tmp_path / "rec-step-recorder.log").read_text()
-    finally:
-        for p in procs:
-            rosproc.stop(p)
+    live = live_recording.bag
     with open_bag(live) as bag:
         desc = bag.test_description()
         assert "rig_sim.test" in bag.metadata and "rig_sim.parameters.rig" in bag.metadata
-        assert bag.metadata["rig_sim.parameters.rig"]["block_size"] == str(BLOCK)
+        assert bag.metadata["rig_sim.parameters.rig"]["block_size"] == str(live_recording.block)
         assert bag.metadata["rig_sim.parameters.recorder"]["output"] == str(live)
     start_ns = desc["start_stamp"]["sec"] * 1_000_000_000 + desc["start_stamp"]["nanosec"]
     spec = TestSpec.from_dict({k: v for k, v in desc.items() if k != "start_stamp"})
-    assert spec.test_id == "rec-step" and spec.n_samples == 2001
+    assert spec.test_id == live_recording.test_id and spec.n_samples == 2001
 
-    batch = write_run_bag(run_test(spec, load_vehicle()), tmp_path / "batch", start_ns, BLOCK)
+    batch = write_run_bag(run_test(spec, load_vehicle()), tmp_path / "batch", start_ns, live_recording.block)
     for topic in (*STREAM_TOPICS, "/rig/test"):
         _assert_same_messages(_decoded(live, topic), _decoded(batch, topic), topic)
     assert sum(m["count"] for m in _decoded(live, "/suspension/sensors")) == 2001
