@@ -116,7 +116,7 @@ def run_campaign(c: Campaign, out_dir: str | os.PathLike, *, workers: int | None
 
     ``workers``: local processes (default: every core; 0: in this process); ``scheduler``: a Dask scheduler
     address (or a ``distributed.Client``) instead of the local pool; ``limit``: only design samples with index <
-    limit, on every road (to split a campaign or to test resuming); ``progress``: tqdm bar on stderr; ``log``:
+    limit, on every road (to split a campaign or to test resuming); ``progress``: a bar on stderr (or lines); ``log``:
     console lines (stderr). Failures are written to ``out_dir/failures.csv`` and logged; they never stop the
     campaign. Before anything runs, every road's test is checked against the rig's limits
     (:func:`preflight_roads`; ``run_into_limits`` lets a breaching road run, stated in the log).
@@ -131,11 +131,10 @@ def run_campaign(c: Campaign, out_dir: str | os.PathLike, *, workers: int | None
     upto = n_runs if limit is None else max(0, min(int(limit), n_runs))
     jobs, skipped = plan_jobs(c, X, fp, out, upto, finished_runs(c, out))
     bar = None
-    if progress:
-        from tqdm import tqdm
+    if progress:  # tqdm on a terminal, a line per 10 % in a log
+        from ..progress import bar as progress_bar
 
-        bar = tqdm(total=upto * c.roads, initial=len(skipped), unit="run", desc=c.name, file=sys.stderr,
-                   smoothing=0)
+        bar = progress_bar(upto * c.roads, len(skipped), c.name, "run")
     try:
         reports = _run_jobs(jobs, out, c.name, workers, scheduler, log, bar.update if bar is not None else None)
     finally:
