@@ -193,10 +193,10 @@ def collect_metrics(out_dir: str | os.PathLike, params_csv: str | os.PathLike | 
         ext = _read_params_csv(Path(params_csv)) if params_csv else {}
         groups = [paths[i:i + 16] for i in range(0, len(paths), 16)]
         bar = None
-        if progress:
-            from tqdm import tqdm
+        if progress:  # tqdm on a terminal, a line per 10 % in a log
+            from ..progress import bar as progress_bar
 
-            bar = tqdm(total=len(paths), unit="bag", desc="metrics", file=sys.stderr, smoothing=0)
+            bar = progress_bar(len(paths), 0, "metrics", "bag")
         results: list[tuple[str, dict | None, str]] = []
         nw = 0 if len(groups) <= 1 else workers
         with executor(nw, scheduler) as ex:
