@@ -164,3 +164,33 @@ def vehicle(v: VehicleParams, x, zr, constraint: str | None = None) -> tuple[np.
            "pitch_ddot": a1, "roll_ddot": a2, "heave_sprung_cg": z, "heave_sprung_cg_ddot": a0,
            "corners": corners, "sensors": sensors}
     return np.array(x[7:] + list(qdd)), out
+
+
+
+# ----------------------------------------------------------------------------- the Simulator's loop, plainly
+class PlainSimulator:
+    """``rig_sim.engine.Simulator.step_block``'s arithmetic as a plain per-sample loop over a model object's
+    ``derivatives`` / ``outputs`` (numpy) with ``integrator.advance`` (RK4, u linear across the sample): the
+    oracle of the compiled loop (tests/unit/test_engine_fastpath.py: equal bit for bit, states and outputs).
+    ``model``: "corner" (reads post FL) or "full_vehicle" (all four posts)."""
+
+    def __init__(self, plant, model: str, dt: float = 0.001, substeps: int = 1) -> None:
+        self.plant, self.model, self.dt, self.substeps = plant, model, dt, substeps
+        self.x = np.zeros(plant.n_states)
+        self.up = None
+
+    def step_block(self, zr: np.ndarray) -> tuple[np.ndarray, list[dict]]:
+        """States (n_states, n) and the model's output dict of each sample, post displacements ``zr`` (4, n) [m]."""
+        from rig_sim.engine.integrator import advance
+
+        n = zr.shape[1]
+        states = np.empty((self.plant.n_states, n))
+        samples = []
+        for k in range(n):
+            uk = float(zr[0, k]) if self.model == "corner" else zr[:, k]
+            if self.up is not None:
+                self.x = advance(self.plant.derivatives, self.x, self.up, uk, self.dt, self.substeps)
+            states[:, k] = self.x
+            samples.append(self.plant.outputs(self.x, uk))
+            self.up = uk
+        return states, samples

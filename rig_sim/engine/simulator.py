@@ -1,10 +1,10 @@
 """Incremental vehicle simulation on the rig: ``Simulator(vehicle, model, dt).step_block(t, zr)``.
 
 Sample 0 after ``reset()`` is the initial state (static equilibrium, x = 0). Sample k >= 1 is reached from
-sample k-1 by RK4 (``integrator.advance``) with the post displacements zr linearly interpolated between the two
-samples -- causal, so the suspension node computes sample k as soon as it has received it. Outputs are
-evaluated per sample, one sample at a time, so the result is bit for bit the same however the samples are
-split into blocks.
+sample k-1 by RK4 (the compiled loop ``kernel.simulate``, ``integrator.advance``'s operations in the same order)
+with the post displacements zr linearly interpolated between the two samples -- causal, so the suspension node
+computes sample k as soon as it has received it. Outputs are evaluated per sample, one sample at a time, so the
+result is bit for bit the same however the samples are split into blocks.
 
 model="full_vehicle": ``rig_sim.model.full_vehicle.FullVehicle`` (body heave/pitch/roll + 4 corners) driven
 by all four posts. model="corner": the paper's 2-DOF Macpherson corner (``MacphersonCorner(vehicle.front)``)
@@ -22,7 +22,6 @@ import math
 import numpy as np
 
 from rig_sim.engine import kernel
-from rig_sim.engine.integrator import advance
 from rig_sim.engine.sensors import ideal_channels
 from rig_sim.errors import ParameterError, SimulationError
 from rig_sim.layout import BODY_FIELDS, CORNERS
@@ -61,12 +60,12 @@ class Simulator:
     """Vehicle on the rig, stepped block by block. See the module doc.
 
     vehicle: ``VehicleParams``; model: "full_vehicle" or "corner"; dt: sample period [s]; substeps: RK4 steps
-    per sample; corner_params: override of ``vehicle.front`` for model="corner"; max_abs_state: blow-up bound
-    on every state component (m, m/s, rad, rad/s).
+    per sample; corner_params: override of ``vehicle.front`` for model="corner" (one set: many sets run in
+    ``run_batch``); max_abs_state: blow-up bound on every state component (m, m/s, rad, rad/s).
     """
 
     def __init__(self, vehicle, model: str = "full_vehicle", dt: float = 0.001, substeps: int = 1,
-                 corner_params=None, max_abs_state: float = 1e3, plant=None) -> None:
+                 corner_params=None, max_abs_state: float = 1e3) -> None:
         if model not in MODELS:
             raise ParameterError("model", model, f"one of {list(MODELS)}")
         if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0.0):
@@ -78,31 +77,24 @@ class Simulator:
         self.dt = float(dt)
         self.substeps = substeps
         self.max_abs_state = float(max_abs_state)
-        if plant is not None:  # a ready model object (tests, batch)
-            self.plant = plant
-        elif model == "corner":
+        if model == "corner":
             from rig_sim.model.corner import MacphersonCorner
 
             self.plant = MacphersonCorner(corner_params if corner_params is not None else vehicle.front,
                                           getattr(vehicle, "kinematics", None))
+            if self.plant.batch_size:
+                raise ParameterError("corner_params", f"{self.plant.batch_size} sets", "one parameter set "
+                                     "(several sets: rig_sim.engine.run_batch)")
         else:
             from rig_sim.model.full_vehicle import FullVehicle
 
             self.plant = FullVehicle(vehicle)
         self.n_states = int(self.plant.n_states)
-        # the package's models run in the compiled loop (rig_sim.engine.kernel.simulate); any other plant object
-        # (tests) goes through the generic per-sample path
-        from rig_sim.model.corner import MacphersonCorner
-        from rig_sim.model.full_vehicle import FullVehicle
-
-        self._fast = (isinstance(self.plant, FullVehicle) and model == "full_vehicle") or (
-            isinstance(self.plant, MacphersonCorner) and model == "corner" and not self.plant.batch_size)
-        if self._fast:
-            self._kmodel = kernel.model_tag(model)
-            self._d = np.ascontiguousarray(
-                (self.plant.vectors if model == "corner" else self.plant.vector)[0], dtype=float)
-            self._ny = kernel.n_outputs(model, self._d)
-            self._sel = np.arange(self._ny, dtype=np.int64)
+        self._kmodel = kernel.model_tag(model)
+        self._d = np.ascontiguousarray((self.plant.vectors if model == "corner" else self.plant.vector)[0],
+                                       dtype=float)
+        self._ny = kernel.n_outputs(model, self._d)
+        self._sel = np.arange(self._ny, dtype=np.int64)
         self.reset()
 
     def reset(self, x0: np.ndarray | None = None) -> None:
@@ -111,9 +103,6 @@ class Simulator:
         self._u_prev = None
         self._t_prev: float | None = None
         self.index = 0
-
-    def _input(self, zr_col: np.ndarray):
-        return float(zr_col[0]) if self.model == "corner" else zr_col
 
     def step_block(self, t: np.ndarray, zr: np.ndarray) -> dict:
         """Advance through the samples ``t`` (n,) [s] with post displacements ``zr`` (4, n) [m] (FL, FR, RL, RR).
@@ -136,10 +125,7 @@ class Simulator:
                 raise ParameterError("t", f"sample spacing {steps.min()}..{steps.max()} s", f"consecutive samples "
                                      f"{self.dt} s apart (continuing from the previous block)")
             self._t_prev = float(t[-1])
-        if self._fast:
-            block = self._step_fast(t, zr, n)
-        else:
-            block = self._step_generic(t, zr, n)
+        block = self._step(t, zr, n)
         block["t"] = t
         block["first_index"] = self.index
         block["channels"] = ideal_channels(block, self.model)
@@ -149,12 +135,11 @@ class Simulator:
     def _blown_up(self, t: float, k: int, x, zr_col) -> BlowUp:
         return BlowUp(self.model, t, self.index + k, np.asarray(x, dtype=float), post=np.asarray(zr_col))
 
-    # ------------------------------------------------------------------ fast path (the package's models)
-    def _step_fast(self, t: np.ndarray, zr: np.ndarray, n: int) -> dict:
+    def _step(self, t: np.ndarray, zr: np.ndarray, n: int) -> dict:
         """The compiled loop (``kernel.simulate``) over the block: states and every output of each sample.
 
-        Bit for bit the generic path (the loop performs ``integrator.advance``'s operations in the same order
-        and the outputs are the one-sample evaluation), so nothing depends on the block split.
+        Bit for bit the plain per-sample transcription of tests/oracle_models.py (``integrator.advance``'s
+        operations in the same order, outputs as the one-sample evaluation), so nothing depends on the block split.
         """
         x = self.x.copy()
         up = np.zeros(4) if self._u_prev is None else np.array(self._u_prev, dtype=float)
@@ -190,53 +175,3 @@ class Simulator:
             block["sensor_acc"] = {s: Y[VY_SENSOR + j] for j, s in enumerate(self.plant.sensor_names)}
         block["state"] = states
         return block
-
-    # ------------------------------------------------------------------ generic path (any plant object)
-    def _step_generic(self, t: np.ndarray, zr: np.ndarray, n: int) -> dict:
-        states = np.empty((self.n_states, n))
-        samples = []
-        x, up = self.x, self._u_prev
-        for k in range(n):
-            uk = self._input(zr[:, k])
-            if up is not None:
-                x = advance(self.plant.derivatives, x, up, uk, self.dt, self.substeps)
-                if not (np.all(np.isfinite(x)) and float(np.max(np.abs(x))) <= self.max_abs_state):
-                    raise self._blown_up(float(t[k]), k, x, zr[:, k])
-            states[:, k] = x
-            samples.append(self.plant.outputs(x, uk))
-            up = uk
-        self.x, self._u_prev = x, up
-        block = self._collect(samples, n)
-        block["state"] = states
-        return block
-
-    # ------------------------------------------------------------------ output collection
-    def _collect(self, samples: list[dict], n: int) -> dict:
-        if self.model == "corner":
-            corner = {f: np.array([s[f] for s in samples], dtype=float).reshape(n)
-                      for f in CORNER_FIELDS + CORNER_EXTRA}
-            corner["geometry_model"] = True
-            block = {"heave": corner["zs"].copy(), "pitch": np.zeros(n), "roll": np.zeros(n)}
-            for c in CORNERS:
-                block[c] = {k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in corner.items()}
-            return block
-        return collect_full_vehicle(samples, n)
-
-
-def collect_full_vehicle(samples: list[dict], n: int) -> dict:
-    """Stack per-sample ``FullVehicle.outputs`` dicts into the block layout of ``Simulator.step_block``."""
-    first = samples[0] if samples else {}
-    block: dict = {f: np.array([s[f] for s in samples], dtype=float).reshape(n) for f in BODY_FIELDS}
-    corners = first.get("corners")
-    for c in CORNERS:
-        key = c.upper() if corners is not None and c.upper() in corners else c
-        src = [(s["corners"][key] if corners is not None else s[key]) for s in samples]
-        d = {f: np.array([o[f] for o in src], dtype=float).reshape(n) for f in CORNER_FIELDS + CORNER_EXTRA}
-        d["geometry_model"] = bool(src[0].get("geometry_model", c in ("fl", "fr"))) if src else c in ("fl", "fr")
-        block[c] = d
-    key = next((k for k in ("sensor_acc", "sensors", "accelerations") if k in first), None)
-    if key is None:
-        raise SimulationError("FullVehicle.outputs gives no accelerations at the sensor positions")
-    names = list(first[key].keys())
-    block["sensor_acc"] = {name: np.array([s[key][name] for s in samples], dtype=float).reshape(n) for name in names}
-    return block

@@ -13,7 +13,7 @@ import numpy as np
 import oracle_models as oracle
 import pytest
 
-from rig_sim.engine import CHANNELS, Simulator
+from rig_sim.engine import Simulator
 from rig_sim.model.corner import MacphersonCorner
 from rig_sim.model.full_vehicle import FullVehicle
 from rig_sim.model.params import load_vehicle
@@ -134,20 +134,6 @@ def test_corner_time_series_outputs_equal_one_sample_bit_for_bit():
 
 
 # ----------------------------------------------------------------------------- simulator
-class _Generic:
-    """The same model behind an object the Simulator does not know: forces its generic per-sample path."""
-
-    def __init__(self, plant):
-        self._p = plant
-        self.n_states = plant.n_states
-
-    def derivatives(self, x, u):
-        return self._p.derivatives(x, u)
-
-    def outputs(self, x, u):
-        return self._p.outputs(x, u)
-
-
 def _road(n, seed=0):
     tr = command_track(TestSpec(profile="iso_psd", duration=(n - 1) * 0.001, start_delay=0.0, seed=seed,
                                 parameters_yaml="taper: 0.2"), VEHICLE)
@@ -155,29 +141,32 @@ def _road(n, seed=0):
 
 
 @pytest.mark.parametrize("model,substeps", [("full_vehicle", 1), ("full_vehicle", 3), ("corner", 1), ("corner", 2)])
-def test_simulator_fast_path_equals_generic_path_bit_for_bit(model, substeps):
+def test_simulator_equals_the_plain_loop_bit_for_bit(model, substeps):
+    """The compiled loop of the Simulator against tests/oracle_models.PlainSimulator (the same model object's
+    numpy ``derivatives`` / ``outputs``, integrator.advance) over uneven blocks: states and outputs equal bit for
+    bit, so the block split changes nothing."""
     t, zr = _road(400, seed=5)
-    fast = Simulator(VEHICLE, model=model, substeps=substeps)
-    assert fast._fast
-    slow = Simulator(VEHICLE, model=model, substeps=substeps)
-    slow.plant = _Generic(slow.plant)
-    slow._fast = False
-    sizes = [1, 9, 10, 50, 140, 200]
+    sim = Simulator(VEHICLE, model=model, substeps=substeps)
+    plain = oracle.PlainSimulator(sim.plant, model, substeps=substeps)
+    fields = ("zs", "theta", "theta_dot", "zu", "d", "v", "zs_ddot", "zu_ddot")
     i = 0
-    for m in sizes:
-        a = fast.step_block(t[i:i + m], zr[:, i:i + m])
-        b = slow.step_block(t[i:i + m], zr[:, i:i + m])
-        np.testing.assert_array_equal(a["state"], b["state"])
-        for c in CHANNELS:
-            np.testing.assert_array_equal(a["channels"][c], b["channels"][c])
-        for f in ("heave", "pitch", "roll"):
-            np.testing.assert_array_equal(a[f], b[f])
+    for m in [1, 9, 10, 50, 140, 200]:
+        a = sim.step_block(t[i:i + m], zr[:, i:i + m])
+        states, samples = plain.step_block(zr[:, i:i + m])
+        np.testing.assert_array_equal(a["state"], states)
         for name in ("fl", "fr", "rl", "rr"):
-            assert set(a[name]) == set(b[name])
-            for f, v in b[name].items():
-                np.testing.assert_array_equal(a[name][f], v)
+            src = samples if model == "corner" else [s["corners"][name.upper()] for s in samples]
+            for f in fields:
+                np.testing.assert_array_equal(a[name][f], [s[f] for s in src], err_msg=f"{name}.{f}")
+        if model == "full_vehicle":
+            for f in ("heave", "pitch", "roll"):
+                np.testing.assert_array_equal(a[f], [s[f] for s in samples])
+            for c, v in a["sensor_acc"].items():
+                np.testing.assert_array_equal(v, [s["sensors"][c] for s in samples])
+        else:
+            np.testing.assert_array_equal(a["heave"], a["fl"]["zs"])
         i += m
-    np.testing.assert_array_equal(fast.x, slow.x)
+    np.testing.assert_array_equal(sim.x, plain.x)
 
 
 def test_simulator_fast_path_blow_up_names_time_and_state():

@@ -88,18 +88,10 @@ def test_full_vehicle_pitch_mode_pitches_the_body():
 
 
 def test_blow_up_raises_with_time_and_state():
-    class Unstable:
-        n_states = 2
-
-        def derivatives(self, x, u):
-            return np.array([x[1], 1e6 * x[0]])
-
-        def outputs(self, x, u):
-            raise AssertionError("never reached for the blown-up sample")
-
-    sim = Simulator(VEHICLE, model="full_vehicle", plant=Unstable())
-    sim.reset(np.array([1e-3, 0.0]))
-    sim.plant.outputs = lambda x, u: {}
+    """A tyre of 1e10 N/m on the ~24 kg wheel (omega * dt ~ 20 at 1 ms, beyond RK4's stability limit 2.8) from a
+    1 mm offset: a real numerical blow-up, reported with time and state, nothing non-finite returned."""
+    sim = Simulator(VEHICLE, model="corner", corner_params=VEHICLE.front.replace(kt=1e10))
+    sim.reset(np.array([1e-3, 0.0, 0.0, 0.0]))
     with pytest.raises(SimulationError, match=r"blew up at t=.* s \(sample \d+\): state"):
         sim.step_block(np.arange(2000) * 1e-3, np.zeros((4, 2000)))
 
