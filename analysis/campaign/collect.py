@@ -24,6 +24,8 @@ from typing import Any
 import numpy as np
 import yaml
 
+from rig_sim import topics as T
+
 from ..metrics import metrics_row
 from .design import write_csv
 from .executor import executor, keep_heap
@@ -59,7 +61,7 @@ def read_run(path: Path, channels: Mapping[str, tuple[str, str]], transient: flo
             camp = {k: _num(v) for k, v in meta.get(CAMPAIGN_RECORD, {}).items()}
             wanted = {**channels, **(extra or {})}
             topics = sorted({t for t, _ in wanted.values() if t in bag.topics})
-            status_topic = "/rig/status" if "/rig/status" in bag.topics else None
+            status_topic = T.STATUS if T.STATUS in bag.topics else None
             streams = bag.read_many(topics + ([status_topic] if status_topic else []))  # one pass over the file
             status = streams.pop(status_topic, None) if status_topic else None
             status_final = str(status.fields["state_name"][-1]) if status is not None and len(status) else None

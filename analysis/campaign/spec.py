@@ -22,6 +22,8 @@ from typing import Any
 import numpy as np
 import yaml
 
+from rig_sim import topics as T
+
 __all__ = [
     "DEFAULT_CHANNELS", "DISTRIBUTIONS", "RECORD_MODES", "SAMPLERS", "TIME_HISTORY_CHANNELS", "Campaign",
     "CampaignError", "Distribution", "check_output_dir", "default_parameters", "load_campaign", "run_id",
@@ -30,22 +32,22 @@ __all__ = [
 #: metric channel -> (topic, field) read from a run bag (corner mode: the FL corner; acc_zs is the FL strut-top
 #: accelerometer, i.e. the corner's sprung mass; acc_seat the seat accelerometer).
 DEFAULT_CHANNELS: dict[str, tuple[str, str]] = {
-    "acc_zs": ("/suspension/sensors", "acc_strut_fl"),
-    "theta_ddot": ("/suspension/state", "fl.theta_ddot"),
-    "theta": ("/suspension/state", "fl.theta"),
-    "d": ("/suspension/state", "fl.d"),
-    "v": ("/suspension/state", "fl.v"),
-    "acc_seat": ("/suspension/sensors", "acc_seat"),
+    "acc_zs": (T.SENSORS, "acc_strut_fl"),
+    "theta_ddot": (T.STATE, "fl.theta_ddot"),
+    "theta": (T.STATE, "fl.theta"),
+    "d": (T.STATE, "fl.d"),
+    "v": (T.STATE, "fl.v"),
+    "acc_seat": (T.SENSORS, "acc_seat"),
 }
 #: Fig 7 panel key -> (topic, field)
 TIME_HISTORY_CHANNELS: dict[str, tuple[str, str]] = {
-    "zs": ("/suspension/state", "fl.zs"),
-    "acc_zs": ("/suspension/sensors", "acc_strut_fl"),
-    "acc_zu": ("/suspension/sensors", "acc_hub_fl"),
-    "theta": ("/suspension/state", "fl.theta"),
-    "theta_ddot": ("/suspension/state", "fl.theta_ddot"),
-    "caster": ("/suspension/state", "fl.caster"),
-    "kingpin": ("/suspension/state", "fl.kingpin"),
+    "zs": (T.STATE, "fl.zs"),
+    "acc_zs": (T.SENSORS, "acc_strut_fl"),
+    "acc_zu": (T.SENSORS, "acc_hub_fl"),
+    "theta": (T.STATE, "fl.theta"),
+    "theta_ddot": (T.STATE, "fl.theta_ddot"),
+    "caster": (T.STATE, "fl.caster"),
+    "kingpin": (T.STATE, "fl.kingpin"),
 }
 SAMPLERS = ("lhs", "sobol", "random", "saltelli")
 DISTRIBUTIONS = ("uniform", "normal", "truncnormal", "loguniform")

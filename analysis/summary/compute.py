@@ -16,7 +16,9 @@ from typing import Any
 import numpy as np
 import yaml
 
+from rig_sim import topics as T
 from rig_sim.bag import BagError, open_bag
+from rig_sim.layout import ACC_CHANNELS, DISP_CHANNELS, POSTS
 
 from .. import metrics as M
 from .. import spectra as SP
@@ -24,24 +26,22 @@ from .result import TestSummary
 
 __all__ = ["CHANNEL_GROUPS", "PATHS", "summarize"]
 
-POSTS = ("fl", "fr", "rl", "rr")
 #: channels of the statistics table: (group, topic, field) ; the label is the field name
 CHANNEL_GROUPS: tuple[tuple[str, str, tuple[str, ...]], ...] = (
-    ("posts (measured displacement)", "/rig/actuator_state", tuple(f"{p}.displacement" for p in POSTS)),
-    ("accelerometers", "/suspension/sensors",
-     ("acc_strut_fl", "acc_strut_fr", "acc_shock_rl", "acc_shock_rr", "acc_seat", "acc_cg", "acc_hub_fl")),
-    ("string pots", "/suspension/sensors", ("disp_strut_fl", "disp_strut_fr")),
-    ("control-arm angle θ", "/suspension/state", ("fl.theta", "fr.theta")),
-    ("suspension relative displacement d", "/suspension/state", tuple(f"{p}.d" for p in POSTS)),
+    ("posts (measured displacement)", T.ACTUATOR, tuple(f"{p}.displacement" for p in POSTS)),
+    ("accelerometers", T.SENSORS, ACC_CHANNELS),
+    ("string pots", T.SENSORS, DISP_CHANNELS),
+    ("control-arm angle θ", T.STATE, ("fl.theta", "fr.theta")),
+    ("suspension relative displacement d", T.STATE, tuple(f"{p}.d" for p in POSTS)),
 )
 
 #: transmissibility paths: name -> (input post, output topic, output field, output is an acceleration)
 PATHS: dict[str, tuple[str, str, str, bool]] = {
-    "post FL -> body CG (acc_cg)": ("fl", "/suspension/sensors", "acc_cg", True),
-    "post FL -> seat (acc_seat)": ("fl", "/suspension/sensors", "acc_seat", True),
-    "post FL -> hub FL (acc_hub_fl)": ("fl", "/suspension/sensors", "acc_hub_fl", True),
-    "post FL -> strut top FL (acc_strut_fl)": ("fl", "/suspension/sensors", "acc_strut_fl", True),
-    "post RL -> shock top RL (acc_shock_rl)": ("rl", "/suspension/sensors", "acc_shock_rl", True),
+    "post FL -> body CG (acc_cg)": ("fl", T.SENSORS, "acc_cg", True),
+    "post FL -> seat (acc_seat)": ("fl", T.SENSORS, "acc_seat", True),
+    "post FL -> hub FL (acc_hub_fl)": ("fl", T.SENSORS, "acc_hub_fl", True),
+    "post FL -> strut top FL (acc_strut_fl)": ("fl", T.SENSORS, "acc_strut_fl", True),
+    "post RL -> shock top RL (acc_shock_rl)": ("rl", T.SENSORS, "acc_shock_rl", True),
 }
 #: where resonances are looked for: (f_lo [Hz], f_hi [Hz], pole pairs fitted). A car's body modes lie at 1-2 Hz
 #: (two bounce modes, front- and rear-dominated), wheel hop at 10-18 Hz
@@ -51,13 +51,13 @@ WHEEL_HOP_BAND = (6.0, 30.0, 1)
 DETERMINISTIC = ("step", "sine", "sweep", "bounce")
 #: PSD channels: (label, topic, field)
 PSD_CHANNELS = (
-    ("post FL displacement", "/rig/actuator_state", "fl.displacement"),
-    ("post RL displacement", "/rig/actuator_state", "rl.displacement"),
-    ("acc_cg", "/suspension/sensors", "acc_cg"),
-    ("acc_seat", "/suspension/sensors", "acc_seat"),
-    ("acc_strut_fl", "/suspension/sensors", "acc_strut_fl"),
-    ("acc_hub_fl", "/suspension/sensors", "acc_hub_fl"),
-    ("disp_strut_fl", "/suspension/sensors", "disp_strut_fl"),
+    ("post FL displacement", T.ACTUATOR, "fl.displacement"),
+    ("post RL displacement", T.ACTUATOR, "rl.displacement"),
+    ("acc_cg", T.SENSORS, "acc_cg"),
+    ("acc_seat", T.SENSORS, "acc_seat"),
+    ("acc_strut_fl", T.SENSORS, "acc_strut_fl"),
+    ("acc_hub_fl", T.SENSORS, "acc_hub_fl"),
+    ("disp_strut_fl", T.SENSORS, "disp_strut_fl"),
 )
 _UNIT_RE = re.compile(r"\[([^\]]+)\]")
 
@@ -97,10 +97,10 @@ def _stats(x: np.ndarray) -> dict[str, float]:
 
 
 def _status_list(bag: Any) -> list[dict[str, Any]]:
-    if "/rig/status" not in bag.topics:
+    if T.STATUS not in bag.topics:
         return []
     out = []
-    for rec in bag.read_messages("/rig/status"):
+    for rec in bag.read_messages(T.STATUS):
         m = rec.msg
         st = m["header"]["stamp"]
         out.append({"t_ns": st["sec"] * 1_000_000_000 + st["nanosec"], "state": m.get("state_name", ""),
@@ -113,16 +113,16 @@ def summarize(bag_path: str | Path) -> TestSummary:
     """Read the bag and compute every number of the summary (see the module doc)."""
     notes: list[str] = []
     with open_bag(bag_path) as bag:
-        needed = ["/rig/actuator_state", "/suspension/sensors"]
+        needed = [T.ACTUATOR, T.SENSORS]
         missing = [t for t in needed if t not in bag.topics or bag.topics[t].count == 0]
         if missing:
             raise BagError(f"{bag_path}: no samples on {missing}: a summary needs the posts and the sensors")
         test = bag.test_description() or {}
         status = _status_list(bag)
-        names = [t for t in ("/rig/actuator_state", "/suspension/sensors", "/suspension/state") if t in bag.topics]
+        names = [t for t in (T.ACTUATOR, T.SENSORS, T.STATE) if t in bag.topics]
         streams = bag.read_many(names)
         types = {t: bag.topics[t].type for t in names}
-    act, sen = streams["/rig/actuator_state"], streams["/suspension/sensors"]
+    act, sen = streams[T.ACTUATOR], streams[T.SENSORS]
     if len(act) != len(sen) or not np.array_equal(act.index, sen.index):
         n = min(len(act), len(sen))
         notes.append(f"actuator ({len(act)}) and sensor ({len(sen)}) samples differ; the first {n} are used")
@@ -161,7 +161,7 @@ def summarize(bag_path: str | Path) -> TestSummary:
     for label, (post, topic, name, is_acc) in PATHS.items():
         if topic not in streams or name not in streams[topic].fields:
             continue
-        x = col("/rig/actuator_state", f"{post}.displacement")
+        x = col(T.ACTUATOR, f"{post}.displacement")
         if np.ptp(x) <= 0:
             continue
         frf = SP.transmissibility(x, col(topic, name), fs, output_is_acceleration=is_acc,
@@ -170,9 +170,9 @@ def summarize(bag_path: str | Path) -> TestSummary:
         bands = {"wheel hop": WHEEL_HOP_BAND} if "hub" in label else {"body": BODY_BAND}
         for r in SP.find_resonances(frf, bands):
             resonances.append({"path": label, **asdict(r)})
-    fl = col("/rig/actuator_state", "fl.displacement")
+    fl = col(T.ACTUATOR, "fl.displacement")
     differ = [p.upper() for p in POSTS[1:]
-              if np.max(np.abs(col("/rig/actuator_state", f"{p}.displacement") - fl)) > 0.01 * max(np.ptp(fl), 1e-12)]
+              if np.max(np.abs(col(T.ACTUATOR, f"{p}.displacement") - fl)) > 0.01 * max(np.ptp(fl), 1e-12)]
     if differ:
         notes.append(f"posts {', '.join(differ)} do not move as FL (mode {test.get('mode', '?')}, profile "
                      f"{profile or '?'}): each H1 is from one post while the others also drive the body, so body "
@@ -184,7 +184,7 @@ def summarize(bag_path: str | Path) -> TestSummary:
     # --- ISO 2631-1 seat comfort
     comfort = None
     if "acc_seat" in sen.fields:
-        aw = M.wk_filter(col("/suspension/sensors", "acc_seat"), fs, "iir")
+        aw = M.wk_filter(col(T.SENSORS, "acc_seat"), fs, "iir")
         awr = M.rms(aw)
         comfort = {"channel": "acc_seat", "weighting": "Wk (ISO 2631-1:1997, vertical, seated)", "aw_rms_m_s2": awr,
                    "vdv_m_s175": M.vdv(aw, fs), "band": SP.comfort_band(awr),
@@ -192,18 +192,18 @@ def summarize(bag_path: str | Path) -> TestSummary:
 
     # --- step metrics against the commanded value
     step = []
-    if profile == "step" or (profile == "" and np.ptp(col("/rig/actuator_state", "fl.command_displacement")) > 0):
-        cmd = col("/rig/actuator_state", "fl.command_displacement")
-        candidates = [(f"post {p.upper()} displacement", col("/rig/actuator_state", f"{p}.displacement"),
-                       col("/rig/actuator_state", f"{p}.command_displacement"), "m") for p in POSTS]
-        if "/suspension/state" in streams:
-            st = streams["/suspension/state"].fields
+    if profile == "step" or (profile == "" and np.ptp(col(T.ACTUATOR, "fl.command_displacement")) > 0):
+        cmd = col(T.ACTUATOR, "fl.command_displacement")
+        candidates = [(f"post {p.upper()} displacement", col(T.ACTUATOR, f"{p}.displacement"),
+                       col(T.ACTUATOR, f"{p}.command_displacement"), "m") for p in POSTS]
+        if T.STATE in streams:
+            st = streams[T.STATE].fields
             if "heave" in st:
-                candidates.append(("body heave (CG)", col("/suspension/state", "heave"), cmd, "m"))
+                candidates.append(("body heave (CG)", col(T.STATE, "heave"), cmd, "m"))
             for p in ("fl", "rl"):
                 if f"{p}.zs" in st:
-                    candidates.append((f"body at corner {p.upper()} (zs)", col("/suspension/state", f"{p}.zs"),
-                                       col("/rig/actuator_state", f"{p}.command_displacement"), "m"))
+                    candidates.append((f"body at corner {p.upper()} (zs)", col(T.STATE, f"{p}.zs"),
+                                       col(T.ACTUATOR, f"{p}.command_displacement"), "m"))
         for label, y, c, u in candidates:
             r = SP.step_response(t, c, y)
             if r is not None:

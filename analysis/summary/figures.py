@@ -9,23 +9,25 @@ from typing import Any
 
 import numpy as np
 
+from rig_sim import topics as T
+from rig_sim.layout import POSTS
+
 from ..figures import new_figure, png_bytes
 from .result import TestSummary
 
 __all__ = ["all_figures", "frf_figure", "psd_figure", "step_figure", "time_figure"]
 
-_POSTS = ("fl", "fr", "rl", "rr")
 
 
 def time_figure(s: TestSummary) -> tuple[bytes, str]:
     """Post displacements (measured and commanded FL), body accelerometers, string pots."""
     t = s.arrays["t"]
     n = s.arrays["n"]
-    act = s.arrays["streams"]["/rig/actuator_state"].fields
-    sen = s.arrays["streams"]["/suspension/sensors"].fields
+    act = s.arrays["streams"][T.ACTUATOR].fields
+    sen = s.arrays["streams"][T.SENSORS].fields
     fig = new_figure(10, 7.5)
     ax = fig.subplots(3, 1, sharex=True)
-    for p in _POSTS:
+    for p in POSTS:
         ax[0].plot(t, 1e3 * act[f"{p}.displacement"][:n], lw=0.9, label=f"post {p.upper()}")
     ax[0].plot(t, 1e3 * act["fl.command_displacement"][:n], "k:", lw=0.9, label="commanded FL")
     ax[0].set_ylabel("post displacement [mm]")
@@ -116,8 +118,8 @@ def step_figure(s: TestSummary) -> tuple[bytes, str]:
     """Step responses normalised by the commanded step, with the settling band."""
     t = s.arrays["t"]
     n = s.arrays["n"]
-    act = s.arrays["streams"]["/rig/actuator_state"].fields
-    st = s.arrays["streams"].get("/suspension/state")
+    act = s.arrays["streams"][T.ACTUATOR].fields
+    st = s.arrays["streams"].get(T.STATE)
     fig = new_figure(10, 4.5)
     ax = fig.subplots(1, 1)
     cmd = act["fl.command_displacement"][:n]

@@ -10,6 +10,8 @@ from typing import Any
 
 import numpy as np
 
+from rig_sim import topics as T
+
 from .. import page
 from .result import TestSummary
 
@@ -64,7 +66,7 @@ def render_html(s: TestSummary, figures: Mapping[str, tuple[bytes, str]]) -> str
              + "</ol></nav>")
 
     p.append("<h2 id='test'>Test description and rig parameters</h2>")
-    p.append(_table(["field", "value"], [[k, v] for k, v in s.test.items()], "/rig/test (latched test description)"))
+    p.append(_table(["field", "value"], [[k, v] for k, v in s.test.items()], f"{T.TEST} (latched test description)"))
     if s.rig_parameters:
         p.append(_table(["rig parameter", "value"], [[k, v] for k, v in s.rig_parameters.items()],
                         "rig parameters set for this test (parameters_yaml); the others are the rig's defaults"))
@@ -81,7 +83,7 @@ def render_html(s: TestSummary, figures: Mapping[str, tuple[bytes, str]]) -> str
     p.append(_table(["t [s]", "state", "reason", "fault post", "fault limit"],
                     [[(x["t_ns"] - t0) / 1e9, x["state"], x["reason"], x["fault_post"], x["fault_limit"]]
                      for x in changes],
-                    f"/rig/status: the {len(changes)} changes of {len(s.status)} messages (t from the first; every "
+                    f"{T.STATUS}: the {len(changes)} changes of {len(s.status)} messages (t from the first; every "
                     "message in summary.json)"))
 
     p.append("<h2 id='channels'>Channels: peak, RMS, crest factor</h2>")
