@@ -67,6 +67,7 @@ from rig_sim.bag.location import locate
 from rig_sim.bag.metadata import construct
 from rig_sim.bag.scan import McapFile, open_mcap, segment_messages
 from rig_sim.bag.serde import SerdeError
+from rig_sim.topics import TEST
 
 __all__ = ["CACHE_BYTES", "Bag", "BagError", "BagWarning", "Record", "Stream", "TopicInfo", "open_bag"]
 
@@ -279,7 +280,7 @@ class Bag:
                 builders[topic].add(self._decode(key, data, topic), log_time)
         return {t: b.build() for t, b in builders.items()}
 
-    def test_description(self, topic: str = "/rig/test") -> dict | None:
+    def test_description(self, topic: str = TEST) -> dict | None:
         """The latest message on the latched ``/rig/test`` topic as a dict, or None if there is none."""
         if topic not in self.topics or self.topics[topic].count == 0:
             return None
