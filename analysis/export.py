@@ -52,7 +52,9 @@ def bag_channels(bag_path: str | Path, wanted: Sequence[str] | None = None, log=
         keep = np.isin(s.index, common)
         if keep.sum() < len(s):
             log(f"{t}: {len(s) - int(keep.sum())} samples not in every stream, not exported")
-        t_s = s.t[keep] if t_s is None else t_s
+        if t_s is None:  # from integer ns: float seconds of a wall-clock stamp keep only ~0.2 us
+            t_ns = np.asarray(s.t_ns[keep], dtype=np.int64)
+            t_s = (t_ns - t_ns[0]) * 1e-9
         unit_of = _msg_units(types[t])
         for field, values in s.fields.items():
             arr = np.asarray(values)

@@ -26,7 +26,7 @@ def bag(tmp_path_factory):
     spec = TestSpec(profile="sine", amplitude=0.005, frequency=2.0, duration=0.8, start_delay=0.1, model="corner")
     result = run_test(spec, load_vehicle(None))
     path = tmp_path_factory.mktemp("export") / "sine"
-    write_run_bag(result, path)
+    write_run_bag(result, path, start_ns=1_766_300_000_000_000_000)  # a wall-clock start, as the live rig stamps
     with open_bag(path) as b:
         streams = b.read_many(topics.STREAMS)
     expected = {f"{t}/{k.replace('.', '/')}": np.asarray(v, dtype=float)
