@@ -179,23 +179,15 @@ def _bank_only(spec: TestSpec) -> tuple[ActuatorBank, None, None]:
 
 
 def _corner_vectors(items: list, vehicle) -> np.ndarray:
-    """(N, corner_eqs.N_PARAMS) of CornerParams items (validated at once); each row is derived on its own by
-    ``corner_eqs.corner_derive`` (scalar code), so it does not depend on N or on the other rows."""
-    from rig_sim.model import corner_eqs as ceq
-    from rig_sim.model.kinematics import default_kinematics
+    """(N, corner_eqs.N_PARAMS) of CornerParams items (stacked and validated at once) with the vehicle's kinematics
+    data (none: each set's default): ``kinematics.corner_vectors``, the one builder the Simulator uses too. Each
+    row is derived on its own (scalar code), so it does not depend on N or on the other rows."""
+    from rig_sim.model.kinematics import corner_vectors, default_kinematics
     from rig_sim.model.params import CornerParams
 
-    fields = ceq.RAW_FIELDS[:10]
-    cols = {f: np.array([float(getattr(p, f)) for p in items]) for f in fields}
-    CornerParams(**cols).validate()
+    params = CornerParams.stack(items)
     kin = getattr(vehicle, "kinematics", None)
-    kins = [kin] * len(items) if kin is not None else [default_kinematics(p) for p in items]
-    raw = np.empty((len(items), ceq.N_RAW))
-    for i, f in enumerate(fields):
-        raw[:, i] = cols[f]
-    raw[:, ceq.R_TOP_MOUNT_X] = [float(k.top_mount_x) for k in kins]
-    raw[:, ceq.R_STATIC_CAMBER] = [float(k.static_camber) for k in kins]
-    return ceq.corner_derive_many(raw)
+    return corner_vectors(params, kin if kin is not None else default_kinematics(params))
 
 
 def run_batch(spec: TestSpec, corner_params_batch=None, vehicle=None, chunk: int = 256, *, vehicles=None,
