@@ -300,10 +300,11 @@ class IsoEstimate:
 
 
 def iso_class(z: np.ndarray, dx: float, n_min: float = 0.011, n_max: float = 2.83) -> IsoEstimate:
-    """ISO 8608 class of a profile ``z`` (m,) [m] sampled every ``dx`` [m]: one-sided Welch PSD (Hann, 8 segments
-    with half overlap), least-squares fit of log Gd(n) = log Gd(n0) - 2 log(n / n0) over the bins in
-    [n_min, n_max] that the record resolves (from 4 bins up, below 0.8 x the Nyquist frequency); the class is
-    the one whose geometric mean Gd(n0) (16e-6 x 4^k m^3) is nearest in log (the ISO class limits)."""
+    """ISO 8608 class of a profile ``z`` (m,) [m] sampled every ``dx`` [m]: one-sided Welch PSD (Hann segments
+    of the largest 2^k <= n / 4 samples, half overlap: 7 to 15 averages), least-squares fit of
+    log Gd(n) = log Gd(n0) - 2 log(n / n0) over the bins in [n_min, n_max] that the record resolves (from 4 bins
+    up, below 0.8 x the Nyquist frequency); the class is the one whose geometric mean Gd(n0) (16e-6 x 4^k m^3) is
+    nearest in log (the ISO class limits)."""
     z = np.asarray(z, dtype=np.float64)
     nper = 1 << max(3, int(math.log2(max(z.size // 4, 8))))
     n, g = signal.welch(z, fs=1.0 / dx, window="hann", nperseg=nper, detrend="linear")
