@@ -34,7 +34,7 @@ def long_sections(path: str | os.PathLike, v: np.ndarray) -> tuple[np.ndarray, n
         text = " ".join(str(exc).split())[:200]
         raise ParameterError("road_file", f"{p}: {type(exc).__name__}: {text}", "a valid OpenCRG file") from None
     for w in caught:
-        warnings.warn(FormatWarning(f"{p}: {w.message}"), stacklevel=2)
+        warnings.warn(FormatWarning(f"{p}: {' '.join(str(w.message).split())}"), stacklevel=2)
     v = np.atleast_1d(np.asarray(v, dtype=np.float64))
     grid_v = np.asarray(road.v, dtype=np.float64)
     if np.any(v < grid_v[0]) or np.any(v > grid_v[-1]):

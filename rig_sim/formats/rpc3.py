@@ -56,7 +56,7 @@ def read(path: str | os.PathLike) -> ChannelSet:
     except (IndexError, TypeError) as exc:
         raise ParameterError("rpc3 file", f"{p}: unreadable header ({exc})", _ALLOWED) from None
     for w in caught:
-        warnings.warn(FormatWarning(f"{p}: {w.message}"), stacklevel=2)
+        warnings.warn(FormatWarning(f"{p}: {' '.join(str(w.message).split())}"), stacklevel=2)
     if not channels:
         raise ParameterError("rpc3 file", str(p), "at least one channel")
     data = np.column_stack([np.asarray(ch.data, dtype=np.float64) for ch in channels])

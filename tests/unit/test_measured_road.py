@@ -16,6 +16,7 @@ import pyopencrg
 import pytest
 
 from rig_sim.errors import ParameterError
+from rig_sim.formats import FormatWarning
 from rig_sim.model.params import load_vehicle
 from rig_sim.rig import measured, road
 from rig_sim.rig.actuator import ActuatorBank, ActuatorLimits, ServoParams
@@ -201,6 +202,21 @@ def test_crg_with_nan_cells_on_a_wheel_path_is_a_one_line_error(tmp_path, vehicl
         with pytest.raises(ParameterError) as e:
             measured.load_profile(f, measured.vehicle_tracks(vehicle))
     assert "NaN cells" in one_line(e.value) and "u = 10 m" in str(e.value)
+
+
+def test_crg_nan_cells_off_the_wheel_paths_are_a_one_line_warning(tmp_path, vehicle):
+    x, (left, right) = iso_profile("C", 30.0, seed=1)
+    f = write_crg(tmp_path / "hole.crg", x, left, right, vehicle)
+    road_ = pyopencrg.read(str(f))
+    z = np.array(road_.z)
+    z[200, 3] = np.nan  # the centre line, between the wheel paths
+    pyopencrg.CrgRoad(z, u_inc=DX, v=road_.v).save(str(f), fmt="KDBI")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        prof = measured.load_profile(f, measured.vehicle_tracks(vehicle))
+    assert np.array_equal(prof.z[0], left) and np.array_equal(prof.z[1], right)
+    texts = [str(w.message) for w in caught if issubclass(w.category, FormatWarning)]
+    assert texts and all("\n" not in t for t in texts) and any("NaN" in t for t in texts)
 
 
 def test_profile_shorter_than_the_test_is_a_one_line_error(tmp_path, vehicle):
