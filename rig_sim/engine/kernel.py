@@ -13,7 +13,21 @@ how many threads, nor on how the samples are split into blocks.
 ranges on several threads at once. :func:`corner_sets` is the corner's batch loop: the same RK4 operations as
 ``simulate`` for ``LANES`` parameter sets side by side (structure of arrays), so that LLVM evaluates everything
 but the libm sin/cos of the corner equations for all lanes in SIMD registers -- IEEE operations lane by lane in
-the same order, hence bit for bit ``simulate``'s result (tests/test_engine_determinism.py: batch == run_test).
+the same order, hence bit for bit ``simulate``'s result (tests/unit/test_engine_determinism.py: batch == run_test).
+
+RK4 has one definition, ``integrator.rk4_step`` (plain numpy, for any Python model: the test oracle and
+``apps.validate``'s quarter car); :func:`_rk4` is its compiled transcription, in place on scratch arrays because
+compiled code cannot call a Python model and must not allocate per stage. :func:`corner_group` writes the same
+stages out once more because its state is (4, LANES) columns, not one vector: calling :func:`_rk4` per lane
+would give up the SIMD evaluation across lanes that is the point of that loop.
+
+Parameters and work values stay positional index maps (``d[R_CS]``, ``w[o + VW_GEO + W_Q2]``): the lane loop
+needs each parameter as a row of ``LANES`` contiguous values (structure of arrays, ``DT[:, g]`` views), which a
+numba record per set (an array of structures) cannot give, and one layout serves both loops.
+
+The scratch arrays of :func:`corner_group` live in its stack frame (:func:`_stack`, numba's codegen API):
+heap arrays (``np.empty``) instead make the corner batch ~1.7x slower, because LLVM can then no longer keep
+them in registers (bench/bench_kernel_scratch.py; figures in docs/performance.md).
 """
 
 from __future__ import annotations
@@ -42,7 +56,7 @@ MODEL_CORNER = np.int8(0)
 MODEL_VEHICLE = np.int16(1)
 _N_WORK = max(N_WORK, N_VWORK)
 #: parameter sets integrated side by side by :func:`corner_sets` (8 float64 = one AVX-512 register; 4 and 16
-#: were measured slower on the 2-core AMD EPYC box)
+#: were slower, docs/performance.md)
 LANES = 8
 
 
