@@ -35,24 +35,26 @@ R_ALPHA = 8  # angle of o-w above the horizontal [rad]
 R_THETA0 = 9  # static arm angle below the horizontal [rad]
 R_TOP_MOUNT_X = 10  # strut top mount rearward of q [m] (caster)
 R_STATIC_CAMBER = 11  # [rad]
-N_RAW = 12
-#: CornerParams field -> raw index (the KinematicsParams fields follow)
-RAW_FIELDS = ("ms", "mu", "ks", "cs", "kt", "A", "B", "C", "alpha", "theta0", "top_mount_x", "static_camber")
+R_TYRE_MIN = 12  # lower bound of the tyre force change [N]: -static load (unilateral tyre), -inf (linear)
+N_RAW = 13
+#: CornerParams field -> raw index (the KinematicsParams fields follow; then CornerParams.tyre_min_force)
+RAW_FIELDS = ("ms", "mu", "ks", "cs", "kt", "A", "B", "C", "alpha", "theta0", "top_mount_x", "static_camber",
+              "tyre_min_force")
 
 # ---------------------------------------------------------------------------------- derived constants
-P_A2 = 12  # a = A^2 + B^2 [m^2] (Eq. 7)
-P_B2 = 13  # b = 2 A B [m^2]
-P_PHI = 14  # phi = alpha + theta0 [rad] (Eq. 8)
-P_L0 = 15  # static strut length l(0) [m]
-P_SIN0 = 16  # sin(theta0)
-P_COS0 = 17  # cos(theta0)
-P_DL0 = 18  # l'(0) [m/rad]
-P_WY = 19  # strut top w, outboard of o [m]
-P_WZ = 20  # strut top w, above o [m]
-P_SIGMA0 = 21  # static front-view strut inclination [rad]
-P_COSA = 22  # cos(alpha)
-P_SINA = 23  # sin(alpha)
-N_PARAMS = 24
+P_A2 = 13  # a = A^2 + B^2 [m^2] (Eq. 7)
+P_B2 = 14  # b = 2 A B [m^2]
+P_PHI = 15  # phi = alpha + theta0 [rad] (Eq. 8)
+P_L0 = 16  # static strut length l(0) [m]
+P_SIN0 = 17  # sin(theta0)
+P_COS0 = 18  # cos(theta0)
+P_DL0 = 19  # l'(0) [m/rad]
+P_WY = 20  # strut top w, outboard of o [m]
+P_WZ = 21  # strut top w, above o [m]
+P_SIGMA0 = 22  # static front-view strut inclination [rad]
+P_COSA = 23  # cos(alpha)
+P_SINA = 24  # sin(alpha)
+N_PARAMS = 25
 
 # ---------------------------------------------------------------------------------- intermediates of one evaluation
 W_Z = 0  # tyre deflection zq - zr [m] (+ compression is negative: Z < 0 pushes up)
@@ -138,7 +140,8 @@ def geometry_forces(d: np.ndarray, zs: float, th: float, thd: float, zr: float, 
     """Generalised forces of one geometry corner (Eqs 5-16): returns Q1 [N]; fills w[o + W_*] (Q2 in W_Q2).
 
     zs: body vertical displacement at the strut top [m]; th, thd: arm angle [rad] and rate [rad/s]; zr: post
-    displacement [m]. Q1 = mu C sin(beta) thd^2 - kt Z, Q2 = -ks (l - l0) l' - cs l'^2 thd - kt C cos(beta) Z.
+    displacement [m]. Q1 = mu C sin(beta) thd^2 + F, Q2 = -ks (l - l0) l' - cs l'^2 thd + C cos(beta) F with the
+    tyre force change F = max(-kt Z, R_TYRE_MIN) (-kt Z for a linear tyre).
     """
     cb, sb = arm_cos_sin(d, th)
     return geometry_forces_cs(d, zs, thd, zr, cb, sb, w, o)
@@ -161,8 +164,11 @@ def geometry_forces_cs(d: np.ndarray, zs: float, thd: float, zr: float, cb: floa
     mu, ks, cs, kt, C = d[R_MU], d[R_KS], d[R_CS], d[R_KT], d[R_C]
     lth, dl = strut(d, cb, sb)
     Z = zs + C * (sb + d[P_SIN0]) - zr
-    q1 = mu * C * sb * thd * thd - kt * Z
-    w[o + W_Q2] = -ks * (lth - d[P_L0]) * dl - cs * dl * dl * thd - kt * C * cb * Z
+    # the tyre force change F = -kt Z, bounded below by R_TYRE_MIN (a unilateral tyre off its pad carries
+    # nothing; -inf for a linear tyre, where max() returns -kt Z itself)
+    tyre_f = max(-(kt * Z), d[R_TYRE_MIN])
+    q1 = mu * C * sb * thd * thd + tyre_f
+    w[o + W_Q2] = -ks * (lth - d[P_L0]) * dl - cs * dl * dl * thd + C * cb * tyre_f
     w[o + W_Z] = Z
     w[o + W_DLEN] = lth - d[P_L0]
     w[o + W_DL] = dl
@@ -243,7 +249,7 @@ def geometry_outputs(d: np.ndarray, zs: float, th: float, thd: float, thdd: floa
         y[o + Y_KINGPIN] = 0.0
     y[o + Y_ZS_DDOT] = zsdd
     y[o + Y_ZU_DDOT] = zsdd + C * (cb * thdd - sb * thd * thd)
-    y[o + Y_TYRE] = -d[R_KT] * w[wo + W_Z]
+    y[o + Y_TYRE] = max(-d[R_KT] * w[wo + W_Z], d[R_TYRE_MIN])
 
 
 @njit(cache=True, error_model="numpy", inline="always")

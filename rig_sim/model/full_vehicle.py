@@ -136,6 +136,7 @@ class FullVehicle:
             d[vq.V_KIND + i] = 1.0 if self.kinds[i] == "geometry" else 0.0
             d[vq.V_LX + i], d[vq.V_LY + i] = self.lever[i]
         d[vq.V_LXG], d[vq.V_LYG] = self._cg_lever
+        d[vq.V_TMINR] = self.vehicle.rear.tyre_min_force
         d[vq.V_NSENS] = len(self.sensor_names)
         for j, name in enumerate(self.sensor_names):
             s = v.sensors[name]

@@ -25,6 +25,9 @@ from rig_sim.layout import SENSOR_CHANNELS as SENSOR_NAMES
 from rig_sim.paths import config_dir
 
 Scalar = float | np.ndarray
+#: the tyre models: a linear spring that also pulls (the paper's), or a unilateral one that leaves its pad
+TYRES = ("linear", "unilateral")
+STANDARD_GRAVITY = 9.81  # m/s^2: the static tyre load a unilateral tyre can lose, and VehicleParams' default
 
 
 def _bad_elements(value: Scalar, ok: np.ndarray) -> object | None:
@@ -61,9 +64,10 @@ class CornerParams:
     ``A`` = |ow|, arm pivot o to strut top mount w [m]; ``B`` = |op|, pivot to the point p where the strut line
     meets the control arm [m]; ``C`` = |oq|, control-arm length, pivot to lower ball joint q [m];
     ``alpha`` angle of ow above the lateral (y) axis [rad]; ``theta0`` static control-arm angle below the
-    y axis [rad] (arm points outward and down by theta0 at static equilibrium).
+    y axis [rad] (arm points outward and down by theta0 at static equilibrium); ``tyre``: "linear" (a spring that
+    also pulls, the paper's; default) or "unilateral" (its load never drops below 0: the wheel lifts off).
 
-    Fields may be numpy arrays of shape (N,) for a batch of N parameter sets (see :meth:`stack`).
+    Numeric fields may be numpy arrays of shape (N,) for a batch of N parameter sets (see :meth:`stack`).
     """
 
     ms: Scalar
@@ -76,6 +80,15 @@ class CornerParams:
     C: Scalar
     alpha: Scalar
     theta0: Scalar
+    tyre: str = "linear"
+
+    @property
+    def tyre_min_force(self) -> Scalar:
+        """Lower bound of the tyre force change from static [N]: -(ms + mu) g for a unilateral tyre (the static
+        load, gone when the wheel lifts off), -inf for a linear one."""
+        if self.tyre == "unilateral":
+            return -(np.asarray(self.ms, dtype=float) + np.asarray(self.mu, dtype=float)) * STANDARD_GRAVITY
+        return -np.inf + 0.0 * np.asarray(self.ms, dtype=float)
 
     def validate(self) -> CornerParams:
         """Raise :class:`ParameterError` naming the first bad field; return ``self`` if all are valid.
@@ -90,6 +103,8 @@ class CornerParams:
                            ("C", "m")):
             _check_positive(name, getattr(self, name), unit)
         _check_positive("cs", self.cs, "N s/m", allow_zero=True)
+        if self.tyre not in TYRES:
+            raise ParameterError("tyre", self.tyre, f"one of {list(TYRES)}")
         _check_range("alpha", self.alpha, 0.0, math.pi, "rad")
         _check_range("theta0", self.theta0, -math.pi / 4, math.pi / 4, "rad")
         phi = np.asarray(self.alpha, dtype=float) + np.asarray(self.theta0, dtype=float)
@@ -114,7 +129,7 @@ class CornerParams:
     @property
     def batch_size(self) -> int | None:
         """N if any field is an array of shape (N,), else None (a single corner)."""
-        sizes = {np.size(getattr(self, f.name)) for f in dataclasses.fields(self) if np.ndim(getattr(self, f.name))}
+        sizes = {np.size(getattr(self, f.name)) for f in _numeric_fields(self) if np.ndim(getattr(self, f.name))}
         if not sizes:
             return None
         if len(sizes) > 1 and not sizes <= {1, max(sizes)}:
@@ -126,13 +141,21 @@ class CornerParams:
         """Stack N parameter sets into one ``CornerParams`` whose fields are float arrays of shape (N,)."""
         if not items:
             raise ParameterError("items", items, "a non-empty list of CornerParams")
+        tyres = {p.tyre for p in items}
+        if len(tyres) > 1:
+            raise ParameterError("tyre", sorted(tyres), "one tyre model for all sets of a batch")
         return cls(**{f.name: np.array([float(getattr(p, f.name)) for p in items])
-                      for f in dataclasses.fields(cls)}).validate()
+                      for f in _numeric_fields(cls)}, tyre=items[0].tyre).validate()
 
     def item(self, i: int) -> CornerParams:
         """The i-th parameter set of a batch, as floats."""
         return CornerParams(**{f.name: float(np.broadcast_to(getattr(self, f.name), (self.batch_size or 1,))[i])
-                               for f in dataclasses.fields(self)})
+                               for f in _numeric_fields(self)}, tyre=self.tyre)
+
+
+def _numeric_fields(obj) -> list:
+    """The numeric fields of a CornerParams (all but ``tyre``)."""
+    return [f for f in dataclasses.fields(obj) if f.name != "tyre"]
 
 
 @dataclass(frozen=True)
@@ -141,7 +164,8 @@ class LinearCornerParams:
 
     ``ms`` corner sprung mass [kg] (used only for a stand-alone quarter car; the full vehicle takes the body
     mass from :class:`VehicleParams`); ``mu`` unsprung mass [kg]; ``ks`` wheel rate (spring rate referred to
-    the wheel centre, motion ratio included) [N/m]; ``cs`` wheel damping [N s/m]; ``kt`` tyre rate [N/m].
+    the wheel centre, motion ratio included) [N/m]; ``cs`` wheel damping [N s/m]; ``kt`` tyre rate [N/m];
+    ``tyre``: "linear" | "unilateral" (as :class:`CornerParams`; its static load is (ms + mu) g).
     """
 
     ms: float
@@ -149,12 +173,20 @@ class LinearCornerParams:
     ks: float
     cs: float
     kt: float
+    tyre: str = "linear"
+
+    @property
+    def tyre_min_force(self) -> float:
+        """Lower bound of the tyre force change [N]: -(ms + mu) g (unilateral), -inf (linear)."""
+        return -(self.ms + self.mu) * STANDARD_GRAVITY if self.tyre == "unilateral" else -math.inf
 
     def validate(self) -> LinearCornerParams:
         """Raise :class:`ParameterError` naming the first bad field; return ``self`` if valid."""
         for name, unit in (("ms", "kg"), ("mu", "kg"), ("ks", "N/m"), ("kt", "N/m")):
             _check_positive(name, getattr(self, name), unit)
         _check_positive("cs", self.cs, "N s/m", allow_zero=True)
+        if self.tyre not in TYRES:
+            raise ParameterError("tyre", self.tyre, f"one of {list(TYRES)}")
         return self
 
     def replace(self, **kw: Any) -> LinearCornerParams:
@@ -243,7 +275,7 @@ class VehicleParams:
     rear_spring_y: float
     kinematics: KinematicsParams
     sensors: dict[str, SensorPosition] = field(default_factory=dict)
-    gravity: float = 9.81
+    gravity: float = STANDARD_GRAVITY
 
     @property
     def body_mass(self) -> float:
@@ -333,6 +365,16 @@ def _decode(sec: dict, where: str) -> dict[str, float]:
     return dict(_value(k, v, where) for k, v in sec.items())
 
 
+def _tyre(entry: Any, where: str) -> str:
+    """A corner's tyre model from ``<where>.tyre: {value: linear | unilateral, unit: "-", source}`` (linear if
+    absent)."""
+    if entry is None:
+        return "linear"
+    if not isinstance(entry, dict) or entry.get("value") not in TYRES or "source" not in entry:
+        raise ParameterError(f"{where}.tyre", entry, f"a mapping with value one of {list(TYRES)}, unit and source")
+    return str(entry["value"])
+
+
 def default_vehicle_path() -> Path:
     """Path of the default vehicle file, ``config/vehicles/logan.yaml``."""
     return config_dir() / "vehicles" / "logan.yaml"
@@ -343,8 +385,10 @@ def vehicle_from_dict(data: dict) -> VehicleParams:
     if not isinstance(data, dict):
         raise ParameterError("vehicle", type(data).__name__, "a mapping")
     body = _decode(_section(data, "body"), "body.")
-    front = _decode(_section(data, "front"), "front.")
-    rear = _decode(_section(data, "rear"), "rear.")
+    front_sec, rear_sec = dict(_section(data, "front")), dict(_section(data, "rear"))
+    tyre, rear_tyre = _tyre(front_sec.pop("tyre", None), "front"), _tyre(rear_sec.pop("tyre", None), "rear")
+    front = _decode(front_sec, "front.")
+    rear = _decode(rear_sec, "rear.")
     kin = _decode(_section(data, "kinematics"), "kinematics.")
     sensors: dict[str, SensorPosition] = {}
     for sname, sdata in _section(data, "sensors").items():
@@ -358,8 +402,8 @@ def vehicle_from_dict(data: dict) -> VehicleParams:
     try:
         vp = VehicleParams(
             name=str(data.get("name", "")),
-            front=CornerParams(**front),
-            rear=LinearCornerParams(**rear),
+            front=CornerParams(**front, tyre=tyre),
+            rear=LinearCornerParams(**rear, tyre=rear_tyre),
             kinematics=KinematicsParams(**kin),
             sensors=sensors,
             **body,

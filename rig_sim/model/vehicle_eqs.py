@@ -60,8 +60,9 @@ V_LX = N_PARAMS + 12  # 4 entries: corner body point x - x_s [m]
 V_LY = N_PARAMS + 16  # 4 entries: corner body point y - y_s [m]
 V_LXG = N_PARAMS + 20  # vehicle CG x - x_s [m] (heave is reported there)
 V_LYG = N_PARAMS + 21
-V_NSENS = N_PARAMS + 22  # number of sensors
-V_SENS = N_PARAMS + 23  # sensor table, SENS_STRIDE entries per sensor
+V_TMINR = N_PARAMS + 22  # rear tyre force change lower bound [N]: -static load (unilateral), -inf (linear)
+V_NSENS = N_PARAMS + 23  # number of sensors
+V_SENS = N_PARAMS + 24  # sensor table, SENS_STRIDE entries per sensor
 SENS_KIND, SENS_CORNER, SENS_LX, SENS_LY = 0, 1, 2, 3
 SENS_STRIDE = 4
 SENSOR_BODY, SENSOR_UNSPRUNG, SENSOR_DISPLACEMENT = 0, 1, 2
@@ -140,10 +141,13 @@ def vehicle_eval(d: np.ndarray, x: np.ndarray, u: np.ndarray, xd: np.ndarray, w:
             dz = qi - zc
             dzd = qid - zcd
             G = kr * dz + cr * dzd
-            w[o + VW_ZUDD] = (-G - ktr * (qi - u[i])) / mur
+            # tyre force change ktr (zr - zu), bounded below as corner_eqs.geometry_forces_cs bounds the front's
+            # (-inf for a linear tyre: then the same operations as -G - ktr (zu - zr), bit for bit)
+            ftr = max(ktr * (u[i] - qi), d[V_TMINR])
+            w[o + VW_ZUDD] = (-G + ftr) / mur
             w[o + VW_DZ] = dz
             w[o + VW_DZD] = dzd
-            w[o + VW_FTYRE] = ktr * (u[i] - qi)
+            w[o + VW_FTYRE] = ftr
         g0 += G
         g1 += G * lx
         g2 += G * ly

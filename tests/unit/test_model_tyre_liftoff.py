@@ -1,0 +1,108 @@
+"""The optional unilateral tyre (``tyre: unilateral``) of the 2-DOF corner and the full vehicle: the compiled
+equations against a plain transcription (the tyre force change bounded below by minus the static load), the
+linear tyre unchanged, the YAML switch and its one-line errors."""
+
+import math
+
+import numpy as np
+import pytest
+
+from rig_sim.engine.run import run_batch, run_test
+from rig_sim.errors import ParameterError
+from rig_sim.model.corner import MacphersonCorner
+from rig_sim.model.full_vehicle import FullVehicle
+from rig_sim.model.params import STANDARD_GRAVITY, CornerParams, load_vehicle, vehicle_from_dict
+from rig_sim.rig.description import TestSpec
+
+VEH = load_vehicle()
+
+
+def plain_corner(p: CornerParams, x, zr: float) -> np.ndarray:
+    """xdot of the corner (docs/model.md) with F = max(-kt Z, -(ms + mu) g): Q1 = mu C sin(b) th'^2 + F,
+    Q2 = -ks (l - l0) l' - cs l'^2 th' + C cos(b) F, M(theta) q'' = Q solved as it stands."""
+    zs, zsd, th, thd = (float(v) for v in x)
+    A, B, C, ph = float(p.A), float(p.B), float(p.C), float(p.alpha) + float(p.theta0)
+    beta = th - float(p.theta0)
+
+    def strut(t: float) -> tuple[float, float]:
+        length = math.sqrt(A * A + B * B - 2 * A * B * math.cos(ph - t))
+        return length, -A * B * math.sin(ph - t) / length
+
+    (l_, dl), (l0, _) = strut(th), strut(0.0)
+    Z = zs + C * (math.sin(beta) + math.sin(float(p.theta0))) - zr
+    F = max(-float(p.kt) * Z, -(float(p.ms) + float(p.mu)) * STANDARD_GRAVITY)
+    q1 = float(p.mu) * C * math.sin(beta) * thd**2 + F
+    q2 = -float(p.ks) * (l_ - l0) * dl - float(p.cs) * dl**2 * thd + C * math.cos(beta) * F
+    M = np.array([[float(p.ms) + float(p.mu), float(p.mu) * C * math.cos(beta)],
+                  [float(p.mu) * C * math.cos(beta), float(p.mu) * C**2]])
+    zsdd, thdd = np.linalg.solve(M, [q1, q2])
+    return np.array([zsd, zsdd, thd, thdd])
+
+
+def test_unilateral_corner_equals_the_plain_transcription_on_and_off_the_pad() -> None:
+    p = VEH.front.replace(tyre="unilateral")
+    corner = MacphersonCorner(p, VEH.kinematics)
+    rng = np.random.default_rng(3)
+    static_defl = (float(p.ms) + float(p.mu)) * STANDARD_GRAVITY / float(p.kt)  # 16 mm
+    off = 0
+    for _ in range(200):
+        x = rng.normal(0.0, [0.02, 0.3, 0.08, 2.0])
+        zr = float(rng.normal(0.0, 0.02))
+        got = corner.derivatives(x, zr)
+        want = plain_corner(p, x, zr)
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-9)
+        Z = corner.outputs(x, zr)["zu"] - zr
+        off += Z > static_defl
+        if Z > static_defl:  # off the pad: the tyre carries nothing, its force change is minus the static load
+            assert corner.outputs(x, zr)["tyre_force"] == pytest.approx(-static_defl * float(p.kt), rel=1e-12)
+    assert 10 < off < 190  # both sides of lift-off were tried
+
+
+def test_linear_and_unilateral_agree_bit_for_bit_while_the_wheel_stays_on() -> None:
+    spec = TestSpec(profile="step", model="corner", duration=1.5)
+    lin = run_test(spec, VEH)
+    uni = run_test(spec, VEH.replace(front=VEH.front.replace(tyre="unilateral")))
+    for ch in ("zs", "theta", "zs_ddot", "d"):
+        np.testing.assert_array_equal(lin.suspension["fl"][ch], uni.suspension["fl"][ch])
+
+
+def test_a_post_drop_lifts_the_unilateral_wheel_and_the_linear_tyre_pulls() -> None:
+    """A 60 mm drop of an ideal post in 10 ms: the unilateral tyre's load (static + change) never goes below 0
+    and is 0 for a while; the linear one pulls the wheel down (load < 0)."""
+    spec = TestSpec(profile="step", amplitude=-0.06, model="corner", duration=1.0, start_delay=0.2,
+                    parameters_yaml="actuator: ideal\nacceleration_limit: 10000.0\nvelocity_limit: 10.0\n")
+    static = (float(VEH.front.ms) + float(VEH.front.mu)) * STANDARD_GRAVITY
+    lin, uni = (static + run_batch(spec, [p], VEH, channels=["tyre_force"]).outputs["tyre_force"][0]
+                for p in (VEH.front, VEH.front.replace(tyre="unilateral")))
+    assert lin.min() < -500.0
+    assert uni.min() >= -1e-9 and np.sum(uni <= 1e-9) > 5
+
+
+def test_full_vehicle_rear_unilateral_tyre_carries_nothing_off_the_pad() -> None:
+    v = VEH.replace(rear=VEH.rear.replace(tyre="unilateral"))
+    fv = FullVehicle(v)
+    x = np.zeros(14)
+    zr = np.array([0.0, 0.0, -0.05, 0.0])  # post RL 50 mm down: 3x the rear static deflection
+    out = fv.outputs(x, zr)
+    static = (v.rear.ms + v.rear.mu) * STANDARD_GRAVITY
+    assert out["corners"]["RL"]["tyre_force"] == pytest.approx(-static, rel=1e-12)
+    assert out["corners"]["RR"]["tyre_force"] == 0.0
+    lin = FullVehicle(VEH).outputs(x, zr)
+    assert lin["corners"]["RL"]["tyre_force"] == pytest.approx(-VEH.rear.kt * 0.05, rel=1e-12)
+
+
+def test_yaml_switch_and_one_line_errors() -> None:
+    from rig_sim.errors import read_yaml_file
+    from rig_sim.model.params import default_vehicle_path
+
+    data = read_yaml_file(default_vehicle_path(), "vehicle file")
+    data["front"]["tyre"] = {"value": "unilateral", "unit": "-", "source": "test"}
+    assert vehicle_from_dict(data).front.tyre == "unilateral"
+    data["front"]["tyre"] = {"value": "bouncy", "unit": "-", "source": "test"}
+    with pytest.raises(ParameterError) as info:
+        vehicle_from_dict(data)
+    assert "front.tyre" in str(info.value) and "\n" not in str(info.value)
+    with pytest.raises(ParameterError, match="tyre"):
+        CornerParams.stack([VEH.front, VEH.front.replace(tyre="unilateral")])
+    with pytest.raises(ParameterError, match="tyre"):
+        VEH.front.replace(tyre="solid")
