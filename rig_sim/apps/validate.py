@@ -24,9 +24,9 @@ from rig_sim.errors import ParameterError, SimulationError
 
 #: run lengths [s], transients [s] and the design size of the two modes
 PROTOCOL = {
-    "full": {"step": 5.0, "road": 33.0, "transient": 3.0, "road_d": 33.0, "n": 300, "pcc_road": 10.0,
-             "pcc_transient": 2.0},
-    "quick": {"step": 2.0, "road": 3.0, "transient": 1.0, "road_d": 3.0, "n": 12, "pcc_road": 2.0,
+    "full": {"step": 5.0, "road": 33.0, "transient": 3.0, "road_d": 33.0, "road_e": 13.0, "n": 300,
+             "pcc_road": 10.0, "pcc_transient": 2.0},
+    "quick": {"step": 2.0, "road": 3.0, "transient": 1.0, "road_d": 3.0, "road_e": 3.0, "n": 12, "pcc_road": 2.0,
               "pcc_transient": 0.5},
 }
 
@@ -178,26 +178,38 @@ def _road_c(veh, mb, proto: dict, threads: int, out: Path) -> dict:
 
 
 def _road_d(veh, mb, proto: dict, threads: int) -> dict:
-    """ISO class D road: the share of time without tyre load, unilateral and linear twin and the 2-DOF."""
+    """ISO class D (and E, shorter: on its 33 s road the twin's strut reaches the rebound stop at 15.7 s) roads:
+    the share of time without tyre load, unilateral and linear twin and the 2-DOF; a strut that bottoms out on a
+    road is reported, not raised."""
     from rig_sim.multibody.compare import drive, liftoff, road_spec
     from rig_sim.multibody.macpherson import Options, macpherson
-    from rig_sim.multibody.simulate import simulate
+    from rig_sim.multibody.simulate import StrutLimit, simulate
 
-    dr = drive(road_spec("D", proto["road_d"]), veh)
-    uni, lin = simulate([macpherson(mb, veh.front, veh.kinematics, dt=dr.dt),
-                         macpherson(mb, veh.front, veh.kinematics, Options(tyre="linear"), dr.dt)], dr.zr, dr.dt,
-                        threads=threads)
-    w = dr.ref.t >= proto["transient"]
-    p = veh.front
-    load_2dof = 9.81 * (float(p.ms) + float(p.mu)) + float(p.kt) * (dr.zr - dr.two_dof["zu"])
-    w_uni = uni.outputs
-    return {"twin unilateral": liftoff(w_uni["tyre_load"], dr.dt, w),
-            "twin linear (would-be)": liftoff(lin.outputs["tyre_load"], dr.dt, w),
-            "2-DOF linear (would-be)": liftoff(load_2dof, dr.dt, w),
-            "rms_unilateral_vs_linear": {k: float(np.sqrt(np.mean(w_uni[k][w] ** 2))
-                                                  / np.sqrt(np.mean(lin.outputs[k][w] ** 2)) - 1.0)
-                                         for k in ("zs_ddot", "theta_ddot", "theta", "d", "v")},
-            "closure_max_m": float(np.max(w_uni["closure_error"]))}
+    out = {}
+    for cls in ("D", "E"):
+        dr = drive(road_spec(cls, proto["road_d" if cls == "D" else "road_e"]), veh)
+        w = dr.ref.t >= proto["transient"]
+        p = veh.front
+        load_2dof = 9.81 * (float(p.ms) + float(p.mu)) + float(p.kt) * (dr.zr - dr.two_dof["zu"])
+        row: dict = {"2-DOF linear (would-be)": liftoff(load_2dof, dr.dt, w)}
+        try:
+            uni, lin = simulate([macpherson(mb, p, veh.kinematics, dt=dr.dt),
+                                 macpherson(mb, p, veh.kinematics, Options(tyre="linear"), dr.dt)], dr.zr, dr.dt,
+                                threads=threads)
+        except StrutLimit as exc:
+            row["twin"] = {"error": str(exc)}
+            out[cls] = row
+            continue
+        row["twin unilateral"] = liftoff(uni.outputs["tyre_load"], dr.dt, w)
+        row["twin linear (would-be)"] = liftoff(lin.outputs["tyre_load"], dr.dt, w)
+        row["rms_unilateral_vs_linear"] = {k: float(np.sqrt(np.mean(uni.outputs[k][w] ** 2))
+                                                    / np.sqrt(np.mean(lin.outputs[k][w] ** 2)) - 1.0)
+                                           for k in ("zs_ddot", "theta_ddot", "theta", "d", "v")}
+        row["strut_travel_mm"] = [float(1e3 * uni.outputs["strut_length_change"].min()),
+                                  float(1e3 * uni.outputs["strut_length_change"].max())]
+        row["closure_max_m"] = float(np.max(uni.outputs["closure_error"]))
+        out[cls] = row
+    return out
 
 
 def _pcc(veh, mb, proto: dict, threads: int) -> dict:

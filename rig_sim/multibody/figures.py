@@ -23,8 +23,8 @@ def step_figure(path: Path, t: np.ndarray, zr: np.ndarray, curves: dict[str, np.
     fig, (a0, a1) = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True, gridspec_kw={"height_ratios": [1, 3]})
     a0.plot(t, zr * 1e3, "k")
     a0.set_ylabel("post FL [mm]")
-    for name, y in curves.items():
-        a1.plot(t, y, label=name, lw=1.2)
+    for (name, y), style in zip(curves.items(), ("-", "--", ":", "-."), strict=False):
+        a1.plot(t, y, style, label=name, lw=1.4)  # styles: the 2-DOF and the quarter car nearly coincide
     a1.set_xlabel("t [s]")
     a1.set_ylabel("sprung-mass acceleration [m/s$^2$]")
     a1.legend()

@@ -122,10 +122,12 @@ def _vector(entry: object, where: str, unit: str, n: int = 3) -> np.ndarray:
     return np.array(v, dtype=float)
 
 
-def _scalar(entry: object, where: str, unit: str, positive: bool = True) -> float:
-    v = float(_vector(dict(entry, value=[entry.get("value")]) if isinstance(entry, dict) else entry, where, unit,
-                      1)[0])
-    if positive and not v > 0:
+def _scalar(entry: object, where: str, unit: str) -> float:
+    """A positive number ``{value, unit, source}``."""
+    if isinstance(entry, dict) and "value" in entry:
+        entry = dict(entry, value=[entry["value"]])  # checked as a 1-vector: the same messages
+    v = float(_vector(entry, where, unit, 1)[0])
+    if not v > 0:
         raise ParameterError(where, v, f"> 0 {unit}")
     return v
 

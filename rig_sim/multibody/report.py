@@ -69,15 +69,22 @@ def _road(res: dict) -> list[str]:
     rows += [[n] + [f"{r[k]:.4g} ({_pct(r[k], base[k])})" for k in keys] for n, r in rc.items() if n != "2-DOF"]
     nr = [[n] + [f"{r['nrmse:' + k]:.3f}" for k in keys] for n, r in rc.items() if n != "2-DOF"]
     clos = max(res["road_c"]["closure_max_m"].values())
-    rd = res["road_d"]
-    lo = [[n, f"{100 * v['share']:.2f} %", f"{v['longest_s'] * 1e3:.0f} ms"] for n, v in rd.items()
-          if isinstance(v, dict) and "share" in v]
-    return ["## ISO class C road at the tyre: RMS (difference to the 2-DOF; figure road_c.png)", "",
-            *_md(["model", *[OUT_LABEL[k] for k in keys]], rows), "", "NRMSE of the time histories against the "
-            "2-DOF:", "", *_md(["model", *keys], nr), "", f"Largest loop gap on this road: {clos:.1e} m.", "",
-            "## ISO class D road: time without tyre load", "", *_md(["model", "share of time", "longest"], lo), "",
-            "RMS, unilateral against linear twin: " + ", ".join(f"{k} {100 * v:+.2f} %" for k, v in
-                                                                rd["rms_unilateral_vs_linear"].items()), ""]
+    lines = ["## ISO class C road at the tyre: RMS (difference to the 2-DOF; figure road_c.png)", "",
+             *_md(["model", *[OUT_LABEL[k] for k in keys]], rows), "", "NRMSE of the time histories against the "
+             "2-DOF:", "", *_md(["model", *keys], nr), "", f"Largest loop gap on this road: {clos:.1e} m.", ""]
+    for cls, rd in res["road_d"].items():
+        lines += [f"## ISO class {cls} road at the tyre: time without tyre load", ""]
+        lo = [[n, f"{100 * v['share']:.2f} %", f"{v['longest_s'] * 1e3:.0f} ms"] for n, v in rd.items()
+              if isinstance(v, dict) and "share" in v]
+        lines += [*_md(["model", "share of time", "longest interval"], lo), ""]
+        if "twin" in rd:
+            lines += [f"Twin: {rd['twin']['error']}", ""]
+        else:
+            lines += ["RMS, unilateral against linear twin: " + ", ".join(
+                f"{k} {100 * v:+.2f} %" for k, v in rd["rms_unilateral_vs_linear"].items()) +
+                f"; strut travel {rd['strut_travel_mm'][0]:.1f} … {rd['strut_travel_mm'][1]:.1f} mm; loop gap "
+                f"at most {rd['closure_max_m']:.1e} m.", ""]
+    return lines
 
 
 def _pcc(res: dict) -> list[str]:

@@ -78,3 +78,18 @@ def test_unilateral_tyre_lifts_off_and_the_linear_one_pulls() -> None:
                          macpherson(MB, VEH.front, VEH.kinematics, Options(tyre="linear"))], zr, 0.001)
     assert np.min(uni.outputs["tyre_load"]) >= 0.0 and np.sum(uni.outputs["tyre_load"] == 0.0) > 5
     assert np.min(lin.outputs["tyre_load"]) < -100.0
+
+
+def test_the_yaml_section_is_checked_key_by_key() -> None:
+    from rig_sim.errors import read_yaml_file
+    from rig_sim.model.params import default_vehicle_path
+    from rig_sim.multibody.hardpoints import multibody_from_dict
+
+    data = read_yaml_file(default_vehicle_path(), "vehicle file")
+    del data["multibody"]["hard_points"]["contact"]
+    with pytest.raises(ParameterError, match=r"multibody\.hard_points"):
+        multibody_from_dict(data)
+    data = read_yaml_file(default_vehicle_path(), "vehicle file")
+    data["multibody"]["bodies"]["arm"]["mass"]["unit"] = "g"
+    with pytest.raises(ParameterError, match=r"multibody\.bodies\.arm\.mass\.unit"):
+        multibody_from_dict(data)
