@@ -90,7 +90,8 @@ def sobol_results(d: Path):
         notes.append(f"Sobol: {int((~np.isfinite(Y)).any(axis=1).sum())} failed runs; indices of affected outputs "
                      "are NaN (a Saltelli design cannot drop runs).")
     prob = c.sobol_problem()
-    res = analyze(prob, Y, seed=c.seed, names_out=outs)
+    second = Y.shape[0] == c.n * (2 * prob["num_vars"] + 2)  # a design with the second-order rows
+    res = analyze(prob, Y, seed=c.seed, names_out=outs, calc_second_order=second)
     Ns = [2**i for i in range(3, int(np.log2(c.n)) + 1)] or [c.n]
     conv = convergence(prob, Y, Ns, seed=c.seed, names_out=outs, num_resamples=300)
     return res, conv, notes
@@ -131,14 +132,30 @@ def overall_bootstrap(X: np.ndarray, Y: np.ndarray, names_in: Sequence[str], B: 
                     "modal rank"], rows, f"Overall row: bootstrap over runs (B = {B}, seed = {seed})")
 
 
+def _live_summary_link(rep: Path, live_summary: str | Path | None) -> str | None:
+    """The live test's summary page to link: the one given (remembered in ``rep/live_summary.txt``), else the one
+    remembered from an earlier report of this directory, so rerunning ``report`` keeps the link."""
+    memo = rep / "live_summary.txt"
+    if live_summary is not None:
+        rep.mkdir(parents=True, exist_ok=True)
+        memo.write_text(str(Path(live_summary).resolve()) + "\n", encoding="utf-8")
+        return str(live_summary)
+    if memo.exists():
+        remembered = memo.read_text(encoding="utf-8").strip()
+        if remembered and Path(remembered).exists():
+            return remembered
+    return None
+
+
 def campaign_report(d: str | Path, sobol_dir: str | Path | None = None, n_boot: int = 1000,
                     out: str | Path | None = None, log=print, variant_dir: str | Path | None = None,
-                    live_summary: str | Path | None = None) -> Path:
+                    live_summary: str | Path | None = None, verbose: bool = False) -> Path:
     """Tables (DIR/report/tables/*.csv|md) and one HTML report (DIR/report/report.html) of a campaign directory
     with metrics.csv; Sobol results from ``sobol_dir`` (or DIR/sobol if present); the road-realisation tables;
     with ``variant_dir`` (the same design on the same roads, e.g. servo posts) the difference per cell. Returns the
-    HTML path. ``live_summary``: a test summary page (analysis.summary) linked from the report's summary box; the
-    terminal gets the ranking tables as plain aligned text."""
+    HTML path. ``live_summary``: a test summary page (analysis.summary) linked from the report's summary box (kept
+    from an earlier report of the directory when not given); ``verbose``: the ranking tables also on the terminal
+    as plain aligned text (else one line saying where they are)."""
     from . import stats as S
     from .report import analyse, build_report, paper_renamer, text_table, write_tables
 
@@ -197,7 +214,8 @@ def campaign_report(d: str | Path, sobol_dir: str | Path | None = None, n_boot: 
     seeds = {"design": c.seed} if c else {}
     design = {"sampler": c.sampler, "N (design size)": c.n} if c else {}
     if c:
-        notes.insert(0, f"Campaign {c.name}: {c.n_runs} runs, sampler {c.sampler}, seed {c.seed}; test "
+        notes.insert(0, f"Campaign {c.name}: {c.n_runs} designs × {c.roads} road(s) = {c.n_runs * c.roads} runs, "
+                        f"sampler {c.sampler}, seed {c.seed}; test "
                         f"{c.test.get('profile')} road class {c.test.get('road_class')} at {c.test.get('speed')} m/s, "
                         f"model {c.test.get('model')}, posts {c.actuator}, {c.roads} road(s) (seeds {c.road_seeds()}), "
                         f"duration {c.test.get('duration')} s, transient {c.transient} s "
@@ -207,8 +225,11 @@ def campaign_report(d: str | Path, sobol_dir: str | Path | None = None, n_boot: 
                         n_boot=n_boot, time_history=th, window=window, sobol=sob, sobol_conv=conv, notes=notes,
                         analysis=a, title=f"Sensitivity analysis: {c.name if c else d.name}",
                         extra_tables=[ob, *road_extra.values()], overall=ob, design=design,
-                        live_summary=live_summary)
+                        live_summary=_live_summary_link(rep, live_summary), roads=c.roads if c else 1)
     rename = paper_renamer(names_in)  # the paper's a, b, c as this campaign names them
+    if not verbose:
+        log(f"tables: {rep / 'tables'} (.csv, .md; --verbose prints the rankings here)")
+        return html
     log(text_table(a.importance.to_table(), ".3f"))
     log(text_table(ob, ".3f"))
     for t in road_extra.values():
@@ -242,7 +263,7 @@ def _cmd_metrics(args) -> int:
 
 def _cmd_report(args) -> int:
     html = campaign_report(args.dir, args.sobol, n_boot=args.n_boot, variant_dir=args.variant,
-                           live_summary=args.link_summary)
+                           live_summary=args.link_summary, verbose=args.verbose)
     print(f"report: {html}")
     return 0
 
@@ -271,7 +292,8 @@ def _cmd_all(args) -> int:
     rc = _cmd_campaign(args)
     args.dir, args.params, args.transient = args.output, None, None
     rc = max(rc, _cmd_metrics(args))
-    html = campaign_report(args.output, args.sobol, n_boot=args.n_boot, live_summary=args.link_summary)
+    html = campaign_report(args.output, args.sobol, n_boot=args.n_boot, live_summary=args.link_summary,
+                           verbose=args.verbose)
     print(f"report: {html} ({time.perf_counter() - t0:.1f} s in all)")
     return rc
 
@@ -313,6 +335,7 @@ def _parser() -> argparse.ArgumentParser:
                    "posts) whose PCC difference the report shows")
     p.add_argument("--link-summary", default=None, metavar="HTML",
                    help="a test summary page (python -m analysis summary) to link from the report")
+    p.add_argument("--verbose", action="store_true", help="print the ranking tables on the terminal too")
     p.set_defaults(fn=_cmd_report)
     p = sub.add_parser("sobol", help="Sobol indices on their own Saltelli design")
     run_opts(p)
@@ -341,6 +364,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--n-boot", type=int, default=1000)
     p.add_argument("--link-summary", default=None, metavar="HTML",
                    help="a test summary page (python -m analysis summary) to link from the report")
+    p.add_argument("--verbose", action="store_true", help="print the ranking tables on the terminal too")
     p.set_defaults(fn=_cmd_all)
     return ap
 

@@ -8,7 +8,10 @@ import base64
 import html
 from collections.abc import Callable, Sequence
 
-__all__ = ["CSS", "head", "img", "table"]
+__all__ = ["CSS", "P_FLOOR_TEXT", "head", "img", "no_negative_zero", "p_value", "table"]
+
+#: a p-value that underflowed to 0: below the smallest positive double (~5e-324), written as this
+P_FLOOR_TEXT = "< 1e-300"
 
 #: The one stylesheet; boxes: ``box`` (summary), ``note`` (caveat), ``fault``, ``ok`` (test outcome).
 CSS = """
@@ -45,3 +48,15 @@ def table(header: Sequence[str], rows: Sequence[Sequence[object]], caption: str 
     head_row = "".join(f"<th>{html.escape(h)}</th>" for h in header)
     body = "".join("<tr>" + "".join(f"<td>{html.escape(fmt(c))}</td>" for c in r) + "</tr>" for r in rows)
     return f"<table>{cap}<thead><tr>{head_row}</tr></thead><tbody>{body}</tbody></table>"
+
+
+def no_negative_zero(text: str) -> str:
+    """``"-0"``, ``"-0.000"``, ``"-0e+00"`` (a value that rounds to zero) without its minus sign."""
+    if text.startswith("-") and not any(ch in "123456789" for ch in text.split("e")[0]):
+        return text[1:]
+    return text
+
+
+def p_value(v: float) -> str:
+    """A p-value as text: 3 significant digits, and :data:`P_FLOOR_TEXT` where it underflowed to 0."""
+    return P_FLOOR_TEXT if v == 0.0 else format(float(v), ".3g")

@@ -209,8 +209,9 @@ def _summary_box(a: Analysis, overall: S.Table | None, rename, live_summary: str
         paper_rank = rename(S.Table(["x"], [[" > ".join(ag.paper_rank[ag.names[i]])]])).rows[0][0]
         items.append(
             f"<li><b>Against the paper</b> (Table 4, |PCC|): Overall ranking Kendall τ = {ag.tau[i]:.2f} "
-            f"(p = {ag.tau_p[i]:.2g}), top-{ag.k} overlap {ag.topk[i] * ag.k:.0f} of {ag.k}, most important input "
-            f"{'the same' if ag.top1[i] else 'different'}; paper Overall ranking {html.escape(str(paper_rank))}. "
+            f"(p = {page.p_value(ag.tau_p[i])}), top-{ag.k} overlap {ag.topk[i] * ag.k:.0f} of {ag.k}, most "
+            f"important input {'the same' if ag.top1[i] else 'different'}; paper Overall ranking "
+            f"{html.escape(str(paper_rank))}. "
             f"Same most important input for {html.escape(', '.join(same) or 'no output')}"
             f"{'; different for ' + html.escape(', '.join(differ)) if differ else ''}.</li>")
     else:
@@ -231,7 +232,8 @@ def build_report(path: str | Path, X: np.ndarray, Y: np.ndarray, names_in: Seque
                  input_map: Mapping[str, str] | None = None, title: str = "Sensitivity analysis report",
                  notes: Sequence[str] = (), analysis: Analysis | None = None,
                  extra_tables: Sequence[S.Table] = (), overall: S.Table | None = None,
-                 design: Mapping[str, object] | None = None, live_summary: str | Path | None = None) -> Path:
+                 design: Mapping[str, object] | None = None, live_summary: str | Path | None = None,
+                 roads: int = 1) -> Path:
     """Write the HTML report to ``path`` and return it.
 
     ``X`` (n x k) inputs and ``Y`` (n x m) outputs of the Monte Carlo campaign; ``units``: name -> unit for axis
@@ -239,7 +241,8 @@ def build_report(path: str | Path, X: np.ndarray, Y: np.ndarray, names_in: Seque
     ``design``: other design facts for the provenance (sampler, N); ``time_history``: (t, streams) of one run for
     the Fig 7 panel; ``sobol`` / ``sobol_conv``: results on the separate Saltelli design; ``overall``: the Overall
     bootstrap table (CIs of the top three in the summary box); ``live_summary``: a test summary page to link
-    (relative to the report's folder when possible). The paper's tables are shown with our input names.
+    (relative to the report's folder when possible); ``roads``: road realisations of the campaign (each design ran
+    on every road; ``X``, ``Y`` are the runs of one road). The paper's tables are shown with our input names.
     """
     X = np.asarray(X, dtype=float)
     Y = np.asarray(Y, dtype=float)
@@ -258,7 +261,9 @@ def build_report(path: str | Path, X: np.ndarray, Y: np.ndarray, names_in: Seque
         except ValueError:  # another drive
             link = ls.resolve().as_uri()
     parts: list[str] = [page.head(title)]
-    parts.append(_p(f"{X.shape[0]} runs, {X.shape[1]} inputs ({', '.join(names_in)}), {Y.shape[1]} outputs "
+    runs = (f"{X.shape[0]} designs × {roads} roads = {X.shape[0] * roads} runs (the single-road tables use the "
+            f"{X.shape[0]} runs of road 1)" if roads > 1 else f"{X.shape[0]} runs")
+    parts.append(_p(f"{runs}, {X.shape[1]} inputs ({', '.join(names_in)}), {Y.shape[1]} outputs "
                     f"({', '.join(names_out)}). Generated {prov['date_utc']}, revision {prov['git_revision']}."))
     parts.append(_summary_box(a, overall, rename, link))
     toc_at = len(parts)
@@ -363,8 +368,15 @@ def build_report(path: str | Path, X: np.ndarray, Y: np.ndarray, names_in: Seque
             parts.append(_img(F.sobol_bars(sobol),
                               f"Sobol first-order (S1) and total (ST) indices with bootstrap CIs per input, one panel "
                               f"per output, N = {sobol.N} base points."))
+            if sobol.S2 is not None:
+                parts.append(_p("Second-order indices S2 (the share of the variance from the interaction of two "
+                                "inputs alone), with bootstrap CI half-widths:"))
+                parts.append(sobol.s2_table().to_html())
         if sobol_conv is not None:
-            parts.append(_p(f"N at which every S1/ST CI half-width stays <= 0.05: {sobol_conv.converged_N(0.05)}"))
+            reached = sobol_conv.converged_N(0.05)
+            parts.append(_p("N from which every S1/ST CI half-width stays ≤ 0.05: " + "; ".join(
+                f"{o}: {n if n is not None else f'not reached by N = {int(sobol_conv.Ns[-1])}'}"
+                for o, n in reached.items()) + "."))
             parts.append(_img(F.convergence_overview(sobol_conv),
                               "Sobol total indices with CI bands against the number of model runs, one panel per "
                               "output, and the widest CI per output in the last panel."))

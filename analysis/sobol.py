@@ -100,6 +100,17 @@ class SobolResult:
                      f"Sobol indices (N = {self.N} base points, bootstrap B = {self.num_resamples}, "
                      f"seed = {self.seed})")
 
+    def s2_table(self) -> Table:
+        """Long table of the second-order indices: output, input i, input j (i < j), S2, its CI half-width."""
+        if self.S2 is None or self.S2_conf is None:
+            raise ValueError("no second-order indices: analyze(..., calc_second_order=True) on a design with them")
+        lvl = round(self.conf * 100)
+        k = len(self.names_in)
+        rows = [[o, self.names_in[i], self.names_in[j], float(self.S2[a, i, j]), float(self.S2_conf[a, i, j])]
+                for a, o in enumerate(self.names_out) for i in range(k) for j in range(i + 1, k)]
+        return Table(["output", "input i", "input j", "S2", f"S2_ci{lvl}_half"], rows,
+                     f"Second-order Sobol indices (N = {self.N} base points, bootstrap B = {self.num_resamples})")
+
     def ranking(self, which: str = "ST") -> dict[str, list[str]]:
         """Per output, inputs by decreasing ST (or S1)."""
         v = self.ST if which == "ST" else self.S1

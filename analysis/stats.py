@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import stats as _st
 
+from .page import no_negative_zero, p_value
 from .page import table as html_table
 
 __all__ = [
@@ -56,7 +57,7 @@ def _fmt(v: object, floatfmt: str) -> str:
     if isinstance(v, (float, np.floating)):
         if not np.isfinite(v):
             return "nan" if np.isnan(v) else str(float(v))
-        return format(float(v), floatfmt)
+        return no_negative_zero(format(float(v), floatfmt))
     if isinstance(v, (np.integer,)):
         return str(int(v))
     return "" if v is None else str(v)
@@ -83,9 +84,15 @@ class Table:
                 fh.write(text)
         return text
 
+    def _cells(self, floatfmt: str) -> list[list[str]]:
+        """Each cell as text; p-value columns (``p_value``...) with 3 digits and "< 1e-300" for an underflow."""
+        is_p = [c.startswith("p_value") for c in self.columns]
+        return [[p_value(float(c)) if p and isinstance(c, (float, np.floating)) and np.isfinite(c)
+                 else _fmt(c, floatfmt) for p, c in zip(is_p, r)] for r in self.rows]
+
     def to_markdown(self, floatfmt: str = ".3f") -> str:
         """GitHub-flavoured Markdown table."""
-        cells = [[_fmt(c, floatfmt) for c in r] for r in self.rows]
+        cells = self._cells(floatfmt)
         out = []
         if self.title:
             out.append(f"**{self.title}**\n")
@@ -96,7 +103,7 @@ class Table:
 
     def to_html(self, floatfmt: str = ".3f") -> str:
         """An HTML ``<table>`` (escaped; ``analysis.page.table``)."""
-        return html_table(self.columns, self.rows, self.title, lambda c: _fmt(c, floatfmt))
+        return html_table(self.columns, self._cells(floatfmt), self.title)
 
 
 # ----------------------------------------------------------------------------------------------------------------------
