@@ -312,13 +312,7 @@ def corner_group(D: np.ndarray, U: np.ndarray, dt: float, bound: float, sel: np.
     u = _stack(1, 4)[0]
     up = _stack(1, 4)[0]
     um = _stack(1, 4)[0]
-    for g in range(LANES):
-        s = s0 + g if g < m else s1 - 1
-        for i in range(N_PARAMS):
-            DT[i, g] = D[s, i]
-        for i in range(4):
-            X[i, g] = 0.0
-        LIVE[0, g] = 1.0 if g < m else 0.0
+    _load_lanes(D, s0, s1, DT, X, LIVE)
     for i in range(4):
         up[i] = 0.0
     for g in range(m):
@@ -343,24 +337,7 @@ def corner_group(D: np.ndarray, U: np.ndarray, dt: float, bound: float, sel: np.
                     for g in range(LANES):
                         for i in range(4):
                             X[i, g] = X[i, g] + c6 * (K[0, i, g] + 2.0 * K[1, i, g] + 2.0 * K[2, i, g] + K[3, i, g])
-                    ok = True
-                    for g in range(LANES):
-                        for i in range(4):
-                            if LIVE[0, g] != 0.0 and not (abs(X[i, g]) <= bound):  # also catches NaN
-                                ok = False
-                    if not ok:
-                        for g in range(m):
-                            bad = False
-                            for i in range(4):
-                                if LIVE[0, g] != 0.0 and not (abs(X[i, g]) <= bound):
-                                    bad = True
-                            if bad:  # the set stops here with that state; its lane runs on from rest, unstored
-                                fault_k[s0 + g] = k
-                                for i in range(4):
-                                    fault_x[s0 + g, i] = X[i, g]
-                                    X[i, g] = 0.0
-                                LIVE[0, g] = 0.0
-                                live -= 1
+                    live -= _stop_blown_lanes(X, LIVE, bound, m, s0, k, fault_k, fault_x)
                 for g in range(LANES):
                     for i in range(4):
                         XS[i, g] = X[i, g]
@@ -391,6 +368,47 @@ def corner_group(D: np.ndarray, U: np.ndarray, dt: float, bound: float, sel: np.
     for g in range(m):
         if fault_k[s0 + g] >= 0:
             _clear_from(Y, S, store_state, s0 + g, fault_k[s0 + g])
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _load_lanes(D: np.ndarray, s0: int, s1: int, DT: np.ndarray, X: np.ndarray, LIVE: np.ndarray) -> None:
+    """Lane g of DT = parameters of set s0 + g (unused lanes: a copy of the last set, not live), states at rest."""
+    m = s1 - s0
+    for g in range(LANES):
+        s = s0 + g if g < m else s1 - 1
+        for i in range(N_PARAMS):
+            DT[i, g] = D[s, i]
+        for i in range(4):
+            X[i, g] = 0.0
+        LIVE[0, g] = 1.0 if g < m else 0.0
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _stop_blown_lanes(X: np.ndarray, LIVE: np.ndarray, bound: float, m: int, s0: int, k: int, fault_k: np.ndarray,
+                      fault_x: np.ndarray) -> int:
+    """After the step into sample k: every running lane g < m whose state is non-finite or beyond ``bound`` stops
+    (fault_k, fault_x of set s0 + g; its lane runs on from rest, unstored); returns how many stopped. One scan
+    over all lanes first (SIMD), the per-lane search only when something blew up."""
+    ok = True
+    for g in range(LANES):
+        for i in range(4):
+            if LIVE[0, g] != 0.0 and not (abs(X[i, g]) <= bound):  # also catches NaN
+                ok = False
+    stopped = 0
+    if not ok:
+        for g in range(m):
+            bad = False
+            for i in range(4):
+                if LIVE[0, g] != 0.0 and not (abs(X[i, g]) <= bound):
+                    bad = True
+            if bad:
+                fault_k[s0 + g] = k
+                for i in range(4):
+                    fault_x[s0 + g, i] = X[i, g]
+                    X[i, g] = 0.0
+                LIVE[0, g] = 0.0
+                stopped += 1
+    return stopped
 
 
 @njit(cache=True, error_model="numpy", nogil=True)

@@ -213,7 +213,6 @@ def run_batch(spec: TestSpec, corner_params_batch=None, vehicle=None, chunk: int
     """
     from rig_sim.engine.simulator import BlowUp
     from rig_sim.model import corner_eqs as ceq
-    from rig_sim.model.params import CornerParams, load_vehicle
 
     spec.validate()
     if not (isinstance(chunk, int) and chunk >= 1):
@@ -230,29 +229,10 @@ def run_batch(spec: TestSpec, corner_params_batch=None, vehicle=None, chunk: int
         D, names, groups, posts, t, fault = _vehicle_batch(spec, items)
     else:
         model = "corner"
-        if isinstance(corner_params_batch, CornerParams):
-            size = corner_params_batch.batch_size
-            items = [corner_params_batch] if size is None else [corner_params_batch.item(i) for i in range(size)]
-        else:
-            items = list(corner_params_batch) if corner_params_batch is not None else []
-        if not items:
-            raise ParameterError("corner_params_batch", corner_params_batch, "at least one CornerParams")
-        D = _corner_vectors(items, vehicle)
-        names = ceq.OUTPUTS
-        t, post, fault = _posts(spec, vehicle if vehicle is not None else load_vehicle().wheelbase)
-        posts, groups = post[None], np.zeros(len(items), dtype=np.int64)
-    chans = tuple(names) if channels is None else tuple(channels)
-    unknown = [c for c in chans if c not in names]
-    if unknown or len(set(chans)) != len(chans):
-        raise ParameterError("channels", unknown or chans, f"distinct names among {list(names)}")
-    keep_state = channels is None if state is None else bool(state)
-    n_sets, n = len(items), t.size
+        D, names, groups, posts, t, fault = _corner_batch(spec, corner_params_batch, vehicle)
+    n_sets, n = D.shape[0], t.size
     ns = kernel.n_states(model)
-    per = 8 * (len(chans) + (ns if keep_state else 0))
-    if n_sets * n * per > max_bytes:
-        raise ParameterError("channels", chans, f"at most max_bytes={max_bytes} B of results: {n_sets} sets x {n} "
-                             f"samples x {per} B per set-sample = {n_sets * n * per} B; store fewer channels "
-                             f"(state=False) or run fewer sets per call")
+    chans, keep_state, per = _stored(names, channels, state, ns, n_sets, n, max_bytes)
     sel = np.array([names.index(c) for c in chans], dtype=np.int64)
     angles = any(c.split(".")[-1] in ceq.ANGLE_OUTPUTS for c in chans)
     Y = np.empty((n_sets, len(chans), n))
@@ -260,20 +240,6 @@ def run_batch(spec: TestSpec, corner_params_batch=None, vehicle=None, chunk: int
     fault_k = np.full(n_sets, -1, dtype=np.int64)
     fault_x = np.zeros((n_sets, ns))
     kmodel = kernel.model_tag(model)
-    ranges = [(a, min(a + chunk, n_sets)) for a in range(0, n_sets, chunk)]
-    # sets of one road-input group run together (their posts are one array)
-    jobs = []
-    for g in range(posts.shape[0]):
-        idx = np.flatnonzero(groups == g)
-        if idx.size == 0:
-            continue
-        contiguous = idx.size == idx[-1] - idx[0] + 1
-        if not contiguous:
-            raise ParameterError("vehicles", "wheelbase groups", "sets of equal wheelbase next to each other")
-        for a, b in ranges:
-            lo, hi = max(a, int(idx[0])), min(b, int(idx[-1]) + 1)
-            if lo < hi:
-                jobs.append((g, lo, hi))
     dt, bound = spec.sample_period, 1e3
 
     def work(job: tuple[int, int, int]) -> None:
@@ -285,6 +251,7 @@ def run_batch(spec: TestSpec, corner_params_batch=None, vehicle=None, chunk: int
             kernel.simulate_sets(kmodel, D, U, dt, 1, bound, sel, angles, Y, S, keep_state, lo, hi, fault_k,
                                  fault_x)
 
+    jobs = _set_ranges(groups, posts.shape[0], n_sets, chunk)
     if threads == 1 or len(jobs) == 1:
         for j in jobs:
             work(j)
@@ -293,10 +260,8 @@ def run_batch(spec: TestSpec, corner_params_batch=None, vehicle=None, chunk: int
 
         with ThreadPoolExecutor(max_workers=threads) as ex:
             list(ex.map(work, jobs))
-    faults = {}
-    for s_i in np.flatnonzero(fault_k >= 0):
-        k = int(fault_k[s_i])
-        faults[int(s_i)] = BlowUp(model, float(t[k]), k, fault_x[s_i].copy(), set_index=int(s_i))
+    faults = {int(s_i): BlowUp(model, float(t[int(fault_k[s_i])]), int(fault_k[s_i]), fault_x[s_i].copy(),
+                               set_index=int(s_i)) for s_i in np.flatnonzero(fault_k >= 0)}
     if faults and on_fault == "raise":
         raise faults[min(faults)]
     outputs = {c: Y[:, j, :] for j, c in enumerate(chans)}
@@ -305,6 +270,59 @@ def run_batch(spec: TestSpec, corner_params_batch=None, vehicle=None, chunk: int
     return BatchResult(t=t, post=posts[int(groups[0])], outputs=outputs, state=st, fault=fault, chunk=chunk,
                        model=model, channels=chans, faults=faults, bytes_per_set_sample=per,
                        posts=posts if multi else None, post_index=groups if multi else None)
+
+
+def _stored(names: tuple[str, ...], channels, state: bool | None, ns: int, n_sets: int, n: int,
+            max_bytes: int) -> tuple[tuple[str, ...], bool, int]:
+    """(channels stored, states stored, bytes per set-sample) of a batch of ``n_sets`` x ``n`` samples;
+    ParameterError for an unknown or repeated channel and for results over ``max_bytes``."""
+    chans = tuple(names) if channels is None else tuple(channels)
+    unknown = [c for c in chans if c not in names]
+    if unknown or len(set(chans)) != len(chans):
+        raise ParameterError("channels", unknown or chans, f"distinct names among {list(names)}")
+    keep_state = channels is None if state is None else bool(state)
+    per = 8 * (len(chans) + (ns if keep_state else 0))
+    if n_sets * n * per > max_bytes:
+        raise ParameterError("channels", chans, f"at most max_bytes={max_bytes} B of results: {n_sets} sets x {n} "
+                             f"samples x {per} B per set-sample = {n_sets * n * per} B; store fewer channels "
+                             f"(state=False) or run fewer sets per call")
+    return chans, keep_state, per
+
+
+def _corner_batch(spec: TestSpec, corner_params_batch, vehicle) -> tuple:
+    """(D (N, P), output names, road group per set (N,) = 0, posts (1, 4, n), t, fault) of corner sets."""
+    from rig_sim.model import corner_eqs as ceq
+    from rig_sim.model.params import CornerParams, load_vehicle
+
+    if isinstance(corner_params_batch, CornerParams):
+        size = corner_params_batch.batch_size
+        items = [corner_params_batch] if size is None else [corner_params_batch.item(i) for i in range(size)]
+    else:
+        items = list(corner_params_batch) if corner_params_batch is not None else []
+    if not items:
+        raise ParameterError("corner_params_batch", corner_params_batch, "at least one CornerParams")
+    D = _corner_vectors(items, vehicle)
+    t, post, fault = _posts(spec, vehicle if vehicle is not None else load_vehicle().wheelbase)
+    return D, ceq.OUTPUTS, np.zeros(len(items), dtype=np.int64), post[None], t, fault
+
+
+def _set_ranges(groups: np.ndarray, n_groups: int, n_sets: int, chunk: int) -> list[tuple[int, int, int]]:
+    """(road group, first set, end set) of each unit of work: ``chunk`` sets at most, one road-input group each
+    (sets of one group run together: their posts are one array)."""
+    ranges = [(a, min(a + chunk, n_sets)) for a in range(0, n_sets, chunk)]
+    jobs = []
+    for g in range(n_groups):
+        idx = np.flatnonzero(groups == g)
+        if idx.size == 0:
+            continue
+        contiguous = idx.size == idx[-1] - idx[0] + 1
+        if not contiguous:
+            raise ParameterError("vehicles", "wheelbase groups", "sets of equal wheelbase next to each other")
+        for a, b in ranges:
+            lo, hi = max(a, int(idx[0])), min(b, int(idx[-1]) + 1)
+            if lo < hi:
+                jobs.append((g, lo, hi))
+    return jobs
 
 
 def _vehicle_batch(spec: TestSpec, items: list) -> tuple:
