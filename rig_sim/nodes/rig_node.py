@@ -53,6 +53,7 @@ from rig_sim.rig.description import (
     MODES,
     PROFILES,
     ROAD_CLASSES,
+    ROAD_TRACKS,
     SWEEP_TYPES,
     RigParameters,
     TestSpec,
@@ -108,6 +109,10 @@ RIG_PARAMETERS: list[Param] = [
     Param("sensor_seed", _RIG.sensor_seed, "sensor noise seed, -1 = from the test seed", (-1, 2**31 - 1)),
     Param("actuator", _RIG.actuator, "post dynamics: servo (2nd-order servo) or ideal (measured = commanded "
           "motion); the limits apply to both", ACTUATORS),
+    Param("road_tracks", _RIG.road_tracks, "measured road: tracks to posts (left_right, or the left / right "
+          "track on all four)", ROAD_TRACKS),
+    Param("tyre_contact_length", _RIG.tyre_contact_length, "measured road: tyre contact-patch length of the "
+          "enveloping filter [m], 0 = off", (0.0, 2.0)),
 ]
 NODE_PARAMETERS: list[Param] = [
     Param("block_size", 50, "samples per published message (1 = one message per sample) [-]", (1, 10000)),
