@@ -15,7 +15,7 @@ import os
 import sys
 import time
 import warnings
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from concurrent.futures import as_completed
 from dataclasses import dataclass
 from pathlib import Path
@@ -185,51 +185,14 @@ def collect_metrics(out_dir: str | os.PathLike, params_csv: str | os.PathLike | 
                             "re-reading them would replace its metrics.csv with those runs only; run the campaign "
                             "with keep_bags: all to re-read every bag")
     if from_bags or params_csv is not None or transient is not None or not rows:
-        runs = out / "runs"
-        if not runs.is_dir():
-            raise CampaignError(f"{out}: no runs/ folder and no campaign parts (run the campaign first)")
-        channels = camp.channels if camp else dict(DEFAULT_CHANNELS)
         if transient is None and camp is not None:
             transient = camp.transient
-        paths = sorted(str(p) for p in runs.iterdir() if p.is_dir())
-        ext = _read_params_csv(Path(params_csv)) if params_csv else {}
-        groups = [paths[i:i + 16] for i in range(0, len(paths), 16)]
-        bar = None
-        if progress:  # tqdm on a terminal, a line per 10 % in a log
-            from ..progress import bar as progress_bar
-
-            bar = progress_bar(len(paths), 0, "metrics", "bag")
-        results: list[tuple[str, dict | None, str]] = []
-        nw = 0 if len(groups) <= 1 else workers
-        with executor(nw, scheduler) as ex:
-            for f in as_completed([ex.submit(read_many, g, channels, transient) for g in groups]):
-                part = f.result()
-                results.extend(part)
-                if bar is not None:
-                    bar.update(len(part))
-        if bar is not None:
-            bar.close()
-        rows = []
-        for p, r, err in sorted(results, key=lambda x: x[0]):
-            if r is None:
-                log(f"metrics: cannot read bag {p}: {err}")
-                errors.append((p, err))
-                continue
-            for w in r.get("warnings", []):
-                log(f"metrics: {p}: {w}")
-            if r["run_id"] in ext:
-                r["params"] = {**ext[r["run_id"]], **r["params"]}
-            rows.append(r)
+        rows, errors = _read_bags(out, camp.channels if camp else dict(DEFAULT_CHANNELS), transient, params_csv,
+                                  workers, scheduler, progress, log)
         have = {(r["index"], r["road"]) for r in rows}
         failures = [f for f in failures if (f["index"], f["road"]) not in have]
-        fcsv = out / "failures.csv"
-        if not failures and fcsv.exists():
-            with open(fcsv, newline="", encoding="utf-8") as fh:
-                failures = [{"run_id": f["run_id"], "index": int(f["index"]), "road": int(f.get("road") or 0),
-                             "error": f["error"], "message": f["message"],
-                             "params": {k: float(v) for k, v in f.items()
-                                        if k not in ("run_id", "index", "road", "error", "message") and v}}
-                            for f in csv.DictReader(fh)]
+        if not failures:
+            failures = _failures_csv(out / "failures.csv")
     param_names = list(dict.fromkeys([*(camp.names if camp else []), *(k for r in rows for k in r["params"])]))
     for f in failures:
         rows.append({"run_id": f["run_id"], "index": int(f["index"]), "road": int(f["road"]), "status": "failed",
@@ -251,20 +214,75 @@ def collect_metrics(out_dir: str | os.PathLike, params_csv: str | os.PathLike | 
 
     write_csv(out / "metrics.csv", header, (values(r, "") for r in rows))
     write_csv(out / "metrics_errors.csv", ["bag", "error"], errors)
-    pq = None
+    pq = _write_parquet(out / "metrics.parquet", header, (values(r, None) for r in rows))
+    return MetricsResult(rows, errors, out / "metrics.csv", pq, param_names, metric_names, time.perf_counter() - t0)
+
+
+def _read_bags(out: Path, channels: Mapping[str, tuple[str, str]], transient: float | None,
+               params_csv: str | os.PathLike | None, workers: int | None, scheduler: Any, progress: bool,
+               log: Callable[[str], None]) -> tuple[list[dict], list[tuple[str, str]]]:
+    """Metrics rows of every bag under ``out/runs`` (in groups of 16 on the executor) and the unreadable bags."""
+    runs = out / "runs"
+    if not runs.is_dir():
+        raise CampaignError(f"{out}: no runs/ folder and no campaign parts (run the campaign first)")
+    paths = sorted(str(p) for p in runs.iterdir() if p.is_dir())
+    ext = _read_params_csv(Path(params_csv)) if params_csv else {}
+    groups = [paths[i:i + 16] for i in range(0, len(paths), 16)]
+    bar = None
+    if progress:  # tqdm on a terminal, a line per 10 % in a log
+        from ..progress import bar as progress_bar
+
+        bar = progress_bar(len(paths), 0, "metrics", "bag")
+    results: list[tuple[str, dict | None, str]] = []
+    nw = 0 if len(groups) <= 1 else workers
+    with executor(nw, scheduler) as ex:
+        for f in as_completed([ex.submit(read_many, g, channels, transient) for g in groups]):
+            part = f.result()
+            results.extend(part)
+            if bar is not None:
+                bar.update(len(part))
+    if bar is not None:
+        bar.close()
+    rows: list[dict] = []
+    errors: list[tuple[str, str]] = []
+    for p, r, err in sorted(results, key=lambda x: x[0]):
+        if r is None:
+            log(f"metrics: cannot read bag {p}: {err}")
+            errors.append((p, err))
+            continue
+        for w in r.get("warnings", []):
+            log(f"metrics: {p}: {w}")
+        if r["run_id"] in ext:
+            r["params"] = {**ext[r["run_id"]], **r["params"]}
+        rows.append(r)
+    return rows, errors
+
+
+def _failures_csv(fcsv: Path) -> list[dict]:
+    """The failed runs listed in a campaign's failures.csv (none if there is no such file)."""
+    if not fcsv.exists():
+        return []
+    with open(fcsv, newline="", encoding="utf-8") as fh:
+        return [{"run_id": f["run_id"], "index": int(f["index"]), "road": int(f.get("road") or 0),
+                 "error": f["error"], "message": f["message"],
+                 "params": {k: float(v) for k, v in f.items()
+                            if k not in ("run_id", "index", "road", "error", "message") and v}}
+                for f in csv.DictReader(fh)]
+
+
+def _write_parquet(path: Path, header: list[str], rows: Iterable[list]) -> Path | None:
+    """The metrics table as Parquet if pyarrow is installed (else None: the CSV is the table)."""
     try:
         import pyarrow as pa
         import pyarrow.parquet as pq_mod
-
-        cols: dict[str, list] = {h: [] for h in header}
-        for r in rows:
-            for h, v in zip(header, values(r, None)):
-                cols[h].append(v)
-        pq = out / "metrics.parquet"
-        pq_mod.write_table(pa.table(cols), pq)
     except ImportError:
-        pass
-    return MetricsResult(rows, errors, out / "metrics.csv", pq, param_names, metric_names, time.perf_counter() - t0)
+        return None
+    cols: dict[str, list] = {h: [] for h in header}
+    for r in rows:
+        for h, v in zip(header, r):
+            cols[h].append(v)
+    pq_mod.write_table(pa.table(cols), path)
+    return path
 
 
 def read_metrics_csv(path: str | os.PathLike) -> tuple[list[str], dict[str, np.ndarray], list[str]]:
