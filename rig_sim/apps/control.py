@@ -3,7 +3,7 @@
 ``twr``: replicate a target (bag or CSV) on the rig and write the drive, FRF, bags and report.
 
     twr --target BAG_OR_CSV [--channels C ...] [--band 0.5 30] [--edge 1] -o DIR [--vehicle FILE] [--frf FRF.npz]
-        [--iterations 8] [--tolerance 0] [--gain 1] [--method tikhonov|svd] [--beta 1e-3]
+        [--iterations 8] [--tolerance 0.01] [--gain 1] [--method tikhonov|svd] [--beta 1e-3]
         [--pre-roll 1] [--post-roll 1] [--set KEY=VALUE ...] [--no-bags]
 
 DIR gets: ``drive.csv`` (the best drive, ``config/tests/drives`` format), ``drive.drv`` (the same drive as RPC III)
@@ -11,14 +11,13 @@ and ``drive.yaml`` (its rig test file: ``batch --test DIR/drive.yaml`` replays i
 (identified unless ``--frf``),
 ``iterations/drive_XX.csv``, ``bags/iteration_XX`` (one rosbag2 MCAP bag per run), ``report.md``, ``report.json``,
 ``convergence.png``, ``time_histories.png``. Exit status 0 when the last run's in-band error is at most
-``--tolerance`` (or no tolerance was asked), 1 otherwise, 2 on bad input.
+``--tolerance`` (default 1 %; 0: no judgement), 1 otherwise (with a line naming the channel), 2 on bad input.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
-import shutil
 import time
 from pathlib import Path
 
@@ -50,8 +49,9 @@ def add_twr_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--vehicle", help="vehicle YAML on the rig (default config/vehicles/logan.yaml)")
     p.add_argument("--frf", help="use this stored FRF (.npz from an earlier twr run) instead of identifying")
     p.add_argument("--iterations", type=int, default=8, help="maximum number of runs (default 8)")
-    p.add_argument("--tolerance", type=float, default=0.0,
-                   help="stop when every channel's in-band error <= this fraction (e.g. 0.005; default 0: all runs)")
+    p.add_argument("--tolerance", type=float, default=0.01,
+                   help="stop when every channel's in-band error <= this fraction; not reached after --iterations: "
+                        "exit 1 (default 0.01 = 1 %%; 0: run every iteration and do not judge)")
     p.add_argument("--gain", type=float, default=1.0, help="iteration gain g (0 < g <= 2, default 1)")
     p.add_argument("--method", choices=("tikhonov", "svd"), default="tikhonov", help="regularised inverse")
     p.add_argument("--beta", type=float, default=1e-3, help="regularisation, relative to the largest singular value")
@@ -64,28 +64,46 @@ def add_twr_parser(sub) -> argparse.ArgumentParser:
     return p
 
 
-def write_drive_test(path: Path, spec, drive_name: str) -> Path:
-    """A rig parameters file (``config/tests`` layout) that replays the drive file ``drive_name`` (relative)."""
+def process_seconds() -> float:
+    """Wall time since this process started [s] (Linux ``/proc``; the interpreter's start-up and imports
+    included), or since the first call where ``/proc`` is not there."""
+    import os
+
+    try:
+        start_ticks = float(Path("/proc/self/stat").read_text().rsplit(")", 1)[1].split()[19])
+        uptime = float(Path("/proc/uptime").read_text().split()[0])
+        return uptime - start_ticks / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return time.perf_counter() - _T0
+
+
+_T0 = time.perf_counter()
+
+
+def write_drive_test(path: Path, spec, drive_name: str, note: str = "") -> Path:
+    """A rig parameters file (``config/tests`` layout) that replays the drive file ``drive_name`` (relative);
+    ``note``: comment lines at its top (e.g. where the target's t = 0 is on the drive's time line)."""
     params = {"profile": "drive_file", "drive_file": drive_name, "duration": round(spec.duration, 9),
               "start_delay": 0.0, "sample_period": spec.sample_period, "model": spec.model}
     rig = yaml.safe_load(spec.parameters_yaml) if spec.parameters_yaml.strip() else {}
     params.update(rig or {})
-    text = ("# Drive found by time waveform replication (python -m rig_sim.cli twr); replay: batch --test <this "
-            "file>\n" + yaml.safe_dump({"rig": {"ros__parameters": params}}, sort_keys=False))
+    head = "# Drive found by rig control (python -m rig_sim.cli twr / random); replay: batch --test <this file>\n"
+    head += "".join(f"# {ln}\n" for ln in note.splitlines())
+    text = head + yaml.safe_dump({"rig": {"ros__parameters": params}}, sort_keys=False)
     path.write_text(text)
     return path
 
 
 def cmd_twr(args) -> int:
     """Run the ``twr`` subcommand (see the module doc)."""
-    from rig_sim.control import identify, iterate, report, target
+    from rig_sim.control import identify, iterate, report, target, unitcheck
+    from rig_sim.control.drive import write_drive_file
     from rig_sim.formats import drives
     from rig_sim.model.params import load_vehicle
     from rig_sim.recording import write_run_bag
     from rig_sim.rig.description import apply_overrides
     from rig_sim.rig.profiles import load_drive_file
 
-    t_start = time.perf_counter()
     out = Path(args.output)
     if out.exists() and not out.is_dir():
         raise ParameterError("-o", str(out), "a folder (it is a file)")
@@ -110,6 +128,9 @@ def cmd_twr(args) -> int:
         print(f"twr: FRF identified ({frf.info['segments']} averages, {time.perf_counter() - t0:.1f} s)")
     frf.save(out / "frf.npz")
     frf.plot(out / "frf.png", cfg.band)
+    unit_notes = unitcheck.range_notes(tg) + unitcheck.consistency_notes(tg, frf, cfg.band)
+    for note in unit_notes:
+        print(f"twr: {note}")
     bags = out / "bags"
 
     def on_iteration(it, res) -> None:
@@ -118,16 +139,30 @@ def cmd_twr(args) -> int:
 
     res = iterate.replicate(tg, vehicle, frf, cfg, base, work, on_iteration, log=lambda s: print(f"twr: {s}"))
     best = res.best
-    shutil.copyfile(best.drive_file, out / "drive.csv")
-    write_drive_test(out / "drive.yaml", dataclasses.replace(best.spec), "drive.csv")
+    offset = (f"target t = 0 is drive t = {res.n_pre * res.dt:.6g} s (pre-roll {cfg.pre_roll:g} s); the target ends "
+              f"at drive t = {(res.n_pre + tg.n - 1) * res.dt:.6g} s, then {cfg.post_roll:g} s of post-roll")
+    write_drive_file(out / "drive.csv", best.drive, res.dt,
+                     comment=f"drive of time waveform replication (python -m rig_sim.cli twr), iteration {best.index}"
+                             f"\n{offset}")
+    write_drive_test(out / "drive.yaml", dataclasses.replace(best.spec), "drive.csv", offset)
     drives.write_posts(out / "drive.drv", *load_drive_file(out / "drive.csv"))  # the same drive as RPC III
     extra = {"vehicle": args.vehicle or "config/vehicles/logan.yaml", "FRF": args.frf or "identified (frf.npz)",
-             "wall time [s]": f"{time.perf_counter() - t_start:.1f}"}
-    rep = report.write_report(res, out, extra)
+             "time line": offset, "tolerance": f"{100 * cfg.tolerance:g} %" if cfg.tolerance > 0 else "none"}
+    extra.update({f"unit check {k + 1}": n for k, n in enumerate(unit_notes)})
+    rep = report.write_report(res, out, extra, clock=lambda: f"{process_seconds():.1f}")
+    worst = max(res.iterations[-1].metrics, key=lambda m: m.in_band)
     print(f"twr: best iteration {best.index}: worst in-band error {100 * best.worst_in_band:.3f} %; "
-          f"wrote {out / 'drive.csv'}, {rep}")
-    last = res.iterations[-1]
-    return 0 if cfg.tolerance <= 0.0 or last.worst_in_band <= cfg.tolerance else 1
+          f"wrote {out / 'drive.csv'}, {rep} ({process_seconds():.1f} s end to end)")
+    if best.limit is not None:
+        print(f"twr: NOT reached within the actuator limits: the best run's {best.limit.message}; narrow --band or "
+              f"raise the limit (--set ...) if the rig allows it")
+        return 1
+    if cfg.tolerance > 0.0 and worst.in_band > cfg.tolerance:
+        print(f"twr: NOT reached: {worst.channel} in-band error {100 * worst.in_band:.3f} % > --tolerance "
+              f"{100 * cfg.tolerance:g} % after {len(res.iterations)} runs"
+              + (f" ({unit_notes[0]})" if unit_notes else ""))
+        return 1
+    return 0
 
 
 def add_random_parser(sub) -> argparse.ArgumentParser:
@@ -175,7 +210,6 @@ def cmd_random(args) -> int:
     from rig_sim.recording import write_run_bag
     from rig_sim.rig.description import TestSpec, apply_overrides
 
-    t_start = time.perf_counter()
     out = Path(args.output)
     if out.exists() and not out.is_dir():
         raise ParameterError("-o", str(out), "a folder (it is a file)")
@@ -206,8 +240,8 @@ def cmd_random(args) -> int:
     if not args.no_bag:
         write_run_bag(run, out / "bag", overwrite=True)
     extra = {"vehicle": args.vehicle or "config/vehicles/logan.yaml", "FRF": args.frf or "identified (frf.npz)",
-             "wall time end to end [s]": f"{time.perf_counter() - t_start:.1f}"}
-    rep = random_report.write_report(res, out, args.tolerance_db, extra)
+             "time line": "drive t = 0 at rest: frame k starts at k x frame samples"}
+    rep = random_report.write_report(res, out, args.tolerance_db, extra, clock=lambda: f"{process_seconds():.1f}")
     final = res.rms_db[-1]
     worst = int(final.argmax())
     if res.aborted or final[worst] > args.tolerance_db:

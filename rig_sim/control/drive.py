@@ -27,20 +27,24 @@ _LIMIT_UNITS = {"stroke": "m", "velocity": "m/s", "acceleration": "m/s^2"}
 @dataclass(frozen=True)
 class LimitNote:
     """A drive scaled down to stay inside the limits: ``scale`` [-] applied, the ``post`` and ``limit`` that set it,
-    the predicted peak ``value`` before scaling and the allowed ``allowed`` (= fraction * limit), SI units."""
+    the predicted peak ``value`` before scaling and the allowed ``allowed`` (= fraction * limit), SI units; where:
+    ``t`` [s] of the peak on the drive's time line and ``f`` [Hz], the frequency that carries most of that post's
+    motion in the limited quantity (displacement, velocity or acceleration)."""
 
     scale: float
     post: str
     limit: str
     value: float
     allowed: float
+    t: float = float("nan")
+    f: float = float("nan")
 
     @property
     def message(self) -> str:
         """One line for the user."""
         u = _LIMIT_UNITS[self.limit]
         return (f"drive scaled by {self.scale:.4f}: post {self.post} {self.limit} {self.value:.4g} {u} would exceed "
-                f"{self.allowed:.4g} {u} (limit x fraction)")
+                f"{self.allowed:.4g} {u} (limit x fraction) at t = {self.t:.3f} s, mostly at {self.f:.3g} Hz")
 
 
 def servo_response(u: np.ndarray, rig: RigParameters, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -66,15 +70,21 @@ def fit_to_limits(u: np.ndarray, rig: RigParameters, dt: float,
     module doc) with the note saying which limit set the scale."""
     if not 0.0 < fraction <= 1.0:
         raise ParameterError("limit_fraction", fraction, "0 < fraction <= 1")
-    r = limit_ratios(u, rig, dt, fraction)
+    y, v, a = servo_response(u, rig, dt)
+    lims = {"stroke": rig.stroke_limit, "velocity": rig.velocity_limit, "acceleration": rig.acceleration_limit}
+    motion = {"stroke": y, "velocity": v, "acceleration": a}
+    r = {k: np.max(np.abs(m), axis=1) / (fraction * lims[k]) for k, m in motion.items()}
     name = max(r, key=lambda k: float(np.max(r[k])))
     worst = float(np.max(r[name]))
     if worst <= 1.0:
         return u, None
     p = int(np.argmax(r[name]))
-    lim = {"stroke": rig.stroke_limit, "velocity": rig.velocity_limit, "acceleration": rig.acceleration_limit}[name]
+    x = motion[name][p]
+    spec = np.abs(np.fft.rfft(x - x.mean())) ** 2
+    f = np.fft.rfftfreq(x.size, dt)
     scale = 1.0 / worst
-    return u * scale, LimitNote(scale, POST_LABELS[p], name, worst * fraction * lim, fraction * lim)
+    return u * scale, LimitNote(scale, POST_LABELS[p], name, worst * fraction * lims[name], fraction * lims[name],
+                                float(np.argmax(np.abs(x)) * dt), float(f[1 + np.argmax(spec[1:])]))
 
 
 def write_drive_file(path: str | Path, u: np.ndarray, dt: float, comment: str = "") -> Path:

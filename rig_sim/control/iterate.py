@@ -145,6 +145,19 @@ def base_spec(target: Target, spec: TestSpec | None = None) -> TestSpec:
     return TestSpec.from_dict(d)
 
 
+def extend_error(err: np.ndarray, n_pre: int, n_post: int, n_fade: int = 200) -> np.ndarray:
+    """The window's error (n_ch, n) on the drive's whole time line (n_pre + n + n_post): outside the window its
+    first / last value held and faded to 0 over ``n_fade`` samples (a target cut off mid-motion would otherwise
+    make the error a step, which the inverse turns into a broadband drive spike)."""
+    n_ch, n = err.shape
+    e = np.zeros((n_ch, n_pre + n + n_post))
+    e[:, n_pre:n_pre + n] = err
+    f_pre, f_post = min(n_fade, n_pre), min(n_fade, n_post)
+    e[:, n_pre - f_pre:n_pre] = err[:, :1] * edge_taper(f_pre, f_pre, 0)
+    e[:, n_pre + n:n_pre + n + f_post] = err[:, -1:] * edge_taper(f_post, 0, f_post)
+    return e
+
+
 def replicate(target: Target, vehicle, frf: FRF, config: TWRConfig | None = None, spec: TestSpec | None = None,
               work_dir: str | Path = ".", on_iteration: Callable[[Iteration, object], None] | None = None,
               log: Callable[[str], None] | None = None) -> TWRResult:
@@ -172,19 +185,13 @@ def replicate(target: Target, vehicle, frf: FRF, config: TWRConfig | None = None
     total = n_pre + n + n_post
     win = slice(n_pre, n_pre + n)
     taper = edge_taper(total, n_pre, n_post)
-    fade_in = edge_taper(min(int(round(cfg.error_fade / dt)), n_pre), min(int(round(cfg.error_fade / dt)), n_pre), 0)
-    fade_out = edge_taper(min(int(round(cfg.error_fade / dt)), n_post), 0, min(int(round(cfg.error_fade / dt)), n_post))
     work = Path(work_dir)
     work.mkdir(parents=True, exist_ok=True)
     out = TWRResult(target, cfg, inv, n_pre=n_pre, n_post=n_post, dt=dt)
     u = np.zeros((4, total))
     err = target.data.copy()
     for k in range(cfg.max_iterations):
-        e_ext = np.zeros((len(target.channels), total))
-        e_ext[:, win] = err
-        e_ext[:, n_pre - fade_in.size:n_pre] = err[:, :1] * fade_in
-        e_ext[:, n_pre + n:n_pre + n + fade_out.size] = err[:, -1:] * fade_out
-        du = inv.apply(e_ext, dt) * taper
+        du = inv.apply(extend_error(err, n_pre, n_post, int(round(cfg.error_fade / dt))), dt) * taper
         u_new, note = fit_to_limits(u + (1.0 if k == 0 else cfg.gain) * du, rig, dt, cfg.limit_fraction)
         if note is not None and log is not None:
             log(f"iteration {k}: {note.message}")

@@ -102,8 +102,10 @@ def summary_dict(res: RandomResult, tol_db: float) -> dict:
             "predicted_rms": {k: v[0].tolist() for k, v in pl.rms.items()}}
 
 
-def write_report(res: RandomResult, out_dir: str | Path, tol_db: float, extra: dict | None = None) -> Path:
-    """``report.md``, ``report.json``, ``spectra.npz``, ``asd.png``, ``coherence.png``, ``db_history.png``."""
+def write_report(res: RandomResult, out_dir: str | Path, tol_db: float, extra: dict | None = None,
+                 clock=None) -> Path:
+    """``report.md``, ``report.json``, ``spectra.npz``, ``asd.png``, ``coherence.png``, ``db_history.png``;
+    ``clock()`` (if given) is read after the figures: the wall time end to end [s]."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     asd_plot(res, out / "asd.png")
@@ -112,7 +114,10 @@ def write_report(res: RandomResult, out_dir: str | Path, tol_db: float, extra: d
     np.savez_compressed(out / "spectra.npz", f=res.plan.f, S_spec=res.plan.S_spec, S_resp=res.S_resp,
                         lines=res.plan.lines, channels=np.array(res.spec.channels), rms_db=np.array(res.rms_db))
     data = summary_dict(res, tol_db)
-    data["extra"] = extra or {}
+    extra = dict(extra or {})
+    if clock is not None:
+        extra["wall time end to end [s]"] = clock()
+    data["extra"] = extra
     (out / "report.json").write_text(json.dumps(data, indent=2))
     conv = data["converged_frame"]
     lines = [f"# Random vibration control: {res.spec.source or 'spec'}", "",

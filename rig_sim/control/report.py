@@ -76,13 +76,17 @@ def summary_dict(res: TWRResult) -> dict:
     }
 
 
-def write_report(res: TWRResult, out_dir: str | Path, extra: dict | None = None) -> Path:
-    """Write ``report.md``, ``report.json``, ``convergence.png`` and ``time_histories.png`` into ``out_dir``."""
+def write_report(res: TWRResult, out_dir: str | Path, extra: dict | None = None, clock=None) -> Path:
+    """Write ``report.md``, ``report.json``, ``convergence.png`` and ``time_histories.png`` into ``out_dir``;
+    ``clock()`` (if given) is read after the figures: the wall time end to end [s] in the report."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     convergence_plot(res, out / "convergence.png")
     time_plot(res, out / "time_histories.png")
     data = summary_dict(res)
+    extra = dict(extra or {})
+    if clock is not None:
+        extra["wall time end to end [s]"] = clock()
     if extra:
         data["extra"] = extra
     (out / "report.json").write_text(json.dumps(data, indent=2))

@@ -3,6 +3,7 @@ and the whole iteration on the full vehicle (a short ISO road record; the full d
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import json
 import warnings
@@ -145,6 +146,7 @@ def test_limit_scaling_names_the_limit(tmp_path):
     scaled, note = drive.fit_to_limits(big, rig, DT, 0.9)
     assert note is not None and note.post == "RL" and note.limit == "acceleration"
     assert "RL acceleration" in note.message and note.scale < 1.0
+    assert note.f == pytest.approx(20.0, abs=0.3) and 0.5 <= note.t <= 4.5  # which frequency, and when
     _, _, a = drive.servo_response(scaled, rig, DT)
     assert np.max(np.abs(a)) == pytest.approx(0.9 * rig.acceleration_limit, rel=1e-6)
     p = drive.write_drive_file(tmp_path / "d.csv", scaled, DT)
@@ -245,9 +247,14 @@ def test_cli_twr_on_a_csv_target(short_demo, tmp_path, capsys):
     csv = target.write_csv(tg, tmp_path / "target.csv")
     frf_path = frf.save(tmp_path / "frf_in.npz")
     out = tmp_path / "out"
-    rc = main(["twr", "--target", str(csv), "--frf", str(frf_path), "--iterations", "2", "-o", str(out)])
+    rc = main(["twr", "--target", str(csv), "--frf", str(frf_path), "--iterations", "2", "--tolerance", "0",
+               "-o", str(out)])
     assert rc == 0
     assert "iteration 1" in capsys.readouterr().out
+    head = (out / "drive.csv").read_text().splitlines()[:3]
+    assert "target t = 0 is drive t = 1 s" in head[1] and head[2] == "t,fl,fr,rl,rr"
+    assert "target t = 0 is drive t = 1 s" in (out / "drive.yaml").read_text()
+    assert "wall time end to end [s]" in (out / "report.md").read_text()
     for name in ("drive.csv", "drive.yaml", "frf.npz", "frf.png", "report.md", "report.json", "convergence.png"):
         assert (out / name).is_file(), name
     replay = load_test(out / "drive.yaml")
@@ -258,9 +265,30 @@ def test_cli_twr_on_a_csv_target(short_demo, tmp_path, capsys):
         s = bag.read("/suspension/sensors")
     assert len(s) == tf.size
     assert "| acc_cg |" in (out / "report.md").read_text()
+    # the tolerance (default 1 %) not reached in one run: exit 1 and a line naming the channel
+    assert main(["twr", "--target", str(csv), "--frf", str(frf_path), "--iterations", "1", "--no-bags",
+                 "-o", str(tmp_path / "one")]) == 1
+    last = capsys.readouterr().out.strip().splitlines()[-1]
+    assert last.startswith("twr: NOT reached: ") and "> --tolerance 1 % after 1 runs" in last
     # bad input: one line, exit 2
     assert main(["twr", "--target", str(csv), "--band", "30", "0.5", "-o", str(tmp_path / "x")]) == 2
     assert "band" in capsys.readouterr().err
+
+
+def test_unit_check_flags_g_and_mm_mislabels(short_demo):
+    from rig_sim.control import unitcheck
+
+    tg, frf, _, _, _ = short_demo
+    assert unitcheck.range_notes(tg) == [] and unitcheck.consistency_notes(tg, frf, (0.5, 30.0)) == []
+    bad = dataclasses.replace(tg, data=tg.data.copy())
+    bad.data[tg.channels.index("acc_cg")] *= target.G0  # 'acc_cg [g]' on data in m/s^2
+    bad.data[tg.channels.index("disp_strut_fr")] *= 1e-3  # 'disp_strut_fr [mm]' on data in m
+    notes = unitcheck.consistency_notes(bad, frf, (0.5, 30.0))
+    assert len(notes) == 2
+    assert any("acc_cg" in n and "factor 9.807" in n and "unit g on data in m/s^2" in n for n in notes)
+    assert any("disp_strut_fr" in n and "factor 0.001" in n and "unit mm on data in m" in n for n in notes)
+    tiny = dataclasses.replace(tg, data=tg.data * 1e-4)
+    assert any("outside the plausible" in n for n in unitcheck.range_notes(tiny))
 
 
 def test_target_from_a_bag_equals_the_run(short_demo, tmp_path):
