@@ -152,6 +152,9 @@ def cmd_run(args) -> int:
     spec = apply_overrides(load_test(args.test), args.set or [])
     vehicle = _load_vehicle(args.vehicle)
     preflight.gate(spec, vehicle, args.run_into_limits, lambda m: print(m, file=sys.stderr))
+    if spec.profile == "measured":  # what the road is (docs/measured_data.md)
+        from rig_sim.rig.measured import describe
+        print(describe(spec, vehicle), file=sys.stderr)
     outdir = Path(args.output)
     try:  # before the run: a bad output path is reported at once
         outdir.mkdir(parents=True, exist_ok=True)

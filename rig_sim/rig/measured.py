@@ -40,6 +40,7 @@ from scipy.ndimage import uniform_filter1d
 
 from rig_sim.errors import ParameterError
 from rig_sim.formats import FormatWarning, crg, csvfile, si_unit
+from rig_sim.layout import POST_LABELS
 from rig_sim.rig import road
 from rig_sim.rig.description import ROAD_TRACKS, TestSpec
 
@@ -171,7 +172,8 @@ def _load_crg(p: Path, tracks: tuple[float, float] | None, road_tracks: str) -> 
         post = (1, 1, 3, 3)
     else:
         post = (0, 1, 2, 3)
-    return RoadProfile(x, z, ("v=+tf/2", "v=-tf/2", "v=+tr/2", "v=-tr/2"), post, None, str(p))
+    names = tuple(f"{post_name} path v={vk:+.3f} m" for post_name, vk in zip(POST_LABELS, v))
+    return RoadProfile(x, z, names, post, None, str(p))
 
 
 # --------------------------------------------------------------------------------------------- filters
@@ -317,3 +319,15 @@ def iso_class(z: np.ndarray, dx: float, n_min: float = 0.011, n_max: float = 2.8
     gd0 = float(np.exp(np.mean(np.log(g[m]) + 2.0 * np.log(n[m] / road.ISO_N0))))
     k = int(np.clip(round(math.log(gd0 / road.iso_gd0("A"), 4.0)), 0, 7))
     return IsoEstimate(gd0, "ABCDEFGH"[k], (float(lo), float(hi)), n, g)
+
+
+def describe(spec: TestSpec, vehicle) -> str:
+    """One line for a ``profile: measured`` test: the road file, its length, speed and each track's ISO 8608 class
+    (``iso_class``), so the user sees what the road is."""
+    rig = spec.rig()
+    prof = load_profile(spec.drive_file, vehicle_tracks(vehicle), rig.road_tracks)
+    classes = ", ".join(f"{iso_class(z, prof.dx, rig.psd_n_min, rig.psd_n_max).road_class} ({name})"
+                        for name, z in zip(prof.track_names, prof.z))
+    speed = (f"{spec.speed:g} m/s" if prof.speed is None else
+             f"{prof.speed.min():g}..{prof.speed.max():g} m/s (file)")
+    return f"measured road {prof.source}: {prof.length:.1f} m at {speed}, ISO 8608 class {classes}"

@@ -279,3 +279,14 @@ def test_road_preview_of_a_bad_file_is_one_line_exit_2(tmp_path, capsys):
     assert main(["road", str(f)]) == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and "strictly increasing distance" in err
+
+
+def test_cli_run_of_a_measured_road_states_its_iso_class(tmp_path, vehicle):
+    x, (left, right) = iso_profile("D", 120.0, seed=8)
+    f = write_csv(tmp_path / "d.csv", x, (left, right))
+    test = tmp_path / "d.yaml"
+    test.write_text(f"profile: measured\nroad_file: {f.name}\nspeed: 8\nduration: 1\nmodel: corner\n")
+    r = subprocess.run([sys.executable, "-m", "rig_sim.cli", "run", "--test", str(test), "-o", str(tmp_path / "o"),
+                        "--no-summary"], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert "ISO 8608 class D (left), D (right)" in r.stderr and "120.0 m at 8 m/s" in r.stderr
