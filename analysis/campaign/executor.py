@@ -27,9 +27,8 @@ def keep_heap() -> bool:
     up to 32 MiB from the heap, not from ``mmap``; no trimming below 1 GiB free). Once per process; True if set.
 
     A campaign worker allocates and frees several MB per bag (message buffers, decoded arrays); with glibc's
-    default thresholds every such buffer is a fresh ``mmap`` whose pages fault in again: measured on the paper
-    protocol 1.0e7 minor page faults and 21 s of system time, 50 -> 40 s end to end with this (2 cores, load
-    1.4-1.8). Memory only; no result changes. Elsewhere than glibc (or without ctypes) nothing happens."""
+    default thresholds every such buffer is a fresh ``mmap`` whose pages fault in again and are zeroed, a large
+    share of a paper campaign's time (figures in docs/performance.md, "Campaign end to end"). Memory only; no result changes. Elsewhere than glibc (or without ctypes) nothing happens."""
     global _heap_kept
     if _heap_kept is None:
         _heap_kept = False

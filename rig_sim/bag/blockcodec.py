@@ -7,10 +7,8 @@ bytes -> object -> arrays on read) and a copy of the result. This codec compiles
 one straight-line Python function each way: every array goes into the output with one buffer copy (write) or
 comes out as a read-only ``np.frombuffer`` view (read); :meth:`BlockCodec.fill_series` encodes a whole run's
 messages of one layout in place (one numpy copy per field for all of them: ``rig_sim.recording.write_run_bag``).
-Measured by ``python bench/bench_bag.py --repeats 15`` (its "block codec" lines, campaign bag, CPU medians,
-2026-12-19): encode + decode of a bag's block messages 4.62 ms with rosbags' serde vs 1.44 ms here, x3.2
-(encode SensorFrame x2.2, SuspensionState x2.8; decode x3.4 / x4.6); see docs/logs.md for the bag end to end
-with and without it (``--no-block-codec``).
+``python bench/bench_bag.py`` (its "block codec" lines) measures it against rosbags' serde on a campaign bag's
+block messages, and the bag end to end with and without it (``--no-block-codec``); figures in docs/logs.md.
 It is used only for types whose every field it supports (primitive scalars,
 unbounded strings, nested messages, unbounded sequences of primitives); any other type returns ``None``
 from :func:`codec_for` and goes through rosbags.

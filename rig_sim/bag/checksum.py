@@ -1,9 +1,8 @@
 """CRC-32 (the zlib / IEEE 802.3 polynomial MCAP uses) at memory speed: zlib-ng's SIMD ``crc32``.
 
-The standard library's ``zlib.crc32`` (zlib 1.2.13 here) runs at ~1.3-1.6 GB/s: on a campaign-like bag
-(4.8 MB of chunk records) that is ~3.5 ms of the write and the same again of the read, more than zstd
-itself. ``zlib_ng.zlib_ng.crc32`` gives the same values at ~20 GB/s (measured on this 2-core machine;
-``bench/bench_bag.py``). :data:`ZLIB_FOR_MCAP` stands in for the ``zlib`` module inside ``mcap.writer``,
+The standard library's ``zlib.crc32`` is slower than zstd itself on a campaign-like bag's chunk records (in
+the write and again in the read); ``zlib_ng.zlib_ng.crc32`` gives the same values an order of magnitude faster
+(``bench/bench_bag.py``; figures in docs/performance.md, "Bag write and read"). :data:`ZLIB_FOR_MCAP` stands in for the ``zlib`` module inside ``mcap.writer``,
 so the mcap writer's chunk, data-section and summary CRCs use it too.
 """
 

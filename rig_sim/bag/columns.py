@@ -163,8 +163,8 @@ class StreamBuilder:
 def _concatenate(parts: dict[str, list[np.ndarray]]) -> dict[str, np.ndarray]:
     """``{name: np.concatenate(arrays)}``, each field a row of one preallocated 2-D array per (dtype, length).
 
-    One allocation instead of one per field: on a campaign bag (~60 fields of 10 000 samples) ~3x faster than
-    a ``np.concatenate`` per field, whose cost is mostly fresh memory (measured, bench/bench_bag.py's read).
+    One allocation instead of one per field: the cost of a ``np.concatenate`` per field is mostly fresh memory, and
+    a campaign bag has ~60 fields (bench/bench_bag.py's read; figure in docs/performance.md).
     """
     groups: dict[tuple[np.dtype, int], list[str]] = defaultdict(list)
     for name, arrays in parts.items():

@@ -10,9 +10,9 @@ as YAML; rosbag2's ``update_metadata`` runs at open and close). Chunks are compr
 indexes; the summary section holds repeated schemas/channels, statistics, chunk and metadata indexes.
 
 Compression (``compression=``): ``"zstd"`` (level :data:`ZSTD_LEVEL`), ``"zstd:<level>"`` (-7..22), ``"lz4"``
-or ``"none"``. The default is zstd's first "fast" level, -1: on campaign-like bags (``bench/bench_bag.py``,
-2-core machine) zstd alone compresses their chunks at ~3700 MB/s at level -1, ~1850 at level 1, ~1060 at level 3
-(main's default), for ratios 4.21, 4.40, 4.48; lower levels gain little more speed (-5: ~4400 MB/s, 4.15).
+or ``"none"``. The default is zstd's first "fast" level, -1: on campaign-like bags it compresses about twice as
+fast as level 1 and three times as fast as level 3 for a ratio a few per cent lower, and lower levels gain little
+more speed (``bench/bench_bag.py``'s table of levels; figures in docs/performance.md, "Bag write and read").
 The mcap writer has no level option, so its ``zstandard``
 module reference is replaced by :class:`_ZstdAtLevel`, which compresses at the level of the writer in
 progress (a thread-local value; level 3, zstandard's own default, when no BagWriter is calling).
@@ -33,8 +33,8 @@ rename (tens of microseconds) a SIGKILL leaves metadata.yaml one chunk behind: `
 
 Speed (campaigns write thousands of bags): the metadata text is filled into a template per bag shape instead
 of a YAML dump; QoS texts are cached; :meth:`BagWriter.reserve` lets ``rig_sim.recording.write_run_bag`` encode a
-run's block messages straight into one buffer kept from bag to bag (fresh memory costs a page fault per 4 KiB,
-~2.5 us on this VM), from which the mcap writer takes them. Measured in docs/logs.md ("Performance").
+run's block messages straight into one buffer kept from bag to bag (fresh memory costs a page fault per 4 KiB),
+from which the mcap writer takes them. Measured in docs/logs.md ("Performance").
 """
 
 from __future__ import annotations

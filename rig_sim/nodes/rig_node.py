@@ -250,7 +250,7 @@ class RigNode(Node):
         limit = self.get_parameter("autostart_wait").value
         # every consumer, by name, listens to the actuator stream and to the (latched) test description. Not a
         # count of subscribers: any other one (a foxglove node, a monitor) would stand in for a consumer whose
-        # discovery is still under way, and the test would start without it (issue 12)
+        # discovery is still under way, and the test would start without it
         names = self._subscriber_names(topics.ACTUATOR) & self._subscriber_names(topics.TEST)
         missing = [c for c in consumers if not _present(c, names)]
         if (waited < PEER_DISCOVERY or self._peers.unheard(self.count_publishers(topics.STATUS))) and waited < limit:

@@ -46,9 +46,9 @@ from rig_sim.rig.description import MODELS, TestSpec
 #: gaps, model blow-ups and foreign input are reported here (and in the log)
 TOPIC_DIAGNOSTICS = topics.DIAGNOSTICS_SUSPENSION
 #: wait at most this long [s] for the test description (and the rig's status) of a new test. The latched /rig/test
-#: arrives within ~0.1 s of the first block (a restarted suspension, 20 runs at load 4: worst 0.07 s). It used to come
-#: 2.6-3.0 s late now and then: the stream history's burst overflowed the rig's shared-memory segment and the one
-#: description sample was repaired at its writer's next heartbeat, 3 s by default (config/dds/fastdds.xml now).
+#: arrives within a fraction of a second of the first block, even for a restarted suspension, as long as the DDS
+#: profile (config/dds/fastdds.xml) gives the stream history's burst room in shared memory and repairs a lost sample
+#: at a short heartbeat (with the default 3 s heartbeat a late joiner's description could come seconds late).
 #: Blocks wait queued meanwhile, so a longer wait costs latency, never samples.
 DESCRIPTION_WAIT = 2.0
 

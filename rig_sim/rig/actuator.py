@@ -195,7 +195,7 @@ class ActuatorBank:
         wn = 2.0 * math.pi * self.servo.bandwidth
         wn2, c2 = wn * wn, 2.0 * self.servo.damping * wn
         # The recursion on plain floats, post by post (numpy's per-call overhead dominates a (4,) state): the
-        # operations of the former all-posts numpy step element by element in the same order, so the same
+        # operations of a numpy step over all four posts, element by element in the same order, so the same
         # bits. Then the measured acceleration and the limits over the whole block at once; a breach ends the
         # block at its first sample (the samples after it are computed and dropped, nothing is clipped).
         up = None if self._u_prev is None else self._u_prev.tolist()
