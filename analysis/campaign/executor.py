@@ -28,7 +28,8 @@ def keep_heap() -> bool:
 
     A campaign worker allocates and frees several MB per bag (message buffers, decoded arrays); with glibc's
     default thresholds every such buffer is a fresh ``mmap`` whose pages fault in again and are zeroed, a large
-    share of a paper campaign's time (figures in docs/performance.md, "Campaign end to end"). Memory only; no result changes. Elsewhere than glibc (or without ctypes) nothing happens."""
+    share of a paper campaign's time (figures in docs/performance.md, "Campaign end to end"). Memory only; no
+    result changes. Elsewhere than glibc (or without ctypes) nothing happens."""
     global _heap_kept
     if _heap_kept is None:
         _heap_kept = False

@@ -2,8 +2,9 @@
 
 The standard library's ``zlib.crc32`` is slower than zstd itself on a campaign-like bag's chunk records (in
 the write and again in the read); ``zlib_ng.zlib_ng.crc32`` gives the same values an order of magnitude faster
-(``bench/bench_bag.py``; figures in docs/performance.md, "Bag write and read"). :data:`ZLIB_FOR_MCAP` stands in for the ``zlib`` module inside ``mcap.writer``,
-so the mcap writer's chunk, data-section and summary CRCs use it too.
+(``bench/bench_bag.py``; figures in docs/performance.md, "Bag write and read"). :data:`ZLIB_FOR_MCAP` stands in
+for the ``zlib`` module inside ``mcap.writer``, so the mcap writer's chunk, data-section and summary CRCs use it
+too.
 """
 
 from __future__ import annotations
