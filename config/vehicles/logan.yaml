@@ -33,6 +33,7 @@ front:   # the paper's modified Macpherson geometry model, one front corner
   C: {value: 0.31, unit: m, source: "Table 1 (|oq|, control-arm length, Fig. 6)"}
   alpha_deg: {value: 74.0, unit: deg, source: "Table 1 (angle of ow above the y axis)"}
   theta0_deg: {value: 3.0, unit: deg, source: "Table 1 (static control-arm angle, arm pointing outward and down)"}
+  tyre: {value: linear, unit: "-", source: "the paper's bilateral spring; 'unilateral': the load never drops below 0 (the wheel lifts off its pad)"}
 
 rear:    # twist-beam rear corners: linear quarter-car corners (no data in the paper)
   ms: {value: 166.0, unit: kg, source: "assumed: rear static sprung load per corner from the Table 1 CG, body mass 955 kg"}
@@ -40,6 +41,7 @@ rear:    # twist-beam rear corners: linear quarter-car corners (no data in the p
   ks: {value: 14000.0, unit: N/m, source: "assumed: wheel rate giving a 1.4 Hz rear ride frequency (front 1.2 Hz, usual flat-ride split)"}
   cs: {value: 800.0, unit: N s/m, source: "assumed: wheel damping giving about 0.25 of critical on the rear body mode"}
   kt: {value: 210000.0, unit: N/m, source: "assumed: same tyre as the front (Table 1)"}
+  tyre: {value: linear, unit: "-", source: "as the front: linear (the paper's) or unilateral"}
 
 kinematics:  # 3-D hard-point data not in the 2-D paper model (see docs/model.md)
   top_mount_x: {value: 0.0454, unit: m, source: "assumed: w behind q so that the static caster is 4.0 deg (paper Fig. 7: 3.9-4.1 deg)"}
