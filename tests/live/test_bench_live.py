@@ -1,7 +1,6 @@
-"""bench/bench_live.py (issue 11, item 13): its clocks start at the rig's test start stamp, and a run in which
-the listener receives no ActuatorState reports NaN figures and why instead of crashing
-(formerly ``UnboundLocalError: cpu_listener0``; and a listener that discovered the rig late started its RTF
-clock at the first message it received, so the backlog burst showed RTF > 1 and a 1.9 s p99)."""
+"""bench/bench_live.py: its clocks start at the rig's test start stamp (a listener that discovers the rig late
+must not start its RTF clock at the first message it receives: the backlog burst would show RTF > 1 and a long
+p99), and a run in which the listener receives no ActuatorState reports NaN figures and why instead of crashing."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
-"""Discovery and delivery on the way in and out (issue 12's lost suspension stream, the CI's lost messages).
+"""Discovery and delivery on the way in and out (a suspension stream lost at discovery, messages lost in CI).
 
-Each test fails on the code before the fix (commit 926b5b3):
+Each test fails without the fix it guards:
 - participants that join an idle one on the domain must meet it quickly: Fast DDS answers a new participant once,
   the idle participant's answer is often lost, and without ``config/dds/fastdds.xml`` the pair met only at the next
   announcement, up to 3 s later;
@@ -9,8 +9,8 @@ Each test fails on the code before the fix (commit 926b5b3):
 - a suspension with named ``consumers`` leaves only after they have every sample;
 - a late joiner (a restarted suspension) gets the latched test description together with the stream's history:
   the history burst overflowed the writer's 512 KiB shared-memory segment, the one description sample was dropped
-  and Fast DDS repaired it only at the writer's next periodic heartbeat, 3 s by default (fails with the profile of
-  commit 73247b3).
+  and Fast DDS repaired it only at the writer's next periodic heartbeat, 3 s by default (fails with a 512 KiB
+  segment and the default heartbeat).
 """
 
 from __future__ import annotations
@@ -172,10 +172,10 @@ print(json.dumps(first), flush=True)
 def test_late_joiners_get_the_latched_description_with_the_stream_history(ros_node) -> None:
     """The test's node plays the rig: 300 blocks (~3 MB) of ~10 kB actuator blocks already sent, more at 20 Hz
     (reliable, transient local), and one latched test description. Joiners (a restarted suspension, a recorder)
-    arrive two at a time; each must get the description within 1 s of its first block. With the profile of commit
-    73247b3 this failed in 8 of 10 runs (3 of 3 with these 8 rounds): in about 1 of 6 joins the description came
-    2.5-3.0 s after the first block (the history burst overflowed the sender's 512 KiB shared-memory segment; the
-    description was repaired at its writer's next heartbeat, 3 s by default); with config/dds/fastdds.xml 0 of 8."""
+    arrive two at a time; each must get the description within 1 s of its first block. With a 512 KiB shared-memory
+    segment and the default 3 s heartbeat a joiner's description came seconds after its first block (the history
+    burst overflowed the sender's segment; the description was repaired only at its writer's next heartbeat);
+    config/dds/fastdds.xml prevents it (counts in docs/performance.md)."""
     from rig_interfaces.msg import ActuatorState, TestDescription
     from rig_sim import topics
     from rig_sim.nodes import qos

@@ -1,4 +1,4 @@
-"""Trust in the live chain over DDS (issue 11 items 1-7, 11): no client can kill a node, no sample is
+"""Trust in the live chain over DDS: no client can kill a node, no sample is
 duplicated or silently lost, faults reach the rig status, and the rig says what it is doing."""
 
 from __future__ import annotations

@@ -317,7 +317,7 @@ def test_rosbag2_like_file_with_unknown_schema(tmp_path: Path) -> None:
             list(r.messages())
 
 
-# ------------------------------------------------------------------ issue 10: libraries, duplicates, corruption
+# ------------------------------------------------------------------ libraries, duplicates, corruption
 def _streams(path: Path) -> dict:
     with open_bag(path) as bag:
         out = {}

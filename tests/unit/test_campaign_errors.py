@@ -1,4 +1,4 @@
-"""Campaign inputs that are wrong give one clear line and exit code 2, never a traceback (issue 11 items 9, 10):
+"""Campaign inputs that are wrong give one clear line and exit code 2, never a traceback:
 an empty campaign file, an output path that is a file or cannot be written, a report with fewer than 4 runs."""
 
 from __future__ import annotations

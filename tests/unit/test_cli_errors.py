@@ -1,7 +1,7 @@
 """Bad input to the command-line tools: one clear line naming the input, exit status 2, never a traceback.
 
-Issue 11, items 9 (a test file that is not YAML or carries a YAML tag, a missing vehicle file, ...) and 10 (an
-empty test file silently ran the default step test). Each case runs the tool's ``main`` in-process (the
+Cases: a test file that is not YAML or carries a YAML tag, a missing vehicle file, ...; an empty test file (it
+must not run the default step test silently). Each case runs the tool's ``main`` in-process (the
 exception would escape it) and, for the executables, once as a subprocess (stderr must be one line).
 """
 

@@ -1,4 +1,4 @@
-"""Trust in the live chain, the parts that need no DDS (issue 11): ramp-down, --help of every executable,
+"""Trust in the live chain, the parts that need no DDS: ramp-down, --help of every executable,
 the README's class D example, the signal flag and the guarded callbacks."""
 
 from __future__ import annotations
@@ -50,7 +50,7 @@ def test_ramp_down_reaches_zero_within_half_the_limits() -> None:
 
 
 def test_readme_class_d_example_runs_without_a_limit_fault() -> None:
-    """The README's offline example (issue 11 item 12): class D at 10 m/s finishes, at 20 m/s it faults."""
+    """The README's offline example: class D at 10 m/s finishes, at 20 m/s it faults."""
     from rig_sim.engine.run import run_test
     from rig_sim.model.params import load_vehicle
     from rig_sim.rig.description import apply_overrides, load_test
