@@ -1,11 +1,11 @@
-"""Bag write + read on campaign-like bags: this code beside main's (before issue 10), and beside zstd's own speed.
+"""Bag write + read on campaign-like bags: this code beside an older commit's, and beside zstd's own speed.
 
 A *campaign-like bag* is what ``analysis campaign`` writes per run (config/campaigns/paper_table3.yaml's bag
 settings): one 10 s test at 1 kHz (corner model, class C road at 20 m/s), topics /rig/test, /rig/status,
 /suspension/sensors, /suspension/state in blocks of 1000 samples, written by ``rig_sim.recording.write_run_bag``
 and read back as the metrics do (``open_bag(path, strict=True).read_many()``).
 
-*Main's code* is taken from git (``--old``, default the last commit before issue 10): its ``rig_sim/bag/*.py``
+*The older code* is taken from git (``--old``, default :data:`OLD_COMMIT`, the cdr.py codec + hand MCAP scanner): its ``rig_sim/bag/*.py``
 and ``analysis/reader.py`` are written by ``git show`` into a temporary directory as the package
 ``old_rig_sim_bag`` (imports renamed) and driven by main's ``write_run_bag`` logic (a message dict per block,
 each encoded and written: :func:`write_run_bag_dicts`, kept here); nothing of it is in the package. Fair: both
@@ -59,7 +59,7 @@ from rig_sim.engine.run import run_test  # noqa: E402
 from rig_sim.model.params import load_vehicle  # noqa: E402
 from rig_sim.rig.description import TestSpec  # noqa: E402
 
-OLD_COMMIT = "ba73c4a"  # main before issue 10 (cdr.py codec + hand MCAP scanner)
+OLD_COMMIT = "ba73c4a"  # the reference of docs/performance.md's bag figures (cdr.py codec + hand MCAP scanner)
 OLD_FILES = ["rig_sim/bag/__init__.py", "rig_sim/bag/cdr.py", "rig_sim/bag/qos.py", "rig_sim/bag/typesys.py",
              "rig_sim/bag/writer.py"]
 TOPICS = ["/rig/test", "/rig/status", "/suspension/sensors", "/suspension/state"]

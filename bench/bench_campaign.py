@@ -10,7 +10,7 @@ PRCC, SRC/SRRC with B = 1000, road-realisation tables), report (figures, HTML). 
 and left on disk.
 
 Run: ``python bench/bench_campaign.py [--n 1000] [--workers W] [--only paper|old] [--out DIR] [--keep]``.
-Targets (issue 13): paper protocol <= 90 s, former protocol <= 15 s on the 2-core machine.
+Targets (docs/performance.md, "Campaign end to end"): paper protocol <= 90 s, former protocol <= 15 s on 2 cores.
 """
 
 from __future__ import annotations

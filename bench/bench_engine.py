@@ -1,4 +1,4 @@
-"""Benchmark of the compiled engine: prints every figure of issue 9 in one run (not a test).
+"""Benchmark of the compiled engine: prints every engine figure of docs/performance.md in one run (not a test).
 
     cd /work/main && source tools/env.sh && python bench/bench_engine.py [--duration 10] [--quick]
 

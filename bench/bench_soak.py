@@ -42,7 +42,7 @@ os.environ.setdefault("ROS_DOMAIN_ID", str(70 + os.getpid() % 10))
 NODES = ("rig", "suspension", "recorder")
 BLOCK_TOPICS = ("/rig/actuator_state", "/suspension/sensors", "/suspension/state")
 CLK_TCK = os.sysconf("SC_CLK_TCK")
-#: targets of issue 11
+#: the soak's targets (docs/performance.md, "Soak")
 RSS_GROWTH_MAX = 0.05
 RSS_BASELINE_S = 60.0
 

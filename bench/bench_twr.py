@@ -1,4 +1,4 @@
-"""Time waveform replication demo (issue 14, docs/control.md): prints the figures, asserts nothing.
+"""Time waveform replication demo (docs/control.md): prints the figures, asserts nothing.
 
 Target: the full vehicle's response to the ISO class C road test (config/tests/iso_road.yaml: 20 m/s, 20 s,
 wheelbase delay), control channels the four strut/shock accelerometers, both string pots and acc_cg.
