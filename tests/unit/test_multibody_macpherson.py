@@ -93,3 +93,17 @@ def test_the_yaml_section_is_checked_key_by_key() -> None:
     data["multibody"]["bodies"]["arm"]["mass"]["unit"] = "g"
     with pytest.raises(ParameterError, match=r"multibody\.bodies\.arm\.mass\.unit"):
         multibody_from_dict(data)
+
+
+def test_a_batch_is_bit_for_bit_the_same_whatever_the_threads_and_its_company() -> None:
+    spec = TestSpec(profile="iso_shaping", model="corner", duration=0.8, seed=2, parameters_yaml=IDEAL)
+    zr = run_test(spec, VEH).actuator["displacement"][0]
+    twins = [macpherson(MB, VEH.front.replace(C=c), VEH.kinematics, rederive=True, check=False)
+             for c in (0.30, 0.33, 0.36)]
+    one = simulate(twins, zr, 0.001, threads=1)
+    two = simulate(twins, zr, 0.001, threads=2)
+    alone = simulate(twins[2:], zr, 0.001)[0]
+    for a, b in zip(one, two, strict=True):
+        np.testing.assert_array_equal(a.qpos, b.qpos)
+    np.testing.assert_array_equal(alone.outputs["zs_ddot"], one[2].outputs["zs_ddot"])
+    assert not np.array_equal(one[0].outputs["d"], one[2].outputs["d"])  # the designs differ
