@@ -5,13 +5,13 @@ settings): one 10 s test at 1 kHz (corner model, class C road at 20 m/s), topics
 /suspension/sensors, /suspension/state in blocks of 1000 samples, written by ``rig_sim.recording.write_run_bag``
 and read back as the metrics do (``open_bag(path, strict=True).read_many()``).
 
-*The older code* is taken from git (``--old``, default :data:`OLD_COMMIT`, the cdr.py codec + hand MCAP
-scanner): its ``rig_sim/bag/*.py`` and ``analysis/reader.py`` are written by ``git show`` into a temporary
-directory as the package ``old_rig_sim_bag`` (imports renamed) and driven by main's ``write_run_bag`` logic (a message dict per block,
-each encoded and written: :func:`write_run_bag_dicts`, kept here); nothing of it is in the package. Fair: both
-sides run the same number of repeats, interleaved (old, new, new, old...), on the same RunResult; the medians
-are compared. A line gives zstd with ``threads=2`` on the same chunks, for reference only (the writer and the
-target use zstd's single-threaded speed).
+*The older code* is taken from git (``--old``, default :data:`OLD_COMMIT`, the cdr.py codec + hand MCAP scanner):
+its ``rig_sim/bag/*.py`` and ``analysis/reader.py`` are written by ``git show`` into a temporary directory as the
+package ``old_rig_sim_bag`` (imports renamed) and driven by main's ``write_run_bag`` logic (a message dict per
+block, each encoded and written: :func:`write_run_bag_dicts`, kept here); nothing of it is in the package. Fair:
+both sides run the same number of repeats, interleaved (old, new, new, old...), on the same RunResult; the medians
+are compared. A line gives zstd with ``threads=2`` on the same chunks, for reference only (the writer and the target
+use zstd's single-threaded speed).
 
 *The limit*: the uncompressed chunk bytes of the new bag, compressed (and decompressed) chunk by chunk by
 ``zstandard`` at the writer's level -- the time no writer can beat. Write MB/s and read MB/s are the same
