@@ -257,6 +257,9 @@ def main(argv: list[str] | None = None) -> int:
     except SimulationError as exc:
         print(f"simulation error: {exc}", file=sys.stderr)
         return 4
+    except OSError as exc:  # the output folder cannot be written
+        print(f"error: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":
