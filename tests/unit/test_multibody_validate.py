@@ -28,3 +28,16 @@ def test_validate_bad_input_is_one_line_exit_2(tmp_path, capsys) -> None:
     assert cli_main(["validate", "--quick", "--n", "3", "-o", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("error: --n") and "\n" not in err
+
+
+def test_liftoff_counts_the_share_and_the_longest_interval_without_load() -> None:
+    import numpy as np
+
+    from rig_sim.multibody.compare import liftoff
+
+    load = np.array([5.0, 0.0, 0.0, 3.0, 0.0, 0.0, 0.0, 1.0, -2.0, 4.0])
+    window = np.ones(10, dtype=bool)
+    window[-1] = False
+    got = liftoff(load, 0.001, window)
+    assert got["share"] == pytest.approx(6 / 9) and got["longest_s"] == pytest.approx(0.003)
+    assert liftoff(np.ones(5), 0.001, np.ones(5, dtype=bool)) == {"share": 0.0, "longest_s": 0.0}
