@@ -3,7 +3,7 @@
 ``twr``: replicate a target (bag or CSV) on the rig and write the drive, FRF, bags and report.
 
     twr --target BAG_OR_CSV [--channels C ...] [--band 0.5 30] [--edge 1] -o DIR [--vehicle FILE] [--frf FRF.npz]
-        [--iterations 8] [--tolerance 0.01] [--gain 1] [--method tikhonov|svd] [--beta 1e-3]
+        [--iterations 8] [--tolerance 0.01] [--gain 1] [--method tikhonov|svd] [--beta 1e-3] [--limit-weight 0.3]
         [--pre-roll 1] [--post-roll 1] [--set KEY=VALUE ...] [--no-bags]
 
 DIR gets: ``drive.csv`` (the best drive, ``config/tests/drives`` format), ``drive.drv`` (the same drive as RPC III)
@@ -55,6 +55,9 @@ def add_twr_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--gain", type=float, default=1.0, help="iteration gain g (0 < g <= 2, default 1)")
     p.add_argument("--method", choices=("tikhonov", "svd"), default="tikhonov", help="regularised inverse")
     p.add_argument("--beta", type=float, default=1e-3, help="regularisation, relative to the largest singular value")
+    p.add_argument("--limit-weight", type=float, default=0.3,
+                   help="limit-aware regularisation mu: a drive as large as the stroke/velocity/acceleration limits "
+                        "allow at a frequency costs as much as a relative response error mu (default 0.3; 0: off)")
     p.add_argument("--pre-roll", type=float, default=1.0, help="lead-in before the target [s]")
     p.add_argument("--post-roll", type=float, default=1.0, help="run-out after the target [s]")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -114,7 +117,7 @@ def cmd_twr(args) -> int:
         base = apply_overrides(base, args.set)
     cfg = iterate.TWRConfig(band=tuple(args.band), edge=args.edge, method=args.method, beta=args.beta, gain=args.gain,
                             max_iterations=args.iterations, tolerance=args.tolerance, pre_roll=args.pre_roll,
-                            post_roll=args.post_roll).validate(tg.dt)
+                            post_roll=args.post_roll, limit_weight=args.limit_weight).validate(tg.dt)
     out.mkdir(parents=True, exist_ok=True)
     work = out / "iterations"
     if args.frf:

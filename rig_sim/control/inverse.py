@@ -80,10 +80,23 @@ def regularised_pinv(A: np.ndarray, beta: float | np.ndarray = 1e-3, method: str
     return np.einsum("frp,fr,fcr->fpc", np.conj(Vh), inv_s, np.conj(U))
 
 
+def limit_cost(f: np.ndarray, stroke: float, velocity: float, acceleration: float) -> np.ndarray:
+    """Per frequency [1/m]: 1 / (the largest drive amplitude [m] a sine at f may have within the stroke [m],
+    velocity [m/s] and acceleration [m/s^2] limits) = max(1 / stroke, w / velocity, w^2 / acceleration), w = 2 pi f."""
+    w = 2.0 * np.pi * np.asarray(f, dtype=float)
+    return np.maximum.reduce([np.full(w.shape, 1.0 / stroke), w / velocity, w * w / acceleration])
+
+
 def pseudo_inverse(frf: FRF, band: tuple[float, float] = (0.5, 30.0), weights: np.ndarray | None = None,
-                   method: str = "tikhonov", beta: float = 1e-3, edge: float = 1.0) -> Inverse:
+                   method: str = "tikhonov", beta: float = 1e-3, edge: float = 1.0, limits=None,
+                   limit_weight: float = 0.0) -> Inverse:
     """H+ of ``frf`` (see the module doc). ``weights`` (n_ch,) [1 / channel unit]; None: the FRF's own (1 / RMS of
-    the identification response in its band)."""
+    the identification response in its band). ``limits`` (stroke [m], velocity [m/s], acceleration [m/s^2]) and
+    ``limit_weight`` mu [-] > 0: limit-aware Tikhonov, the penalty (mu c(f))^2 |u|^2 with c = ``limit_cost`` -- a
+    drive as large as the limits allow at f costs as much as a relative response error mu -- i.e. per frequency
+    beta(f) = max(beta, mu c(f) / s_max(f)). It damps the directions that need a drive beyond the limits for
+    little response (a weak, ill-conditioned FRF: slow rigid-body motion) and leaves the rest alone; the iteration's
+    fixed point is unchanged (H+ e = 0 still means A^H W e = 0), only how fast each direction gets there."""
     if method not in METHODS:
         raise ParameterError("method", method, f"one of {list(METHODS)}")
     if not (np.isfinite(beta) and 0.0 <= beta < 1.0):
@@ -97,6 +110,11 @@ def pseudo_inverse(frf: FRF, band: tuple[float, float] = (0.5, 30.0), weights: n
     w = np.asarray(frf.weights if weights is None else weights, dtype=float)
     if w.shape != (len(frf.channels),) or not np.all(np.isfinite(w) & (w > 0)):
         raise ParameterError("weights", w, f"{len(frf.channels)} finite values > 0")
-    Ainv = regularised_pinv(frf.H * w[None, :, None], beta, method)  # A = W H, A+ (nf, 4, n_ch)
+    A = frf.H * w[None, :, None]
+    b = beta
+    if limits is not None and limit_weight > 0.0:
+        smax = np.linalg.norm(A, ord=2, axis=(1, 2))
+        b = np.maximum(beta, limit_weight * limit_cost(frf.f, *limits) / np.where(smax > 0, smax, np.inf))
+    Ainv = regularised_pinv(A, b, method)  # A = W H, A+ (nf, 4, n_ch)
     Hinv = Ainv * w[None, None, :] * band_weight(frf.f, band, edge)[:, None, None]
     return Inverse(frf.f, Hinv, band, edge, method, beta, w)

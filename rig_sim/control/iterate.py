@@ -39,7 +39,8 @@ class TWRConfig:
     """Iteration settings: control ``band`` [Hz] with cosine ``edge`` [octaves]; inverse ``method`` (tikhonov, svd)
     and ``beta`` [-]; ``gain`` g [-]; ``max_iterations`` (runs); ``tolerance`` [-] in-band error that ends the
     iteration (0: run all); ``pre_roll``, ``post_roll`` [s]; ``limit_fraction`` [-] of the actuator limits;
-    ``drive_band`` [Hz] and ``drive_edge`` [s] of the drive error against a known true drive."""
+    ``drive_band`` [Hz] and ``drive_edge`` [s] of the drive error against a known true drive; ``limit_weight`` mu
+    [-] of the limit-aware regularisation (``inverse.pseudo_inverse``; 0: off)."""
 
     band: tuple[float, float] = (0.5, 30.0)
     edge: float = 1.0
@@ -51,6 +52,7 @@ class TWRConfig:
     pre_roll: float = 1.0
     post_roll: float = 1.0
     error_fade: float = 0.2
+    limit_weight: float = 0.3
     limit_fraction: float = 0.9
     drive_band: tuple[float, float] = (0.5, 20.0)
     drive_edge: float = 1.0
@@ -69,6 +71,8 @@ class TWRConfig:
             raise ParameterError("max_iterations", self.max_iterations, "an integer 1 .. 100")
         if not (np.isfinite(self.tolerance) and self.tolerance >= 0.0):
             raise ParameterError("tolerance", self.tolerance, ">= 0 (0: run every iteration)")
+        if not (np.isfinite(self.limit_weight) and 0.0 <= self.limit_weight <= 100.0):
+            raise ParameterError("limit_weight", self.limit_weight, "0 .. 100 (0: no limit-aware regularisation)")
         for name in ("pre_roll", "post_roll", "error_fade"):
             v = getattr(self, name)
             if not (np.isfinite(v) and 0.0 <= v <= 60.0):
@@ -177,9 +181,10 @@ def replicate(target: Target, vehicle, frf: FRF, config: TWRConfig | None = None
     if np.any(rms_in <= 0.0):
         dead = [c for c, r in zip(target.channels, rms_in) if r <= 0.0]
         raise ParameterError("target", dead, f"channels with content in the control band {cfg.band} Hz")
-    inv = pseudo_inverse(sub, cfg.band, 1.0 / rms_in, cfg.method, cfg.beta, cfg.edge)
     base = base_spec(target, spec)
     rig = base.rig()
+    inv = pseudo_inverse(sub, cfg.band, 1.0 / rms_in, cfg.method, cfg.beta, cfg.edge,
+                         (rig.stroke_limit, rig.velocity_limit, rig.acceleration_limit), cfg.limit_weight)
     n_pre, n_post = int(round(cfg.pre_roll / dt)), int(round(cfg.post_roll / dt))
     n = target.n
     total = n_pre + n + n_post
