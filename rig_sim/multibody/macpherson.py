@@ -16,7 +16,11 @@ Tree (all joints at static equilibrium = qpos 0):
   through the constraint's softness;
 * tyre: a vertical spring kt from the contact patch to the post pad (force along the world z only, like the
   paper's tyre), its integrator state the post displacement (as in :mod:`.paper_corner`); ``tyre="unilateral"``
-  clamps the load at 0 (the wheel may lift off), ``"linear"`` lets it pull. No pad friction.
+  clamps the load at 0 (the wheel may lift off), ``"linear"`` lets it pull. No pad friction. Optional tyre
+  damping ct (linear tyre only) on the wheel's velocity relative to the post: -ct zc' in the tyre actuator's
+  bias, +ct zr' from a second actuator whose control is the post velocity (constant over a sample interval, the
+  derivative of the linear input); MuJoCo clamps each actuator's force alone, so a unilateral tyre cannot have
+  the damper inside its clamp.
 
 Gravity acts; the strut and tyre preloads that make qpos = 0 the static equilibrium come from virtual work over
 the closed linkage (:func:`static_preloads`). ``Options`` switches one modelling difference from the 2-DOF at a
@@ -54,7 +58,8 @@ class Options:
     "links" (arm, knuckle assembly, rod with their inertias) | "point" (links massless, mu as a point at q: the
     2-DOF's assumption); ``tyre_at``: "contact" (patch under the wheel centre) | "q" (the ball joint, the 2-DOF);
     ``caster``: False puts w at x = 0 (planar linkage); ``strut``: "axis" (coil-over along the axis fixed in the
-    knuckle) | "arm_point" (spring-damper w-p with p on the arm: the modified model's strut)."""
+    knuckle) | "arm_point" (spring-damper w-p with p on the arm: the modified model's strut); ``tyre_damping``
+    [N s/m] on the wheel's vertical velocity relative to the post (the paper's tyre has none; linear tyre only)."""
 
     tyre: str = "unilateral"
     gravity: bool = True
@@ -62,6 +67,7 @@ class Options:
     tyre_at: str = "contact"
     caster: bool = True
     strut: str = "axis"
+    tyre_damping: float = 0.0
 
     def validate(self) -> Options:
         """Raise ``ParameterError`` naming the first bad switch."""
@@ -69,6 +75,11 @@ class Options:
                               ("tyre_at", ("contact", "q")), ("strut", ("axis", "arm_point"))):
             if getattr(self, name) not in allowed:
                 raise ParameterError(f"options.{name}", getattr(self, name), f"one of {list(allowed)}")
+        if not (self.tyre_damping >= 0.0 and np.isfinite(self.tyre_damping)):
+            raise ParameterError("options.tyre_damping", self.tyre_damping, "finite and >= 0 N s/m")
+        if self.tyre_damping > 0.0 and self.tyre == "unilateral":
+            raise ParameterError("options.tyre_damping", self.tyre_damping, "0 with a unilateral tyre (MuJoCo "
+                                 "clamps each actuator alone: the damper would pull off the pad); or tyre='linear'")
         if not self.gravity and self.tyre == "unilateral":
             raise ParameterError("options.tyre", self.tyre, "'linear' when gravity is off (without gravity the "
                                  "tyre has no static load to lose)")
@@ -144,9 +155,13 @@ def macpherson_xml(mb: MultibodyParams, p: CornerParams, opts: Options, dt: floa
         sub(tendon, "site", site="p")
     act = sub(root, "actuator")
     lim = dict(forcelimited="true", forcerange=(0.0, TYRE_MAX)) if opts.tyre == "unilateral" else {}
-    sub(act, "general", name="tyre", site="contact" if opts.tyre_at == "contact" else "q_k", refsite="pad",
-        gear=(0, 0, 1, 0, 0, 0), dyntype="integrator", gaintype="fixed", gainprm=(kt,), biastype="affine",
-        biasprm=(f_tyre, -kt, 0.0), **lim)
+    tyre_site = "contact" if opts.tyre_at == "contact" else "q_k"
+    ct = float(opts.tyre_damping)
+    sub(act, "general", name="tyre", site=tyre_site, refsite="pad", gear=(0, 0, 1, 0, 0, 0), dyntype="integrator",
+        gaintype="fixed", gainprm=(kt,), biastype="affine", biasprm=(f_tyre, -kt, -ct), **lim)
+    if ct > 0.0:
+        sub(act, "general", name="tyre_post_damping", site=tyre_site, refsite="pad", gear=(0, 0, 1, 0, 0, 0),
+            gaintype="fixed", gainprm=(ct,))
     add_sensors(sub(root, "sensor"), closure=True)
     return to_xml(root)
 

@@ -1,9 +1,9 @@
 """Run twins on the rig's post displacement with ``mujoco.rollout`` (many models in one call, in C).
 
 Input convention (the engine's, rig_sim/engine/integrator.py): sample k at t = k dt; between two samples the post
-moves linearly. The post displacement is each twin's tyre actuator state (``act``); the control of step k is the
-post velocity (zr[k+1] - zr[k]) / dt, so RK4 integrates the post exactly linearly. Sample 0 is the initial state
-(static equilibrium, qpos = qvel = 0, act = zr[0]).
+moves linearly. The post displacement is each twin's tyre actuator state (``act``); the control of step k (of
+every actuator) is the post velocity (zr[k+1] - zr[k]) / dt, so RK4 integrates the post exactly linearly.
+Sample 0 is the initial state (static equilibrium, qpos = qvel = 0, act = zr[0]).
 
 Sensors: MuJoCo evaluates them in the first stage of a step, i.e. at the state the step starts from, so the
 sensor row of step k belongs to sample k; one extra step (control 0) gives the row of the last sample.
@@ -75,8 +75,9 @@ def simulate(twins: Sequence[Twin], zr: np.ndarray, dt: float, threads: int = 1)
         raise ParameterError("zr", zr.shape, f"finite post displacements (n >= 2,) or ({len(twins)}, n)")
     zr = np.broadcast_to(zr, (len(twins), zr.shape[1]))
     n = zr.shape[1]
-    ctrl = np.zeros((len(twins), n, 1))
-    ctrl[:, :-1, 0] = np.diff(zr, axis=1) / dt
+    nu = max(tw.model.nu for tw in twins)
+    ctrl = np.zeros((len(twins), n, nu))  # every actuator's control is the post velocity of the interval
+    ctrl[:, :-1, :] = (np.diff(zr, axis=1) / dt)[:, :, None]
     x0 = np.stack([_initial_state(tw, z0) for tw, z0 in zip(twins, zr[:, 0], strict=True)])
     out: list[Trajectory | None] = [None] * len(twins)
     groups: dict[tuple, list[int]] = {}
@@ -85,7 +86,9 @@ def simulate(twins: Sequence[Twin], zr: np.ndarray, dt: float, threads: int = 1)
     for idx in groups.values():
         datas = [mujoco.MjData(twins[idx[0]].model) for _ in range(max(1, min(int(threads), len(idx))))]
         models = [twins[i].model for i in idx]
-        state, sens = rollout.rollout(models if len(models) > 1 else models[0], datas, x0[idx], ctrl[idx])
+        nu_g = models[0].nu
+        state, sens = rollout.rollout(models if len(models) > 1 else models[0], datas, x0[idx],
+                                      np.ascontiguousarray(ctrl[idx][:, :, :nu_g]))
         for j, i in enumerate(idx):
             out[i] = _trajectory(twins[i], x0[i], state[j], sens[j], dt)
     return out

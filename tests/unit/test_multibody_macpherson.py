@@ -107,3 +107,41 @@ def test_a_batch_is_bit_for_bit_the_same_whatever_the_threads_and_its_company() 
         np.testing.assert_array_equal(a.qpos, b.qpos)
     np.testing.assert_array_equal(alone.outputs["zs_ddot"], one[2].outputs["zs_ddot"])
     assert not np.array_equal(one[0].outputs["d"], one[2].outputs["d"])  # the designs differ
+
+
+def test_tyre_damping_acts_on_the_velocity_relative_to_the_post() -> None:
+    """The linkage with the 2-DOF's assumptions and a tyre damper ct against a plain RK4 of the 2-DOF with the
+    damper -ct (zq' - zr') at q (the post's velocity constant over each sample interval): equal to 1e-4; without
+    the damper they differ by > 1 %. A damper on a unilateral tyre is refused (one line)."""
+    from rig_sim.model.corner import MacphersonCorner
+
+    ct, dt, n = 300.0, 1e-3, 400
+    p = VEH.front
+    zr = np.concatenate([np.zeros(50), np.linspace(0.0, 0.02, 20), np.full(n - 70, 0.02)])
+    corner = MacphersonCorner(p, VEH.kinematics)
+    ms, mu, C, th0 = float(p.ms), float(p.mu), float(p.C), float(p.theta0)
+
+    def f(x: np.ndarray, z: float, zd: float) -> np.ndarray:
+        cb = np.cos(x[2] - th0)
+        force = -ct * (x[1] + C * cb * x[3] - zd)
+        acc = np.linalg.solve([[ms + mu, mu * C * cb], [mu * C * cb, mu * C * C]], [force, C * cb * force])
+        return corner.derivatives(x, z) + np.array([0.0, acc[0], 0.0, acc[1]])
+
+    x, ref = np.zeros(4), [0.0]
+    for k in range(1, n):
+        u0, u1 = zr[k - 1], zr[k]
+        vel, um = (u1 - u0) / dt, 0.5 * (u0 + u1)
+        k1 = f(x, u0, vel)
+        k2 = f(x + 0.5 * dt * k1, um, vel)
+        k3 = f(x + 0.5 * dt * k2, um, vel)
+        k4 = f(x + dt * k3, u1, vel)
+        x = x + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        ref.append(x[2])
+    ref = np.array(ref)
+    damped, bare = simulate([macpherson(MB, p, VEH.kinematics, dataclasses.replace(TWO_DOF, tyre_damping=ct)),
+                             macpherson(MB, p, VEH.kinematics, TWO_DOF)], zr, dt)
+    scale = np.max(np.abs(ref))
+    assert np.max(np.abs(damped.outputs["theta"] - ref)) / scale < 1e-4
+    assert np.max(np.abs(bare.outputs["theta"] - ref)) / scale > 1e-2
+    with pytest.raises(ParameterError, match=r"options\.tyre_damping"):
+        macpherson(MB, p, VEH.kinematics, Options(tyre_damping=ct))
