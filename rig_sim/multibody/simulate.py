@@ -15,6 +15,7 @@ file's limits raises ``StrutLimit`` naming the limit. Nothing non-finite is retu
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -27,6 +28,10 @@ from rig_sim.errors import ParameterError, SimulationError
 from rig_sim.multibody.twin import Twin, read_component
 
 STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
+_log = logging.getLogger(__name__)
+# MuJoCo's warnings (e.g. "Nan, Inf or huge value in QACC ... unstable") go to the log, not to the file
+# MUJOCO_LOG.TXT it would append to in the working directory; the fault itself is raised as BlowUp below
+mujoco.set_mju_user_warning(lambda msg: _log.warning("MuJoCo: %s", msg))
 #: |qpos| [m, rad] or |qvel| [m/s, rad/s] beyond this is a blow-up (the engine's bound)
 MAX_ABS_STATE = 1e3
 
