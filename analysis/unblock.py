@@ -55,7 +55,7 @@ def unblock(src: str | Path, dst: str | Path, overwrite: bool = False) -> dict[s
     """
     dst = Path(dst)
     if dst.exists() and not overwrite:
-        raise BagExistsError(f"{dst} exists already, not overwriting (pass overwrite=True)")
+        raise BagExistsError(f"{dst} exists already: not overwritten (--overwrite replaces it)")
     dst.parent.mkdir(parents=True, exist_ok=True)
     tmp_root = Path(tempfile.mkdtemp(prefix=f".{dst.name}.", dir=dst.parent))
     try:

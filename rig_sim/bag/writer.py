@@ -255,7 +255,8 @@ class BagWriter:
             os.mkdir(self.path)
         except FileExistsError:
             if not overwrite:
-                raise BagExistsError(f"{self.path} exists already, not overwriting (pass overwrite=True)") from None
+                raise BagExistsError(f"{self.path} exists already: not overwritten (remove it or choose another "
+                                     "output)") from None
             is_bag = self.path.is_dir() and ((self.path / "metadata.yaml").exists() or any(self.path.glob("*.mcap")))
             if not is_bag:
                 raise BagExistsError(f"{self.path} exists and is not a bag directory: refusing to replace it") from None
