@@ -136,7 +136,12 @@ class FullVehicle:
             d[vq.V_KIND + i] = 1.0 if self.kinds[i] == "geometry" else 0.0
             d[vq.V_LX + i], d[vq.V_LY + i] = self.lever[i]
         d[vq.V_LXG], d[vq.V_LYG] = self._cg_lever
-        d[vq.V_TMINR] = self.vehicle.rear.tyre_min_force
+        # a unilateral tyre loses at most its static load: in the vehicle that is its share of the weight (the
+        # mean of the axle's two corners: both front corners share one parameter block), not a corner's ms + mu
+        loads = v.static_tyre_loads()
+        if v.front.tyre == "unilateral":
+            d[ceq.R_TYRE_MIN] = -0.5 * (loads["FL"] + loads["FR"])
+        d[vq.V_TMINR] = -0.5 * (loads["RL"] + loads["RR"]) if v.rear.tyre == "unilateral" else -np.inf
         d[vq.V_NSENS] = len(self.sensor_names)
         for j, name in enumerate(self.sensor_names):
             s = v.sensors[name]

@@ -165,7 +165,8 @@ class LinearCornerParams:
     ``ms`` corner sprung mass [kg] (used only for a stand-alone quarter car; the full vehicle takes the body
     mass from :class:`VehicleParams`); ``mu`` unsprung mass [kg]; ``ks`` wheel rate (spring rate referred to
     the wheel centre, motion ratio included) [N/m]; ``cs`` wheel damping [N s/m]; ``kt`` tyre rate [N/m];
-    ``tyre``: "linear" | "unilateral" (as :class:`CornerParams`; its static load is (ms + mu) g).
+    ``tyre``: "linear" | "unilateral" (as :class:`CornerParams`; in the full vehicle a unilateral tyre loses at
+    most its static load, :meth:`VehicleParams.static_tyre_loads`).
     """
 
     ms: float
@@ -174,11 +175,6 @@ class LinearCornerParams:
     cs: float
     kt: float
     tyre: str = "linear"
-
-    @property
-    def tyre_min_force(self) -> float:
-        """Lower bound of the tyre force change [N]: -(ms + mu) g (unilateral), -inf (linear)."""
-        return -(self.ms + self.mu) * STANDARD_GRAVITY if self.tyre == "unilateral" else -math.inf
 
     def validate(self) -> LinearCornerParams:
         """Raise :class:`ParameterError` naming the first bad field; return ``self`` if valid."""
@@ -281,6 +277,19 @@ class VehicleParams:
     def body_mass(self) -> float:
         """Sprung (body) mass [kg]: total mass minus the four unsprung masses."""
         return float(self.mass - 2 * float(self.front.mu) - 2 * self.rear.mu)
+
+    def static_tyre_loads(self) -> dict[str, float]:
+        """Static vertical load of each tyre [N] (corner name -> load): the vehicle's weight shared by the axles
+        as the CG divides the wheelbase and left / right as its lateral offset divides the track (a rigid
+        vehicle; the four-spring share of a warped body is not modelled)."""
+        w = self.mass * self.gravity
+        front = w * (self.wheelbase - self.cg_x) / self.wheelbase
+        rear = w - front
+        out = {}
+        for axle, load, track in (("F", front, self.track_front), ("R", rear, self.track_rear)):
+            left = load * (0.5 + self.cg_y / track)
+            out[f"{axle}L"], out[f"{axle}R"] = left, load - left
+        return out
 
     def validate(self) -> VehicleParams:
         """Validate every field (and the nested corners); raise :class:`ParameterError` on the first bad one."""

@@ -78,16 +78,19 @@ def test_a_post_drop_lifts_the_unilateral_wheel_and_the_linear_tyre_pulls() -> N
     assert uni.min() >= -1e-9 and np.sum(uni <= 1e-9) > 5
 
 
-def test_full_vehicle_rear_unilateral_tyre_carries_nothing_off_the_pad() -> None:
-    v = VEH.replace(rear=VEH.rear.replace(tyre="unilateral"))
-    fv = FullVehicle(v)
-    x = np.zeros(14)
-    zr = np.array([0.0, 0.0, -0.05, 0.0])  # post RL 50 mm down: 3x the rear static deflection
-    out = fv.outputs(x, zr)
-    static = (v.rear.ms + v.rear.mu) * STANDARD_GRAVITY
-    assert out["corners"]["RL"]["tyre_force"] == pytest.approx(-static, rel=1e-12)
+def test_full_vehicle_unilateral_tyres_carry_nothing_off_the_pad() -> None:
+    """Posts FL and RL 50 mm down (about 3x the static deflections): those tyres' load change is minus their
+    static load, the vehicle's weight shared by the CG (the axle's mean: one parameter set per axle)."""
+    v = VEH.replace(front=VEH.front.replace(tyre="unilateral"), rear=VEH.rear.replace(tyre="unilateral"))
+    out = FullVehicle(v).outputs(np.zeros(14), np.array([-0.05, 0.0, -0.05, 0.0]))
+    loads = v.static_tyre_loads()
+    assert sum(loads.values()) == pytest.approx(v.mass * v.gravity, rel=1e-12)
+    assert loads["FL"] > loads["FR"] and loads["FL"] + loads["FR"] > loads["RL"] + loads["RR"]  # CG left, forward
+    for corner, axle in (("FL", ("FL", "FR")), ("RL", ("RL", "RR"))):
+        bound = -0.5 * (loads[axle[0]] + loads[axle[1]])
+        assert out["corners"][corner]["tyre_force"] == pytest.approx(bound, rel=1e-12), corner
     assert out["corners"]["RR"]["tyre_force"] == 0.0
-    lin = FullVehicle(VEH).outputs(x, zr)
+    lin = FullVehicle(VEH).outputs(np.zeros(14), np.array([-0.05, 0.0, -0.05, 0.0]))
     assert lin["corners"]["RL"]["tyre_force"] == pytest.approx(-VEH.rear.kt * 0.05, rel=1e-12)
 
 
