@@ -486,7 +486,7 @@ class RigNode(Node):
     def _log_decile(self) -> None:
         test = self._test
         decile = int(10 * test.next / max(test.n, 1))
-        if decile > test.decile:
+        if decile > test.decile and not test.finish_reason:  # a stop's ramp is no share of the planned test
             test.decile = decile
             s, v, a = test.margins()
             self.get_logger().info(
