@@ -41,8 +41,8 @@ from rig_sim.multibody.hardpoints import MultibodyParams
 from rig_sim.multibody.mjcf import sub, to_xml
 from rig_sim.multibody.twin import Twin, add_sensors, compile_xml
 
-#: top-mount constraint: time constant 2 ms (MuJoCo's floor is 2 time steps at 1 kHz) critically damped; impedance
-#: 0.9999: measured top-mount gap < 1e-6 m on the ISO class D road (docs/validation.md states the figure)
+#: the loop's ball-joint constraint: time constant 2 ms (MuJoCo's floor: 2 time steps at 1 kHz), critically
+#: damped, impedance 0.9999 -- what keeps the measured gap below 1e-6 m on the roads of docs/validation.md
 SOLREF = (0.002, 1.0)
 SOLIMP = (0.9999, 0.9999, 0.001, 0.5, 2.0)
 #: a "massless" link or a point mass (Options.masses = "point"): 1 g, 1e-6 kg m^2 (5e-7 of mu C^2): MuJoCo needs a
