@@ -45,16 +45,26 @@ def read_table(path: str | os.PathLike, what: str = "csv file") -> tuple[tuple[s
             raise ParameterError(f"{what} {p}: column {m.group(1)}", "no unit", "a unit in [ ] (m, m/s^2, g ...)")
         names.append(m.group(1))
         units.append(m.group(2))
-    rows = []
-    for line_no, ln in lines[1:]:
+    try:  # numpy's C parser; on any error the line-by-line check below names the first bad line
+        values = np.loadtxt([ln for _, ln in lines[1:]], delimiter=",", dtype=np.float64, ndmin=2)
+        if values.shape[1] == len(names):
+            return tuple(names), tuple(units), values
+    except ValueError:
+        pass
+    _first_bad_row(lines[1:], len(names), f"{what} {p}")
+    raise ParameterError(f"{what} {p}", "unparsable rows", "numbers only, one per header column")
+
+
+def _first_bad_row(lines: list[tuple[int, str]], n_cols: int, where: str) -> None:
+    """ParameterError naming the first data line that is not ``n_cols`` numbers."""
+    for line_no, ln in lines:
         parts = ln.split(",")
-        if len(parts) != len(names):
-            raise ParameterError(f"{what} {p}: line {line_no}", f"{len(parts)} values", f"{len(names)} columns")
+        if len(parts) != n_cols:
+            raise ParameterError(f"{where}: line {line_no}", f"{len(parts)} values", f"{n_cols} columns")
         try:
-            rows.append([float(c) for c in parts])
+            [float(c) for c in parts]
         except ValueError:
-            raise ParameterError(f"{what} {p}: line {line_no}", ln.strip()[:60], "numbers only") from None
-    return tuple(names), tuple(units), np.array(rows, dtype=np.float64)
+            raise ParameterError(f"{where}: line {line_no}", ln.strip()[:60], "numbers only") from None
 
 
 def read(path: str | os.PathLike) -> ChannelSet:

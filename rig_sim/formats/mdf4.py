@@ -27,25 +27,23 @@ def read(path: str | os.PathLike) -> ChannelSet:
         raise ParameterError("mdf file", str(path), "an existing MDF file")
     mdf = _open(p)
     try:
-        names, units, cols, times = [], [], [], None
-        for gi, group in enumerate(mdf.groups):
-            master = mdf.masters_db.get(gi)
-            for ci in range(len(group.channels)):
-                if ci == master:
-                    continue
-                sig = mdf.get(group=gi, index=ci, raw=False)
-                if times is None:
-                    times = np.asarray(sig.timestamps, dtype=np.float64)
-                elif sig.timestamps.shape != times.shape or not np.allclose(sig.timestamps, times, rtol=0,
-                                                                            atol=1e-9 * max(1.0, times[-1])):
-                    raise ParameterError(f"mdf file {p}: channel {sig.name}", f"{sig.timestamps.size} samples on "
-                                         "another time base", f"one time base for every channel ({times.size} "
-                                         "samples); resample in the DAQ software first")
-                names.append(str(sig.name))
-                units.append(str(sig.unit))
-                cols.append(np.asarray(sig.samples, dtype=np.float64))
+        wanted = [(None, gi, ci) for gi, group in enumerate(mdf.groups) for ci in range(len(group.channels))
+                  if ci != mdf.masters_db.get(gi)]
+        signals = mdf.select(wanted) if wanted else []  # one pass per group (get() re-reads it per channel)
     finally:
         mdf.close()
+    names, units, cols, times = [], [], [], None
+    for sig in signals:
+        if times is None:
+            times = np.asarray(sig.timestamps, dtype=np.float64)
+        elif sig.timestamps.shape != times.shape or not np.allclose(sig.timestamps, times, rtol=0,
+                                                                    atol=1e-9 * max(1.0, times[-1])):
+            raise ParameterError(f"mdf file {p}: channel {sig.name}", f"{sig.timestamps.size} samples on another "
+                                 "time base", f"one time base for every channel ({times.size} samples); resample "
+                                 "in the DAQ software first")
+        names.append(str(sig.name))
+        units.append(str(sig.unit))
+        cols.append(np.asarray(sig.samples, dtype=np.float64))
     if not cols:
         raise ParameterError("mdf file", str(p), "at least one channel")
     rate = uniform_rate(times, f"mdf file {p}")
