@@ -2,20 +2,27 @@
 
     python -m rig_sim.ctl status                     # the rig's status (state, %, margins, consumers), once
     python -m rig_sim.ctl status --watch             # ... every time it changes (2 Hz while a test runs)
-    python -m rig_sim.ctl start config/tests/sine.yaml [--set amplitude=0.02]
+    python -m rig_sim.ctl start config/tests/sine.yaml [--set amplitude=0.02] [--test-id ID] [--wait]
     python -m rig_sim.ctl stop [--reason "operator"] # ramp the posts to 0, status finished
     python -m rig_sim.ctl abort [--reason "..."]     # freeze the posts, status fault
     python -m rig_sim.ctl echo /suspension/sensors [--count 5]
 
+Options may come before or after the command (``ctl echo /rig/status --timeout 3``). ``start`` gives each test a
+unique id (``<test>-<date>T<time>``, or ``--test-id``), waits for the test's first status and says how it began;
+``--wait`` follows it to its end. ``echo`` of a block stream says which samples it did not receive.
+
 Uses the environment's ``ROS_DOMAIN_ID`` / ``ROS_AUTOMATIC_DISCOVERY_RANGE`` like every node. Exit codes:
-0 done, 1 no answer (no rig / topic in this domain within ``--timeout``), 2 bad input or the request was refused.
+0 done, 1 no answer (no rig / topic in this domain within ``--timeout``), 2 bad input or the request was refused,
+3 the started test ended in a FAULT (its reason printed).
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
+from datetime import datetime
 from typing import Any
 
 import numpy as np
@@ -109,6 +116,8 @@ def _status(ctl: _Ctl, args: argparse.Namespace) -> int:
 
 
 def _start(ctl: _Ctl, args: argparse.Namespace) -> int:
+    import dataclasses
+
     from rig_interfaces.msg import TestDescription
     from rig_interfaces.srv import StartTest
     from rig_sim import streams, topics
@@ -120,6 +129,8 @@ def _start(ctl: _Ctl, args: argparse.Namespace) -> int:
     except ParameterError as exc:
         print(f"ctl: error: {exc}", file=sys.stderr)
         return 2
+    spec = dataclasses.replace(spec, test_id=args.test_id or unique_test_id(spec.test_id or spec.profile))
+    statuses = _watch_status(ctl)
     request = StartTest.Request(test=to_ros(TestDescription(), {**spec.to_dict(), "start_stamp": streams.time_dict(0)}))
     if args.run_into_limits:  # the rig's pre-flight lets this one start (then back to refusing)
         preflight.gate(spec, 2.63, True, lambda m: print(f"ctl: {m}", flush=True))
@@ -132,7 +143,52 @@ def _start(ctl: _Ctl, args: argparse.Namespace) -> int:
               file=sys.stderr)
         return 1
     print(f"ctl: {answer.message}" + (f" (test id {answer.test_id})" if answer.test_id else ""), flush=True)
-    return 0 if answer.accepted else 2
+    if not answer.accepted:
+        return 2
+    return _follow(ctl, statuses, answer.test_id or spec.test_id, args.timeout, args.wait)
+
+
+def unique_test_id(base: str) -> str:
+    """``<base>-<local date>T<time to the ms>``: a new id for every start (two tests never share one)."""
+    return f"{base}-{datetime.now().strftime('%Y%m%dT%H%M%S.%f')[:-3]}"
+
+
+def _watch_status(ctl: _Ctl) -> list:
+    """Every RigStatus from now on (a list that fills while the node spins)."""
+    from rig_interfaces.msg import RigStatus
+    from rig_sim import topics
+    from rig_sim.nodes import qos
+
+    got: list = []
+    ctl.node.create_subscription(RigStatus, topics.STATUS, got.append, qos.profile({**topics.QOS["latched"],
+                                                                                    "depth": 100}))
+    return got
+
+
+def _follow(ctl: _Ctl, statuses: list, test_id: str, timeout: float, to_end: bool) -> int:
+    """After a start: the test's first status (and with ``to_end`` its last); 3 if it ended in a FAULT."""
+    def of_test() -> list:
+        return [s for s in statuses if s.test_id == test_id and s.state_name != "idle"]
+
+    if not ctl.spin_until(lambda: bool(of_test()), timeout):
+        print(f"ctl: no status of test {test_id} within {timeout} s (it was accepted; ctl status shows it)",
+              file=sys.stderr)
+        return 1
+    ended = ("finished", "fault")
+    if to_end:
+        shown = 0
+        while not nodeutil.stop_requested() and ctl.rclpy.ok() and of_test()[-1].state_name not in ended:
+            ctl.rclpy.spin_once(ctl.node, timeout_sec=0.1)
+            for msg in of_test()[shown:]:
+                print(f"ctl: {msg.state_name} {msg.elapsed:.1f} of {msg.duration:g} s ({msg.percent:.0f} %)",
+                      flush=True)
+            shown = len(of_test())
+    last = of_test()[-1]
+    if last.state_name == "fault":
+        print(f"ctl: test {test_id} ended in FAULT: {last.reason}", file=sys.stderr)
+        return nodeutil.EXIT_FAULT
+    print(f"ctl: test {test_id} {last.state_name}: {last.reason}", flush=True)
+    return 0
 
 
 def _set_rig_preflight(ctl: _Ctl, value: str, timeout: float) -> None:
@@ -161,6 +217,7 @@ def _stop(ctl: _Ctl, args: argparse.Namespace) -> int:
 def _echo(ctl: _Ctl, args: argparse.Namespace) -> int:
     from rclpy.qos import DurabilityPolicy
 
+    from rig_sim import topics
     from rig_sim.nodes import qos
     from rig_sim.nodes.convert import from_ros
     from rig_sim.nodes.typeutil import message_class
@@ -176,44 +233,117 @@ def _echo(ctl: _Ctl, args: argparse.Namespace) -> int:
         return 1
     infos = ctl.node.get_publishers_info_by_topic(args.topic)
     latched = any(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
-    profile = qos.LATCHED if latched else qos.OTHER
+    # our own topics with their own QoS (a stream's history is 1000 blocks deep: a depth-1 reader dropped blocks)
+    known = topics.RECORDED.get(args.topic)
+    profile = qos.profile(known[1]) if known else qos.LATCHED if latched else qos.OTHER
     got: list = []
     ctl.node.create_subscription(message_class(types[0]), args.topic, got.append, profile)
-    shown = 0
-    while not nodeutil.stop_requested() and ctl.rclpy.ok() and (args.count <= 0 or shown < args.count):
+    printed, gaps = 0, BlockGaps()
+    while not nodeutil.stop_requested() and ctl.rclpy.ok() and (args.count <= 0 or printed < args.count):
         ctl.rclpy.spin_once(ctl.node, timeout_sec=0.1)
-        for msg in got[shown:]:
-            if args.count > 0 and shown >= args.count:
+        batch, got[:] = list(got), []  # printed messages are not kept (a long echo of a stream)
+        for msg in batch:
+            if args.count > 0 and printed >= args.count:
                 break
-            print(f"{args.topic} [{types[0]}] {format_message(from_ros(msg))}", flush=True)
-            shown += 1
+            data = from_ros(msg)
+            missing = gaps.add(data)
+            if missing:
+                print(f"ctl: echo {args.topic}: {missing}", file=sys.stderr, flush=True)
+            print(f"{args.topic} [{types[0]}] {format_message(data)}", flush=True)
+            printed += 1
+    if gaps.missing:
+        print(f"ctl: echo {args.topic}: {gaps.missing} samples not received in {gaps.gaps} gap(s)", file=sys.stderr)
     return 0
+
+
+class BlockGaps:
+    """Which samples of a block stream an echo did not receive (``first_index`` / ``count`` of each block)."""
+
+    def __init__(self) -> None:
+        self.next: dict[int, int] = {}  # test start stamp [ms] -> next sample index expected
+        self.missing = 0
+        self.gaps = 0
+
+    def add(self, data: dict[str, Any]) -> str:
+        """Note a message; a line saying which samples are missing before it ("" = none, or not a block)."""
+        if not {"first_index", "count", "sample_period", "header"} <= data.keys():
+            return ""
+        st = data["header"]["stamp"]
+        first, n = int(data["first_index"]), int(data["count"])
+        start = int(st["sec"]) * 1_000_000_000 + int(st["nanosec"]) - round(first * float(data["sample_period"]) * 1e9)
+        key = start // 1_000_000  # the test's start stamp to the ms (every block of a test gives the same)
+        expected = self.next.get(key, first)
+        self.next[key] = max(expected, first + n)
+        if first <= expected:
+            return ""
+        self.missing += first - expected
+        self.gaps += 1
+        return f"samples {expected} .. {first - 1} not received ({first - expected} samples)"
+
+
+def _seconds(text: str) -> float:
+    """argparse type of ``--timeout``: a finite number of seconds in (0, 86400]."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not 0.0 < value <= 86400.0:  # also refuses nan and inf
+        raise argparse.ArgumentTypeError(f"{text!r} is invalid: allowed a number of seconds > 0 and <= 86400")
+    return value
+
+
+def _count(text: str) -> int:
+    """argparse type of ``--count``: an integer >= 0 (0 = until Ctrl-C)."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} is invalid: allowed an integer >= 0 (0 = until Ctrl-C)")
+    return value
+
+
+def _parser() -> argparse.ArgumentParser:
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--timeout", type=_seconds, default=argparse.SUPPRESS,
+                        help="wait this long [s] for the rig / topic (default 10)")
+    parser = argparse.ArgumentParser(prog="python -m rig_sim.ctl", description=__doc__.split("\n\n")[0],
+                                     epilog=__doc__.split("\n\n", 1)[1], formatter_class=argparse.RawTextHelpFormatter,
+                                     parents=[common])
+    sub = parser.add_subparsers(dest="command", required=True)
+    st = sub.add_parser("status", help="print the rig's status", parents=[common])
+    st.add_argument("--watch", action="store_true", help="keep printing every status until Ctrl-C")
+    s = sub.add_parser("start", help="start the test of a test YAML file", parents=[common])
+    s.add_argument("file", help="test YAML file (config/tests/*.yaml)")
+    s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a test field")
+    s.add_argument("--test-id", default="", help="the test's id (default: <test>-<date>T<time>, unique)")
+    s.add_argument("--wait", action="store_true", help="follow the test to its end (exit 3 if it faults)")
+    s.add_argument(preflight.OPT_IN_FLAG, action="store_true", help=preflight.OPT_IN_HELP)
+    for name in ("stop", "abort"):
+        p = sub.add_parser(name, help=f"{name} the running test", parents=[common])
+        p.add_argument("--reason", default=f"{name} requested by ctl", help="why (recorded in the rig status)")
+    e = sub.add_parser("echo", help="print the messages of a topic", parents=[common])
+    e.add_argument("topic", help="topic name, e.g. /rig/status or /suspension/sensors")
+    e.add_argument("--count", type=_count, default=0, help="stop after this many messages (0 = until Ctrl-C)")
+    return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     """Command line of ``python -m rig_sim.ctl``."""
-    parser = argparse.ArgumentParser(prog="python -m rig_sim.ctl", description=__doc__.split("\n\n")[0],
-                                     epilog=__doc__.split("\n\n", 1)[1], formatter_class=argparse.RawTextHelpFormatter)
-    parser.add_argument("--timeout", type=float, default=10.0, help="wait this long [s] for the rig / topic "
-                        "(default 10)")
-    sub = parser.add_subparsers(dest="command", required=True)
-    st = sub.add_parser("status", help="print the rig's status")
-    st.add_argument("--watch", action="store_true", help="keep printing every status until Ctrl-C")
-    s = sub.add_parser("start", help="start the test of a test YAML file")
-    s.add_argument("file", help="test YAML file (config/tests/*.yaml)")
-    s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a test field")
-    s.add_argument(preflight.OPT_IN_FLAG, action="store_true", help=preflight.OPT_IN_HELP)
-    for name in ("stop", "abort"):
-        p = sub.add_parser(name, help=f"{name} the running test")
-        p.add_argument("--reason", default=f"{name} requested by ctl", help="why (recorded in the rig status)")
-    e = sub.add_parser("echo", help="print the messages of a topic")
-    e.add_argument("topic", help="topic name, e.g. /rig/status or /suspension/sensors")
-    e.add_argument("--count", type=int, default=0, help="stop after this many messages (0 = until Ctrl-C)")
-    args = parser.parse_args(argv)
-    ctl = _Ctl()
+    args = _parser().parse_args(argv)
+    args.timeout = getattr(args, "timeout", 10.0)
+    try:
+        ctl = _Ctl()
+    except Exception as exc:  # rclpy.init: a bad --ros-args / environment (RCLError is no OSError)
+        print(f"ctl: error: ROS could not start: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}",
+              file=sys.stderr)
+        return 2
     try:
         return {"status": _status, "start": _start, "stop": _stop, "abort": _stop, "echo": _echo}[args.command](
             ctl, args)
+    except OSError as exc:  # e.g. a test file that cannot be read
+        print(f"ctl: error: {exc}", file=sys.stderr)
+        return 2
     finally:
         ctl.close()
 

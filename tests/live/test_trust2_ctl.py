@@ -1,0 +1,61 @@
+"""``ctl`` against a live rig (issue 21 ctl items): start waits for the test's first status, ``--wait`` reports a
+fault with its reason and exit 3, unique test ids, and ``echo`` of a stream gets every block."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.dds
+rclpy = pytest.importorskip("rclpy")
+
+import rosproc  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[2]
+SINE = str(ROOT / "config" / "tests" / "sine.yaml")
+
+
+def ctl(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "rig_sim.ctl", *args], capture_output=True, text=True,
+                          timeout=timeout, cwd=ROOT)
+
+
+@pytest.fixture
+def rig(ros_domain, tmp_path: Path):
+    log = tmp_path / "rig.log"
+    proc = rosproc.start("rig", {"consumers": ["nobody"]}, log=log)
+    try:
+        yield log
+    finally:
+        rosproc.stop(proc)
+
+
+def test_start_follows_the_test_and_reports_its_fault(rig: Path) -> None:
+    """Main: 'test sine started', exit 0, the id 'sine' for every start, and a fault 0.66 s later unsaid."""
+    first = ctl("start", SINE, "--set", "duration=1.0", "--set", "start_delay=0.0", "--wait", "--timeout", "60")
+    assert first.returncode == 0 and "finished" in first.stdout, (first.stdout, first.stderr)
+    faulty = ctl("start", SINE, "--set", "amplitude=0.5", "--run-into-limits", "--wait", "--timeout", "60")
+    assert faulty.returncode == 3, (faulty.stdout, faulty.stderr)
+    assert "ended in FAULT" in faulty.stderr and "stroke" in faulty.stderr, faulty.stderr
+    ids = [line.split("(test id ")[1].rstrip(")") for r in (first, faulty) for line in r.stdout.splitlines()
+           if "(test id " in line]
+    assert len(ids) == 2 and ids[0] != ids[1] and all(i.startswith("sine-") for i in ids), ids
+
+
+def test_echo_of_a_stream_gets_every_block(rig: Path) -> None:
+    """Main: the echo's depth-1 reader lost blocks (76 of 101 during a 2x replay)."""
+    echo = subprocess.Popen([sys.executable, "-m", "rig_sim.ctl", "echo", "/rig/actuator_state", "--count", "40",
+                             "--timeout", "60"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    try:
+        started = ctl("start", SINE, "--set", "duration=3.0", "--set", "start_delay=0.0", "--timeout", "60")
+        assert started.returncode == 0, started.stderr
+        out, err = echo.communicate(timeout=120)
+    finally:
+        echo.kill()
+    lines = [ln for ln in out.splitlines() if ln.startswith("/rig/actuator_state")]
+    firsts = [int(ln.split("'first_index': ")[1].split(",")[0]) for ln in lines]
+    assert len(lines) == 40 and "not received" not in err, (len(lines), err)
+    assert firsts == list(range(firsts[0], firsts[0] + 40 * 50, 50)), firsts
