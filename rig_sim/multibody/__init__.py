@@ -8,7 +8,7 @@ Two models, both generated as MJCF from our parameters (no hand-kept XML):
   outputs) is right, so that the second model measures modelling, not set-up.
 * :mod:`rig_sim.multibody.macpherson` -- the true Macpherson linkage from the 3-D hard points of the vehicle
   YAML (:mod:`rig_sim.multibody.hardpoints`): lower arm, knuckle with strut tube, piston rod sliding in it,
-  coil-over along the strut axis, the loop closed at the top mount by an equality constraint, the tyre at the
+  coil-over along the strut axis, the loop closed at the ball joint q by an equality constraint, the tyre at the
   contact patch (optionally unilateral).
 
 :mod:`rig_sim.multibody.simulate` runs either model (or a batch of them, ``mujoco.rollout``) on the rig's post

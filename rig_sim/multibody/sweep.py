@@ -23,7 +23,7 @@ CHECK_RANGE = 0.2
 
 def close_loop(tw: Twin, theta: float, data: mujoco.MjData | None = None, guess: np.ndarray | None = None,
                ) -> np.ndarray | None:
-    """qpos with arm angle ``theta`` [rad], zs = 0 and the knuckle/rod joints solving the top-mount gap to
+    """qpos with arm angle ``theta`` [rad], zs = 0 and the rod/knuckle joints solving the ball-joint gap to
     ``CLOSE_TOL``; None when Newton does not converge (the loop cannot close there)."""
     m = tw.model
     d = data if data is not None else mujoco.MjData(m)
