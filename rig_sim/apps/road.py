@@ -17,6 +17,7 @@ import json
 import math
 import sys
 import warnings
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -57,8 +58,38 @@ def road_spec(path: str, profile: measured.RoadProfile, speed: float, duration: 
     return spec.replace(duration=duration)
 
 
-def preview(args: argparse.Namespace) -> dict:
-    """Everything the command prints, as a dict (SI units)."""
+@dataclass(frozen=True)
+class RoadPreview:
+    """What ``road`` shows: the profile, each track's ISO 8608 estimate, the test of the whole road, the vehicle,
+    the pre-flight peaks and the file warnings."""
+
+    file: str
+    profile: measured.RoadProfile
+    classes: list[measured.IsoEstimate]
+    spec: TestSpec
+    vehicle: object
+    preflight: preflight.Preflight
+    warnings: list[str]
+
+    def to_dict(self) -> dict:
+        """The printed figures as plain data (SI units), ``--json``."""
+        prof, pf = self.profile, self.preflight
+        speed = ({"constant": self.spec.speed} if prof.speed is None else
+                 {"min": float(prof.speed.min()), "max": float(prof.speed.max())})
+        return {
+            "file": self.file, "length_m": prof.length, "step_m": prof.dx, "speed_m_s": speed,
+            "tracks": [{"name": n, "iso_class": c.road_class, "gd_n0_m3": c.gd0, "fit_band_cycles_per_m": c.band}
+                       for n, c in zip(prof.track_names, self.classes)],
+            "posts_track": [prof.track_names[i] for i in prof.post_track],
+            "wheelbase_m": self.vehicle.wheelbase, "duration_s": self.spec.duration, "actuator": pf.actuator,
+            "peaks": [{"post": p.post, "quantity": p.quantity, "unit": p.unit, "peak": p.peak, "t_s": p.t_peak,
+                       "limit": p.limit, "percent_of_limit": 100.0 * p.margin} for p in pf.peaks],
+            "ok": pf.ok, "verdict": pf.summary_line() if pf.ok else pf.breach_text(), "warnings": self.warnings,
+        }
+
+
+def preview(args: argparse.Namespace) -> RoadPreview:
+    """Read the road, estimate its class, build its test and run the pre-flight (nothing moves)."""
     from rig_sim.model.params import load_vehicle
 
     vehicle = load_vehicle(args.vehicle)
@@ -68,21 +99,10 @@ def preview(args: argparse.Namespace) -> dict:
         profile = measured.load_profile(args.file, measured.vehicle_tracks(vehicle), probe.road_tracks)
         spec = road_spec(args.file, profile, args.speed, args.duration, args.set)
         pf = preflight.check(spec, vehicle)
-    classes = [measured.iso_class(z, profile.dx, spec.rig().psd_n_min, spec.rig().psd_n_max) for z in profile.z]
-    speed = ({"constant": spec.speed} if profile.speed is None else
-             {"min": float(profile.speed.min()), "max": float(profile.speed.max())})
-    return {
-        "file": str(args.file), "length_m": profile.length, "step_m": profile.dx, "speed_m_s": speed,
-        "tracks": [{"name": n, "iso_class": c.road_class, "gd_n0_m3": c.gd0, "fit_band_cycles_per_m": c.band}
-                   for n, c in zip(profile.track_names, classes)],
-        "posts_track": [profile.track_names[i] for i in profile.post_track],
-        "wheelbase_m": vehicle.wheelbase, "duration_s": spec.duration, "actuator": pf.actuator,
-        "peaks": [{"post": p.post, "quantity": p.quantity, "unit": p.unit, "peak": p.peak, "t_s": p.t_peak,
-                   "limit": p.limit, "percent_of_limit": 100.0 * p.margin} for p in pf.peaks],
-        "ok": pf.ok, "verdict": pf.summary_line() if pf.ok else pf.breach_text(),
-        "warnings": [str(w.message) for w in caught if issubclass(w.category, FormatWarning)],
-        "_profile": profile, "_classes": classes, "_spec": spec, "_vehicle": vehicle,
-    }
+    rig = spec.rig()
+    classes = [measured.iso_class(z, profile.dx, rig.psd_n_min, rig.psd_n_max) for z in profile.z]
+    texts = [str(w.message) for w in caught if issubclass(w.category, FormatWarning)]
+    return RoadPreview(str(args.file), profile, classes, spec, vehicle, pf, texts)
 
 
 def _print(info: dict) -> None:
@@ -104,7 +124,7 @@ def _print(info: dict) -> None:
     print(("ok: " if info["ok"] else "LIMIT: ") + info["verdict"])
 
 
-def plot(info: dict, path: str) -> None:
+def plot(view: RoadPreview, path: str) -> None:
     """Profile, PSD against the ISO 8608 class bands, posts' commanded displacement: one PNG."""
     import matplotlib
 
@@ -113,11 +133,11 @@ def plot(info: dict, path: str) -> None:
 
     from rig_sim.rig.profiles import command_track
 
-    prof, classes = info["_profile"], info["_classes"]
+    prof, classes = view.profile, view.classes
     fig, ax = plt.subplots(3, 1, figsize=(9, 10))
     for name, z in zip(prof.track_names, prof.z):
         ax[0].plot(prof.x, 1e3 * z, lw=0.7, label=name)
-    ax[0].set(xlabel="distance x [m]", ylabel="elevation [mm]", title=f"measured road {info['file']}")
+    ax[0].set(xlabel="distance x [m]", ylabel="elevation [mm]", title=f"measured road {view.file}")
     ax[0].legend()
     n = np.logspace(-2, math.log10(3.0), 50)
     for letter in "ABCDEFGH":  # each class's geometric mean Gd(n0) (n / n0)^-2; its limits are x2 and /2
@@ -131,7 +151,7 @@ def plot(info: dict, path: str) -> None:
         ax[1].loglog(c.n[m], c.psd[m], lw=0.8, label=f"{name}: class {c.road_class}")
     ax[1].set(xlabel="spatial frequency n [cycles/m]", ylabel="Gd(n) [m^3]", title="PSD and ISO 8608 classes")
     ax[1].legend()
-    track = command_track(info["_spec"], info["_vehicle"])
+    track = command_track(view.spec, view.vehicle)
     for i, post in enumerate(track.posts):
         ax[2].plot(track.t, 1e3 * track.displacement[i], lw=0.7, label=post)
     ax[2].set(xlabel="t [s]", ylabel="post command [mm]", title="posts")
@@ -143,11 +163,12 @@ def plot(info: dict, path: str) -> None:
 
 def cmd_road(args: argparse.Namespace) -> int:
     """Run ``road``: print (or ``--json``), optionally plot; 3 if a limit would be exceeded."""
-    info = preview(args)
+    view = preview(args)
     if args.plot:
-        plot(info, args.plot)
+        plot(view, args.plot)
+    info = view.to_dict()
     if args.json:
-        print(json.dumps({k: v for k, v in info.items() if not k.startswith("_")}, indent=2))
+        print(json.dumps(info, indent=2))
     else:
         _print(info)
     return 0 if info["ok"] else 3
