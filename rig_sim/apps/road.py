@@ -23,6 +23,7 @@ import numpy as np
 
 from rig_sim.errors import ParameterError
 from rig_sim.formats import FormatWarning
+from rig_sim.layout import POST_LABELS
 from rig_sim.rig import measured, preflight, road
 from rig_sim.rig.description import TestSpec, apply_overrides
 
@@ -116,7 +117,7 @@ def _print(info: dict) -> None:
         lo, hi = tr["fit_band_cycles_per_m"]
         print(f"  track {tr['name']}: ISO 8608 class {tr['iso_class']} (Gd(n0) = {tr['gd_n0_m3']:.3g} m^3 at "
               f"n0 = 0.1 cycles/m, fit {lo:.3g}..{hi:.3g} cycles/m)")
-    print("  posts FL, FR, RL, RR on " + ", ".join(info["posts_track"]))
+    print(f"  posts {', '.join(POST_LABELS)} on " + ", ".join(info["posts_track"]))
     print(f"  {'post':<5}{'quantity':<14}{'peak':>12}{'limit':>12}{'% limit':>9}")
     for p in info["peaks"]:
         print(f"  {p['post']:<5}{p['quantity']:<14}{p['peak']:>10.4g} {p['unit']:<2}{p['limit']:>9.4g}"
