@@ -160,3 +160,25 @@ def test_a_name_longer_than_a_header_value_is_refused(tmp_path):
     cs = channels()
     with pytest.raises(ParameterError):
         formats.write_channels(tmp_path / "n.rsp", cs._replace(names=("x" * 96, "acc_cg")))
+
+
+def test_float32_rpc3_files_read_to_float32(tmp_path):
+    cs = channels(n=1000)
+    lib = [rpc3.Channel(name=n, unit=u, dt=1e-3, data=cs.data[:, j]) for j, (n, u) in enumerate(zip(cs.names,
+                                                                                                     cs.units))]
+    rpc3.write(str(tmp_path / "f.rsp"), lib, datatype=float)
+    got = formats.read_channels(tmp_path / "f.rsp")
+    assert np.array_equal(got.data, cs.data.astype(np.float32).astype(np.float64))
+
+
+def test_a_header_without_a_channel_keyword_is_a_one_line_error(tmp_path):
+    path = formats.write_channels(tmp_path / "k.rsp", channels(n=600))
+    raw = bytearray(path.read_bytes())
+    for i in range(len(raw) // 128):
+        if raw[128 * i:128 * i + 32].rstrip(b"\0") == b"UNITS.CHAN_2":
+            raw[128 * i:128 * i + 32] = b"UNITS_CHAN_2".ljust(32, b"\0")  # keyword renamed: UNITS.CHAN_2 gone
+            break
+    path.write_bytes(bytes(raw))
+    with pytest.raises(ParameterError) as e:
+        formats.read_channels(path)
+    assert "UNITS.CHAN_2" in str(e.value) and "\n" not in str(e.value)
