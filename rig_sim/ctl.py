@@ -1,4 +1,4 @@
-"""``python -m rig_sim.ctl``: the rig's operator console, kept at this name for users; code in :mod:`rig_sim.apps.ctl`."""
+"""``python -m rig_sim.ctl``: the operator console, kept at this name for users; code in :mod:`rig_sim.apps.ctl`."""
 
 import sys
 

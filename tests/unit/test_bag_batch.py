@@ -13,9 +13,9 @@ from mcap.reader import make_reader
 from rig_sim import streams, topics
 from rig_sim.bag import qos as bag_qos
 from rig_sim.bag.writer import BagWriter
-from rig_sim.recording import _ActuatorView, _block, status_dict, write_run_bag
 from rig_sim.engine.run import run_test
 from rig_sim.model.params import load_vehicle
+from rig_sim.recording import _ActuatorView, _block, status_dict, write_run_bag
 from rig_sim.rig.description import TestSpec
 
 

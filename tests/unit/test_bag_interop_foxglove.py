@@ -108,9 +108,9 @@ def bags(tmp_path_factory) -> dict[str, Path]:
     import sys
 
     from analysis.campaign import Campaign, load_campaign, run_campaign, run_id
-    from rig_sim.recording import write_run_bag
     from rig_sim.engine.run import run_test
     from rig_sim.model.params import load_vehicle
+    from rig_sim.recording import write_run_bag
 
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
     from bag_samples import write_sample_bag

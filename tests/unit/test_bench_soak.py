@@ -26,9 +26,9 @@ def soak():
 
 @pytest.fixture(scope="module")
 def good_bag(tmp_path_factory) -> Path:
-    from rig_sim.recording import write_run_bag
     from rig_sim.engine.run import run_test
     from rig_sim.model.params import load_vehicle
+    from rig_sim.recording import write_run_bag
     from rig_sim.rig.description import TestSpec
 
     spec = TestSpec(test_id="soak-count", duration=1.0, start_delay=0.1)

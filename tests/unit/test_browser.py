@@ -153,10 +153,10 @@ def _assert_clean(page: Path, seen: dict, min_images: int) -> None:
 
 def _summary_page(tmp: Path) -> Path:
     from analysis.summary import write_summary
-    from rig_sim.recording import write_run_bag
     from rig_sim.engine.run import run_test
     from rig_sim.model.params import load_vehicle
     from rig_sim.paths import config_dir
+    from rig_sim.recording import write_run_bag
     from rig_sim.rig.description import apply_overrides, load_test
 
     spec = apply_overrides(load_test(config_dir() / "tests" / "step.yaml"), ["duration=3"])

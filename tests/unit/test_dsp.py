@@ -1,4 +1,4 @@
-"""rig_sim.dsp.h1, the one H1 estimator (its callers' tests: test_control_twr.py for four inputs, test_summary.py for one)."""
+"""rig_sim.dsp.h1, the one H1 estimator (its callers: test_control_twr.py for four inputs, test_summary.py for one)."""
 
 from __future__ import annotations
 

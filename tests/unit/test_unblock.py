@@ -6,9 +6,9 @@ import numpy as np
 
 from analysis.reader import open_bag
 from analysis.unblock import unblock
-from rig_sim.recording import write_run_bag
 from rig_sim.engine.run import run_test
 from rig_sim.model.params import load_vehicle
+from rig_sim.recording import write_run_bag
 from rig_sim.rig.description import TestSpec
 
 
