@@ -91,3 +91,12 @@ def test_a_truncated_file_is_a_one_line_error(tmp_path):
     with pytest.raises(ParameterError) as e:
         formats.read_channels(path)
     assert "\n" not in str(e.value)
+
+
+def test_a_time_channel_gives_the_rate_when_there_is_no_waveform_timing(tmp_path):
+    t = np.arange(400) * 2.5e-3
+    with TdmsWriter(str(tmp_path / "tc.tdms")) as w:
+        w.write_segment([GroupObject("daq"), ChannelObject("daq", "Time", t, properties={"unit_string": "s"}),
+                         ChannelObject("daq", "acc_cg", np.sin(t), properties={"unit_string": "m/s^2"})])
+    cs = formats.read_channels(tmp_path / "tc.tdms")
+    assert cs.names == ("acc_cg",) and cs.rate_hz == 400.0 and np.array_equal(cs.data[:, 0], np.sin(t))
