@@ -48,16 +48,21 @@ class Inverse:
 
     def apply(self, e: np.ndarray, dt: float, pad: int | None = None) -> np.ndarray:
         """Drive (4, n) [m] for the response record ``e`` (n_ch, n) sampled every ``dt`` [s]."""
-        e = np.atleast_2d(np.asarray(e, dtype=float))
-        n = e.shape[1]
-        if pad is None:
-            pad = int(round(2.0 / (self.f[1] - self.f[0]) / dt))  # twice the FRF's impulse-response length
-        nfft = sfft.next_fast_len(n + pad, real=True)
-        freqs = np.fft.rfftfreq(nfft, dt)
-        E = sfft.rfft(e, nfft, axis=1)  # (n_ch, nf)
-        G = self.on_grid(freqs)  # (nf, 4, n_ch)
-        U = np.einsum("fpc,cf->pf", G, E)
-        return sfft.irfft(U, nfft, axis=1)[:, :n]
+        return apply_lines(self.f, self.Hinv, e, dt, pad)
+
+
+def apply_lines(f: np.ndarray, M: np.ndarray, x: np.ndarray, dt: float, pad: int | None = None) -> np.ndarray:
+    """Records (n_out, n) = the frequency-response matrices ``M`` (nf, n_out, n_in) on the grid ``f`` [Hz] applied
+    to the records ``x`` (n_in, n) sampled every ``dt`` [s], by FFT zero-padded by ``pad`` samples (default twice
+    the impulse-response length 1 / df) against circular wrap-around; M linearly interpolated to the FFT grid."""
+    x = np.atleast_2d(np.asarray(x, dtype=float))
+    n = x.shape[1]
+    if pad is None:
+        pad = int(round(2.0 / (f[1] - f[0]) / dt))
+    nfft = sfft.next_fast_len(n + pad, real=True)
+    X = sfft.rfft(x, nfft, axis=1)  # (n_in, nf)
+    G = interp_lines(np.fft.rfftfreq(nfft, dt), f, M)  # (nf, n_out, n_in)
+    return sfft.irfft(np.einsum("fpc,cf->pf", G, X), nfft, axis=1)[:, :n]
 
 
 def regularised_pinv(A: np.ndarray, beta: float | np.ndarray = 1e-3, method: str = "tikhonov") -> np.ndarray:

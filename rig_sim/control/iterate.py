@@ -10,6 +10,18 @@ the inverse's non-causal part (drive before the response it causes) has the pre-
 Before each run the drive is checked against the actuator limits (``drive.fit_to_limits``): a drive that would
 take a post past ``limit_fraction`` of a limit is scaled down and the note names the post and the limit.
 
+The end of the record: the rig is causal and the vehicle lags (a post's motion reaches a body accelerometer
+through tyre, wheel and spring), so the drive of the window's last second shows mostly in the response after the
+window, which the target does not prescribe: the last second of a found drive is weakly determined (responses
+there matched to 0.1-0.4 % while the front drives differed by 20-45 %, docs/control.md). Two things act on it.
+The inverse is limit-aware (``limit_weight``, ``inverse.pseudo_inverse``): directions that need a drive beyond
+the limits for little response are damped, so the end no longer drifts to the stroke limit at wide bands. And
+``free_end_passes`` > 0 finds the first drive with the response after the window left free (``free_end``: the
+error there replaced by the response the correction itself produces, that many times -- the least squares on
+the window alone) instead of "no change after the window"; later corrections keep the held error (with the end
+free at every run the weakly seen rear drives drifted further at each run). Which end is better depends on the
+target (measured: better on a class D road with events, worse on the ISO class C road), so it is off by default.
+
 The iteration stops after ``max_iterations`` runs or as soon as every channel's in-band error is at most
 ``tolerance``. Iteration k is the k-th run (k = 0: the drive u_0). The result's ``best`` is the run with the
 smallest worst-channel in-band error (normally the last).
@@ -27,8 +39,8 @@ import numpy as np
 from rig_sim.control.bands import band_energy, check_band, edge_taper
 from rig_sim.control.drive import LimitNote, fit_to_limits, run_drive
 from rig_sim.control.identify import FRF
-from rig_sim.control.inverse import METHODS, Inverse, pseudo_inverse
-from rig_sim.control.metrics import ChannelMetrics, channel_metrics, drive_error
+from rig_sim.control.inverse import METHODS, Inverse, apply_lines, pseudo_inverse
+from rig_sim.control.metrics import ChannelMetrics, channel_metrics, drive_error, drive_error_spans
 from rig_sim.control.target import Target
 from rig_sim.errors import ParameterError
 from rig_sim.rig.description import TestSpec
@@ -40,7 +52,8 @@ class TWRConfig:
     and ``beta`` [-]; ``gain`` g [-]; ``max_iterations`` (runs); ``tolerance`` [-] in-band error that ends the
     iteration (0: run all); ``pre_roll``, ``post_roll`` [s]; ``limit_fraction`` [-] of the actuator limits;
     ``drive_band`` [Hz] and ``drive_edge`` [s] of the drive error against a known true drive; ``limit_weight`` mu
-    [-] of the limit-aware regularisation (``inverse.pseudo_inverse``; 0: off)."""
+    [-] of the limit-aware regularisation (``inverse.pseudo_inverse``; 0: off); ``free_end_passes`` of the first
+    drive's free end (module doc; 0: the error after the window held)."""
 
     band: tuple[float, float] = (0.5, 30.0)
     edge: float = 1.0
@@ -53,6 +66,7 @@ class TWRConfig:
     post_roll: float = 1.0
     error_fade: float = 0.2
     limit_weight: float = 0.3
+    free_end_passes: int = 0
     limit_fraction: float = 0.9
     drive_band: tuple[float, float] = (0.5, 20.0)
     drive_edge: float = 1.0
@@ -71,6 +85,8 @@ class TWRConfig:
             raise ParameterError("max_iterations", self.max_iterations, "an integer 1 .. 100")
         if not (np.isfinite(self.tolerance) and self.tolerance >= 0.0):
             raise ParameterError("tolerance", self.tolerance, ">= 0 (0: run every iteration)")
+        if not (isinstance(self.free_end_passes, int) and 0 <= self.free_end_passes <= 100):
+            raise ParameterError("free_end_passes", self.free_end_passes, "an integer 0 .. 100")
         if not (np.isfinite(self.limit_weight) and 0.0 <= self.limit_weight <= 100.0):
             raise ParameterError("limit_weight", self.limit_weight, "0 .. 100 (0: no limit-aware regularisation)")
         for name in ("pre_roll", "post_roll", "error_fade"):
@@ -94,6 +110,8 @@ class Iteration:
     limit: LimitNote | None
     spec: TestSpec
     drive_file: Path
+    drive_error_window: np.ndarray | None = None
+    drive_error_last_s: np.ndarray | None = None
 
     @property
     def worst_in_band(self) -> float:
@@ -162,6 +180,17 @@ def extend_error(err: np.ndarray, n_pre: int, n_post: int, n_fade: int = 200) ->
     return e
 
 
+def free_end(e_ext: np.ndarray, inv: Inverse, frf: FRF, taper: np.ndarray, n_end: int, dt: float,
+              passes: int) -> np.ndarray:
+    """The error after sample ``n_end`` replaced by the response the drive correction itself gives there, ``passes``
+    times (alternating projection): the correction then solves the least squares on the window alone, with the
+    response after it free, instead of "no change after the window" (see the module doc)."""
+    e = e_ext.copy()
+    for _ in range(passes):
+        e[:, n_end:] = apply_lines(frf.f, frf.H, inv.apply(e, dt) * taper, dt)[:, n_end:]
+    return e
+
+
 def replicate(target: Target, vehicle, frf: FRF, config: TWRConfig | None = None, spec: TestSpec | None = None,
               work_dir: str | Path = ".", on_iteration: Callable[[Iteration, object], None] | None = None,
               log: Callable[[str], None] | None = None) -> TWRResult:
@@ -196,7 +225,10 @@ def replicate(target: Target, vehicle, frf: FRF, config: TWRConfig | None = None
     u = np.zeros((4, total))
     err = target.data.copy()
     for k in range(cfg.max_iterations):
-        du = inv.apply(extend_error(err, n_pre, n_post, int(round(cfg.error_fade / dt))), dt) * taper
+        e_ext = extend_error(err, n_pre, n_post, int(round(cfg.error_fade / dt)))
+        if k == 0:  # the first drive: the response after the window left free (module doc)
+            e_ext = free_end(e_ext, inv, sub, taper, n_pre + n, dt, cfg.free_end_passes)
+        du = inv.apply(e_ext, dt) * taper
         u_new, note = fit_to_limits(u + (1.0 if k == 0 else cfg.gain) * du, rig, dt, cfg.limit_fraction)
         if note is not None and log is not None:
             log(f"iteration {k}: {note.message}")
@@ -206,10 +238,11 @@ def replicate(target: Target, vehicle, frf: FRF, config: TWRConfig | None = None
             raise ParameterError("drive", res.reason, "a run within the actuator limits")
         y = np.vstack([res.sensors[c][win] for c in target.channels])
         mets = channel_metrics(target.channels, target.data, y, dt, cfg.band)
-        de = None
+        de = spans = None
         if target.true_drive is not None:
             de = drive_error(u_new[:, win], target.true_drive, dt, cfg.drive_band, cfg.drive_edge)
-        it = Iteration(k, u_new, y, mets, de, note, run_spec, path)
+            spans = drive_error_spans(u_new[:, win], target.true_drive, dt, cfg.drive_band)
+        it = Iteration(k, u_new, y, mets, de, note, run_spec, path, *(spans if spans is not None else (None, None)))
         out.iterations.append(it)
         if on_iteration is not None:
             on_iteration(it, res)

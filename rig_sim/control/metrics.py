@@ -84,3 +84,21 @@ def drive_error(found: np.ndarray, true: np.ndarray, dt: float, band: tuple[floa
     sl = slice(k, a.shape[-1] - k if k else None)
     d = a[..., sl] - b[..., sl]
     return np.sqrt(np.sum(d * d, axis=-1) / np.maximum(np.sum(b[..., sl] ** 2, axis=-1), 1e-300))
+
+
+def drive_error_spans(found: np.ndarray, true: np.ndarray, dt: float, band: tuple[float, float] = (0.5, 20.0),
+                      spans: tuple[tuple[float, float], ...] = ((0.0, np.inf), (-1.0, np.inf))) -> np.ndarray:
+    """Per span and post (n_spans, 4): RMS(BP(found - true)) / RMS(BP(true)) over the span [t0, t1) [s] of the
+    record (negative t0: from the end, e.g. (-1, inf) the last second), BP as in ``drive_error`` applied to the
+    difference and to the true drive over the whole record. Unlike ``drive_error`` nothing is left out: the
+    record's ends count (the filter sees the difference's own odd extension, the same for a drive that is right)."""
+    d = bandpass(np.asarray(found) - np.asarray(true), dt, band)
+    b = bandpass(true, dt, band)
+    n = d.shape[-1]
+    out = []
+    for t0, t1 in spans:
+        i0 = int(round((t0 if t0 >= 0 else n * dt + t0) / dt))
+        i1 = n if not np.isfinite(t1) else int(round(t1 / dt))
+        sl = slice(max(i0, 0), min(i1, n))
+        out.append(np.sqrt(np.sum(d[..., sl] ** 2, axis=-1) / np.maximum(np.sum(b[..., sl] ** 2, axis=-1), 1e-300)))
+    return np.array(out)

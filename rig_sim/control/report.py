@@ -72,6 +72,8 @@ def summary_dict(res: TWRResult) -> dict:
                         "worst_in_band": it.worst_in_band, "worst_full_band": it.worst_full_band,
                         "min_trac": it.min_trac,
                         "drive_error": None if it.drive_error is None else it.drive_error.tolist(),
+                        "drive_error_window": None if it.drive_error_window is None else it.drive_error_window.tolist(),
+                        "drive_error_last_s": None if it.drive_error_last_s is None else it.drive_error_last_s.tolist(),
                         "channels": [m.to_dict() for m in it.metrics]} for it in res.iterations],
     }
 
@@ -121,6 +123,11 @@ def write_report(res: TWRResult, out_dir: str | Path, extra: dict | None = None,
         lines += ["", f"Drive error against the true drive ({cfg.drive_band[0]:g}-{cfg.drive_band[1]:g} Hz, "
                       f"{cfg.drive_edge:g} s edges left out), iteration {last.index}: "
                   + ", ".join(f"{p} {100 * e:.2f} %" for p, e in zip(POST_LABELS, last.drive_error))]
+        if last.drive_error_window is not None:
+            lines += ["", "The same over the whole window, ends included: "
+                      + ", ".join(f"{p} {100 * e:.2f} %" for p, e in zip(POST_LABELS, last.drive_error_window))
+                      + "; its last second: "
+                      + ", ".join(f"{p} {100 * e:.1f} %" for p, e in zip(POST_LABELS, last.drive_error_last_s))]
     lines += ["", "Floor: the target's RMS outside the control band / its RMS (full-band error of a perfect "
                   "in-band controller; the cosine edges act a little beyond the band, so it can be undercut).", "",
               "![time histories](time_histories.png)", ""]

@@ -239,6 +239,26 @@ def test_iteration_converges_on_the_full_vehicle(short_demo):
     assert np.all(u[:, 0] == 0.0) and np.all(np.abs(u[:, -1]) < 1e-12)  # starts and ends at rest
 
 
+def test_free_end_solves_the_window_alone():
+    """After enough passes the error after the window is what the correction itself produces there (a fixed
+    point), i.e. the correction is the least squares on the window with the response after it free."""
+    rng = np.random.default_rng(6)
+    n_pre, n, n_post = 500, 6000, 1000
+    u = bands.band_filter(rng.standard_normal((4, n)) * 1e-3, DT, (2.0, 20.0))
+    y, true_H = _linear_system(u)
+    f = np.fft.rfftfreq(4096, DT)
+    frf = identify.FRF(f, true_H(f), np.ones((f.size, 3)), np.ones(f.size), np.ones(3), ("c1", "c2", "c3"), DT)
+    inv = inverse.pseudo_inverse(frf, (1.0, 40.0), beta=1e-3)
+    taper = bands.edge_taper(n_pre + n + n_post, n_pre, n_post)
+    e0 = iterate.extend_error(y, n_pre, n_post)
+    e = iterate.free_end(e0, inv, frf, taper, n_pre + n, DT, 40)
+    again = inverse.apply_lines(f, frf.H, inv.apply(e, DT) * taper, DT)[:, n_pre + n:]
+    assert np.max(np.abs(again - e[:, n_pre + n:])) < 0.02 * np.max(np.abs(y))
+    assert np.array_equal(e[:, :n_pre + n], e0[:, :n_pre + n])  # only the part after the window changes
+    exact = metrics.drive_error_spans(1.1 * u, u, DT)
+    assert np.allclose(exact, 0.1)  # the windowed drive error, ends included
+
+
 def test_cli_twr_on_a_csv_target(short_demo, tmp_path, capsys):
     from rig_sim.bag.reader import open_bag
     from rig_sim.cli import main
