@@ -52,8 +52,8 @@ def test_rsp_target_reads_to_si_within_half_an_lsb(rsp_target):
 def test_twr_on_an_rsp_target_writes_a_drv_drive_that_replays(rsp_target, tmp_path, capsys):
     rsp, _, frf, _ = rsp_target
     out = tmp_path / "out"
-    assert main(["twr", "--target", str(rsp), "--frf", str(frf), "--iterations", "2", "--no-bags", "-o",
-                 str(out)]) == 0
+    assert main(["twr", "--target", str(rsp), "--frf", str(frf), "--iterations", "2", "--tolerance", "0",
+                 "--no-bags", "-o", str(out)]) == 0  # two runs: the file path is the point, not convergence
     assert "best iteration" in capsys.readouterr().out
     chans, params = rpc3.read(str(out / "drive.drv"))
     assert params["TIME_TYPE"] == "DRIVE" and [c.name for c in chans] == ["FL", "FR", "RL", "RR"]

@@ -7,8 +7,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import subprocess
-import sys
 import warnings
 
 import numpy as np
@@ -243,16 +241,17 @@ def test_millimetres_and_kmh_are_converted_to_si(tmp_path, vehicle):
     assert np.allclose(prof.z[0], z, rtol=0, atol=1e-15) and np.allclose(prof.speed, 15.0)
 
 
-def test_cli_run_of_a_bad_road_exits_2_with_one_line(tmp_path):
+def test_cli_run_of_a_bad_road_exits_2_with_one_line(tmp_path, capsys):
+    from rig_sim.apps.cli import main
+
     f = tmp_path / "neg.csv"
     f.write_text("x [m],z [m]\n0,0\n0.05,0.001\n0.04,0.002\n0.1,0\n")
     test = tmp_path / "t.yaml"
     test.write_text(f"profile: measured\nroad_file: {f}\nspeed: 10\nduration: 1\n")
-    r = subprocess.run([sys.executable, "-m", "rig_sim.cli", "run", "--test", str(test), "-o", str(tmp_path / "o"),
-                        "--no-summary"], capture_output=True, text=True, timeout=120)
-    assert r.returncode == 2, r.stderr
-    assert len(r.stderr.strip().splitlines()) == 1 and "strictly increasing distance" in r.stderr
-    assert "Traceback" not in r.stderr
+    assert main(["run", "--test", str(test), "-o", str(tmp_path / "o"), "--no-summary"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "strictly increasing distance" in err
+    assert not (tmp_path / "o").exists()  # refused before anything is written
 
 
 # --------------------------------------------------------------------------------------------- road preview
@@ -281,12 +280,13 @@ def test_road_preview_of_a_bad_file_is_one_line_exit_2(tmp_path, capsys):
     assert len(err.strip().splitlines()) == 1 and "strictly increasing distance" in err
 
 
-def test_cli_run_of_a_measured_road_states_its_iso_class(tmp_path, vehicle):
+def test_cli_run_of_a_measured_road_states_its_iso_class(tmp_path, vehicle, capsys):
+    from rig_sim.apps.cli import main
+
     x, (left, right) = iso_profile("D", 120.0, seed=8)
     f = write_csv(tmp_path / "d.csv", x, (left, right))
     test = tmp_path / "d.yaml"
     test.write_text(f"profile: measured\nroad_file: {f.name}\nspeed: 8\nduration: 1\nmodel: corner\n")
-    r = subprocess.run([sys.executable, "-m", "rig_sim.cli", "run", "--test", str(test), "-o", str(tmp_path / "o"),
-                        "--no-summary"], capture_output=True, text=True, timeout=120)
-    assert r.returncode == 0, r.stderr
-    assert "ISO 8608 class D (left), D (right)" in r.stderr and "120.0 m at 8 m/s" in r.stderr
+    assert main(["run", "--test", str(test), "-o", str(tmp_path / "o"), "--no-summary"]) == 0
+    err = capsys.readouterr().err
+    assert "ISO 8608 class D (left), D (right)" in err and "120.0 m at 8 m/s" in err
