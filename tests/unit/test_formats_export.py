@@ -4,9 +4,6 @@ and the bag's sample count and rate."""
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import numpy as np
 import pytest
 import rpc3
@@ -81,7 +78,7 @@ def test_csv_export_is_exact_and_plotjuggler_shaped(bag, tmp_path):
         assert np.array_equal(cs.column(name), expected[name]), name
 
 
-def test_export_of_a_missing_bag_is_one_line_exit_2(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "analysis", "export", str(tmp_path / "nope"), "--to", "mf4"],
-                       capture_output=True, text=True, timeout=120)
-    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
+def test_export_of_a_missing_bag_is_one_line_exit_2(tmp_path, capsys):
+    assert analysis_main(["export", str(tmp_path / "nope"), "--to", "mf4"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "nope" in err and not list(tmp_path.iterdir())
