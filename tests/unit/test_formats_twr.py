@@ -24,22 +24,28 @@ CHANNELS = ("acc_strut_fl", "acc_strut_fr", "acc_shock_rl", "acc_shock_rr", "dis
 @pytest.fixture(scope="module")
 def rsp_target(tmp_path_factory):
     """A 4 s ISO road run's sensor channels as an .rsp (accelerations in g, string pots in mm: units at the
-    edge), and an FRF identified on 20 s of random drives."""
+    edge): (path, run, work folder)."""
     work = tmp_path_factory.mktemp("twr_rsp")
-    vehicle = load_vehicle()
-    run = run_test(load_test(config_dir() / "tests" / "iso_road.yaml").replace(duration=4.0), vehicle)
+    run = run_test(load_test(config_dir() / "tests" / "iso_road.yaml").replace(duration=4.0), load_vehicle())
     g = 9.80665
     data = np.column_stack([run.sensors[c] / g if c.startswith("acc") else run.sensors[c] * 1e3 for c in CHANNELS])
     units = tuple("g" if c.startswith("acc") else "mm" for c in CHANNELS)
     rsp = formats.write_channels(work / "road_measured.rsp", formats.ChannelSet(CHANNELS, units, 1000.0, data))
+    return rsp, run, work
+
+
+@pytest.fixture(scope="module")
+def frf(rsp_target):
+    """An FRF of the vehicle identified on 20 s of random drives (only the slow end-to-end test needs it)."""
+    rsp, _, work = rsp_target
     tg = target.load_target(rsp)
-    frf, _, _ = identify.identify(vehicle, iterate.base_spec(tg), tg.channels,
-                                  identify.IdentifyConfig(duration=20.0, nperseg=4096), work)
-    return rsp, run, frf.save(work / "frf.npz"), work
+    found, _, _ = identify.identify(load_vehicle(), iterate.base_spec(tg), tg.channels,
+                                    identify.IdentifyConfig(duration=20.0, nperseg=4096), work)
+    return found.save(work / "frf.npz")
 
 
 def test_rsp_target_reads_to_si_within_half_an_lsb(rsp_target):
-    rsp, run, _, _ = rsp_target
+    rsp, run, _ = rsp_target
     tg = target.load_target(rsp)
     assert tg.channels == CHANNELS and tg.dt == 1e-3 and tg.n == run.n
     for i, c in enumerate(CHANNELS):
@@ -49,8 +55,8 @@ def test_rsp_target_reads_to_si_within_half_an_lsb(rsp_target):
 
 
 @pytest.mark.slow  # two full-vehicle TWR runs of a 6 s drive plus the drive-file checks: 14 s at load 13
-def test_twr_on_an_rsp_target_writes_a_drv_drive_that_replays(rsp_target, tmp_path, capsys):
-    rsp, _, frf, _ = rsp_target
+def test_twr_on_an_rsp_target_writes_a_drv_drive_that_replays(rsp_target, frf, tmp_path, capsys):
+    rsp = rsp_target[0]
     out = tmp_path / "out"
     assert main(["twr", "--target", str(rsp), "--frf", str(frf), "--iterations", "2", "--tolerance", "0",
                  "--no-bags", "-o", str(out)]) == 0  # two runs: the file path is the point, not convergence
