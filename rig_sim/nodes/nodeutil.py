@@ -46,16 +46,22 @@ EXIT_CODES = {
 class Param(NamedTuple):
     """One ROS parameter of an executable: name, default, description with unit, allowed values.
 
-    allowed: ``(lo, hi)`` numeric range, a tuple of allowed strings, or None (free).
+    allowed: ``(lo, hi)`` numeric range, a tuple of allowed strings, or None (free). spec: the
+    ``rig_sim.rig.fields.FieldSpec`` of a parameter that is a field of the core's dataclasses (:func:`params_of`):
+    its range is the core's, checked by :func:`refusal`.
     """
 
     name: str
     default: Any
     text: str
     allowed: Any = None
+    spec: Any = None
 
     def allowed_text(self) -> str:
         """The allowed values in words."""
+        if self.spec is not None:
+            return self.spec.text(self.name) + (f" (checked for {', '.join(self.spec.applies)})"
+                                                if self.spec.applies else "")
         a = self.allowed
         if isinstance(a, tuple) and len(a) == 2 and not isinstance(a[0], str) and not isinstance(self.default, bool):
             return f"[{a[0]}, {a[1]}]"
@@ -104,6 +110,17 @@ def descriptor(p: Param):
 
     d = ParameterDescriptor(name=p.name, description=p.text)
     a = p.allowed
+    if p.spec is not None and p.spec.numeric:
+        # the core's range; ROS ranges are closed, so an open end (> 0) is refused by refusal(), and an unbounded one
+        # is +-inf (a float) or the int64 limit
+        if p.spec.integer:
+            lo, hi = max(p.spec.lo, -2**63), min(p.spec.hi, 2**63 - 1)
+            d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=0)]
+        else:
+            d.floating_point_range = [FloatingPointRange(from_value=float(p.spec.lo), to_value=float(p.spec.hi),
+                                                         step=0.0)]
+        d.additional_constraints = p.allowed_text()
+        return d
     if isinstance(a, tuple) and len(a) == 2 and not isinstance(a[0], str) and not isinstance(p.default, bool):
         lo, hi = a
         if isinstance(p.default, int):
@@ -124,14 +141,48 @@ def declare(node: Any, params: Sequence[Param]) -> None:
 
 
 def check_choices(node: Any, params: Sequence[Param]) -> None:
-    """Raise ``ParameterError`` when a string parameter's value is not one of its allowed strings."""
+    """Raise ``ParameterError`` when a string parameter's value is not one of its allowed strings, or a core
+    field's value is outside its range (:func:`refusal`)."""
     from rig_sim.errors import ParameterError
 
     for p in params:
+        value = node.get_parameter(p.name).value
         if isinstance(p.allowed, tuple) and p.allowed and isinstance(p.allowed[0], str):
-            value = node.get_parameter(p.name).value
             if value not in p.allowed:
                 raise ParameterError(p.name, value, f"one of {list(p.allowed)}")
+        reason = refusal(p, value)
+        if reason:
+            raise ParameterError(p.name, value, reason)
+
+
+def refusal(p: Param, value: Any) -> str:
+    """What is allowed, when ``value`` is outside the core's range of ``p`` (a field checked for every test), else
+    ""."""
+    if p.spec is None or p.spec.applies:
+        return ""  # not a core field, or one the core checks only for some profiles (at the start of the test)
+    from rig_sim.errors import ParameterError
+
+    try:
+        p.spec.check(p.name, value)
+    except ParameterError as exc:
+        return exc.allowed
+    return ""
+
+
+def params_of(cls: type, exclude: Sequence[str] = ()) -> list[Param]:
+    """The parameter table of the fields of the core dataclass ``cls`` (e.g. ``RigParameters``): default, meaning
+    with unit, range or choices, all from the field's ``FieldSpec`` -- one range per field, the core's."""
+    from rig_sim.rig.fields import field_specs
+
+    defaults = cls()
+    out = []
+    for name, fs in field_specs(cls).items():
+        if name in exclude:
+            continue
+        unit = "" if fs.unit in ("", "-") else f" [{fs.unit}]"
+        allowed = tuple(fs.choices) if fs.choices else (fs.lo, fs.hi) if fs.closed else None
+        out.append(Param(name, getattr(defaults, name), fs.doc + unit, allowed, fs))
+    return out
 
 
 # --------------------------------------------------------------------------------------------- signals

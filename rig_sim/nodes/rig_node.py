@@ -47,17 +47,7 @@ from rig_sim.nodes.peers import RigPeers
 from rig_sim.paths import config_dir
 from rig_sim.rig import preflight
 from rig_sim.rig.actuator import ActuatorBank, ActuatorLimits, ServoParams
-from rig_sim.rig.description import (
-    ACTUATORS,
-    MODELS,
-    MODES,
-    PROFILES,
-    ROAD_CLASSES,
-    ROAD_TRACKS,
-    SWEEP_TYPES,
-    RigParameters,
-    TestSpec,
-)
+from rig_sim.rig.description import RigParameters, TestSpec
 from rig_sim.rig.profiles import command_track, ramp_down
 
 #: exit code of the rig when its (exit_on_finish) test ended in a fault
@@ -70,50 +60,10 @@ PEER_DISCOVERY = 1.0
 DIAGNOSTICS_TOPICS = topics.DIAGNOSTICS
 ON_CONSUMER_LOST = ("abort", "continue")
 _SPEC = TestSpec()
-_RIG = RigParameters()
 
-#: Test defaults come from TestSpec, rig defaults from RigParameters: one place for each default.
-TEST_PARAMETERS: list[Param] = [
-    Param("profile", _SPEC.profile, "test profile", PROFILES),
-    Param("mode", _SPEC.mode, "post phasing", MODES),
-    Param("amplitude", _SPEC.amplitude, "displacement amplitude [m]", (-1.0, 1.0)),
-    Param("frequency", _SPEC.frequency, "sine / sweep start / bounce frequency [Hz]", (0.0, 500.0)),
-    Param("frequency_end", _SPEC.frequency_end, "sweep end frequency [Hz]", (0.0, 500.0)),
-    Param("sweep_type", _SPEC.sweep_type, "sweep law", SWEEP_TYPES),
-    Param("road_class", _SPEC.road_class, "ISO 8608 road class", ROAD_CLASSES),
-    Param("speed", _SPEC.speed, "vehicle speed over the road [m/s]", (0.0, 100.0)),
-    Param("coherence", _SPEC.coherence, "left/right road coherence [-]", (0.0, 1.0)),
-    Param("seed", _SPEC.seed, "random seed of the road [-]", (0, 2**32 - 1)),
-    Param("duration", _SPEC.duration, "test duration [s]", (0.001, 86400.0)),
-    Param("start_delay", _SPEC.start_delay, "time at rest before the profile starts [s]", (0.0, 3600.0)),
-    Param("sample_period", _SPEC.sample_period, "sample period [s] (0.001 = 1 kHz)", (1e-5, 0.1)),
-    Param("drive_file", _SPEC.drive_file, "CSV of t, fl, fr, rl, rr [s, m] for profile drive_file", None),
-    Param("model", _SPEC.model, "vehicle model the test is meant for", MODELS),
-]
-RIG_PARAMETERS: list[Param] = [
-    Param("servo_bandwidth", _RIG.servo_bandwidth, "post servo natural frequency [Hz]", (0.1, 1000.0)),
-    Param("servo_damping", _RIG.servo_damping, "post servo damping ratio [-]", (0.01, 10.0)),
-    Param("stroke_limit", _RIG.stroke_limit, "post stroke limit, |displacement| [m]", (1e-4, 2.0)),
-    Param("velocity_limit", _RIG.velocity_limit, "post velocity limit [m/s]", (1e-4, 20.0)),
-    Param("acceleration_limit", _RIG.acceleration_limit, "post acceleration limit [m/s^2]", (1e-3, 1e4)),
-    Param("ramp_fraction", _RIG.ramp_fraction, "step ramp peak rates as a fraction of the limits [-]", (0.01, 1.0)),
-    Param("taper", _RIG.taper, "fade-in of sine, sweep and roads [s]", (0.0, 100.0)),
-    Param("psd_n_min", _RIG.psd_n_min, "lowest spatial frequency of the iso_psd road [cycles/m]", (1e-4, 10.0)),
-    Param("psd_n_max", _RIG.psd_n_max, "highest spatial frequency of the iso_psd road [cycles/m]", (1e-3, 100.0)),
-    Param("sensor_noise_acc", _RIG.sensor_noise_acc, "accelerometer noise std [m/s^2]", (0.0, 100.0)),
-    Param("sensor_noise_disp", _RIG.sensor_noise_disp, "displacement sensor noise std [m]", (0.0, 1.0)),
-    Param("sensor_bias_acc", _RIG.sensor_bias_acc, "accelerometer bias [m/s^2]", (-100.0, 100.0)),
-    Param("sensor_bias_disp", _RIG.sensor_bias_disp, "displacement sensor bias [m]", (-1.0, 1.0)),
-    Param("sensor_lowpass", _RIG.sensor_lowpass, "DAQ anti-alias low-pass cut-off [Hz], 0 = off", (0.0, 1e4)),
-    Param("sensor_lowpass_order", _RIG.sensor_lowpass_order, "anti-alias filter order (1 or 2)", (1, 2)),
-    Param("sensor_seed", _RIG.sensor_seed, "sensor noise seed, -1 = from the test seed", (-1, 2**31 - 1)),
-    Param("actuator", _RIG.actuator, "post dynamics: servo (2nd-order servo) or ideal (measured = commanded "
-          "motion); the limits apply to both", ACTUATORS),
-    Param("road_tracks", _RIG.road_tracks, "measured road: tracks to posts (left_right, or the left / right "
-          "track on all four)", ROAD_TRACKS),
-    Param("tyre_contact_length", _RIG.tyre_contact_length, "measured road: tyre contact-patch length of the "
-          "enveloping filter [m], 0 = off", (0.0, 2.0)),
-]
+#: Generated from the core's dataclasses: each default, meaning, unit and range is the field's own (FieldSpec).
+TEST_PARAMETERS: list[Param] = nodeutil.params_of(TestSpec, exclude=("test_id", "start_stamp", "parameters_yaml"))
+RIG_PARAMETERS: list[Param] = nodeutil.params_of(RigParameters)
 NODE_PARAMETERS: list[Param] = [
     Param("block_size", 50, "samples per published message (1 = one message per sample) [-]", (1, 10000)),
     Param("real_time_factor", 1.0, "test time / wall time [-]; 0 = as fast as the consumers allow", (0.0, 1000.0)),
@@ -196,6 +146,7 @@ class RigNode(Node):
     def __init__(self) -> None:
         super().__init__("rig")
         nodeutil.declare(self, ALL_PARAMETERS)
+        self._params = {p.name: p for p in ALL_PARAMETERS}
         self._choices = {p.name: p.allowed for p in ALL_PARAMETERS
                          if isinstance(p.allowed, tuple) and p.allowed and isinstance(p.allowed[0], str)}
         nodeutil.check_choices(self, ALL_PARAMETERS)
@@ -283,6 +234,10 @@ class RigNode(Node):
                 return SetParametersResult(successful=False,
                                            reason=f"{p.name}={p.value!r} is invalid: allowed one of "
                                                   f"{list(allowed)}")
+            refused = nodeutil.refusal(self._params[p.name], p.value) if p.name in self._params else ""
+            if refused:
+                return SetParametersResult(successful=False, reason=f"{p.name}={p.value!r} is invalid: allowed "
+                                                                    f"{refused}")
             if p.name in ("block_size", "real_time_factor", "consumers", "window_blocks") and self._running():
                 return SetParametersResult(successful=False, reason=f"{p.name} cannot change while a test runs")
         return SetParametersResult(successful=True)

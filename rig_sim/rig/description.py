@@ -12,13 +12,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
 import yaml
 
 from rig_sim.errors import ParameterError, parse_yaml, read_yaml_file
+from rig_sim.rig.fields import field_specs, spec_field
 
 PROFILES = ("step", "sine", "sweep", "bounce", "iso_shaping", "iso_psd", "drive_file", "measured")
 #: measured road tracks to posts (rig_sim.rig.measured): left/right, or the left or right track on all four
@@ -41,87 +42,50 @@ def _finite(name: str, value: Any) -> float:
     return v
 
 
-def _positive(name: str, value: Any) -> float:
-    v = _finite(name, value)
-    if v <= 0.0:
-        raise ParameterError(name, value, "> 0")
-    return v
-
-
-def _non_negative(name: str, value: Any) -> float:
-    v = _finite(name, value)
-    if v < 0.0:
-        raise ParameterError(name, value, ">= 0")
-    return v
-
-
 @dataclass(frozen=True)
 class RigParameters:
     """Rig-node parameters not in the message; passed as ``TestSpec.parameters_yaml`` overrides.
 
-    servo_bandwidth [Hz]: natural frequency f_n of each post's 2nd-order servo (omega_n = 2 pi f_n).
-    servo_damping [-]: damping ratio of the servo.
-    stroke_limit [m], velocity_limit [m/s], acceleration_limit [m/s^2]: post limits; a measured value whose
-    magnitude exceeds one is a fault (the test aborts), never a clip.
-    ramp_fraction [-]: the step rises with the fastest minimum-jerk ramp whose peak velocity and acceleration
-    are at most this fraction of the limits.
-    taper [s]: half-cosine amplitude fade-in of sine / sweep (in time) and of the iso roads (in distance,
-    over speed * taper metres, so the rear posts fade in one wheelbase later).
-    psd_n_min, psd_n_max [cycles/m]: spatial band of the ``iso_psd`` road (ISO 8608: 0.011 .. 2.83).
-    sensor_noise_acc [m/s^2], sensor_noise_disp [m]: white-noise standard deviation of the DAQ channels.
-    sensor_bias_acc [m/s^2], sensor_bias_disp [m]: constant offset of the DAQ channels.
-    sensor_lowpass [Hz]: anti-alias low-pass cut-off (0: off); sensor_lowpass_order: 1 or 2 (Butterworth).
-    sensor_seed: seed of the sensor noise (-1: derived from the test seed).
-    actuator: post dynamics, ``servo`` (the 2nd-order servo above: a real rig) or ``ideal`` (the measured post
-    motion is the commanded one, i.e. the road at the tyre, as in the paper's model); the limits apply to both.
-    road_tracks: which track of a measured road (``profile: measured``) drives which post (``ROAD_TRACKS``).
-    tyre_contact_length [m]: contact-patch length of the measured road's tyre enveloping filter (0: off).
+    Each field carries its unit, meaning and range (``rig_sim.rig.fields.FieldSpec``): ``validate`` checks them and
+    the rig node's parameter table is generated from them. The limits make a measured post value whose magnitude
+    exceeds one a fault (the test aborts), never a clip; they apply to both actuators. The taper fades the iso
+    roads in over distance (speed * taper metres), so the rear posts fade in one wheelbase later.
     """
 
-    servo_bandwidth: float = 30.0
-    servo_damping: float = 0.7
-    stroke_limit: float = 0.1
-    velocity_limit: float = 2.0
-    acceleration_limit: float = 200.0
-    ramp_fraction: float = 0.5
-    taper: float = 0.5
-    psd_n_min: float = 0.011
-    psd_n_max: float = 2.83
-    sensor_noise_acc: float = 0.0
-    sensor_noise_disp: float = 0.0
-    sensor_bias_acc: float = 0.0
-    sensor_bias_disp: float = 0.0
-    sensor_lowpass: float = 0.0
-    sensor_lowpass_order: int = 2
-    sensor_seed: int = -1
-    actuator: str = "servo"
-    road_tracks: str = "left_right"
-    tyre_contact_length: float = 0.0
+    servo_bandwidth: float = spec_field(30.0, "Hz", "post servo natural frequency f_n (omega_n = 2 pi f_n)",
+                                        lo=0.0, lo_open=True)
+    servo_damping: float = spec_field(0.7, "-", "post servo damping ratio", lo=0.0, lo_open=True)
+    stroke_limit: float = spec_field(0.1, "m", "post stroke limit, |displacement|", lo=0.0, lo_open=True)
+    velocity_limit: float = spec_field(2.0, "m/s", "post velocity limit", lo=0.0, lo_open=True)
+    acceleration_limit: float = spec_field(200.0, "m/s^2", "post acceleration limit", lo=0.0, lo_open=True)
+    ramp_fraction: float = spec_field(0.5, "-", "the step's minimum-jerk ramp: peak rates as a fraction of the "
+                                      "limits", lo=0.0, hi=1.0, lo_open=True)
+    taper: float = spec_field(0.5, "s", "half-cosine fade-in of sine, sweep and roads", lo=0.0)
+    psd_n_min: float = spec_field(0.011, "cycles/m", "lowest spatial frequency of the iso_psd road (ISO 8608: "
+                                  "0.011)", lo=0.0, lo_open=True)
+    psd_n_max: float = spec_field(2.83, "cycles/m", "highest spatial frequency of the iso_psd road (ISO 8608: "
+                                  "2.83), > psd_n_min", lo=0.0, lo_open=True)
+    sensor_noise_acc: float = spec_field(0.0, "m/s^2", "accelerometer white-noise standard deviation", lo=0.0)
+    sensor_noise_disp: float = spec_field(0.0, "m", "displacement sensor white-noise standard deviation", lo=0.0)
+    sensor_bias_acc: float = spec_field(0.0, "m/s^2", "accelerometer bias")
+    sensor_bias_disp: float = spec_field(0.0, "m", "displacement sensor bias")
+    sensor_lowpass: float = spec_field(0.0, "Hz", "DAQ anti-alias low-pass cut-off, 0 = off", lo=0.0)
+    sensor_lowpass_order: int = spec_field(2, "-", "anti-alias Butterworth order", choices=(1, 2))
+    sensor_seed: int = spec_field(-1, "-", "sensor noise seed, -1 = from the test seed", lo=-1, integer=True)
+    actuator: str = spec_field("servo", "-", "post dynamics: servo (2nd-order servo, a real rig) or ideal "
+                               "(measured = commanded motion, the road at the tyre as in the paper's model)",
+                               choices=ACTUATORS)
+    road_tracks: str = spec_field("left_right", "-", "which track of a measured road (profile measured) drives "
+                                  "which post", choices=ROAD_TRACKS)
+    tyre_contact_length: float = spec_field(0.0, "m", "contact-patch length of the measured road's tyre "
+                                            "enveloping filter, 0 = off", lo=0.0)
 
     def validate(self) -> RigParameters:
         """Raise ``ParameterError`` (field ``parameters_yaml.<name>``) for any bad value; return self."""
-        p = "parameters_yaml."
-        for name in ("servo_bandwidth", "servo_damping", "stroke_limit", "velocity_limit", "acceleration_limit"):
-            _positive(p + name, getattr(self, name))
-        rf = _finite(p + "ramp_fraction", self.ramp_fraction)
-        if not 0.0 < rf <= 1.0:
-            raise ParameterError(p + "ramp_fraction", self.ramp_fraction, "0 < ramp_fraction <= 1")
-        for name in ("taper", "sensor_noise_acc", "sensor_noise_disp", "sensor_lowpass", "tyre_contact_length"):
-            _non_negative(p + name, getattr(self, name))
-        _finite(p + "sensor_bias_acc", self.sensor_bias_acc)
-        _finite(p + "sensor_bias_disp", self.sensor_bias_disp)
-        n0 = _positive(p + "psd_n_min", self.psd_n_min)
-        n1 = _positive(p + "psd_n_max", self.psd_n_max)
-        if n1 <= n0:
-            raise ParameterError(p + "psd_n_max", self.psd_n_max, f"> psd_n_min ({n0})")
-        if self.sensor_lowpass_order not in (1, 2):
-            raise ParameterError(p + "sensor_lowpass_order", self.sensor_lowpass_order, "1 or 2")
-        if not isinstance(self.sensor_seed, int) or self.sensor_seed < -1:
-            raise ParameterError(p + "sensor_seed", self.sensor_seed, "an integer >= -1")
-        if self.actuator not in ACTUATORS:
-            raise ParameterError(p + "actuator", self.actuator, f"one of {list(ACTUATORS)}")
-        if self.road_tracks not in ROAD_TRACKS:
-            raise ParameterError(p + "road_tracks", self.road_tracks, f"one of {list(ROAD_TRACKS)}")
+        for name, fs in field_specs(RigParameters).items():
+            fs.check(f"parameters_yaml.{name}", getattr(self, name))
+        if self.psd_n_max <= self.psd_n_min:
+            raise ParameterError("parameters_yaml.psd_n_max", self.psd_n_max, f"> psd_n_min ({self.psd_n_min})")
         return self
 
     @classmethod
@@ -132,6 +96,12 @@ class RigParameters:
             data = {}
         if not isinstance(data, dict):
             raise ParameterError("parameters_yaml", text, "a YAML mapping of rig parameters")
+        return cls.from_mapping(data)
+
+    @classmethod
+    def from_mapping(cls, data: dict[str, Any]) -> RigParameters:
+        """Build from a mapping of overrides (decoded YAML, ``--set`` values); validated, ints of float fields and
+        YAML 1.1's "2e-5" strings become floats; unknown keys raise ``ParameterError``."""
         known = {f.name: f for f in fields(cls)}
         kw: dict[str, Any] = {}
         for key, value in data.items():
@@ -164,33 +134,52 @@ class TestSpec:
 
     __test__ = False  # not a pytest test class
 
-    test_id: str = ""
-    profile: str = "step"
-    mode: str = "heave"
-    amplitude: float = 0.0125
-    frequency: float = 1.0
-    frequency_end: float = 20.0
-    sweep_type: str = "log"
-    road_class: str = "C"
-    speed: float = 20.0
-    coherence: float = 0.0
-    seed: int = 0
-    duration: float = 5.0
-    start_delay: float = 0.5
-    sample_period: float = 0.001
-    drive_file: str = ""
-    model: str = "full_vehicle"
-    start_stamp: float = 0.0  # builtin_interfaces/Time as seconds [s]; filled by the rig when the test starts
-    parameters_yaml: str = field(default="")
+    test_id: str = spec_field("", "-", "unique id of the test", string=True)
+    profile: str = spec_field("step", "-", "test profile", choices=PROFILES)
+    mode: str = spec_field("heave", "-", "post phasing", choices=MODES)
+    amplitude: float = spec_field(0.0125, "m", "displacement amplitude (step height, sine amplitude)", lo=-1.0,
+                                  hi=1.0)
+    frequency: float = spec_field(1.0, "Hz", "sine / sweep start / bounce frequency, < Nyquist", lo=0.0,
+                                  lo_open=True, applies=("sine", "sweep", "bounce"))
+    frequency_end: float = spec_field(20.0, "Hz", "sweep end frequency, > frequency and < Nyquist", lo=0.0,
+                                      lo_open=True, applies=("sweep",))
+    sweep_type: str = spec_field("log", "-", "sweep law", choices=SWEEP_TYPES)
+    road_class: str = spec_field("C", "-", "ISO 8608 road class", choices=ROAD_CLASSES)
+    speed: float = spec_field(20.0, "m/s", "vehicle speed over the road", lo=0.0, hi=100.0, lo_open=True,
+                              applies=("iso_shaping", "iso_psd", "measured"))
+    coherence: float = spec_field(0.0, "-", "left/right road coherence, 0 independent .. 1 identical", lo=0.0,
+                                  hi=1.0)
+    seed: int = spec_field(0, "-", "random seed of the road (uint32)", lo=0, hi=2**32 - 1, integer=True)
+    duration: float = spec_field(5.0, "s", "test duration, start delay included", lo=0.0, lo_open=True)
+    start_delay: float = spec_field(0.5, "s", "time at rest before the profile starts, < duration", lo=0.0)
+    sample_period: float = spec_field(0.001, "s", "sample period of the rig (0.001 = 1 kHz)", lo=0.0, hi=0.1,
+                                      lo_open=True)
+    drive_file: str = spec_field("", "-", "CSV of t, fl, fr, rl, rr [s, m] (profile drive_file), or the road "
+                                 "file of profile measured", string=True)
+    model: str = spec_field("full_vehicle", "-", "vehicle model the test is meant for", choices=MODELS)
+    start_stamp: float = spec_field(0.0, "s", "builtin_interfaces/Time of sample 0 as seconds; filled by the rig "
+                                    "when the test starts", lo=0.0)
+    parameters_yaml: str = spec_field("", "-", "every other parameter of the rig (RigParameters) as YAML text",
+                                      string=True)
 
     @property
     def n_samples(self) -> int:
         """Number of samples: t = 0, T, ..., up to and including ``duration`` (rounded to the grid)."""
         return round(self.duration / self.sample_period) + 1
 
+    def __setattr__(self, name: str, value: Any) -> None:
+        if name == "parameters_yaml":  # the typed rig parameters follow their text (parsed again on first use)
+            object.__setattr__(self, "_rig", None)
+        object.__setattr__(self, name, value)
+
     def rig(self) -> RigParameters:
-        """The rig parameters: defaults overridden by ``parameters_yaml``."""
-        return RigParameters.from_yaml(self.parameters_yaml)
+        """The rig parameters, typed: defaults overridden by ``parameters_yaml``, parsed once (at the edge that
+        built this spec, or on the first call) and then passed on as the object."""
+        rig = self.__dict__.get("_rig")
+        if rig is None:
+            rig = RigParameters.from_yaml(self.parameters_yaml)
+            object.__setattr__(self, "_rig", rig)
+        return rig
 
     @property
     def actuator(self) -> str:
@@ -200,59 +189,28 @@ class TestSpec:
 
     def validate(self) -> TestSpec:
         """Check every field; raise ``ParameterError`` naming field, value and what is allowed. Return self."""
-        if not isinstance(self.test_id, str):
-            raise ParameterError("test_id", self.test_id, "a string")
-        if self.profile not in PROFILES:
-            raise ParameterError("profile", self.profile, f"one of {list(PROFILES)}")
-        if self.mode not in MODES:
-            raise ParameterError("mode", self.mode, f"one of {list(MODES)}")
-        if self.sweep_type not in SWEEP_TYPES:
-            raise ParameterError("sweep_type", self.sweep_type, f"one of {list(SWEEP_TYPES)}")
-        if self.road_class not in ROAD_CLASSES:
-            raise ParameterError("road_class", self.road_class, f"one of {list(ROAD_CLASSES)} (ISO 8608)")
-        if self.model not in MODELS:
-            raise ParameterError("model", self.model, f"one of {list(MODELS)}")
-        amp = _finite("amplitude", self.amplitude)
-        if abs(amp) > 1.0:
-            raise ParameterError("amplitude", self.amplitude, "|amplitude| <= 1 m")
-        dt = _positive("sample_period", self.sample_period)
-        if dt > 0.1:
-            raise ParameterError("sample_period", self.sample_period, "0 < sample_period <= 0.1 s")
-        dur = _positive("duration", self.duration)
-        delay = _non_negative("start_delay", self.start_delay)
+        specs = field_specs(TestSpec)
+        for name, fs in specs.items():
+            if not fs.applies or self.profile in fs.applies:
+                fs.check(name, getattr(self, name))
+        dt = self.sample_period
+        dur, delay = self.duration, self.start_delay
         if delay >= dur:
             raise ParameterError("start_delay", self.start_delay, f"0 <= start_delay < duration ({dur} s)")
         if dur / dt + 1 > MAX_SAMPLES:
             raise ParameterError("duration", self.duration, f"duration / sample_period <= {MAX_SAMPLES}")
         nyquist = 0.5 / dt
-        if self.profile in ("sine", "sweep", "bounce"):
-            f0 = _positive("frequency", self.frequency)
-            if f0 >= nyquist:
-                raise ParameterError("frequency", self.frequency, f"0 < frequency < Nyquist {nyquist} Hz")
-        if self.profile == "sweep":
-            f1 = _positive("frequency_end", self.frequency_end)
-            if f1 <= self.frequency:
+        if self.profile in specs["frequency"].applies and self.frequency >= nyquist:
+            raise ParameterError("frequency", self.frequency, f"0 < frequency < Nyquist {nyquist} Hz")
+        if self.profile in specs["frequency_end"].applies:
+            if self.frequency_end <= self.frequency:
                 raise ParameterError("frequency_end", self.frequency_end, f"> frequency ({self.frequency} Hz)")
-            if f1 >= nyquist:
+            if self.frequency_end >= nyquist:
                 raise ParameterError("frequency_end", self.frequency_end, f"< Nyquist {nyquist} Hz")
-        if self.profile in ("iso_shaping", "iso_psd", "measured"):
-            sp = _positive("speed", self.speed)
-            if sp > 100.0:
-                raise ParameterError("speed", self.speed, "0 < speed <= 100 m/s")
-        coh = _finite("coherence", self.coherence)
-        if not 0.0 <= coh <= 1.0:
-            raise ParameterError("coherence", self.coherence, "0 <= coherence <= 1")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed < 2**32:
-            raise ParameterError("seed", self.seed, "an integer 0 .. 2**32-1 (uint32)")
         if self.profile == "drive_file" and not self.drive_file:
             raise ParameterError("drive_file", self.drive_file, "a CSV path (t, fl, fr, rl, rr) for profile drive_file")
         if self.profile == "measured" and not self.drive_file:
             raise ParameterError("road_file", self.drive_file, "a .csv or .crg road for profile measured")
-        st = _finite("start_stamp", self.start_stamp)
-        if st < 0.0:
-            raise ParameterError("start_stamp", self.start_stamp, ">= 0 s")
-        if not isinstance(self.parameters_yaml, str):
-            raise ParameterError("parameters_yaml", self.parameters_yaml, "YAML text")
         self.rig()  # validates the rig parameters
         return self
 
@@ -264,7 +222,8 @@ class TestSpec:
     def from_dict(cls, data: dict[str, Any]) -> TestSpec:
         """Build from a mapping of field names; unknown keys raise ``ParameterError``; validated.
 
-        ``parameters_yaml`` may be given as YAML text or as a mapping (``parameters`` is accepted as an alias);
+        ``parameters_yaml`` may be given as YAML text or as a mapping (``parameters`` is accepted as an alias), the
+        rig parameters also typed as ``rig`` (a ``RigParameters``; the text is then its YAML unless given);
         numbers given as int for float fields are converted.
         """
         if not isinstance(data, dict):
@@ -274,8 +233,14 @@ class TestSpec:
             if "parameters_yaml" in data:
                 raise ParameterError("parameters", data["parameters"], "either parameters or parameters_yaml, not both")
             data["parameters_yaml"] = data.pop("parameters")
+        rig = data.pop("rig", None)
+        if rig is not None and not isinstance(rig, RigParameters):
+            raise ParameterError("rig", rig, "a RigParameters")
         if isinstance(data.get("parameters_yaml"), dict):
+            rig = RigParameters.from_mapping(data["parameters_yaml"])
             data["parameters_yaml"] = yaml.safe_dump(data["parameters_yaml"], sort_keys=True)
+        elif rig is not None and "parameters_yaml" not in data:
+            data["parameters_yaml"] = rig.to_yaml()
         known = {f.name: f for f in fields(cls)}
         kw: dict[str, Any] = {}
         for key, value in data.items():
@@ -288,11 +253,19 @@ class TestSpec:
             if isinstance(default, str) and value is None:
                 value = ""
             kw[key] = value
-        return cls(**kw).validate()
+        out = cls(**kw)
+        if rig is not None:
+            object.__setattr__(out, "_rig", rig.validate())
+        return out.validate()
 
     def replace(self, **changes: Any) -> TestSpec:
-        """A validated copy with ``changes`` applied (same conversions as ``from_dict``)."""
+        """A validated copy with ``changes`` applied (same conversions as ``from_dict``); the typed rig parameters
+        go along unless ``changes`` holds new ones (``rig`` or ``parameters_yaml``)."""
         d = self.to_dict()
+        if "rig" in changes:
+            d.pop("parameters_yaml")
+        elif "parameters_yaml" not in changes and self.__dict__.get("_rig") is not None:
+            d["rig"] = self._rig
         d.update(changes)
         return TestSpec.from_dict(d)
 
@@ -365,8 +338,8 @@ def apply_overrides(spec: TestSpec, sets: list[str]) -> TestSpec:
     spec_fields = {f.name for f in fields(TestSpec)}
     rig_fields = {f.name for f in fields(RigParameters)}
     changes: dict = {}
-    rig = yaml.safe_load(spec.parameters_yaml) if spec.parameters_yaml.strip() else {}
-    rig = rig or {}
+    default = RigParameters()
+    rig = {k: v for k, v in vars(spec.rig()).items() if v != getattr(default, k)}
     for item in sets:
         if "=" not in item:
             raise ParameterError("--set", item, "key=value")

@@ -85,7 +85,9 @@ def test_help_prints_parameters_and_starts_nothing(name: str, tmp_path: Path) ->
         assert "parameters (-p NAME:=VALUE)" in out and "exit codes:" in out
         assert "default" in out and "allowed" in out
     if name == "rig":
-        assert "duration" in out and "test duration [s]; default 5.0; allowed [0.001, 86400.0]" in out
+        # the range of a core field is the core's own (TestSpec's FieldSpec), not a second copy in the node
+        assert "duration" in out and "test duration, start delay included [s]; default 5.0; allowed a finite number " \
+                                     "> 0 s" in out
         assert "on_consumer_lost" in out and "one of abort, continue" in out
     if name == "recorder":
         assert "flush_interval" in out and "[s]" in out
