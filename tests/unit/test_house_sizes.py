@@ -25,8 +25,6 @@ KNOWN = {
     ("rig_sim/recording.py", "write_run_bag"): "recording",
     ("analysis/cli.py", "campaign_report"): "analysis entry points",
     ("analysis/report.py", "build_report"): "analysis report",
-    ("analysis/summary/compute.py", "summarize"): "summary (UX)",
-    ("analysis/summary/page.py", "render_html"): "summary (UX)",
 }
 
 
