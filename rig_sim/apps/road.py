@@ -25,7 +25,7 @@ from rig_sim.errors import ParameterError
 from rig_sim.formats import FormatWarning
 from rig_sim.layout import POST_LABELS
 from rig_sim.rig import measured, preflight, road
-from rig_sim.rig.description import TestSpec, apply_overrides
+from rig_sim.rig.description import ROAD_CLASSES, TestSpec, apply_overrides
 
 START_DELAY = 0.5  # [s] at rest before the road, as the road test files have it
 
@@ -79,8 +79,8 @@ class RoadPreview:
                  {"min": float(prof.speed.min()), "max": float(prof.speed.max())})
         return {
             "file": self.file, "length_m": prof.length, "step_m": prof.dx, "speed_m_s": speed,
-            "tracks": [{"name": n, "iso_class": c.road_class, "gd_n0_m3": c.gd0, "fit_band_cycles_per_m": c.band}
-                       for n, c in zip(prof.track_names, self.classes)],
+            "tracks": [{"name": n, "iso_class": c.road_class, "gd_n0_m3": c.gd0, "fit_band_cycles_per_m": c.band,
+                        "waviness": c.waviness} for n, c in zip(prof.track_names, self.classes)],
             "posts_track": [prof.track_names[i] for i in prof.post_track],
             "wheelbase_m": self.vehicle.wheelbase, "duration_s": self.spec.duration, "actuator": pf.actuator,
             "peaks": [{"post": p.post, "quantity": p.quantity, "unit": p.unit, "peak": p.peak, "t_s": p.t_peak,
@@ -116,7 +116,7 @@ def _print(info: dict) -> None:
     for tr in info["tracks"]:
         lo, hi = tr["fit_band_cycles_per_m"]
         print(f"  track {tr['name']}: ISO 8608 class {tr['iso_class']} (Gd(n0) = {tr['gd_n0_m3']:.3g} m^3 at "
-              f"n0 = 0.1 cycles/m, fit {lo:.3g}..{hi:.3g} cycles/m)")
+              f"n0 = 0.1 cycles/m, fit {lo:.3g}..{hi:.3g} cycles/m; waviness w = {tr['waviness']:.2f})")
     print(f"  posts {', '.join(POST_LABELS)} on " + ", ".join(info["posts_track"]))
     print(f"  {'post':<5}{'quantity':<14}{'peak':>12}{'limit':>12}{'% limit':>9}")
     for p in info["peaks"]:
@@ -141,12 +141,13 @@ def plot(view: RoadPreview, path: str) -> None:
     ax[0].set(xlabel="distance x [m]", ylabel="elevation [mm]", title=f"measured road {view.file}")
     ax[0].legend()
     n = np.logspace(-2, math.log10(3.0), 50)
-    for letter in "ABCDEFGH":  # each class's geometric mean Gd(n0) (n / n0)^-2; its limits are x2 and /2
+    for letter in ROAD_CLASSES:  # each class's geometric mean Gd(n0) (n / n0)^-2; its limits are x2 and /2
         ax[1].loglog(n, road.iso_gd0(letter) * (n / road.ISO_N0) ** -2, "k:", lw=0.6)
         ax[1].text(n[-1], road.iso_gd0(letter) * (n[-1] / road.ISO_N0) ** -2, f" {letter}", fontsize=8,
                    va="center")
     ax[1].set_xlim(n[0], 2 * n[-1])
-    ax[1].set_ylim(road.iso_gd0("A") * (n[-1] / road.ISO_N0) ** -2 / 10, road.iso_gd0("H") * 10)
+    ax[1].set_ylim(road.iso_gd0(ROAD_CLASSES[0]) * (n[-1] / road.ISO_N0) ** -2 / 10,
+                   road.iso_gd0(ROAD_CLASSES[-1]) * 10)
     for name, c in zip(prof.track_names, classes):
         m = c.n > 0
         ax[1].loglog(c.n[m], c.psd[m], lw=0.8, label=f"{name}: class {c.road_class}")

@@ -42,7 +42,7 @@ from rig_sim.errors import ParameterError
 from rig_sim.formats import FormatWarning, crg, csvfile, si_unit
 from rig_sim.layout import POST_LABELS
 from rig_sim.rig import road
-from rig_sim.rig.description import ROAD_TRACKS, TestSpec
+from rig_sim.rig.description import ROAD_CLASSES, ROAD_TRACKS, TestSpec
 
 #: anti-alias cut-off as a fraction of the rig samples' spatial Nyquist frequency 1 / (2 v_max dt)
 ANTI_ALIAS_FRACTION = 0.8
@@ -292,13 +292,16 @@ def spec_road(tau: np.ndarray, spec: TestSpec, wheelbase: float, tracks: tuple[f
 @dataclass(frozen=True)
 class IsoEstimate:
     """The ISO 8608 class of a track: ``gd0`` [m^3] fitted Gd(n0), n0 = 0.1 cycles/m; ``road_class`` A..H;
-    ``band`` (n_lo, n_hi) [cycles/m] of the fit; ``n`` [cycles/m], ``psd`` [m^3] the Welch displacement PSD."""
+    ``band`` (n_lo, n_hi) [cycles/m] of the fit; ``n`` [cycles/m], ``psd`` [m^3] the Welch displacement PSD;
+    ``waviness`` [-] w of a free fit Gd(n0) (n / n0)^-w over the same band (ISO 8608's classes assume w = 2: far
+    from it, the class says less about the road)."""
 
     gd0: float
     road_class: str
     band: tuple[float, float]
     n: np.ndarray
     psd: np.ndarray
+    waviness: float
 
 
 def iso_class(z: np.ndarray, dx: float, n_min: float = 0.011, n_max: float = 2.83) -> IsoEstimate:
@@ -317,8 +320,9 @@ def iso_class(z: np.ndarray, dx: float, n_min: float = 0.011, n_max: float = 2.8
         raise ParameterError("road_file", f"{z.size} samples at {dx} m", "a profile long enough to resolve the "
                              f"ISO 8608 band {n_min}..{n_max} cycles/m")
     gd0 = float(np.exp(np.mean(np.log(g[m]) + 2.0 * np.log(n[m] / road.ISO_N0))))
-    k = int(np.clip(round(math.log(gd0 / road.iso_gd0("A"), 4.0)), 0, 7))
-    return IsoEstimate(gd0, "ABCDEFGH"[k], (float(lo), float(hi)), n, g)
+    k = int(np.clip(round(math.log(gd0 / road.iso_gd0(ROAD_CLASSES[0]), 4.0)), 0, len(ROAD_CLASSES) - 1))
+    slope = float(np.polyfit(np.log(n[m] / road.ISO_N0), np.log(g[m]), 1)[0])
+    return IsoEstimate(gd0, ROAD_CLASSES[k], (float(lo), float(hi)), n, g, -slope)
 
 
 def describe(spec: TestSpec, vehicle) -> str:

@@ -101,6 +101,7 @@ def test_estimated_iso_class_is_the_generated_one(road_class, tmp_path, vehicle)
     assert est.road_class == road_class
     # the fit is close to the generated Gd(n0), far inside the class (its limits are x2 and /2)
     assert abs(math.log(est.gd0 / road.iso_gd0(road_class))) < math.log(1.3)
+    assert abs(est.waviness - 2.0) < 0.15  # the generator's (n / n0)^-2
 
 
 def bump_road(tmp_path, xb=15.0, length=60.0, speed=None, name="bump.csv"):
