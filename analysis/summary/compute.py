@@ -9,6 +9,7 @@ DAQ zeroed at rest reports them.
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -18,11 +19,15 @@ import yaml
 
 from rig_sim import topics as T
 from rig_sim.bag import BagError, open_bag
-from rig_sim.layout import ACC_CHANNELS, DISP_CHANNELS, POSTS
+from rig_sim.layout import ACC_CHANNELS, CORNERS, DISP_CHANNELS, POSTS
+from rig_sim.model.params import VehicleParams, load_vehicle
 
 from .. import metrics as M
 from .. import spectra as SP
+from .describe import iso_utc, test_rows
+from .paths import DETERMINISTIC, PATHS, frfs_and_modes
 from .result import TestSummary
+from .tyre import tyre_loads
 
 __all__ = ["CHANNEL_GROUPS", "PATHS", "summarize"]
 
@@ -35,20 +40,6 @@ CHANNEL_GROUPS: tuple[tuple[str, str, tuple[str, ...]], ...] = (
     ("suspension relative displacement d", T.STATE, tuple(f"{p}.d" for p in POSTS)),
 )
 
-#: transmissibility paths: name -> (input post, output topic, output field, output is an acceleration)
-PATHS: dict[str, tuple[str, str, str, bool]] = {
-    "post FL -> body CG (acc_cg)": ("fl", T.SENSORS, "acc_cg", True),
-    "post FL -> seat (acc_seat)": ("fl", T.SENSORS, "acc_seat", True),
-    "post FL -> hub FL (acc_hub_fl)": ("fl", T.SENSORS, "acc_hub_fl", True),
-    "post FL -> strut top FL (acc_strut_fl)": ("fl", T.SENSORS, "acc_strut_fl", True),
-    "post RL -> shock top RL (acc_shock_rl)": ("rl", T.SENSORS, "acc_shock_rl", True),
-}
-#: where resonances are looked for: (f_lo [Hz], f_hi [Hz], pole pairs fitted). A car's body modes lie at 1-2 Hz
-#: (two bounce modes, front- and rear-dominated), wheel hop at 10-18 Hz
-BODY_BAND = (0.7, 2.5, 2)
-WHEEL_HOP_BAND = (6.0, 30.0, 1)
-#: profiles whose excitation is deterministic and starts/ends at rest (whole-record H1)
-DETERMINISTIC = ("step", "sine", "sweep", "bounce")
 #: PSD channels: (label, topic, field)
 PSD_CHANNELS = (
     ("post FL displacement", T.ACTUATOR, "fl.displacement"),
@@ -60,6 +51,10 @@ PSD_CHANNELS = (
     ("disp_strut_fl", T.SENSORS, "disp_strut_fl"),
 )
 _UNIT_RE = re.compile(r"\[([^\]]+)\]")
+#: the test description's message type (its field units for the test table)
+TEST_TYPE = "rig_interfaces/msg/TestDescription"
+#: shortest record [s] over which the ISO 2631-1 weighted RMS is read as a steady comfort value
+COMFORT_MIN_S = 10.0
 
 
 # ----------------------------------------------------------------------------------------------------------------------
@@ -109,9 +104,8 @@ def _status_list(bag: Any) -> list[dict[str, Any]]:
     return out
 
 
-def summarize(bag_path: str | Path) -> TestSummary:
-    """Read the bag and compute every number of the summary (see the module doc)."""
-    notes: list[str] = []
+def _read(bag_path: str | Path) -> tuple[dict, list, dict, dict]:
+    """(test description, status list, streams, topic types) of the bag; BagError without posts or sensors."""
     with open_bag(bag_path) as bag:
         needed = [T.ACTUATOR, T.SENSORS]
         missing = [t for t in needed if t not in bag.topics or bag.topics[t].count == 0]
@@ -120,12 +114,106 @@ def summarize(bag_path: str | Path) -> TestSummary:
         test = bag.test_description() or {}
         status = _status_list(bag)
         names = [t for t in (T.ACTUATOR, T.SENSORS, T.STATE) if t in bag.topics]
-        streams = bag.read_many(names)
-        types = {t: bag.topics[t].type for t in names}
+        return test, status, bag.read_many(names), {t: bag.topics[t].type for t in names}
+
+
+def _channels(col: Callable, have: Callable, units: dict) -> list[dict[str, Any]]:
+    return [{"group": group, "channel": name, "topic": topic, "unit": units[topic].get(name, ""),
+             **_stats(col(topic, name))}
+            for group, topic, fields in CHANNEL_GROUPS for name in fields if have(topic, name)]
+
+
+def _psds(col: Callable, have: Callable, units: dict, fs: float) -> dict[str, tuple[np.ndarray, np.ndarray, str]]:
+    psds = {}
+    for label, topic, name in PSD_CHANNELS:
+        if have(topic, name):
+            f, p = SP.psd(col(topic, name), fs)
+            u = units[topic].get(name, "")
+            psds[label] = (f, p, f"({u})^2/Hz" if u else "1/Hz")
+    return psds
+
+
+def _comfort(col: Callable, have: Callable, fs: float, t: np.ndarray) -> dict[str, Any] | None:
+    """ISO 2631-1 Wk-weighted seat RMS and VDV."""
+    if not have(T.SENSORS, "acc_seat"):
+        return None
+    aw = M.wk_filter(col(T.SENSORS, "acc_seat"), fs, "iir")
+    awr = M.rms(aw)
+    return {"channel": "acc_seat", "weighting": "Wk (ISO 2631-1:1997, vertical, seated)", "aw_rms_m_s2": awr,
+            "vdv_m_s175": M.vdv(aw, fs), "band": SP.comfort_band(awr), "window_s": [float(t[0]), float(t[-1])]}
+
+
+def _step(col: Callable, have: Callable, t: np.ndarray, profile: str) -> list[dict[str, Any]]:
+    """Step metrics of the posts and the body against the commanded value."""
+    cmd = col(T.ACTUATOR, "fl.command_displacement")
+    if not (profile == "step" or (profile == "" and np.ptp(cmd) > 0)):
+        return []
+    candidates = [(f"post {p.upper()} displacement", col(T.ACTUATOR, f"{p}.displacement"),
+                   col(T.ACTUATOR, f"{p}.command_displacement")) for p in POSTS]
+    if have(T.STATE, "heave"):
+        candidates.append(("body heave (CG)", col(T.STATE, "heave"), cmd))
+    for p in ("fl", "rl"):
+        if have(T.STATE, f"{p}.zs"):
+            candidates.append((f"body at corner {p.upper()} (zs)", col(T.STATE, f"{p}.zs"),
+                               col(T.ACTUATOR, f"{p}.command_displacement")))
+    out = []
+    for label, y, c in candidates:
+        r = SP.step_response(t, c, y)
+        if r is not None:
+            out.append({"response": label, "unit": "m", **asdict(r)})
+    return out
+
+
+def _tyres(col: Callable, have: Callable, t: np.ndarray, vehicle: VehicleParams | None) -> list[dict[str, Any]]:
+    corners = [c for c in CORNERS if have(T.STATE, f"{c}.zu") and have(T.ACTUATOR, f"{c}.displacement")]
+    if not corners:
+        return []
+    return tyre_loads({c: col(T.ACTUATOR, f"{c}.displacement") for c in corners},
+                      {c: col(T.STATE, f"{c}.zu") for c in corners}, t, vehicle or load_vehicle(None))
+
+
+def _caveats(test: dict, final: str, duration_s: float, comfort: dict | None) -> list[str]:
+    """Why some numbers mean less than they seem: an aborted or short record."""
+    planned = float(test.get("duration", 0.0) or 0.0)
+    out = []
+    if final != "finished" or (planned and duration_s < 0.98 * planned):
+        out.append(f"The record ends at {duration_s:.3f} s of {planned:g} s planned (status {final}): every "
+                   "statistic, spectrum and the comfort value describe only what ran, not the test as planned.")
+    if comfort is not None and duration_s < COMFORT_MIN_S:
+        out.append(f"The ISO 2631-1 comfort value is over {duration_s:.1f} s, shorter than the {COMFORT_MIN_S:g} s "
+                   "a steady comfort estimate needs; read it as indicative only.")
+    return out
+
+
+def _fault(status: list[dict[str, Any]]) -> dict[str, Any] | None:
+    fault = None
+    for s in status:
+        if s["state"] == "fault":
+            fault = {"reason": s["reason"], "post": s["fault_post"], "limit": s["fault_limit"],
+                     "elapsed_s": s["elapsed_s"]}
+    return fault
+
+
+def _rig_parameters(test: dict, notes: list[str]) -> dict[str, Any]:
+    py = test.get("parameters_yaml") or ""
+    if not py.strip():
+        return {}
+    try:
+        return dict(yaml.safe_load(py) or {})
+    except yaml.YAMLError as exc:
+        notes.append(f"parameters_yaml of /rig/test does not parse: {exc}")
+        return {}
+
+
+def summarize(bag_path: str | Path, vehicle: VehicleParams | None = None) -> TestSummary:
+    """Read the bag and compute every number of the summary (see the module doc); ``vehicle``: for the tyre
+    rates and static loads (default the Logan, :mod:`.tyre`)."""
+    notes: list[str] = []
+    test, status, streams, types = _read(bag_path)
     act, sen = streams[T.ACTUATOR], streams[T.SENSORS]
     if len(act) != len(sen) or not np.array_equal(act.index, sen.index):
-        n = min(len(act), len(sen))
-        notes.append(f"actuator ({len(act)}) and sensor ({len(sen)}) samples differ; the first {n} are used")
+        notes.append(f"actuator ({len(act)}) and sensor ({len(sen)}) samples differ; the first "
+                     f"{min(len(act), len(sen))} are used")
     n = min(len(s) for s in streams.values())
     t = (act.t_ns[:n] - act.t_ns[0]) / 1e9  # from the integer stamps: epoch seconds in float64 lose 0.2 us
     fs = SP.sample_rate(t)
@@ -134,98 +222,40 @@ def summarize(bag_path: str | Path) -> TestSummary:
     def col(topic: str, name: str) -> np.ndarray:
         return np.asarray(streams[topic].fields[name][:n], dtype=float)
 
-    # --- per channel statistics
-    channels = []
-    for group, topic, fields in CHANNEL_GROUPS:
-        if topic not in streams:
-            continue
-        for name in fields:
-            if name not in streams[topic].fields:
-                continue
-            channels.append({"group": group, "channel": name, "topic": topic,
-                             "unit": units[topic].get(name, ""), **_stats(col(topic, name))})
+    def have(topic: str, name: str) -> bool:
+        return topic in streams and name in streams[topic].fields
 
-    # --- PSDs
-    psds: dict[str, tuple[np.ndarray, np.ndarray, str]] = {}
-    for label, topic, name in PSD_CHANNELS:
-        if topic in streams and name in streams[topic].fields:
-            f, p = SP.psd(col(topic, name), fs)
-            u = units[topic].get(name, "")
-            psds[label] = (f, p, f"({u})^2/Hz" if u else "1/Hz")
-
-    # --- transmissibility and resonances
     profile = str(test.get("profile", ""))
     deterministic = profile in DETERMINISTIC
-    frfs: dict[str, SP.Frf] = {}
-    resonances = []
-    for label, (post, topic, name, is_acc) in PATHS.items():
-        if topic not in streams or name not in streams[topic].fields:
-            continue
-        x = col(T.ACTUATOR, f"{post}.displacement")
-        if np.ptp(x) <= 0:
-            continue
-        frf = SP.transmissibility(x, col(topic, name), fs, output_is_acceleration=is_acc,
-                                  deterministic=deterministic)
-        frfs[label] = frf
-        bands = {"wheel hop": WHEEL_HOP_BAND} if "hub" in label else {"body": BODY_BAND}
-        for r in SP.find_resonances(frf, bands):
-            resonances.append({"path": label, **asdict(r)})
+    state = {k: v[:n] for k, v in streams[T.STATE].fields.items()} if T.STATE in streams else {}
+    frfs, resonances, modes = frfs_and_modes(col, have, state, fs, deterministic)
+    notes += _path_notes(col, test, profile, frfs)
+    comfort = _comfort(col, have, fs, t)
+    final = status[-1]["state"] if status else "unknown (no /rig/status)"
+    notes = _caveats(test, final, float(t[-1]), comfort) + notes
+    rig_params = _rig_parameters(test, notes)
+    test_fields = {k: v for k, v in test.items() if k != "parameters_yaml"}
+    rows = test_rows(test_fields, _msg_units(TEST_TYPE)) if test_fields else []
+    if isinstance(test_fields.get("start_stamp"), dict):
+        test_fields["start_stamp"] = iso_utc(test_fields["start_stamp"])
+    arrays = {"t": t, "psd": _psds(col, have, units, fs), "frf": frfs, "streams": streams, "n": n, "units": units}
+    return TestSummary(str(bag_path), test_fields, rig_params, status, final, _fault(status), n, fs, float(t[-1]),
+                       _channels(col, have, units), comfort, _step(col, have, t, profile), resonances,
+                       "whole record" if deterministic else "welch", notes, arrays, modes=modes,
+                       tyre=_tyres(col, have, t, vehicle), test_rows=rows)
+
+
+def _path_notes(col: Callable, test: dict, profile: str, frfs: dict) -> list[str]:
+    """What the single-post H1s mean when the posts do not move alike, or that nothing was coherent."""
+    notes = []
     fl = col(T.ACTUATOR, "fl.displacement")
     differ = [p.upper() for p in POSTS[1:]
               if np.max(np.abs(col(T.ACTUATOR, f"{p}.displacement") - fl)) > 0.01 * max(np.ptp(fl), 1e-12)]
     if differ:
         notes.append(f"posts {', '.join(differ)} do not move as FL (mode {test.get('mode', '?')}, profile "
-                     f"{profile or '?'}): each H1 is from one post while the others also drive the body, so body "
-                     "paths are single-input views of a multi-input response (the coherence shows how much); the "
-                     "FL hub's wheel hop is driven by its own post and stays valid")
+                     f"{profile or '?'}): each single-post H1 is from one post while the others also drive the "
+                     "body, so body paths are single-input views of a multi-input response (the coherence shows "
+                     "how much); the FL hub's wheel hop is driven by its own post and stays valid")
     if frfs and not any(f.valid.any() for f in frfs.values()):
         notes.append("no frequency band with input power and coherence >= 0.9: no resonance identified")
-
-    # --- ISO 2631-1 seat comfort
-    comfort = None
-    if "acc_seat" in sen.fields:
-        aw = M.wk_filter(col(T.SENSORS, "acc_seat"), fs, "iir")
-        awr = M.rms(aw)
-        comfort = {"channel": "acc_seat", "weighting": "Wk (ISO 2631-1:1997, vertical, seated)", "aw_rms_m_s2": awr,
-                   "vdv_m_s175": M.vdv(aw, fs), "band": SP.comfort_band(awr),
-                   "window_s": [float(t[0]), float(t[-1])]}
-
-    # --- step metrics against the commanded value
-    step = []
-    if profile == "step" or (profile == "" and np.ptp(col(T.ACTUATOR, "fl.command_displacement")) > 0):
-        cmd = col(T.ACTUATOR, "fl.command_displacement")
-        candidates = [(f"post {p.upper()} displacement", col(T.ACTUATOR, f"{p}.displacement"),
-                       col(T.ACTUATOR, f"{p}.command_displacement"), "m") for p in POSTS]
-        if T.STATE in streams:
-            st = streams[T.STATE].fields
-            if "heave" in st:
-                candidates.append(("body heave (CG)", col(T.STATE, "heave"), cmd, "m"))
-            for p in ("fl", "rl"):
-                if f"{p}.zs" in st:
-                    candidates.append((f"body at corner {p.upper()} (zs)", col(T.STATE, f"{p}.zs"),
-                                       col(T.ACTUATOR, f"{p}.command_displacement"), "m"))
-        for label, y, c, u in candidates:
-            r = SP.step_response(t, c, y)
-            if r is not None:
-                step.append({"response": label, "unit": u, **asdict(r)})
-
-    fault = None
-    final = status[-1]["state"] if status else "unknown (no /rig/status)"
-    for s in status:
-        if s["state"] == "fault":
-            fault = {"reason": s["reason"], "post": s["fault_post"], "limit": s["fault_limit"],
-                     "elapsed_s": s["elapsed_s"]}
-    rig_params: dict[str, Any] = {}
-    py = test.get("parameters_yaml") or ""
-    if py.strip():
-        try:
-            rig_params = dict(yaml.safe_load(py) or {})
-        except yaml.YAMLError as exc:
-            notes.append(f"parameters_yaml of /rig/test does not parse: {exc}")
-    test_fields = {k: v for k, v in test.items() if k != "parameters_yaml"}
-    if isinstance(test_fields.get("start_stamp"), dict):
-        s0 = test_fields["start_stamp"]
-        test_fields["start_stamp"] = f"{s0.get('sec', 0)}.{int(s0.get('nanosec', 0)):09d} s"
-    arrays = {"t": t, "psd": psds, "frf": frfs, "streams": streams, "n": n, "units": units}
-    return TestSummary(str(bag_path), test_fields, rig_params, status, final, fault, n, fs, float(t[-1]), channels,
-                       comfort, step, resonances, "whole record" if deterministic else "welch", notes, arrays)
+    return notes

@@ -15,7 +15,7 @@ from rig_sim.layout import POSTS
 from ..figures import new_figure, png_bytes
 from .result import TestSummary
 
-__all__ = ["all_figures", "frf_figure", "psd_figure", "step_figure", "time_figure"]
+__all__ = ["all_figures", "frf_axes", "frf_figure", "place_labels", "psd_figure", "step_figure", "time_figure"]
 
 
 
@@ -76,26 +76,42 @@ def psd_figure(s: TestSummary) -> tuple[bytes, str]:
     return png_bytes(fig), alt
 
 
-def frf_figure(s: TestSummary) -> tuple[bytes, str]:
-    """|H|, phase and coherence of every transmissibility path, resonances marked."""
+def place_labels(ax: Any, items: list[tuple[float, str, str]], y0: float = 0.97, step: float = 0.075) -> list[Any]:
+    """Texts ``(x [data], label, colour)`` at the top of ``ax``, each moved down by ``step`` (axes fraction) until
+    its box, measured by the renderer, overlaps no label placed before it; returns the texts."""
+    fig = ax.figure
+    renderer = fig.canvas.get_renderer()
+    placed: list[Any] = []
+    for x, label, colour in sorted(items):
+        y = y0
+        txt = ax.text(x, y, label, transform=ax.get_xaxis_transform(), fontsize=7, color=colour, ha="left",
+                      va="top", bbox={"boxstyle": "square,pad=0.1", "fc": "white", "ec": "none", "alpha": 0.8})
+        if txt.get_window_extent(renderer).x1 > ax.get_window_extent(renderer).x1:
+            txt.set_ha("right")  # a label at the right edge reads leftwards from its line
+        for _ in range(40):
+            box = txt.get_window_extent(renderer)
+            if not any(box.overlaps(o.get_window_extent(renderer)) for o in placed):
+                break
+            y -= step
+            txt.set_y(y)
+        placed.append(txt)
+    return placed
+
+
+def frf_axes(s: TestSummary) -> Any:
+    """The transmissibility figure itself: |H|, phase and coherence of every path, one label per named mode."""
     frfs = s.arrays["frf"]
     fig = new_figure(10, 9)
     ax = fig.subplots(3, 1, sharex=True)
     colors = {}
-    for k, (label, fr) in enumerate(frfs.items()):
+    for label, fr in frfs.items():
         v = fr.valid
-        mag = np.where(v, fr.magnitude, np.nan)
-        line, = ax[0].semilogy(fr.f, mag, lw=1.0, label=label)
+        line, = ax[0].semilogy(fr.f, np.where(v, fr.magnitude, np.nan), lw=1.0, label=label)
         colors[label] = line.get_color()
         ax[1].plot(fr.f, np.where(v, fr.phase_deg, np.nan), lw=1.0, color=line.get_color())
         ax[2].plot(fr.f_coh, fr.coherence, lw=0.8, color=line.get_color())
-        del k
     for r in s.resonances:
-        c = colors.get(r["path"], "k")
-        ax[0].axvline(r["fn"], color=c, ls="--", lw=0.8)
-        ax[0].plot([r["f_peak"]], [r["peak"]], "o", color=c, ms=5)
-        ax[0].annotate(f"{r['label']} fn {r['fn']:.2f} Hz", (r["fn"], r["peak"]), textcoords="offset points",
-                       xytext=(4, 6), fontsize=7, color=c)
+        ax[0].plot([r["f_peak"]], [r["peak"]], "o", color=colors.get(r["path"], "k"), ms=4)
     fmax = max((float(fr.f[fr.valid][-1]) for fr in frfs.values() if fr.valid.any()), default=25.0)
     ax[0].set_xscale("log")
     ax[0].set_xlim(0.3, min(1.3 * fmax, s.sample_rate_hz / 2))
@@ -107,10 +123,21 @@ def frf_figure(s: TestSummary) -> tuple[bytes, str]:
     for a in ax:
         a.grid(True, which="both", alpha=0.3)
     if frfs:
-        ax[0].legend(fontsize=7)
-    res = "; ".join(f"{r['label']} {r['fn']:.2f} Hz ({r['path'].split(' -> ')[1]})" for r in s.resonances)
+        ax[0].legend(fontsize=7, loc="lower left")
+    for m in s.modes:
+        ax[0].axvline(m["fn"], color="0.35", ls="--", lw=0.8)
+    fig.canvas.draw()  # the layout first: the labels are placed on the final axes
+    place_labels(ax[0], [(m["fn"], f" {m['name']} {m['fn']:.2f} Hz", "0.2") for m in s.modes])
+    return fig
+
+
+def frf_figure(s: TestSummary) -> tuple[bytes, str]:
+    """|H|, phase and coherence of every transmissibility path, the named modes marked."""
+    fig = frf_axes(s)
+    res = "; ".join(f"{m['name']} {m['fn']:.2f} Hz" for m in s.modes)
     alt = (f"Transmissibility |H1| (log scale), phase and coherence from the posts to body CG, seat, FL hub, FL strut "
-           f"top and RL shock top; resonances marked by dashed lines: {res or 'none identified'}.")
+           f"top and RL shock top (and body pitch / roll where the posts move so); modes marked by dashed lines: "
+           f"{res or 'none identified'}.")
     return png_bytes(fig), alt
 
 

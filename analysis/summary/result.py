@@ -32,6 +32,9 @@ class TestSummary:
     notes: list[str] = field(default_factory=list)
     # arrays for figures and CSV (not in summary.json)
     arrays: dict[str, Any] = field(default_factory=dict, repr=False)
+    modes: list[dict[str, Any]] = field(default_factory=list)  # named modes (summary.modes.ModeShape)
+    tyre: list[dict[str, Any]] = field(default_factory=list)  # dynamic tyre load per corner (summary.tyre)
+    test_rows: list[list[str]] = field(default_factory=list)  # [field, value, unit] of the test's profile
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict (NaN -> None)."""

@@ -20,9 +20,11 @@ def text_report(s: TestSummary) -> str:
                      f"{c['crest_factor']:7.2f}")
     if s.comfort:
         lines.append(f"  seat a_w (ISO 2631-1 Wk) = {s.comfort['aw_rms_m_s2']:.4g} m/s^2: {s.comfort['band']}")
-    for r in s.resonances:
-        lines.append(f"  {r['label']:<9} {r['path']:<40} fn = {r['fn']:7.3f} Hz  zeta = {r['zeta']:.3f}  "
-                     f"|H| peak {r['peak']:.2f} at {r['f_peak']:.3f} Hz")
+    for m in s.modes:
+        lines.append(f"  mode {m['name']:<18} fn = {m['fn']:7.3f} Hz  zeta = {m['zeta']:.3f}")
+    for r in s.tyre:
+        lines.append(f"  tyre {r['corner']}: dynamic load RMS {100 * r['rms_ratio']:5.1f} %, peak "
+                     f"{100 * r['peak_ratio']:5.1f} % of the static {r['static_n']:.0f} N")
     for r in s.step:
         lines.append(f"  step {r['response']:<28} rise {r['rise_time']:7.3f} s  overshoot {100 * r['overshoot']:6.1f} %"
                      f"  settling {r['settling_time']:7.3f} s")

@@ -18,11 +18,11 @@ import pytest
 
 from analysis import spectra as SP
 from analysis.summary import summarize, write_summary
-from rig_sim.recording import write_run_bag
 from rig_sim.apps.cli import modes_table
 from rig_sim.engine.run import run_test
 from rig_sim.model.params import load_vehicle
 from rig_sim.paths import config_dir
+from rig_sim.recording import write_run_bag
 from rig_sim.rig.description import apply_overrides, load_test
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -211,3 +211,97 @@ def test_batch_writes_the_summary_unless_told_not_to(tmp_path: Path) -> None:
     assert main(["--test", str(config_dir() / "tests" / "step.yaml"), "--set", "duration=2", "-o",
                  str(tmp_path / "c"), "--no-summary"]) == 0
     assert not (tmp_path / "c_summary").exists()
+
+
+def test_modes_named_by_shape_heave_below_pitch_below_wheel_hop(sweep_summary, model_fn: dict[str, float]) -> None:
+    modes = sweep_summary.modes
+    names = [m["name"] for m in modes]
+    assert names == ["heave", "pitch", "wheel hop RL, RR", "wheel hop FL, FR"], names
+    fn = {m["name"]: m["fn"] for m in modes}
+    assert fn["heave"] < fn["pitch"] < fn["wheel hop RL, RR"] < fn["wheel hop FL, FR"]
+    for m in modes:  # each a mode of the linearised model within 2 %, its largest component names it
+        assert _nearest(m["fn"], model_fn)[1] < 0.02, m
+        c = m["components"]
+        wheel = m["name"].startswith("wheel hop")
+        keys = [f"wheel hop {w}" for w in m["name"].removeprefix("wheel hop ").split(", ")] if wheel else [m["name"]]
+        assert max(c, key=c.get) in keys, m
+    # every path's resonance carries its mode's name, not "body 1 / body 2"; a mode is named once in the page
+    assert {r["mode"] for r in sweep_summary.resonances} <= set(names)
+
+
+def _expand(bag: Path, topic: str, get) -> np.ndarray:
+    """Concatenate one array field of every block message, decoded by mcap_ros2 (not our reader)."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    out = []
+    mcap_file = next(bag.glob("*.mcap"))
+    with open(mcap_file, "rb") as fh:
+        for _s, _c, _m, msg in make_reader(fh, decoder_factories=[DecoderFactory()]).iter_decoded_messages([topic]):
+            out.append(np.asarray(get(msg), dtype=float))
+    return np.concatenate(out)
+
+
+def test_tyre_dynamic_load_equals_an_independent_computation_from_the_bag(sweep_bag: Path, sweep_summary) -> None:
+    import yaml
+
+    car = yaml.safe_load((config_dir() / "vehicles" / "logan.yaml").read_text())
+    b = car["body"]
+    weight, rear = b["mass"]["value"] * b["gravity"]["value"], b["cg_x"]["value"] / b["wheelbase"]["value"]
+    rows = {r["corner"]: r for r in sweep_summary.tyre}
+    assert list(rows) == ["FL", "FR", "RL", "RR"]
+    for c in ("fl", "fr", "rl", "rr"):
+        post = _expand(sweep_bag, "/rig/actuator_state", lambda m, c=c: getattr(m, c).displacement)
+        wheel = _expand(sweep_bag, "/suspension/state", lambda m, c=c: getattr(m, c).zu)
+        kt = car["rear" if c[0] == "r" else "front"]["kt"]["value"]
+        f_dyn = kt * (post - wheel)
+        track = b["track_rear" if c[0] == "r" else "track_front"]["value"]
+        static = weight * (rear if c[0] == "r" else 1 - rear) * (0.5 + (1 if c[1] == "l" else -1) * b["cg_y"]["value"]
+                                                                / track)
+        r = rows[c.upper()]
+        assert r["static_n"] == pytest.approx(static, rel=1e-12)
+        assert r["rms_n"] == pytest.approx(np.sqrt(np.mean(f_dyn**2)), rel=1e-9)
+        assert r["peak_n"] == pytest.approx(np.max(np.abs(f_dyn)), rel=1e-9)
+        assert r["rms_ratio"] == pytest.approx(r["rms_n"] / static, rel=1e-12)
+        assert r["min_total_n"] == pytest.approx(static + f_dyn.min(), rel=1e-9) and r["no_load_s"] == 0.0
+    # physics: the rear corners carry less static load (CG ahead of mid-wheelbase), so the same road at the tyre
+    # unloads them relatively more
+    assert rows["RL"]["rms_ratio"] > rows["FL"]["rms_ratio"]
+
+
+def test_frf_mode_labels_never_overlap(sweep_summary) -> None:
+    from analysis.summary.figures import frf_axes
+
+    fig = frf_axes(sweep_summary)
+    renderer = fig.canvas.get_renderer()
+    texts = [t for t in fig.axes[0].texts if t.get_text().strip()]
+    assert sorted(t.get_text().strip().rsplit(" ", 2)[0] for t in texts) == sorted(m["name"]
+                                                                                  for m in sweep_summary.modes)
+    boxes = [t.get_window_extent(renderer) for t in texts]
+    assert not [(i, j) for i in range(len(boxes)) for j in range(i) if boxes[i].overlaps(boxes[j])]
+    figure_box = fig.bbox
+    assert all(figure_box.x0 <= b.x0 and b.x1 <= figure_box.x1 for b in boxes)  # none cut off at the edge
+
+
+def test_step_page_table_has_its_fields_units_iso_time_and_no_negative_zero(tmp_path: Path) -> None:
+    bag = _bag(tmp_path, "step.yaml", ["duration=2"], "step")
+    s = summarize(bag)
+    rows = {r[0]: r for r in s.test_rows}
+    assert rows["amplitude"][2] == "m" and rows["duration"][1:] == ["2", "s"]
+    for absent in ("frequency", "frequency_end", "road_class", "speed", "sweep_type", "coherence"):
+        assert absent not in rows, absent
+    assert rows["start (sample 0)"][1] == "2023-11-14T22:13:20.000Z"
+    text = write_summary(bag, tmp_path / "out").read_text()
+    cells = re.findall(r"<td>([^<]*)</td>", text)
+    assert not [c for c in cells if re.fullmatch(r"-0(\.0*)?(e[+-]?0+)?", c)] and "None" not in text
+    assert "{'" not in text and "body 1" not in text
+
+
+def test_an_aborted_run_carries_a_caveat(tmp_path: Path) -> None:
+    spec = apply_overrides(load_test(config_dir() / "tests" / "sine.yaml"), ["amplitude=0.5"])
+    bag = write_run_bag(run_test(spec, load_vehicle(None)), tmp_path / "aborted", start_ns=1_700_000_000_000_000_000)
+    s = summarize(bag)
+    assert s.final_state == "fault" and s.duration_s < 1.0
+    assert any("of 10 s planned (status fault)" in n for n in s.notes)
+    assert any("comfort value is over 0.7 s" in n for n in s.notes)
+    assert "describe only what ran" in write_summary(bag, tmp_path / "out").read_text()
