@@ -141,10 +141,11 @@ def plot(view: RoadPreview, path: str) -> None:
     ax[0].set(xlabel="distance x [m]", ylabel="elevation [mm]", title=f"measured road {view.file}")
     ax[0].legend()
     n = np.logspace(-2, math.log10(3.0), 50)
-    for letter in ROAD_CLASSES:  # each class's geometric mean Gd(n0) (n / n0)^-2; its limits are x2 and /2
-        ax[1].loglog(n, road.iso_gd0(letter) * (n / road.ISO_N0) ** -2, "k:", lw=0.6)
-        ax[1].text(n[-1], road.iso_gd0(letter) * (n[-1] / road.ISO_N0) ** -2, f" {letter}", fontsize=8,
-                   va="center")
+    shape = (n / road.ISO_N0) ** -2.0
+    for k, letter in enumerate(ROAD_CLASSES):  # each class's band: its geometric mean Gd(n0) /2 .. x2
+        mean = road.iso_gd0(letter)
+        ax[1].fill_between(n, mean / 2 * shape, mean * 2 * shape, color="0.9" if k % 2 else "0.8", lw=0)
+        ax[1].text(n[-1], mean * shape[-1], f" {letter}", fontsize=8, va="center")
     ax[1].set_xlim(n[0], 2 * n[-1])
     ax[1].set_ylim(road.iso_gd0(ROAD_CLASSES[0]) * (n[-1] / road.ISO_N0) ** -2 / 10,
                    road.iso_gd0(ROAD_CLASSES[-1]) * 10)
