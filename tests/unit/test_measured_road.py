@@ -92,6 +92,18 @@ def test_crg_and_csv_of_the_same_profile_give_the_same_post_motion(tmp_path, veh
     assert np.max(np.abs(t_crg.displacement[2, k] - front_later)) < 2e-5
 
 
+def test_crg_slope_and_banking_are_not_post_motion(tmp_path, vehicle):
+    x, (left, right) = iso_profile("C", 60.0, seed=6)
+    flat = measured.load_profile(write_crg(tmp_path / "flat.crg", x, left, right, vehicle),
+                                 measured.vehicle_tracks(vehicle))
+    tf, tr = vehicle.track_front / 2, vehicle.track_rear / 2
+    grid = np.column_stack([right, right, right, 0.5 * (left + right), left, left, left])
+    pyopencrg.CrgRoad(grid, u_inc=DX, v=np.array([-1.0, -tf, -tr, 0.0, tr, tf, 1.0]), slope=0.05,
+                      banking=0.02).save(str(tmp_path / "hill.crg"), fmt="KDBI")
+    hill = measured.load_profile(tmp_path / "hill.crg", measured.vehicle_tracks(vehicle))
+    assert np.array_equal(hill.z, flat.z)  # a 5 % grade would be 3 m of stroke over 60 m
+
+
 @pytest.mark.parametrize("road_class", ["B", "C", "D"])
 def test_estimated_iso_class_is_the_generated_one(road_class, tmp_path, vehicle):
     x, (left, right) = iso_profile(road_class, 400.0, seed=11)
