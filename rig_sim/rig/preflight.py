@@ -23,13 +23,15 @@ from rig_sim.rig.actuator import ServoParams
 from rig_sim.rig.description import RigParameters, TestSpec
 from rig_sim.rig.profiles import CommandTrack, command_track
 
-__all__ = ["LIMITS", "OPT_IN_FLAG", "OPT_IN_HELP", "Peak", "Preflight", "PreflightError", "check", "check_track",
-           "gate", "require", "servo_response"]
+__all__ = ["CHOICES", "LIMITS", "OPT_IN_FLAG", "OPT_IN_HELP", "Peak", "Preflight", "PreflightError", "check",
+           "check_track", "gate", "require", "servo_response"]
 
 #: the command-line flag of every entry point that runs a test into a limit on purpose, and its help text
 OPT_IN_FLAG = "--run-into-limits"
 OPT_IN_HELP = ("run the test even if the pre-flight check finds a post beyond a rig limit (the rig then faults "
                "there: stated before the start); without it such a test is refused before anything moves")
+#: the rig node's ``preflight`` parameter: refuse such a test (default) or allow it (the opt-in of a node)
+CHOICES = ("refuse", "allow")
 #: the three limits: (name, unit, RigParameters field)
 LIMITS = (("stroke", "m", "stroke_limit"), ("velocity", "m/s", "velocity_limit"),
           ("acceleration", "m/s^2", "acceleration_limit"))
@@ -38,14 +40,14 @@ LIMITS = (("stroke", "m", "stroke_limit"), ("velocity", "m/s", "velocity_limit")
 class PreflightError(ParameterError):
     """A test whose posts would breach a rig limit; the message names the post, the limit, the peak and the time."""
 
-    def __init__(self, result: Preflight) -> None:
+    def __init__(self, result: Preflight, opt_in: str = OPT_IN_FLAG) -> None:
         self.result = result
         first = result.first_breach
         assert first is not None
         super().__init__(f"post {first.post} {first.quantity}", f"{first.peak:.4g} {first.unit}",
                          f"at most the limit {first.limit:.4g} {first.unit}")
         self.args = (f"pre-flight: {result.breach_text()}; refused before the posts move (lower the test's "
-                     f"amplitude / speed / road class, raise the limit, or run it anyway with {OPT_IN_FLAG})",)
+                     f"amplitude / speed / road class, raise the limit, or run it anyway with {opt_in})",)
 
     def __str__(self) -> str:
         return str(self.args[0])
