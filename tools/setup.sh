@@ -61,7 +61,7 @@ trap 'kill "$TICKER" 2>/dev/null || true' EXIT
 # On a fresh install the part of requirements.txt after "# @phase2" installs while colcon builds.
 pip_install() {  # $1: key (pip1, pip2), $2: requirements text; pip's lines go to log/setup-<key>.txt
   local rc=0
-  "$VENV/bin/python" -m pip install --disable-pip-version-check --progress-bar off -r /dev/stdin <<<"$2" \
+  "$VENV/bin/python" -m pip install --disable-pip-version-check --progress-bar off --no-compile -r /dev/stdin <<<"$2" \
     > "$ROOT/log/setup-$1.txt" 2>&1 || rc=$?
   grep -E "^(ERROR|WARNING)" "$ROOT/log/setup-$1.txt" | grep -v "^WARNING: Location 'file://" || true
   return $rc
