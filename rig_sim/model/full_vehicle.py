@@ -138,10 +138,10 @@ class FullVehicle:
         d[vq.V_LXG], d[vq.V_LYG] = self._cg_lever
         # a unilateral tyre loses at most its static load: in the vehicle that is its share of the weight (the
         # mean of the axle's two corners: both front corners share one parameter block), not a corner's ms + mu
-        loads = v.static_tyre_loads()
+        loads = v.liftoff_loads()
         if v.front.tyre == "unilateral":
-            d[ceq.R_TYRE_MIN] = -0.5 * (loads["FL"] + loads["FR"])
-        d[vq.V_TMINR] = -0.5 * (loads["RL"] + loads["RR"]) if v.rear.tyre == "unilateral" else -np.inf
+            d[ceq.R_TYRE_MIN] = -loads["FL"]
+        d[vq.V_TMINR] = -loads["RL"] if v.rear.tyre == "unilateral" else -np.inf
         d[vq.V_NSENS] = len(self.sensor_names)
         for j, name in enumerate(self.sensor_names):
             s = v.sensors[name]

@@ -291,6 +291,21 @@ class VehicleParams:
             out[f"{axle}L"], out[f"{axle}R"] = left, load - left
         return out
 
+    def liftoff_loads(self, model: str = "full_vehicle") -> dict[str, float]:
+        """The load [N] each tyre of ``model`` loses when it leaves its pad, as the model carries it (corner name
+        -> load; the tyre is off its pad while its force change kt (zr - zu) <= -load). Full vehicle: the axle's
+        mean of :meth:`static_tyre_loads` (both corners of an axle share one parameter set); corner: the front
+        corner's (ms + mu) g (:attr:`CornerParams.tyre_min_force`), at FL only, the post the corner stands on."""
+        if model == "corner":
+            return {"FL": (float(self.front.ms) + float(self.front.mu)) * STANDARD_GRAVITY}
+        if model != "full_vehicle":
+            raise ParameterError("model", model, "full_vehicle or corner")
+        loads = self.static_tyre_loads()
+        out = {}
+        for a in ("F", "R"):
+            out[f"{a}L"] = out[f"{a}R"] = 0.5 * (loads[f"{a}L"] + loads[f"{a}R"])
+        return out
+
     def validate(self) -> VehicleParams:
         """Validate every field (and the nested corners); raise :class:`ParameterError` on the first bad one."""
         if not isinstance(self.name, str) or not self.name:
