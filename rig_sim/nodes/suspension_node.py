@@ -37,6 +37,7 @@ from rig_interfaces.msg import ActuatorState, Progress, RigStatus, SensorFrame, 
 from rig_sim import streams, topics
 from rig_sim.engine.run import make_chain
 from rig_sim.errors import ParameterError, SimulationError
+from rig_sim.layout import CORNERS
 from rig_sim.model.params import load_vehicle
 from rig_sim.nodes import nodeutil, qos
 from rig_sim.nodes.convert import from_ros, stamp_ns, to_ros
@@ -83,6 +84,38 @@ class Run:
     last_input: float = 0.0  # monotonic time of the last block [s]
     processed: int = 0  # samples computed [-]
     ended_logged: bool = False
+    liftoff: LiftoffWatch | None = None  # the test's tyres that may still leave their pads
+
+
+class LiftoffWatch:
+    """A tyre leaves its pad when its force change kt (zr - zu) <= -load (``VehicleParams.liftoff_loads``: what
+    the model's tyre can lose); checked over a whole block at once, each tyre reported once per test."""
+
+    def __init__(self, vehicle, model: str) -> None:
+        loads = vehicle.liftoff_loads(model)
+        self.rows = [i for i, c in enumerate(CORNERS) if c.upper() in loads]
+        parts = [vehicle.front if CORNERS[i].startswith("f") else vehicle.rear for i in self.rows]
+        self.kt = np.array([[float(p.kt)] for p in parts])  # [N/m]
+        self.load = np.array([[loads[CORNERS[i].upper()]] for i in self.rows])  # [N]
+        self.tyre = [str(p.tyre) for p in parts]
+
+    def check(self, t: np.ndarray, zr: np.ndarray, block: dict) -> list[tuple[str, float, float, float, str]]:
+        """(corner, time [s], force change [N], load [N], tyre model) of each tyre first off its pad in this block
+        (samples ``t`` [s], posts ``zr`` (4, n) [m], the block's ``zu``); those are not watched any more."""
+        if not self.rows:
+            return []
+        force = self.kt * (zr[self.rows] - np.array([block[CORNERS[i]]["zu"] for i in self.rows]))
+        off = force <= -self.load
+        hits = [j for j in range(len(self.rows)) if off[j].any()]
+        out = []
+        for j in hits:
+            k = int(np.argmax(off[j]))
+            out.append((CORNERS[self.rows[j]].upper(), float(t[k]), float(force[j, k]), float(self.load[j, 0]),
+                        self.tyre[j]))
+        keep = [j for j in range(len(self.rows)) if j not in hits]
+        self.rows, self.tyre = [self.rows[j] for j in keep], [self.tyre[j] for j in keep]
+        self.kt, self.load = self.kt[keep], self.load[keep]
+        return out
 
 
 class SuspensionNode(Node):
@@ -216,7 +249,8 @@ class SuspensionNode(Node):
             publish_from = int(status.consumer_next_index[list(status.consumers).index(self.get_name())])
         _, sim, sensors = make_chain(spec, self._vehicle)
         self._run = Run(spec=spec, sim=sim, sensors=sensors, start_ns=start, next=int(msg.first_index),
-                        publish_from=publish_from, last_input=time.monotonic())
+                        publish_from=publish_from, last_input=time.monotonic(),
+                        liftoff=LiftoffWatch(self._vehicle, spec.model))
         self._foreign_warned.discard(start)
         self.gaps = self.duplicates = 0
         text = f"test {spec.test_id or '?'}: {spec.model} model, sample period {msg.sample_period} s"
@@ -259,6 +293,8 @@ class SuspensionNode(Node):
             self._report(DiagnosticStatus.ERROR, "suspension: model", str(exc), run.spec.test_id)
             self.finished = True
             return
+        if run.liftoff is not None and run.liftoff.rows:
+            self._warn_liftoff(run, run.liftoff.check(t, disp, block))
         channels = run.sensors.process(block["channels"])
         run.next = first + disp.shape[1]
         run.last_zr = disp[:, -1].copy()
@@ -279,6 +315,16 @@ class SuspensionNode(Node):
         t = (run.next + np.arange(n_missing)) * run.spec.sample_period
         bridged = run.sim.step_block(t, zr)
         run.sensors.process(bridged["channels"])  # keep the sensor model's noise and filter on the grid
+
+    def _warn_liftoff(self, run: Run, hits: list[tuple[str, float, float, float, str]]) -> None:
+        for corner, t, force, load, tyre in hits:
+            what = ("the wheel lifts off" if tyre == "unilateral" else "the linear tyre holds the wheel down; a real "
+                    "one would lift off (tyre: unilateral in the vehicle file models it)")
+            self._report(DiagnosticStatus.WARN, "suspension: tyre lift-off",
+                         f"test {run.spec.test_id}: tyre {corner} leaves its pad at t = {t:.3f} s (tyre force change "
+                         f"{force:.0f} N <= -{load:.0f} N, its static load): {what}; later lift-offs: the test summary",
+                         run.spec.test_id,
+                         {"corner": corner, "t_s": t, "force_change_n": force, "static_load_n": load, "tyre": tyre})
 
     def _report(self, level: bytes, name: str, text: str, test_id: str, values: dict | None = None) -> None:
         """Log and publish a DiagnosticStatus (``hardware_id`` = the test id)."""
