@@ -102,6 +102,8 @@ async def _load(ws_url: str, page: Path, settle_s: float = 1.0) -> dict:
                           session=sid)
         await asyncio.sleep(settle_s)  # late console messages / requests
         title = await call("Runtime.evaluate", {"expression": "document.title", "returnByValue": True}, session=sid)
+        text = await call("Runtime.evaluate", {"expression": "document.body.innerText", "returnByValue": True},
+                          session=sid)
         task.cancel()
     errors = [e["params"]["entry"] for e in events if e["method"] == "Log.entryAdded"
               and e["params"]["entry"]["level"] == "error"]
@@ -110,7 +112,8 @@ async def _load(ws_url: str, page: Path, settle_s: float = 1.0) -> dict:
     exceptions = [e["params"]["exceptionDetails"] for e in events if e["method"] == "Runtime.exceptionThrown"]
     requests = [e["params"]["request"]["url"] for e in events if e["method"] == "Network.requestWillBeSent"]
     return {"loaded": loaded, "errors": errors, "exceptions": exceptions, "requests": requests,
-            "images": json.loads(imgs["result"]["value"]), "title": title["result"].get("value", "")}
+            "images": json.loads(imgs["result"]["value"]), "title": title["result"].get("value", ""),
+            "text": text["result"].get("value", "")}
 
 
 def check_pages(chromium_path: str, pages: list[Path], tmp: Path) -> dict[Path, dict]:
@@ -149,6 +152,19 @@ def _assert_clean(page: Path, seen: dict, min_images: int) -> None:
     bad = [i for i in imgs if not (i["ok"] and i["complete"] and i["w"] > 0 and i["h"] > 0)]
     assert not bad, (page, bad)  # every image decoded
     assert all(i["alt"] and i["alt"] != "figure" for i in imgs), (page, [i["alt"] for i in imgs])
+    raw = _raw_values(seen["text"])
+    assert not raw, (page, raw)  # what a reader sees: no Python repr, no "None", no "-0"
+
+
+#: a value that rounds to zero written with a minus sign, as a whole token
+NEGATIVE_ZERO = re.compile(r"(?<![\w.])-0(?:\.0+)?(?:e[+-]?0+)?(?![\w.])")
+
+
+def _raw_values(text: str) -> list[str]:
+    """The pieces of a page's rendered text that are program output rather than a value for a reader."""
+    found = [w for w in ("None", "nan") if re.search(rf"(?<!\w){w}(?!\w)", text)]
+    found += ["{'"] if "{'" in text else []
+    return found + NEGATIVE_ZERO.findall(text)
 
 
 def _summary_page(tmp: Path) -> Path:
@@ -185,6 +201,24 @@ def test_summary_and_report_pages_in_headless_chromium(chromium: str, tmp_path: 
     _assert_clean(summary, seen[summary], 4)
     assert seen[summary]["title"].startswith("Rig test summary")
     _assert_clean(report, seen[report], 5)
+
+
+def test_the_raw_value_check_can_fail() -> None:
+    assert _raw_values("peak -0.000 m, p = None, {'a': 1}, nan") == ["None", "nan", "{'", "-0.000"]
+    assert _raw_values("-0.010 m, −3 dB, Nonexistent, 10-0 ") == []
+
+
+def test_summary_figure_labels_never_overlap(tmp_path: Path) -> None:
+    """From the figure's own text extents: no two mode labels of the transmissibility plot share a pixel."""
+    from analysis.summary import summarize
+    from analysis.summary.figures import frf_axes
+
+    s = summarize(_summary_page(tmp_path).parent.parent / "step")
+    fig = frf_axes(s)
+    renderer = fig.canvas.get_renderer()
+    boxes = [t.get_window_extent(renderer) for a in fig.axes for t in a.texts]
+    assert len(boxes) == len(s.modes) >= 2
+    assert not [(i, j) for i in range(len(boxes)) for j in range(i) if boxes[i].overlaps(boxes[j])]
 
 
 def test_the_check_catches_a_broken_page(chromium: str, tmp_path: Path) -> None:
