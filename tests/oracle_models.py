@@ -5,6 +5,11 @@ Nothing here is fast or shared with the package: parameters are read from the da
 and the body-frame geometry are recomputed, the mass matrices are assembled and solved with ``numpy.linalg.solve``
 (no Schur complement, no Cramer), the angles come from the hard points with ``atan``. tests/test_model_oracle.py
 proves the compiled kernels (rig_sim/model/corner_eqs.py, vehicle_eqs.py) equal these to 1e-12.
+
+The one exception is the last section, :class:`PlainSimulator`: it oracles the *loop*, not the equations, so it
+drives the package's own model objects (their numpy ``derivatives`` / ``outputs``) through the plain RK4
+(``rig_sim.engine.integrator``), and tests/unit/test_engine_fastpath.py proves the Simulator's compiled loop equal
+to it bit for bit.
 """
 
 from __future__ import annotations
