@@ -11,6 +11,14 @@ wheelbase delay), control channels the four strut/shock accelerometers, both str
      beyond the acceleration limit, printed with the limit notes); 8 runs
 
   E  0.1-60 Hz with one-octave edges: the acceleration limit scales every drive down; 2 runs
+  F  a class D road with discrete events (ISO class D at 10 m/s, a 15 mm bump at 4 s, a 20 mm pothole on the
+     left at 9 s, a 60 mm speed bump at 13 s, a 15 mm bump on the right 1.6 s before the end; the rear posts one
+     wheelbase later), 0.5-30 Hz: the defaults (first drive with a partly free end, 3 passes), the end held
+     (0 passes) and free (10 passes); 8 runs each
+  G  the same target, band 0.1-30 Hz; 8 runs
+
+Drive errors are printed twice: with 1 s left out at each end (the report's figure) and over the whole window,
+ends included, with the last second on its own (the record's end is the weakly determined part).
 
 Wall times are measured per phase (target run, identification, each iteration) after a warm-up run that loads
 (or, on a cold numba cache, compiles) the engine's kernels -- its time is printed too. No bags are written here:
@@ -58,9 +66,40 @@ def table(name: str, res: iterate.TWRResult, times: list[float]) -> None:
     if last.drive_error is not None:
         print("drive error (0.5-20 Hz, 1 s edges out) per post, last run: "
               + ", ".join(f"{p} {100 * e:.2f} %" for p, e in zip(("FL", "FR", "RL", "RR"), last.drive_error)))
+        print("drive error over the whole window per run (ends included) | its last second:")
+        for it in res.iterations:
+            print(f"  run {it.index}: " + " ".join(f"{100 * e:5.2f}" for e in it.drive_error_window) + " | "
+                  + " ".join(f"{100 * e:5.1f}" for e in it.drive_error_last_s))
     for it in res.iterations:
         if it.limit is not None:
             print(f"  run {it.index}: {it.limit.message}")
+
+
+def events_target(v, duration: float = 20.0, speed: float = 10.0, seed: int = 7):
+    """Case F's target: an ISO class D road at ``speed`` [m/s] with four discrete events (module doc), run as a
+    drive file on the default rig; returns the target (true drive = its command)."""
+    from rig_sim.control.drive import run_drive
+    from rig_sim.rig.description import TestSpec
+    from rig_sim.rig.profiles import command_track
+
+    spec = TestSpec(profile="iso_shaping", road_class="D", speed=speed, duration=duration, seed=seed)
+    u = command_track(spec, v).displacement.copy()
+    t = np.arange(u.shape[1]) * spec.sample_period
+    lag = v.wheelbase / speed
+
+    def bump(t0: float, height: float, length: float, posts) -> None:  # half-cosine, height [m], length [m]
+        for p in posts:
+            tt = t - t0 - (lag if p >= 2 else 0.0)
+            m = (tt >= 0.0) & (tt <= length / speed)
+            u[p, m] += 0.5 * height * (1.0 - np.cos(2.0 * np.pi * tt[m] * speed / length))
+
+    bump(4.0, 0.015, 1.0, (0, 1, 2, 3))
+    bump(9.0, -0.020, 0.8, (0, 2))
+    bump(13.0, 0.060, 4.0, (0, 1, 2, 3))
+    bump(duration - 1.6, 0.015, 1.0, (1, 3))
+    _, run = run_drive(u, TestSpec(sample_period=spec.sample_period), v,
+                       Path(tempfile.mkdtemp(prefix="bench_twr_f_")) / "true.csv", test_id="class_d_events")
+    return target.from_run(run)
 
 
 def first_run(res: iterate.TWRResult, tol: float) -> int | None:
@@ -111,6 +150,7 @@ def main() -> None:
         demo = t_target + t_id + sum(times_a[:k05 + 1])
         print(f"A: demo wall time to <= 0.5 % (target + identification + {k05 + 1} runs): {demo:.2f} s")
     print(f"A: wall time of all 8 runs + target + identification: {t_target + t_id + sum(times_a):.2f} s")
+    print(f"load average: {__import__('os').getloadavg()}")
     if quick:
         return
 
@@ -137,6 +177,20 @@ def main() -> None:
     res_e, times_e = run_case(tg, v, frf, iterate.TWRConfig(band=(0.1, 60.0), edge=1.0, max_iterations=2),
                               work / "e")
     table("E: band 0.1-60 Hz, one-octave edges (acceleration limit)", res_e, times_e)
+
+    tg_f = events_target(v)
+    for name, cfg in (("F: class D + events, 0.5-30 Hz (defaults: free end 3 passes)",
+                       iterate.TWRConfig(max_iterations=8)),
+                      ("F: class D + events, 0.5-30 Hz, end held (free_end_passes 0)",
+                       iterate.TWRConfig(max_iterations=8, free_end_passes=0)),
+                      ("F: class D + events, 0.5-30 Hz, end free (10 passes)",
+                       iterate.TWRConfig(max_iterations=8, free_end_passes=10)),
+                      ("G: class D + events, 0.1-30 Hz", iterate.TWRConfig(band=(0.1, 30.0), max_iterations=8))):
+        res_f, times_f = run_case(tg_f, v, frf, cfg, work / "f")
+        table(name, res_f, times_f)
+        k1 = first_run(res_f, 0.01)
+        print(f"{name[:1]}: <= 1 % in-band after {None if k1 is None else k1 + 1} runs; scaled runs: "
+              f"{sum(it.limit is not None for it in res_f.iterations)}")
 
     from rig_sim.recording import write_run_bag
 

@@ -58,6 +58,10 @@ def add_twr_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--limit-weight", type=float, default=0.3,
                    help="limit-aware regularisation mu: a drive as large as the stroke/velocity/acceleration limits "
                         "allow at a frequency costs as much as a relative response error mu (default 0.3; 0: off)")
+    p.add_argument("--free-end-passes", type=int, default=3,
+                   help="find the first drive with the response after the target left (partly) free: passes of "
+                        "the alternating projection (default 3; 0: the error after the target held; "
+                        "docs/control.md)")
     p.add_argument("--pre-roll", type=float, default=1.0, help="lead-in before the target [s]")
     p.add_argument("--post-roll", type=float, default=1.0, help="run-out after the target [s]")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -88,8 +92,7 @@ def write_drive_test(path: Path, spec, drive_name: str, note: str = "") -> Path:
     ``note``: comment lines at its top (e.g. where the target's t = 0 is on the drive's time line)."""
     params = {"profile": "drive_file", "drive_file": drive_name, "duration": round(spec.duration, 9),
               "start_delay": 0.0, "sample_period": spec.sample_period, "model": spec.model}
-    rig = yaml.safe_load(spec.parameters_yaml) if spec.parameters_yaml.strip() else {}
-    params.update(rig or {})
+    params.update(spec.rig().overrides())
     head = "# Drive found by rig control (python -m rig_sim.cli twr / random); replay: batch --test <this file>\n"
     head += "".join(f"# {ln}\n" for ln in note.splitlines())
     text = head + yaml.safe_dump({"rig": {"ros__parameters": params}}, sort_keys=False)
@@ -117,7 +120,8 @@ def cmd_twr(args) -> int:
         base = apply_overrides(base, args.set)
     cfg = iterate.TWRConfig(band=tuple(args.band), edge=args.edge, method=args.method, beta=args.beta, gain=args.gain,
                             max_iterations=args.iterations, tolerance=args.tolerance, pre_roll=args.pre_roll,
-                            post_roll=args.post_roll, limit_weight=args.limit_weight).validate(tg.dt)
+                            post_roll=args.post_roll, limit_weight=args.limit_weight,
+                            free_end_passes=args.free_end_passes).validate(tg.dt)
     out.mkdir(parents=True, exist_ok=True)
     work = out / "iterations"
     if args.frf:

@@ -19,8 +19,9 @@ the limits for little response are damped, so the end no longer drifts to the st
 ``free_end_passes`` > 0 finds the first drive with the response after the window left free (``free_end``: the
 error there replaced by the response the correction itself produces, that many times -- the least squares on
 the window alone) instead of "no change after the window"; later corrections keep the held error (with the end
-free at every run the weakly seen rear drives drifted further at each run). Which end is better depends on the
-target (measured: better on a class D road with events, worse on the ISO class C road), so it is off by default.
+free at every run the weakly seen rear drives drifted further at each run). Few passes: a partly free end (10
+passes, the whole least squares, helped a class D road with events and cost on the ISO class C road; 3 kept both
+within 5 % over the whole window, docs/control.md).
 
 The iteration stops after ``max_iterations`` runs or as soon as every channel's in-band error is at most
 ``tolerance``. Iteration k is the k-th run (k = 0: the drive u_0). The result's ``best`` is the run with the
@@ -66,7 +67,7 @@ class TWRConfig:
     post_roll: float = 1.0
     error_fade: float = 0.2
     limit_weight: float = 0.3
-    free_end_passes: int = 0
+    free_end_passes: int = 3
     limit_fraction: float = 0.9
     drive_band: tuple[float, float] = (0.5, 20.0)
     drive_edge: float = 1.0
