@@ -69,7 +69,7 @@ class BagPlan:
         return self.keep_bags == "all" or int(index) < int(self.keep_bags)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # identity equality and hash: X is an array
 class Job:
     """What a worker needs for one (chunk, road): small, picklable, resolved.
 
