@@ -110,15 +110,16 @@ def test_design_seeded_and_distributions() -> None:
 def test_resumed_campaign_equals_uninterrupted_bit_for_bit(reference: Path, tmp_path: Path) -> None:
     d = tmp_path / "resumed"
     c = small()
-    r1 = run_campaign(c, d, workers=2, limit=11, progress=False)  # "interrupted" after 11 samples per road
+    # in this process (the reference ran on a local pool of 2: the result does not depend on the executor)
+    r1 = run_campaign(c, d, workers=0, limit=11, progress=False)  # "interrupted" after 11 samples per road
     assert sorted(r1.written) == sorted((i, r) for i in range(11) for r in (0, 1))
     shutil.rmtree(d / "runs" / run_id(3, 1))  # a lost bag
     mc = d / "runs" / run_id(9, 0) / f"{run_id(9, 0)}_0.mcap"  # a bag killed before it closed: no footer
     mc.write_bytes(mc.read_bytes()[:-100])
     assert not bag_finished(mc.parent) and bag_finished(d / "runs" / run_id(8, 0))
-    r2 = run_campaign(c, d, workers=2, progress=False)
+    r2 = run_campaign(c, d, workers=0, progress=False)
     assert (3, 1) in r2.written and (9, 0) in r2.written and (20, 0) in r2.written and (2, 0) not in r2.written
-    assert run_campaign(c, d, workers=2, progress=False).jobs_run == 0  # all finished: nothing simulated
+    assert run_campaign(c, d, workers=0, progress=False).jobs_run == 0  # all finished: nothing simulated
     collect_metrics(d, workers=1, progress=False)
     assert (d / "metrics.csv").read_bytes() == (reference / "metrics.csv").read_bytes()
     for i in range(24):
