@@ -38,6 +38,9 @@ from rig_sim.rig.actuator import ActuatorLimits
 from rig_sim.rig.description import TestSpec
 
 LIMIT_UNITS = {"stroke": "m", "velocity": "m/s", "acceleration": "m/s^2"}
+#: Share of the allowed motion a capped segment may use in its falling half and run-out (the next frame's
+#: rising half adds to them; with all of it used the next segment had to be scaled to 0).
+NEXT_ROOM = 0.8
 
 
 @dataclass(frozen=True)
@@ -152,24 +155,28 @@ def realisability(f, H, Hp, S_spec, lines, channels) -> list[str]:
 
 def cap_factor(bank, pending: np.ndarray, segment: np.ndarray, rig, fraction: float) -> tuple[float, str]:
     """Largest scale 0..1 of the new windowed segment ``segment`` (4, 2h) such that the servo, continuing from
-    ``bank``'s state on [pending, 0] + scale * segment, stays within ``fraction`` of every limit over both
-    halves (the falling half alone must fit: the next segment can always be scaled to 0); and a note.
-    Superposition of the linear servo: the response from the state to [pending, 0] plus scale times the
-    response from rest to the segment."""
+    ``bank``'s state on [pending, 0, 0] + scale * [segment, 0], stays within ``fraction`` of every limit over
+    its rising half and within ``NEXT_ROOM`` of that over its falling half and the servo's run-out (so that the
+    next segment is not left without room); and a note. Superposition of the linear servo: the response from
+    the state to [pending, 0, 0] plus scale times the response from rest to [segment, 0]."""
     big = ActuatorLimits(1e9, 1e9, 1e12)
     shadow = copy.deepcopy(bank)
     shadow.limits = big
     fresh = copy.deepcopy(bank)
     fresh.limits = big
     fresh.reset()
-    bp = shadow.step_block(np.hstack([pending, np.zeros_like(pending)]))
-    bn = fresh.step_block(segment)
+    z = np.zeros_like(pending)
+    bp = shadow.step_block(np.hstack([pending, z, z]))
+    bn = fresh.step_block(np.hstack([segment, z]))
     allowed = {"stroke": rig.stroke_limit, "velocity": rig.velocity_limit, "acceleration": rig.acceleration_limit}
     best, note = 1.0, ""
+    h = pending.shape[1]
+    room = np.ones(3 * h)
+    room[h:] = NEXT_ROOM  # the falling half and the run-out leave the next segment some room
     for name, fld in (("stroke", "displacement"), ("velocity", "velocity"), ("acceleration", "acceleration")):
-        a = fraction * allowed[name]
+        a = fraction * allowed[name] * room
         rp, rn = getattr(bp, fld), getattr(bn, fld)
-        if np.max(np.abs(rp + rn)) <= a:
+        if np.all(np.abs(rp + rn) <= a):
             continue
         with np.errstate(divide="ignore", invalid="ignore"):
             bound = np.where(rn > 0, (a - rp) / rn, np.where(rn < 0, (-a - rp) / rn, np.inf))
@@ -178,7 +185,7 @@ def cap_factor(bank, pending: np.ndarray, segment: np.ndarray, rig, fraction: fl
             p = int(np.unravel_index(np.argmax(np.abs(rp + rn)), rp.shape)[0])
             best = s
             note = (f"post {POST_LABELS[p]} {name} would reach {np.max(np.abs(rp + rn)):.4g} {LIMIT_UNITS[name]} > "
-                    f"{a:.4g} (limit x {fraction:g})")
+                    f"{fraction * allowed[name]:.4g} (limit x {fraction:g})")
     return best, note
 
 
