@@ -246,7 +246,7 @@ class RigNode(Node):
         data = {p.name: self.get_parameter(p.name).value for p in TEST_PARAMETERS}
         rig = {p.name: self.get_parameter(p.name).value for p in RIG_PARAMETERS}
         data["test_id"] = test_id
-        data["parameters_yaml"] = RigParameters(**rig).to_yaml()
+        data["rig"] = RigParameters(**rig)  # typed from the node's parameters: no YAML round trip
         return TestSpec.from_dict(data)
 
     # -------------------------------------------------------------- services

@@ -115,11 +115,15 @@ class RigParameters:
             kw[key] = value
         return cls(**kw).validate()
 
+    def overrides(self) -> dict[str, Any]:
+        """The values that differ from the defaults, by name."""
+        default = RigParameters()
+        return {f.name: getattr(self, f.name) for f in fields(self)
+                if getattr(self, f.name) != getattr(default, f.name)}
+
     def to_yaml(self) -> str:
         """Only the values that differ from the defaults, as YAML text ("" when all are default)."""
-        default = RigParameters()
-        diff = {f.name: getattr(self, f.name) for f in fields(self)
-                if getattr(self, f.name) != getattr(default, f.name)}
+        diff = self.overrides()
         return yaml.safe_dump(diff, sort_keys=True) if diff else ""
 
 
@@ -338,8 +342,7 @@ def apply_overrides(spec: TestSpec, sets: list[str]) -> TestSpec:
     spec_fields = {f.name for f in fields(TestSpec)}
     rig_fields = {f.name for f in fields(RigParameters)}
     changes: dict = {}
-    default = RigParameters()
-    rig = {k: v for k, v in vars(spec.rig()).items() if v != getattr(default, k)}
+    rig = spec.rig().overrides()
     for item in sets:
         if "=" not in item:
             raise ParameterError("--set", item, "key=value")
