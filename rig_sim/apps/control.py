@@ -183,7 +183,8 @@ def add_random_parser(sub) -> argparse.ArgumentParser:
                                    "drive, corrected per frame. DIR gets drive.csv/.yaml, bag/, frf.npz, report.md/"
                                    ".json, spectra.npz, asd.png, coherence.png, db_history.png. Exit 0: every "
                                    "channel within --tolerance-db at the end; 1: not reached or aborted; 2: bad "
-                                   "input or a spec the limits cannot reach (refused before the rig moves).")
+                                   "input or a spec the limits cannot reach (refused before the rig moves). The "
+                                   "response bag's test summary page: DIR/bag_summary/summary.html.")
     p.add_argument("--spec", required=True, help="spec: YAML (ASD breakpoints per channel, coherence pairs) or CSV")
     p.add_argument("--channels", nargs="+", default=None, help="control channels (default: the spec's)")
     p.add_argument("-o", "--output", required=True, help="output folder")
@@ -203,7 +204,8 @@ def add_random_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--tolerance-db", type=float, default=1.0,
                    help="RMS dB error per channel that counts as reached (default 1.0 dB)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a rig parameter")
-    p.add_argument("--no-bag", action="store_true", help="do not write the response bag")
+    p.add_argument("--no-bag", action="store_true", help="do not write the response bag (nor its summary page)")
+    p.add_argument("--no-summary", action="store_true", help="no test summary page of the response bag")
     p.set_defaults(func=cmd_random)
     return p
 
@@ -244,10 +246,16 @@ def cmd_random(args) -> int:
     write_drive_file(out / "drive.csv", res.drive, base.sample_period,
                      comment="drive of random vibration control (python -m rig_sim.cli random); t = 0 at rest")
     write_drive_test(out / "drive.yaml", run_spec, "drive.csv")
+    page = None
     if not args.no_bag:
         write_run_bag(run, out / "bag", overwrite=True)
+        if not args.no_summary:  # the response bag's one-page test summary, as after any batch run
+            from analysis.summary import run_after_test
+
+            page = run_after_test(out / "bag", out / "bag_summary", log=lambda m: print(f"random: {m}"))
     extra = {"vehicle": args.vehicle or "config/vehicles/logan.yaml", "FRF": args.frf or "identified (frf.npz)",
-             "time line": "drive t = 0 at rest: frame k starts at k x frame samples"}
+             "time line": "drive t = 0 at rest: frame k starts at k x frame samples",
+             "test summary page of the response bag": str(page) if page else "not written"}
     rep = random_report.write_report(res, out, args.tolerance_db, extra, clock=lambda: f"{process_seconds():.1f}")
     final = res.rms_db[-1]
     worst = int(final.argmax())
