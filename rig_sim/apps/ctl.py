@@ -121,6 +121,7 @@ def _start(ctl: _Ctl, args: argparse.Namespace) -> int:
     from rig_interfaces.msg import TestDescription
     from rig_interfaces.srv import StartTest
     from rig_sim import streams, topics
+    from rig_sim.model.params import load_vehicle
     from rig_sim.nodes.convert import to_ros
     from rig_sim.rig.description import apply_overrides, load_test
 
@@ -133,7 +134,7 @@ def _start(ctl: _Ctl, args: argparse.Namespace) -> int:
     statuses = _watch_status(ctl)
     request = StartTest.Request(test=to_ros(TestDescription(), {**spec.to_dict(), "start_stamp": streams.time_dict(0)}))
     if args.run_into_limits:  # the rig's pre-flight lets this one start (then back to refusing)
-        preflight.gate(spec, 2.63, True, lambda m: print(f"ctl: {m}", flush=True))
+        preflight.gate(spec, load_vehicle(), True, lambda m: print(f"ctl: {m}", flush=True))
         _set_rig_preflight(ctl, "allow", args.timeout)
     answer = ctl.call(StartTest, topics.SERVICE_START, request, args.timeout)
     if args.run_into_limits:

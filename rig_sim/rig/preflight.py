@@ -167,12 +167,12 @@ def check_track(track: CommandTrack, rig: RigParameters, sample_period: float) -
     return Preflight(tuple(peaks), rig.actuator)
 
 
-def check(spec: TestSpec, vehicle_or_wheelbase: object = 2.63) -> Preflight:
+def check(spec: TestSpec, vehicle_or_wheelbase: object) -> Preflight:
     """Pre-flight of the test ``spec`` (``vehicle_or_wheelbase``: the wheelbase delays the rear road posts)."""
     return check_track(command_track(spec, vehicle_or_wheelbase), spec.rig(), spec.sample_period)
 
 
-def require(spec: TestSpec, vehicle_or_wheelbase: object = 2.63, run_into_limits: bool = False) -> Preflight:
+def require(spec: TestSpec, vehicle_or_wheelbase: object, run_into_limits: bool = False) -> Preflight:
     """:func:`check`, raising :class:`PreflightError` on a breach unless ``run_into_limits`` (then the caller
     states ``result.breach_text()``)."""
     result = check(spec, vehicle_or_wheelbase)

@@ -227,8 +227,11 @@ def wheelbase_of(vehicle_or_wheelbase) -> float:
     return wb
 
 
-def command_track(spec: TestSpec, vehicle_or_wheelbase=2.63) -> CommandTrack:
+def command_track(spec: TestSpec, vehicle_or_wheelbase) -> CommandTrack:
     """The commanded displacement, velocity and acceleration of the four posts for the whole test.
+
+    ``vehicle_or_wheelbase``: a ``VehicleParams`` or its wheelbase [m] (the rear posts' road delay); no default,
+    the wheelbase is the vehicle's fact (``config/vehicles/``), not this module's.
 
     Deterministic from the spec: the random roads draw from ``numpy.random.default_rng(spec.seed)``.
     """

@@ -17,13 +17,14 @@ LIB = ROOT / "install" / "rig_sim" / "lib" / "rig_sim"
 
 # ------------------------------------------------------------------------------------------ ramp-down
 def test_ramp_down_reaches_zero_within_half_the_limits() -> None:
+    from rig_sim.model.params import load_vehicle
     from rig_sim.rig.actuator import ActuatorBank, ActuatorLimits, ServoParams
     from rig_sim.rig.description import TestSpec
     from rig_sim.rig.profiles import command_track, ramp_down
 
     spec = TestSpec(profile="sine", mode="pitch", amplitude=0.03, frequency=1.0, duration=20.0, start_delay=0.0)
     rig = spec.rig()
-    track = command_track(spec)
+    track = command_track(spec, load_vehicle())
     i = 5250  # a quarter period past 5 s: the posts at +-0.03 m (the sine's peak)
     ramped = ramp_down(track, i, rig, spec.sample_period)
     assert ramped is not track and track.n == spec.n_samples, "the input track must not be modified"

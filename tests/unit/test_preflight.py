@@ -33,7 +33,7 @@ def _spec(name: str, *sets: str):
                                             ("step.yaml", [])])
 def test_servo_response_is_the_rig_banks_response(name: str, sets: list[str]) -> None:
     spec = _spec(name, *sets)
-    track = command_track(spec)
+    track = command_track(spec, load_vehicle())
     servo = ServoParams.from_rig(spec.rig(), spec.sample_period)
     bank = ActuatorBank(ActuatorLimits(BIG, BIG, BIG), servo).step_block(track.displacement)
     y, v, a = PF.servo_response(track.displacement, servo)
@@ -54,7 +54,7 @@ def test_servo_response_from_a_first_command_away_from_rest() -> None:
 def test_a_breach_is_refused_with_post_limit_peak_and_the_time_the_rig_faults() -> None:
     spec = _spec("sine.yaml", "amplitude=0.5")  # 0.5 m on a 0.1 m stroke
     with pytest.raises(PF.PreflightError) as info:
-        PF.require(spec)
+        PF.require(spec, load_vehicle())
     msg = str(info.value)
     first = info.value.result.first_breach
     assert (first.post, first.quantity, first.limit) == ("FL", "stroke", 0.1)
@@ -70,14 +70,14 @@ def test_the_measured_acceleration_through_the_servo_is_checked_not_the_command(
     # class D at 20 m/s: the rough road's commanded acceleration peaks at ~2000 m/s^2, the 30 Hz servo filters it
     # to ~220 m/s^2 (README example); the rig limits the measured value, so that is the one checked
     spec = _spec("iso_road.yaml", "road_class=D")
-    track = command_track(spec)
-    pf = PF.check(spec)
+    track = command_track(spec, load_vehicle())
+    pf = PF.check(spec, load_vehicle())
     assert not pf.ok and pf.first_breach.quantity == "acceleration"
     assert pf.first_breach.peak == pytest.approx(220.0, rel=0.02)
     assert pf.first_breach.peak < 0.5 * np.max(np.abs(track.acceleration))
     result = run_test(spec, load_vehicle(None))
     assert result.fault is not None and pf.first_breach.t_first_breach == pytest.approx(result.fault.t, abs=1e-12)
-    assert PF.check(_spec("iso_road.yaml", "road_class=D", "speed=10")).ok  # the README's 18 % margin
+    assert PF.check(_spec("iso_road.yaml", "road_class=D", "speed=10"), load_vehicle()).ok  # the README's 18 % margin
 
 
 def test_within_limits_passes_and_states_nothing() -> None:
@@ -95,8 +95,8 @@ def test_opt_in_runs_and_states_the_breach() -> None:
 
 def test_ideal_posts_check_the_command_itself() -> None:
     spec = _spec("sine.yaml", "amplitude=0.05", "actuator=ideal")
-    pf = PF.check(spec)
-    track = command_track(spec)
+    pf = PF.check(spec, load_vehicle())
+    track = command_track(spec, load_vehicle())
     vel = next(p for p in pf.peaks if p.post == "FL" and p.quantity == "velocity")
     assert vel.peak == np.max(np.abs(track.velocity[0]))
 
