@@ -164,12 +164,13 @@ def _step(col: Callable, have: Callable, t: np.ndarray, profile: str) -> list[di
     return out
 
 
-def _tyres(col: Callable, have: Callable, t: np.ndarray, vehicle: VehicleParams | None) -> list[dict[str, Any]]:
+def _tyres(col: Callable, have: Callable, t: np.ndarray, vehicle: VehicleParams | None,
+           model: str) -> list[dict[str, Any]]:
     corners = [c for c in CORNERS if have(T.STATE, f"{c}.zu") and have(T.ACTUATOR, f"{c}.displacement")]
     if not corners:
         return []
     return tyre_loads({c: col(T.ACTUATOR, f"{c}.displacement") for c in corners},
-                      {c: col(T.STATE, f"{c}.zu") for c in corners}, t, vehicle or load_vehicle(None))
+                      {c: col(T.STATE, f"{c}.zu") for c in corners}, t, vehicle or load_vehicle(None), model)
 
 
 def _caveats(test: dict, final: str, duration_s: float, comfort: dict | None) -> list[str]:
@@ -242,7 +243,7 @@ def summarize(bag_path: str | Path, vehicle: VehicleParams | None = None) -> Tes
     return TestSummary(str(bag_path), test_fields, rig_params, status, final, _fault(status), n, fs, float(t[-1]),
                        _channels(col, have, units), comfort, _step(col, have, t, profile), resonances,
                        "whole record" if deterministic else "welch", notes, arrays, modes=modes,
-                       tyre=_tyres(col, have, t, vehicle), test_rows=rows)
+                       tyre=_tyres(col, have, t, vehicle, str(test.get("model", ""))), test_rows=rows)
 
 
 def _path_notes(col: Callable, test: dict, profile: str, frfs: dict) -> list[str]:

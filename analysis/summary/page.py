@@ -152,11 +152,15 @@ def _tyre_section(s: TestSummary) -> list[str]:
         return [*out, "<p>No wheel motion in the bag (no /suspension/state): no tyre load.</p>"]
     out.append("<p>F<sub>dyn</sub> = k<sub>t</sub> (z<sub>post</sub> − z<sub>u</sub>) per corner (the post is the "
                "road at the tyre), against the static corner load of the vehicle file; an RMS above about 30 % of "
-               "the static load means poor road holding, a total load of 0 a wheel off the road.</p>")
+               "the static load means poor road holding, a total load of 0 a wheel off the road. Off its pad: "
+               "F<sub>dyn</sub> ≤ −(the load the model's tyre loses, the axle's mean static load); a linear tyre "
+               "holds the wheel down, so there it is where a real wheel would have lifted off.</p>")
     out.append(_table(["corner", "k_t [N/m]", "static load [N]", "RMS F_dyn [N]", "RMS / static [%]",
-                       "peak |F_dyn| [N]", "peak / static [%]", "least load [N]", "without load [s]"],
+                       "peak |F_dyn| [N]", "peak / static [%]", "least load [N]", "without load [s]",
+                       "off its pad [% of time]", "longest off [s]"],
                       [[r["corner"], r["kt_n_m"], r["static_n"], r["rms_n"], 100 * r["rms_ratio"], r["peak_n"],
-                        100 * r["peak_ratio"], r["min_total_n"], r["no_load_s"]] for r in s.tyre]))
+                        100 * r["peak_ratio"], r["min_total_n"], r["no_load_s"], 100 * r["off_pad_share"],
+                        r["off_pad_longest_s"]] for r in s.tyre]))
     return out
 
 

@@ -24,7 +24,8 @@ def text_report(s: TestSummary) -> str:
         lines.append(f"  mode {m['name']:<18} fn = {m['fn']:7.3f} Hz  zeta = {m['zeta']:.3f}")
     for r in s.tyre:
         lines.append(f"  tyre {r['corner']}: dynamic load RMS {100 * r['rms_ratio']:5.1f} %, peak "
-                     f"{100 * r['peak_ratio']:5.1f} % of the static {r['static_n']:.0f} N")
+                     f"{100 * r['peak_ratio']:5.1f} % of the static {r['static_n']:.0f} N; off its pad "
+                     f"{100 * r['off_pad_share']:.1f} % of the time (longest {1e3 * r['off_pad_longest_s']:.0f} ms)")
     for r in s.step:
         lines.append(f"  step {r['response']:<28} rise {r['rise_time']:7.3f} s  overshoot {100 * r['overshoot']:6.1f} %"
                      f"  settling {r['settling_time']:7.3f} s")

@@ -109,3 +109,112 @@ def test_yaml_switch_and_one_line_errors() -> None:
         CornerParams.stack([VEH.front, VEH.front.replace(tyre="unilateral")])
     with pytest.raises(ParameterError, match="tyre"):
         VEH.front.replace(tyre="solid")
+
+
+# ---------------------------------------------------------------------------------------------------------------------
+# lift-off in the product: the summary's contact loss from the bag, the suspension node's warning
+
+IDEAL = "actuator: ideal\nacceleration_limit: 10000.0\nvelocity_limit: 10.0\n"
+
+
+@pytest.fixture(scope="module")
+def class_e_run(tmp_path_factory: pytest.TempPathFactory):
+    """A class E road (Eq 29, 20 m/s, 2 s, ideal posts) under the full vehicle with unilateral tyres, and its bag."""
+    from rig_sim.recording import write_run_bag
+
+    v = VEH.replace(front=VEH.front.replace(tyre="unilateral"), rear=VEH.rear.replace(tyre="unilateral"))
+    spec = TestSpec(profile="iso_shaping", road_class="E", speed=20.0, duration=2.0, seed=2, parameters_yaml=IDEAL)
+    result = run_test(spec, v)
+    assert result.status == "finished"
+    return v, result, write_run_bag(result, tmp_path_factory.mktemp("class_e") / "bag", start_ns=1_700_000_000 * 10**9)
+
+
+def _decoded(bag, topic: str, get) -> np.ndarray:
+    """One array field of every block message, decoded by mcap_ros2 (not the project's reader)."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    with open(next(bag.glob("*.mcap")), "rb") as fh:
+        msgs = make_reader(fh, decoder_factories=[DecoderFactory()]).iter_decoded_messages([topic])
+        return np.concatenate([np.asarray(get(m), dtype=float) for _s, _c, _m, m in msgs])
+
+
+def _runs_off(off: list[bool]) -> tuple[int, int, int]:
+    """(samples off, longest run, first index off) by a plain loop."""
+    total = longest = run = 0
+    first = -1
+    for k, o in enumerate(off):
+        run = run + 1 if o else 0
+        total += o
+        longest = max(longest, run)
+        if o and first < 0:
+            first = k
+    return total, longest, first
+
+
+def test_summary_contact_loss_equals_an_independent_computation_from_the_bag(class_e_run) -> None:
+    """Share of time and longest interval off the pad per tyre: analysis.summary against the bag decoded by
+    mcap_ros2 and a plain loop, with the static loads from the vehicle file's numbers (axle mean of the CG share);
+    the samples off the pad are exactly those where the model's own tyre force sat at its bound."""
+    from analysis.summary import summarize
+    from rig_sim.model.full_vehicle import FullVehicle
+
+    v, result, bag = class_e_run
+    s = summarize(bag, vehicle=v)
+    rows = {r["corner"]: r for r in s.tyre}
+    assert list(rows) == ["FL", "FR", "RL", "RR"]
+    weight, rear = v.mass * v.gravity, v.cg_x / v.wheelbase
+    model_force = FullVehicle(v).outputs(result.state, result.actuator["displacement"])["tyre_forces"]
+    for i, c in enumerate(("fl", "fr", "rl", "rr")):
+        post = _decoded(bag, "/rig/actuator_state", lambda m, c=c: getattr(m, c).displacement)
+        wheel = _decoded(bag, "/suspension/state", lambda m, c=c: getattr(m, c).zu)
+        kt = float((v.front if c[0] == "f" else v.rear).kt)
+        lift = weight * (rear if c[0] == "r" else 1.0 - rear) / 2.0  # the axle's mean: cg_y cancels
+        off = [kt * (p - w) <= -lift for p, w in zip(post.tolist(), wheel.tolist(), strict=True)]
+        total, longest, _ = _runs_off(off)
+        r = rows[c.upper()]
+        assert r["liftoff_n"] == pytest.approx(lift, rel=1e-12)
+        assert r["off_pad_share"] == pytest.approx(total / len(off), abs=1e-12)
+        assert r["off_pad_longest_s"] == pytest.approx(longest * 1e-3, rel=1e-9)
+        assert 0.0 < r["off_pad_share"] < 0.3  # it happens, and the wheel is on its pad most of the time
+        np.testing.assert_array_equal(np.array(off), model_force[i] <= -lift * (1 - 1e-12))
+    # physics: the rear tyres carry less static load (CG ahead of mid-wheelbase), so they leave their pads more
+    assert rows["RL"]["off_pad_share"] > rows["FL"]["off_pad_share"]
+    assert rows["RR"]["off_pad_share"] > rows["FR"]["off_pad_share"]
+    from analysis.summary.text import text_report
+
+    assert "off its pad" in text_report(s)
+
+
+def test_contact_loss_counts_runs() -> None:
+    from analysis.summary.tyre import contact_loss
+
+    assert contact_loss(np.array([0, 1, 1, 0, 1, 1, 1, 0], dtype=bool), 0.01) == (0.625, pytest.approx(0.03))
+    assert contact_loss(np.ones(4, dtype=bool), 0.5) == (1.0, 2.0)
+    assert contact_loss(np.zeros(3, dtype=bool), 0.5) == (0.0, 0.0)
+    assert contact_loss(np.zeros(0, dtype=bool), 0.5) == (0.0, 0.0)
+
+
+def test_suspension_node_warns_once_per_tyre_at_its_first_lift_off(class_e_run) -> None:
+    """The node's LiftoffWatch fed the run block by block (50 samples): one report per tyre, at the first sample
+    off the pad (the plain loop over the recorded post and wheel), none for the model's copies of the corner."""
+    from rig_sim.nodes.suspension_node import LiftoffWatch
+
+    v, result, _ = class_e_run
+    watch = LiftoffWatch(v, "full_vehicle")
+    zr = result.actuator["displacement"]
+    hits = []
+    for a in range(0, result.t.size, 50):
+        sl = slice(a, a + 50)
+        block = {c: {"zu": result.suspension[c]["zu"][sl]} for c in ("fl", "fr", "rl", "rr")}
+        hits += watch.check(result.t[sl], zr[:, sl], block)
+    assert sorted(h[0] for h in hits) == ["FL", "FR", "RL", "RR"]  # each tyre once
+    lifts = v.liftoff_loads()
+    for corner, t, force, load, tyre in hits:
+        i = ("FL", "FR", "RL", "RR").index(corner)
+        kt = float((v.front if corner[0] == "F" else v.rear).kt)
+        off = kt * (zr[i] - result.suspension[corner.lower()]["zu"]) <= -lifts[corner]
+        first = _runs_off(off.tolist())[2]
+        assert t == pytest.approx(result.t[first]) and force <= -load and load == lifts[corner] and tyre == "unilateral"
+    assert not watch.rows  # every tyre reported: nothing watched any more
+    assert [h[0] for h in LiftoffWatch(v, "corner").check(result.t[:50], np.full((4, 50), -1.0), block)] == ["FL"]
