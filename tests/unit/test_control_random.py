@@ -224,6 +224,18 @@ def test_a_frame_beyond_the_limits_is_capped_and_said(frf4, tmp_path):
     assert np.max(np.abs(a)) <= 0.9 * 150.0 + 1e-9  # the rig never faulted: every frame within 90 % of the limit
 
 
+def test_abort_line_stops_the_test_at_rest(frf4, tmp_path):
+    vehicle, frf = frf4
+    spec = random_spec.load_spec(write_spec(tmp_path))
+    wrong = identify.FRF(frf.f, frf.H * 10.0, frf.coherence, frf.cond, frf.weights, frf.channels, frf.dt, frf.info)
+    base = TestSpec(profile="drive_file", drive_file="-", sample_period=DT)
+    cfg = random_control.RandomConfig(frames=6, ramp_frames=0, min_abort_frames=1)
+    res = random_control.run_random(wrong, spec, vehicle, base, cfg)  # a 10x too strong FRF: response -20 dB
+    assert res.aborted.startswith("frame 0: ") and "beyond +-6 dB (abort line)" in res.aborted
+    assert len(res.rms_db) == 1 and res.rms_db[0].min() > 15.0
+    assert np.all(res.drive[:, -1] == 0.0)  # the falling half of the last segment: the posts back at rest
+
+
 @pytest.mark.slow  # the CLI draws its five figures (FRF, ASD, coherence, history): ~10-15 s on a loaded machine
 def test_cli_random(frf4, tmp_path, capsys):
     from rig_sim.cli import main
