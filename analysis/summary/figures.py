@@ -10,12 +10,13 @@ from typing import Any
 import numpy as np
 
 from rig_sim import topics as T
-from rig_sim.layout import POSTS
+from rig_sim.layout import DISP_CHANNELS, POSTS
 
 from ..figures import new_figure, png_bytes
 from .result import TestSummary
 
-__all__ = ["all_figures", "frf_axes", "frf_figure", "place_labels", "psd_figure", "step_figure", "time_figure"]
+__all__ = ["all_figures", "frf_axes", "frf_figure", "mimo_figure", "place_labels", "psd_figure", "step_figure",
+           "time_figure"]
 
 
 
@@ -35,7 +36,7 @@ def time_figure(s: TestSummary) -> tuple[bytes, str]:
         if name in sen:
             ax[1].plot(t, sen[name][:n], lw=0.8, label=name)
     ax[1].set_ylabel("acceleration [m/s²]")
-    for name in ("disp_strut_fl", "disp_strut_fr"):
+    for name in DISP_CHANNELS:
         if name in sen:
             ax[2].plot(t, 1e3 * (sen[name][:n] - sen[name][0]), lw=0.9, label=name)
     ax[2].set_ylabel("string pot change [mm]")
@@ -168,6 +169,23 @@ def step_figure(s: TestSummary) -> tuple[bytes, str]:
     return png_bytes(fig), alt
 
 
+def mimo_figure(s: TestSummary) -> tuple[bytes, str]:
+    """|H| from each post to each body output of the four-input H1."""
+    m = s.arrays["mimo"]
+    fig = new_figure(10, 3.2 * len(m["outputs"]))
+    axes = np.atleast_1d(fig.subplots(len(m["outputs"]), 1, sharex=True))
+    for i, (ax, o) in enumerate(zip(axes, m["outputs"])):
+        for k, p in enumerate(m["posts"]):
+            ax.loglog(m["f"][m["valid"]], np.abs(m["H"][m["valid"], i, k]), lw=1.0, label=f"post {p}")
+        ax.set_ylabel(f"|H| post -> {o} [-]")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7, loc="lower left")
+    axes[-1].set_xlabel("frequency [Hz]")
+    alt = (f"MIMO transmissibility |H| from each of the four independently moving posts to "
+           f"{' and '.join(m['outputs'])} (four-input H1), log-log, where the multiple coherence is >= 0.9.")
+    return png_bytes(fig), alt
+
+
 def all_figures(s: TestSummary) -> dict[str, tuple[bytes, str]]:
     """name -> (PNG, alt text) of every figure that applies to ``s``."""
     out: dict[str, Any] = {"time": time_figure(s), "psd": psd_figure(s)}
@@ -175,4 +193,6 @@ def all_figures(s: TestSummary) -> dict[str, tuple[bytes, str]]:
         out["frf"] = frf_figure(s)
     if s.step:
         out["step"] = step_figure(s)
+    if s.arrays.get("mimo"):
+        out["mimo"] = mimo_figure(s)
     return out

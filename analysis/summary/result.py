@@ -35,6 +35,7 @@ class TestSummary:
     modes: list[dict[str, Any]] = field(default_factory=list)  # named modes (summary.modes.ModeShape)
     tyre: list[dict[str, Any]] = field(default_factory=list)  # dynamic tyre load per corner (summary.tyre)
     test_rows: list[list[str]] = field(default_factory=list)  # [field, value, unit] of the test's profile
+    mimo: list[dict[str, Any]] = field(default_factory=list)  # four-post H1 summary (summary.mimo), if made
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict (NaN -> None)."""
