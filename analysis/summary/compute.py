@@ -25,6 +25,7 @@ from rig_sim.model.params import VehicleParams, load_vehicle
 from .. import metrics as M
 from .. import spectra as SP
 from .describe import iso_utc, test_rows
+from .mimo import mimo_rows, mimo_transmissibility
 from .paths import DETERMINISTIC, PATHS, frfs_and_modes
 from .result import TestSummary
 from .tyre import tyre_loads
@@ -239,11 +240,14 @@ def summarize(bag_path: str | Path, vehicle: VehicleParams | None = None) -> Tes
     rows = test_rows(test_fields, _msg_units(TEST_TYPE)) if test_fields else []
     if isinstance(test_fields.get("start_stamp"), dict):
         test_fields["start_stamp"] = iso_utc(test_fields["start_stamp"])
-    arrays = {"t": t, "psd": _psds(col, have, units, fs), "frf": frfs, "streams": streams, "n": n, "units": units}
+    mimo = None if deterministic else mimo_transmissibility(col, have, fs)
+    arrays = {"t": t, "psd": _psds(col, have, units, fs), "frf": frfs, "streams": streams, "n": n, "units": units,
+              "mimo": mimo}
     return TestSummary(str(bag_path), test_fields, rig_params, status, final, _fault(status), n, fs, float(t[-1]),
                        _channels(col, have, units), comfort, _step(col, have, t, profile), resonances,
                        "whole record" if deterministic else "welch", notes, arrays, modes=modes,
-                       tyre=_tyres(col, have, t, vehicle, str(test.get("model", ""))), test_rows=rows)
+                       tyre=_tyres(col, have, t, vehicle, str(test.get("model", ""))), test_rows=rows,
+                       mimo=mimo_rows(mimo) if mimo else [])
 
 
 def _path_notes(col: Callable, test: dict, profile: str, frfs: dict) -> list[str]:

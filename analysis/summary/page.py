@@ -143,6 +143,14 @@ def _frf_section(s: TestSummary, figures: Figures) -> list[str]:
         out.append("<p>No resonance identified (no pole with coherence ≥ 0.9 in the body / wheel-hop bands).</p>")
     if "frf" in figures:
         out.append(page.img(*figures["frf"]))
+    if s.mimo:
+        out.append("<p>MIMO transmissibility (the posts move independently): the four-input H1 from each post to the "
+                   "body, S<sub>uu</sub> H<sup>T</sup> = S<sub>uy</sub> per frequency; at low frequency the four "
+                   "|H| add up to about 1 for the body's heave.</p>")
+        out.append(_table(["output", "post", "|H| below 0.8 Hz [-]", "|H| peak [-]", "at [Hz]"],
+                          [[r["output"], r["post"], r["low_frequency"], r["peak"], r["f_peak"]] for r in s.mimo]))
+        if "mimo" in figures:
+            out.append(page.img(*figures["mimo"]))
     return out
 
 
