@@ -140,10 +140,14 @@ class _DirectFile:
         self.fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
         self.pos = 0
         self.fsync = fsync
+        #: called before every write (BagWriter: metadata.yaml's next text is prepared before the data reaches the file)
+        self.before_write: Any = None
 
     def write(self, data: bytes | memoryview) -> int:
         view = memoryview(data)
         total = len(view)
+        if self.before_write is not None and total:
+            self.before_write()
         try:
             while view:
                 n = os.write(self.fd, view)
@@ -301,8 +305,11 @@ class BagWriter:
         self._write_metadata_yaml(_nested(text).encode())
         #: MCAP file size [bytes] that the metadata.yaml on disk describes (every message before it is counted)
         self._meta_pos = self._file.pos
-        #: (messages, topics) that the metadata.yaml on disk counts
+        #: (messages, topics) that the metadata.yaml on disk counts, and those of the text prepared in _meta_tmp
         self._meta_state = (0, 0)
+        self._prepared: tuple[int, int] | None = None
+        self._meta_tmp = self.path / "metadata.yaml.tmp"
+        self._file.before_write = self._prepare_metadata
         self._last_pos = self._file.pos
         self._last_chunk_time = time.monotonic()
         #: metadata.yaml written after each finished chunk (see the module doc); its time [s] in all, for benches
@@ -319,6 +326,7 @@ class BagWriter:
             except OSError as exc:
                 if self._io_error is None and not self._closed:
                     self._io_error = exc
+                self._discard_prepared()  # its write did not complete: the text on disk stays
                 raise
             finally:
                 _ZSTD.local.level = None
@@ -412,10 +420,11 @@ class BagWriter:
         pub = log_time_ns if publish_time_ns is None else int(publish_time_ns)
         with self._locked():
             self._check_open()
+            # counted first: a chunk the mcap writer finishes in add_message holds it (see _prepare_metadata)
+            self._counted(info, 1, log_time_ns, log_time_ns)
             self._writer.add_message(
                 channel_id=info.channel_id, log_time=log_time_ns, data=data, publish_time=pub, sequence=sequence
             )
-            self._counted(info, 1, log_time_ns, log_time_ns)
             self._maybe_flush_by_time()
 
     def _counted(self, info: WrittenTopic, n: int, first_ns: int, last_ns: int) -> None:
@@ -469,8 +478,8 @@ class BagWriter:
                 add = self._writer.add_message
                 file = self._file
                 for info, (_, t, _), n, off in zip(infos, entries, sizes, offsets, strict=True):
+                    self._counted(info, 1, int(t), int(t))  # first, as in write()
                     add(channel_id=info.channel_id, log_time=int(t), data=view[off : off + n], publish_time=int(t))
-                    self._counted(info, 1, int(t), int(t))
                     if file.pos != self._last_pos:  # a chunk was written: metadata.yaml counts up to this message
                         self._after_write()
                 self._maybe_flush_by_time()
@@ -493,21 +502,43 @@ class BagWriter:
         if self._file.pos == self._last_pos:
             return
         self._last_pos = self._file.pos
-        if self._meta_state == (self._count, len(self.topics)):  # e.g. a metadata record: the same text on disk
+        if self._prepared is None:  # e.g. a metadata record: the counts on disk are still right
             self._meta_pos = self._file.pos
             return
         t0 = time.perf_counter()
         try:
-            self._write_metadata_yaml(_nested(self._metadata_text()).encode())
+            os.replace(self._meta_tmp, self.path / "metadata.yaml")
         except OSError:
             self._file.cut(self._meta_pos)
             self._last_pos = self._file.pos
+            self._discard_prepared()
             raise
         finally:
             self.metadata_seconds += time.perf_counter() - t0
-            self.metadata_writes += 1
         self._meta_pos = self._file.pos
-        self._meta_state = (self._count, len(self.topics))
+        self._meta_state, self._prepared = self._prepared, None
+
+    def _prepare_metadata(self) -> None:
+        """Before the mcap writer writes to the file: every message counted so far is in the chunk (or record) being
+        written, so metadata.yaml's next text, with these counts, goes to its temporary file now -- after the write
+        only its rename is left (:meth:`_after_write`): the moment in which a SIGKILL leaves metadata.yaml one chunk
+        behind its file is one ``rename`` long."""
+        state = (self._count, len(self.topics))
+        if state in (self._meta_state, self._prepared):
+            return
+        t0 = time.perf_counter()
+        try:
+            write_file(self._meta_tmp, _nested(self._metadata_text()).encode(), self.fsync)
+        finally:
+            self.metadata_seconds += time.perf_counter() - t0
+            self.metadata_writes += 1
+        self._prepared = state
+
+    def _discard_prepared(self) -> None:
+        if self._prepared is not None:
+            self._prepared = None
+            with contextlib.suppress(OSError):
+                os.unlink(self._meta_tmp)
 
     def flush(self) -> None:
         """Finish the chunk in progress and hand it to the OS (fsync too if ``fsync``)."""
@@ -686,21 +717,26 @@ def write_atomic(path: Path, data: bytes, fsync: bool = False) -> None:
     ``fsync``), renamed over it. On an OSError (disk full) the temporary file is removed and ``path`` is as it was.
     """
     tmp = path.with_name(path.name + ".tmp")
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
     try:
-        try:
-            view = memoryview(data)
-            while view:
-                view = view[os.write(fd, view):]
-            if fsync:
-                os.fsync(fd)
-        finally:
-            os.close(fd)
+        write_file(tmp, data, fsync)
         os.replace(tmp, path)
     except OSError:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
         raise
+
+
+def write_file(path: Path, data: bytes, fsync: bool = False) -> None:
+    """Write ``data`` as the whole of ``path`` (created or truncated; fsynced with ``fsync``)."""
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+    try:
+        view = memoryview(data)
+        while view:
+            view = view[os.write(fd, view):]
+        if fsync:
+            os.fsync(fd)
+    finally:
+        os.close(fd)
 
 
 def metadata_map(topics: Sequence[tuple[str, str, list[dict], str, int]],

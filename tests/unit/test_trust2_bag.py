@@ -72,7 +72,7 @@ def assert_consistent(bag_dir: Path) -> int:
 
 CHILD = textwrap.dedent(
     """
-    import os, sys
+    import os, sys, time
     sys.path[:0] = [{root!r}, {tests!r}]
     from bag_samples import SENSOR, block
     from rig_sim.bag import BagWriter
@@ -82,6 +82,7 @@ CHILD = textwrap.dedent(
     while True:
         w.write_message("/suspension/sensors", block(SENSOR, b * 100, 100), 10**9 + b)
         b += 1
+        time.sleep(0.0005)  # a recorder's pace: chunks tens of ms apart, not back to back
         if os.path.getsize(w.mcap_path) != size:
             size = os.path.getsize(w.mcap_path)
             print(b, flush=True)
@@ -157,7 +158,7 @@ def test_metadata_after_every_chunk(tmp_path: Path) -> None:
 def test_metadata_write_failure_cuts_the_file_back(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """No room for metadata.yaml after a chunk: the chunk is cut off again so file and metadata still agree."""
     path = tmp_path / "nometa"
-    real = bag_writer.write_atomic
+    real = bag_writer.write_file
     calls = {"n": 0}
 
     def failing(p: Path, data: bytes, fsync: bool = False) -> None:
@@ -166,7 +167,7 @@ def test_metadata_write_failure_cuts_the_file_back(tmp_path: Path, monkeypatch: 
             raise OSError(errno.ENOSPC, "No space left on device")
         real(p, data, fsync)
 
-    monkeypatch.setattr(bag_writer, "write_atomic", failing)
+    monkeypatch.setattr(bag_writer, "write_file", failing)
     w = BagWriter(path, chunk_size=20_000, flush_interval=None)
     w.add_topic(TOPIC, SENSOR)
     with pytest.raises(OSError):
