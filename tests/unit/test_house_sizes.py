@@ -21,7 +21,6 @@ KNOWN = {
     ("rig_sim/bag/writer.py", ""): "trust (crash-safe metadata)",
     ("rig_sim/nodes/rig_node.py", ""): "nodes",
     ("rig_sim/model/vehicle_eqs.py", "vehicle_eval"): "model / multibody",
-    ("rig_sim/recording.py", "write_run_bag"): "recording",
     ("analysis/cli.py", "campaign_report"): "analysis entry points",
     ("analysis/report.py", "build_report"): "analysis report",
 }
