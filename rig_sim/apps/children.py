@@ -23,7 +23,7 @@ _PR_SET_PDEATHSIG = 1
 
 def _child_setup(ours: bool):
     """``preexec_fn``: die with the session (SIGTERM, a clean end); our nodes block the stop signals until ready."""
-    parent = os.getppid()
+    parent = os.getpid()  # the session: the child compares its own parent with it
 
     def setup() -> None:
         ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM))
