@@ -72,7 +72,8 @@ def test_twr_on_an_rsp_target_writes_a_drv_drive_that_replays(rsp_target, frf, t
     # drive_file: accepts the .drv -- the same test as the CSV drive, to the int16 resolution
     csv_test = load_test(out / "drive.yaml")
     drv_test = csv_test.replace(drive_file=str(out / "drive.drv"))
-    a, b = command_track(csv_test, 2.63), command_track(drv_test, 2.63)
+    vehicle = load_vehicle()
+    a, b = command_track(csv_test, vehicle), command_track(drv_test, vehicle)
     assert np.max(np.abs(a.displacement - b.displacement)) <= np.max(lsb)
 
 
