@@ -32,8 +32,9 @@ from pathlib import Path
 
 import numpy as np
 
-from rig_sim.control.target import G0, check_channels
+from rig_sim.control.target import check_channels
 from rig_sim.errors import ParameterError, read_yaml_file
+from rig_sim.formats.units import G0
 from rig_sim.layout import DISP_CHANNELS
 
 ACC_ASD_UNITS = {"g^2/Hz": G0**2, "g2/Hz": G0**2, "(m/s^2)^2/Hz": 1.0, "(m/s2)^2/Hz": 1.0, "m^2/s^4/Hz": 1.0}

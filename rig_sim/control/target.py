@@ -3,8 +3,9 @@
 Sources: a run (``from_run``: the channels of ``RunResult.sensors``, the true drive = its post command), a bag
 (``/suspension/sensors``, and the command displacement of ``/rig/actuator_state`` as the true drive when the bag
 holds one) or a CSV file: a header ``t [s], <channel> [<unit>], ...`` then one row per sample, uniform in time.
-Units accepted in a CSV header: accelerations ``m/s^2`` (also ``m/s2``, ``m_s2``) or ``g`` (9.80665 m/s^2),
-displacements ``m`` or ``mm``; everything is held in SI.
+Units accepted in a CSV header: those of the one units table ``rig_sim.formats.units.SI_UNITS`` whose SI unit is
+the channel's -- accelerations ``m/s^2`` (also ``m/s2``, ``m_s2``, ``mm/s^2``) or ``g`` (9.80665 m/s^2),
+displacements ``m``, ``mm``, ``cm``, ...; everything is held in SI.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from rig_sim.errors import ParameterError
+from rig_sim.formats.units import SI_UNITS
 from rig_sim.layout import DISP_CHANNELS
 from rig_sim.layout import SENSOR_CHANNELS as CHANNELS
 from rig_sim.rig.description import TestSpec
@@ -23,9 +25,9 @@ from rig_sim.rig.description import TestSpec
 #: The demo's control channels: the four strut/shock accelerometers, both string pots and acc_cg.
 DEFAULT_CHANNELS = ("acc_strut_fl", "acc_strut_fr", "acc_shock_rl", "acc_shock_rr", "disp_strut_fl",
                     "disp_strut_fr", "acc_cg")
-G0 = 9.80665  # standard gravity [m/s^2], for targets given in g
-_ACC_UNITS = {"m/s^2": 1.0, "m/s2": 1.0, "m_s2": 1.0, "m/s**2": 1.0, "g": G0}
-_DISP_UNITS = {"m": 1.0, "mm": 1e-3}
+#: CSV header units accepted per channel kind: those of the one units table whose SI unit is the channel's.
+_ACC_UNITS = {u: f for u, (si, f) in SI_UNITS.items() if si == "m/s^2"}
+_DISP_UNITS = {u: f for u, (si, f) in SI_UNITS.items() if si == "m"}
 
 
 def unit_of(channel: str) -> str:

@@ -17,7 +17,8 @@ import numpy as np
 from rig_sim.control.bands import band_filter
 from rig_sim.control.inverse import regularised_pinv
 from rig_sim.control.spectra import interp_lines
-from rig_sim.control.target import G0, Target
+from rig_sim.control.target import Target
+from rig_sim.formats.units import G0
 from rig_sim.layout import DISP_CHANNELS
 
 #: Plausible RMS of a channel on a 4-poster [SI]: accelerometers [m/s^2], string pots [m].

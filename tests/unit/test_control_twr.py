@@ -14,6 +14,7 @@ from scipy import signal
 
 from rig_sim.control import bands, drive, identify, inverse, iterate, metrics, target
 from rig_sim.errors import ParameterError
+from rig_sim.formats.units import G0
 from rig_sim.rig.description import RigParameters, TestSpec, load_test
 from rig_sim.rig.profiles import load_drive_file
 
@@ -301,7 +302,7 @@ def test_unit_check_flags_g_and_mm_mislabels(short_demo):
     tg, frf, _, _, _ = short_demo
     assert unitcheck.range_notes(tg) == [] and unitcheck.consistency_notes(tg, frf, (0.5, 30.0)) == []
     bad = dataclasses.replace(tg, data=tg.data.copy())
-    bad.data[tg.channels.index("acc_cg")] *= target.G0  # 'acc_cg [g]' on data in m/s^2
+    bad.data[tg.channels.index("acc_cg")] *= G0  # 'acc_cg [g]' on data in m/s^2
     bad.data[tg.channels.index("disp_strut_fr")] *= 1e-3  # 'disp_strut_fr [mm]' on data in m
     notes = unitcheck.consistency_notes(bad, frf, (0.5, 30.0))
     assert len(notes) == 2
