@@ -98,6 +98,24 @@ def n_vehicle_params(n_sensors: int) -> int:
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def _body_accelerations(locked: bool, s00: float, s01: float, s02: float, s11: float, s12: float, s22: float,
+                        g0: float, g1: float, g2: float) -> tuple:
+    """(heave [m/s^2], pitch, roll [rad/s^2] accelerations) of the symmetric 3x3 body system S a = g (Cramer's
+    rule); locked: heave only, a0 = g0 / s00."""
+    if locked:
+        return g0 / s00, 0.0, 0.0
+    c00 = s11 * s22 - s12 * s12
+    c01 = s02 * s12 - s01 * s22
+    c02 = s01 * s12 - s02 * s11
+    det = s00 * c00 + s01 * c01 + s02 * c02
+    c11 = s00 * s22 - s02 * s02
+    c12 = s01 * s02 - s00 * s12
+    c22 = s00 * s11 - s01 * s01
+    return ((c00 * g0 + c01 * g1 + c02 * g2) / det, (c01 * g0 + c11 * g1 + c12 * g2) / det,
+            (c02 * g0 + c12 * g1 + c22 * g2) / det)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def vehicle_eval(d: np.ndarray, x: np.ndarray, u: np.ndarray, xd: np.ndarray, w: np.ndarray) -> None:
     """xdot (14,) of the vehicle into ``xd`` for state x (14,) and post displacements u (4,) [m]; intermediates
     into ``w`` (N_VWORK,). Locked: pitch and roll states are read as 0 and their derivatives are 0."""
@@ -151,21 +169,7 @@ def vehicle_eval(d: np.ndarray, x: np.ndarray, u: np.ndarray, xd: np.ndarray, w:
         g0 += G
         g1 += G * lx
         g2 += G * ly
-    if locked:
-        a0 = g0 / s00
-        a1 = 0.0
-        a2 = 0.0
-    else:  # symmetric 3x3 body system (Cramer)
-        c00 = s11 * s22 - s12 * s12
-        c01 = s02 * s12 - s01 * s22
-        c02 = s01 * s12 - s02 * s11
-        det = s00 * c00 + s01 * c01 + s02 * c02
-        c11 = s00 * s22 - s02 * s02
-        c12 = s01 * s02 - s00 * s12
-        c22 = s00 * s11 - s01 * s01
-        a0 = (c00 * g0 + c01 * g1 + c02 * g2) / det
-        a1 = (c01 * g0 + c11 * g1 + c12 * g2) / det
-        a2 = (c02 * g0 + c12 * g1 + c22 * g2) / det
+    a0, a1, a2 = _body_accelerations(locked, s00, s01, s02, s11, s12, s22, g0, g1, g2)
     xd[0] = zd
     xd[1] = pd
     xd[2] = rd

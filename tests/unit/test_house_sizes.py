@@ -20,7 +20,6 @@ EXEMPT = "over 80 lines"
 KNOWN = {
     ("rig_sim/bag/writer.py", ""): "trust (crash-safe metadata)",
     ("rig_sim/nodes/rig_node.py", ""): "nodes",
-    ("rig_sim/model/vehicle_eqs.py", "vehicle_eval"): "model / multibody",
     ("analysis/cli.py", "campaign_report"): "analysis entry points",
     ("analysis/report.py", "build_report"): "analysis report",
 }
