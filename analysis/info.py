@@ -20,6 +20,7 @@ from typing import Any
 
 import yaml
 
+from rig_sim import topics as T
 from rig_sim.bag import BagError, open_bag
 
 __all__ = ["BagInfo", "TopicLine", "bag_info", "cmd_info", "format_info"]
@@ -105,11 +106,11 @@ def _mcap_times_and_compression(files: list[Path]) -> tuple[int | None, int | No
 
 def _rig_part(bag: Any, info: BagInfo) -> None:
     """Test description, last status and samples per block stream into ``info``."""
-    test = bag.test_description() if "/rig/test" in bag.topics and bag.topics["/rig/test"].count else None
+    test = bag.test_description() if T.TEST in bag.topics and bag.topics[T.TEST].count else None
     info.test = test
-    if "/rig/status" in bag.topics and bag.topics["/rig/status"].count:
+    if T.STATUS in bag.topics and bag.topics[T.STATUS].count:
         last = None
-        for rec in bag.read_messages("/rig/status"):
+        for rec in bag.read_messages(T.STATUS):
             last = rec.msg
         if last is not None:
             reason = last.get("reason", "")

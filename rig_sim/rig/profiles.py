@@ -16,10 +16,9 @@ from pathlib import Path
 import numpy as np
 
 from rig_sim.errors import ParameterError
+from rig_sim.layout import POST_LABELS as POSTS
 from rig_sim.rig import road
 from rig_sim.rig.description import RigParameters, TestSpec
-
-POSTS = ("FL", "FR", "RL", "RR")
 
 #: Post signs per mode: heave all up; pitch front up / rear down; roll left up / right down; warp diagonal.
 MODE_SIGNS = {
