@@ -66,7 +66,9 @@ class Children:
         main = self.procs.get(name)
         while main is not None and main.poll() is None:
             for other, p in self.procs.items():
-                if other != name and p.poll() is not None and not nodeutil.stop_requested():
+                # a clean exit is a child done with its part (the recorder closes its bag at the test's end,
+                # before the rig has flushed and left); a failed one ends the session
+                if other != name and p.poll() is not None and p.returncode != 0 and not nodeutil.stop_requested():
                     return other, p.returncode
             time.sleep(0.05)
         return None
