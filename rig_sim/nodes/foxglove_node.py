@@ -1,8 +1,10 @@
 """The foxglove node (``ros2 run rig_sim foxglove``): a live view of the rig in Foxglove, one message per sample.
 
-Subscribes to the rig's topics and serves them with the Foxglove SDK's WebSocket server (protocol
-``foxglove.websocket.v1``; in Foxglove: *Open connection* -> *Foxglove WebSocket* -> ``ws://127.0.0.1:8765``;
-layout: ``config/foxglove/rig_live.json``). The block streams are unpacked so that every sample is one message
+Subscribes to the rig's topics and serves them with the Foxglove SDK's WebSocket server (the Foxglove WebSocket
+protocol; in Foxglove: *Open connection* -> *Foxglove WebSocket* -> ``ws://127.0.0.1:8765``; layout:
+``config/foxglove/rig_live.json``). The port takes clients asking for either subprotocol name, ``foxglove.websocket.v1``
+(Lichtblick, older Foxglove Studio) or the SDK's ``foxglove.sdk.v1`` (``rig_sim.nodes.foxglove_compat``). The
+block streams are unpacked so that every sample is one message
 (a Foxglove plot then shows every sample, not ``[0]`` of a block):
 
 - ``/rig/actuator_state``: one message per sample: ``t`` [s], ``index``, ``fl`` .. ``rr`` with the PostBlock
@@ -25,26 +27,35 @@ Parameters: ``host`` (127.0.0.1: loopback only by default), ``port`` (8765; 0 pi
 from __future__ import annotations
 
 import json
+import sys
 import threading
 from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
 import rclpy
-from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from rig_sim import topics
 from rig_sim.layout import BODY_ACC_CHANNELS, POSTS
 from rig_sim.nodes import nodeutil, qos
 from rig_sim.nodes.convert import from_ros
+from rig_sim.nodes.foxglove_compat import SUBPROTOCOLS, CompatFront
+from rig_sim.nodes.nodeutil import Param
 from rig_sim.nodes.typeutil import message_class
 
 #: block fields that describe the block, not a sample
 _BLOCK_META = ("header", "first_index", "sample_period", "count")
 _JSON_TYPES = {"double": "number", "float": "number", "boolean": "boolean", "string": "string"}
 DEFAULT_TOPICS = [topics.ACTUATOR, topics.SENSORS, topics.STATE, topics.STATUS, topics.TEST]
+PARAMETERS: list[Param] = [
+    Param("host", "127.0.0.1", "address the WebSocket server binds to (127.0.0.1: this machine only; 0.0.0.0: every "
+          "interface)", None),
+    Param("port", 8765, "WebSocket port (0: a free port, logged)", (0, 65535)),
+    Param("message_backlog", 16384, "messages buffered per client before the oldest is dropped [-]", (16, 10_000_000)),
+    Param("topics", DEFAULT_TOPICS, f"rig topics to serve, any of {DEFAULT_TOPICS}", None),
+]
+SUMMARY = __doc__.split("\n\n")[0]
 
 
 def _json_type(ros_type: str) -> dict[str, Any]:
@@ -184,17 +195,7 @@ class FoxgloveNode(Node):
         super().__init__("foxglove")
         import foxglove
 
-        self.declare_parameter("host", "127.0.0.1", ParameterDescriptor(
-            description="address the WebSocket server binds to (127.0.0.1: this machine only; 0.0.0.0: every "
-                        "interface)"))
-        self.declare_parameter("port", 8765, ParameterDescriptor(
-            description="WebSocket port (0: a free port, logged)",
-            integer_range=[IntegerRange(from_value=0, to_value=65535, step=1)]))
-        self.declare_parameter("message_backlog", 16384, ParameterDescriptor(
-            description="messages buffered per client before the oldest is dropped [-]",
-            integer_range=[IntegerRange(from_value=16, to_value=10_000_000, step=1)]))
-        self.declare_parameter("topics", DEFAULT_TOPICS, ParameterDescriptor(
-            description=f"rig topics to serve, any of {DEFAULT_TOPICS}"))
+        nodeutil.declare(self, PARAMETERS)
         wanted = list(self.get_parameter("topics").value)
         unknown = [t for t in wanted if t not in DEFAULT_TOPICS]
         if unknown:
@@ -217,17 +218,24 @@ class FoxgloveNode(Node):
             def on_unsubscribe(self, client: Any, channel: Any) -> None:
                 """Nothing to do (the SDK stops sending that channel to that client)."""
 
+        # the SDK's server on a loopback port of its own; the user's port is the front that takes both subprotocols
         self.server = foxglove.start_server(
-            name="rig_sim", host=str(self.get_parameter("host").value), port=int(self.get_parameter("port").value),
-            server_listener=_Listener(), message_backlog_size=int(self.get_parameter("message_backlog").value))
-        self.port = int(self.server.port)
+            name="rig_sim", host="127.0.0.1", port=0, server_listener=_Listener(),
+            message_backlog_size=int(self.get_parameter("message_backlog").value))
+        try:
+            self.front = CompatFront(str(self.get_parameter("host").value), int(self.get_parameter("port").value),
+                                     int(self.server.port))
+        except OSError:
+            self.server.stop()
+            raise
+        self.port = self.front.port
         for topic in wanted:
             msgtype = topics.RECORDED[topic][0]
             profile = qos.STREAM if topic in topics.STREAMS else qos.LATCHED
             cb = self._on_block(topic) if topic in topics.STREAMS else self._on_message(topic)
             self.create_subscription(message_class(msgtype), topic, cb, profile)
         self.get_logger().info(f"Foxglove WebSocket server on ws://{self.get_parameter('host').value}:{self.port} "
-                               f"(foxglove.websocket.v1), channels {wanted}")
+                               f"(subprotocols {', '.join(SUBPROTOCOLS)}), channels {wanted}")
 
     def _on_block(self, topic: str) -> Callable[[Any], None]:
         ch = self._channels[topic]
@@ -263,28 +271,27 @@ class FoxgloveNode(Node):
             self._channels[channel.topic].log(json.dumps(d).encode(), log_time=ns or None, sink_id=client.id)
 
     def close(self) -> None:
-        """Stop the WebSocket server."""
+        """Stop the WebSocket server (the front, then the SDK's)."""
+        self.front.stop()
         self.server.stop()
 
 
 def main(args: list[str] | None = None) -> None:
-    """Entry point of ``ros2 run rig_sim foxglove``."""
-    nodeutil.use_dds_profile()
-    rclpy.init(args=args)
-    node = None
+    """Entry point of ``ros2 run rig_sim foxglove``; exit codes in ``rig_sim.nodes.nodeutil``."""
+    nodeutil.exit_if_help("foxglove", SUMMARY, PARAMETERS, args)
+    nodeutil.install_signal_handlers()
+    if nodeutil.stop_requested():
+        sys.exit(nodeutil.EXIT_OK)
+    nodeutil.init_ros(args)
+    # a bad parameter, a busy port, a host that is no address here (OSError), an SDK refusal (RuntimeError): one line
+    node = nodeutil.create_node("foxglove", FoxgloveNode, usage_errors=(RuntimeError,))
     try:
-        node = FoxgloveNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ValueError, OSError, RuntimeError) as exc:
-        print(f"foxglove: error: {exc}", flush=True)
-        raise SystemExit(2) from None
+        nodeutil.spin_while(node, lambda: True, timeout=0.1)
     finally:
-        if node is not None:
-            node.close()
-            node.destroy_node()
+        node.close()
+        node.destroy_node()
         rclpy.try_shutdown()
+    sys.exit(nodeutil.EXIT_OK)
 
 
 if __name__ == "__main__":
