@@ -15,13 +15,11 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
-from rig_sim.errors import ParameterError
 from rig_sim.formats import FormatWarning
 from rig_sim.layout import POST_LABELS
 from rig_sim.rig import measured, preflight, road
@@ -175,19 +173,3 @@ def cmd_road(args: argparse.Namespace) -> int:
     else:
         _print(info)
     return 0 if info["ok"] else 3
-
-
-def main(argv: list[str] | None = None) -> int:
-    """Stand-alone entry (``python -m rig_sim.apps.road``); the same as ``python -m rig_sim.cli road``."""
-    ap = argparse.ArgumentParser(prog="python -m rig_sim.apps.road")
-    add_parser(ap.add_subparsers(dest="command", required=True))
-    args = ap.parse_args(["road", *(sys.argv[1:] if argv is None else argv)])
-    try:
-        return args.func(args)
-    except ParameterError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-
-
-if __name__ == "__main__":
-    sys.exit(main())
