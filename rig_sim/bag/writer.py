@@ -312,7 +312,7 @@ class BagWriter:
         self._file.before_write = self._prepare_metadata
         self._last_pos = self._file.pos
         self._last_chunk_time = time.monotonic()
-        #: metadata.yaml written after each finished chunk (see the module doc); its time [s] in all, for benches
+        #: metadata.yaml texts written (see the module doc) and the CPU time [s] of this thread they took, for benches
         self.metadata_writes = 0
         self.metadata_seconds = 0.0
 
@@ -505,7 +505,7 @@ class BagWriter:
         if self._prepared is None:  # e.g. a metadata record: the counts on disk are still right
             self._meta_pos = self._file.pos
             return
-        t0 = time.perf_counter()
+        t0 = time.thread_time()
         try:
             os.replace(self._meta_tmp, self.path / "metadata.yaml")
         except OSError:
@@ -514,7 +514,7 @@ class BagWriter:
             self._discard_prepared()
             raise
         finally:
-            self.metadata_seconds += time.perf_counter() - t0
+            self.metadata_seconds += time.thread_time() - t0
         self._meta_pos = self._file.pos
         self._meta_state, self._prepared = self._prepared, None
 
@@ -526,11 +526,11 @@ class BagWriter:
         state = (self._count, len(self.topics))
         if state in (self._meta_state, self._prepared):
             return
-        t0 = time.perf_counter()
+        t0 = time.thread_time()
         try:
             write_file(self._meta_tmp, _nested(self._metadata_text()).encode(), self.fsync)
         finally:
-            self.metadata_seconds += time.perf_counter() - t0
+            self.metadata_seconds += time.thread_time() - t0
             self.metadata_writes += 1
         self._prepared = state
 
