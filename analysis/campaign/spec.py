@@ -23,6 +23,7 @@ import numpy as np
 import yaml
 
 from rig_sim import topics as T
+from rig_sim.rig.description import ACTUATORS
 
 __all__ = [
     "DEFAULT_CHANNELS", "DISTRIBUTIONS", "RECORD_MODES", "SAMPLERS", "TIME_HISTORY_CHANNELS", "Campaign",
@@ -52,7 +53,6 @@ TIME_HISTORY_CHANNELS: dict[str, tuple[str, str]] = {
 SAMPLERS = ("lhs", "sobol", "random", "saltelli")
 DISTRIBUTIONS = ("uniform", "normal", "truncnormal", "loguniform")
 RECORD_MODES = ("full", "metrics")
-ACTUATORS = ("servo", "ideal")
 SAMPLE_RECORD = "rig_sim.sample"
 CAMPAIGN_RECORD = "rig_sim.campaign"
 _PAPER_TO_FIELD = {"a": "A", "b": "B", "c": "C"}

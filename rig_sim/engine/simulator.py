@@ -29,10 +29,10 @@ from rig_sim.layout import CORNER_STATE_FIELDS as CORNER_FIELDS
 from rig_sim.model.corner_eqs import N_OUTPUTS as N_CORNER_OUTPUTS
 from rig_sim.model.corner_eqs import OUTPUTS as CORNER_OUTPUTS
 from rig_sim.model.vehicle_eqs import BODY_OUTPUTS, VY_CORNER, VY_SENSOR
+from rig_sim.rig.description import MODELS
 
 #: the accelerations the DAQ needs beside CornerState.msg's fields (``CORNER_FIELDS``)
 CORNER_EXTRA = ("zs_ddot", "zu_ddot")
-MODELS = ("full_vehicle", "corner")
 CORNER_INDEX = {f: i for i, f in enumerate(CORNER_OUTPUTS)}
 VEHICLE_INDEX = {f: i for i, f in enumerate(BODY_OUTPUTS)}
 class BlowUp(SimulationError):
