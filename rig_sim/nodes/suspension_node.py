@@ -55,7 +55,7 @@ DESCRIPTION_WAIT = 2.0
 
 PARAMETERS: list[Param] = [
     Param("vehicle", "", "vehicle YAML file; empty = the Logan default (config/vehicles/logan.yaml)", None),
-    Param("model", "full_vehicle", "model when no test description is received", MODELS),
+    Param("model", TestSpec().model, "model when no test description is received", MODELS),
     Param("use_test_description", True, "take model and sensor model from /rig/test (false: from the parameters)",
           None),
     Param("exit_on_finish", False, "shut down once the rig reports the test finished or faulted and all input is "
