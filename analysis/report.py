@@ -222,6 +222,124 @@ def _summary_box(a: Analysis, overall: S.Table | None, rename, live_summary: str
     return "<div class='box'><b>Summary</b><ul>" + "".join(items) + "</ul></div>"
 
 
+class _Page:
+    """The report under construction: its parts and the contents (anchor, heading) of its sections."""
+
+    def __init__(self, parts: list[str]) -> None:
+        self.parts = parts
+        self.toc: list[tuple[str, str]] = []
+
+    def h2(self, anchor: str, text: str) -> None:
+        self.toc.append((anchor, text))
+        self.parts.append(f"<h2 id='{anchor}'>{html.escape(text)}</h2>")
+
+    def add(self, *items: str) -> None:
+        self.parts.extend(items)
+
+
+def _ranking_sections(pg: _Page, a: Analysis, names_in: Sequence[str], names_out: Sequence[str],
+                      output_map: Mapping[str, str] | None, input_map: Mapping[str, str] | None) -> None:
+    """1. the importance ranking, 2. the PCC with CIs and their bar chart."""
+    imp = a.importance
+    pg.h2("ranking", "1. Importance ranking (paper Table 4 layout)")
+    pg.add(_p("Overall = sum over outputs of |PCC| per input (as in the paper); rankings by decreasing |PCC|."),
+           imp.to_table().to_html())
+    pg.h2("pcc", "2. Pearson correlation coefficients (paper Fig 11)")
+    pg.add(_p("Signed PCC with 95 % Fisher-z confidence intervals; p-values from the t-test (n - 2 dof)."),
+           a.pcc.to_table().to_html(), a.pcc.to_table(long=True).to_html(".4g"))
+    strongest = np.unravel_index(int(np.nanargmax(np.abs(a.pcc.r))), a.pcc.r.shape)
+    pg.add(_img(F.pcc_bars(a.pcc, paper_overlay=a.agreement is not None, output_map=output_map, input_map=input_map),
+                f"Bar chart of the PCC of each of the {len(names_in)} inputs for each of the {len(names_out)} "
+                f"outputs with 95 % CIs{', paper |PCC| overlaid' if a.agreement is not None else ''}; the "
+                f"strongest is {names_in[strongest[1]]} on {names_out[strongest[0]]} "
+                f"(r = {a.pcc.r[strongest]:.2f})."))
+
+
+def _paper_section(pg: _Page, a: Analysis, rename, output_map: Mapping[str, str] | None,
+                   input_map: Mapping[str, str] | None, n_boot: int) -> None:
+    """3. the comparison with the paper's tables, 4. the rank and regression measures."""
+    pg.h2("paper", "3. Comparison with the paper (Shojaeefard et al. 2017, Table 4)")
+    chk = P.overall_check()
+    typos = ", ".join(rename(S.Table(list(chk.typos), [])).columns)
+    pg.add(_p("The source text lost every minus sign, so paper values are magnitudes; comparisons use |PCC|. "
+              f"Table 4's printed Overall row has two typos ({typos}); "
+              "it is recomputed here. The paper's input names are shown as this campaign's."),
+           rename(P.table3()).to_html(".6g"), rename(P.table4()).to_html(".4g"), rename(chk.to_table()).to_html())
+    if a.agreement is not None and a.compare is not None:
+        pg.add(rename(a.agreement.to_table()).to_html(), rename(a.compare).to_html(),
+               _img(F.pcc_vs_paper(a.pcc, output_map=output_map, input_map=input_map),
+                    "Scatter of this campaign's |PCC| against the paper's Table 4 |PCC|, one point per input and "
+                    "output, with the line of equality."))
+    else:
+        pg.add(_p("Output / input names could not be matched to the paper's; no side-by-side comparison."))
+    pg.h2("measures", "4. Rank and regression measures")
+    pg.add(_p("Spearman (monotonic association), PRCC (monotonic effect with the other inputs held fixed "
+              "by rank regression), SRC / SRRC (standardised (rank) regression coefficients with R², "
+              f"bootstrap percentile CIs, B = {n_boot})."))
+    pg.add(*[tab.to_table().to_html() for tab in (a.spearman, a.prcc, a.src, a.srrc) if tab is not None])
+
+
+def _sample_sections(pg: _Page, a: Analysis, X: np.ndarray, Y: np.ndarray, names_in: Sequence[str],
+                     names_out: Sequence[str], units: Mapping[str, str] | None, rename,
+                     time_history: tuple[np.ndarray, Mapping[str, np.ndarray]] | None,
+                     window: tuple[float, float] | None) -> None:
+    """5. the input sample, 6. the outputs (and one run's time histories), 7. convergence with N."""
+    pg.h2("inputs", "5. Input sample (paper Fig 10, Table 5)")
+    pg.add(_p(f"Largest off-diagonal |r| = {a.inputs.max_offdiag:.4f}; for independent sampling |r| below "
+              f"{a.inputs.null_bound:.4f} is indistinguishable from 0 at 95 %. The paper's Table 5 values "
+              f"(max 0.060) are likewise sampling noise (consistent with n ~ {P.table5_implied_n():.0f})."),
+           a.inputs.to_table().to_html(), rename(P.table5()).to_html(),
+           _img(F.pair_scatter(X, names_in, units),
+                f"Pair scatter matrix of the {len(names_in)} sampled inputs ({', '.join(names_in)}), "
+                f"{X.shape[0]} runs, histograms on the diagonal; largest off-diagonal |r| = "
+                f"{a.inputs.max_offdiag:.3f}."))
+    pg.h2("outputs", "6. Outputs (paper Fig 12)")
+    qs = np.quantile(Y, [0.0, 0.25, 0.5, 0.75, 1.0], axis=0)
+    rows = [[nm, float(Y[:, i].mean()), float(Y[:, i].std(ddof=1))] + [float(q) for q in qs[:, i]]
+            for i, nm in enumerate(names_out)]
+    pg.add(S.Table(["output", "mean", "std", "min", "q25", "median", "q75", "max"], rows,
+                   "Output summary").to_html(".4g"),
+           _img(F.output_boxplots(Y, names_out),
+                f"Box plots of the {len(names_out)} outputs over the {Y.shape[0]} runs: "
+                + "; ".join(f"{nm} median {qs[2, i]:.3g}" for i, nm in enumerate(names_out)) + "."))
+    if time_history is not None:
+        chans = ", ".join(time_history[1])
+        pg.add("<h3>Time histories of one run (paper Fig 7)</h3>",
+               _img(F.time_history(time_history[0], time_history[1], window=window),
+                    f"Time histories of one run ({chans}) over {time_history[0][-1] - time_history[0][0]:.1f} "
+                    f"s{f', analysis window {window[0]:.1f}-{window[1]:.1f} s shaded' if window else ''}."))
+    pg.h2("convergence", "7. Convergence with sample size")
+    w = a.pcc_conv.width[-1]
+    pg.add(_p(f"PCC 95 % CI width at n = {int(a.pcc_conv.Ns[-1])}: max {np.nanmax(w):.3f}. A half-width of "
+              f"0.05 at r = 0 needs about {a.pcc_conv.required_N(0.05)} runs."),
+           _img(F.convergence_overview(a.pcc_conv),
+                f"PCC estimates with 95 % CI bands against the number of runs, one panel per output "
+                f"({', '.join(names_out)}), one line per input; the last panel shows the widest CI per output "
+                f"falling as 1/√N to {np.nanmax(w):.3f} at n = {int(a.pcc_conv.Ns[-1])}."))
+
+
+def _sobol_section(pg: _Page, sobol: SobolResult | None, sobol_conv: SobolConvergence | None) -> None:
+    """8. Sobol indices (S1, ST and S2 when the design has it) and their convergence."""
+    if sobol is None and sobol_conv is None:
+        return
+    pg.h2("sobol", "8. Sobol indices (separate Saltelli design)")
+    if sobol is not None:
+        pg.add(sobol.to_table().to_html(),
+               _img(F.sobol_bars(sobol), f"Sobol first-order (S1) and total (ST) indices with bootstrap CIs per "
+                                         f"input, one panel per output, N = {sobol.N} base points."))
+        if sobol.S2 is not None:
+            pg.add(_p("Second-order indices S2 (the share of the variance from the interaction of two inputs alone), "
+                      "with bootstrap CI half-widths:"), sobol.s2_table().to_html())
+    if sobol_conv is not None:
+        reached = sobol_conv.converged_N(0.05)
+        pg.add(_p("N from which every S1/ST CI half-width stays ≤ 0.05: " + "; ".join(
+                   f"{o}: {n if n is not None else f'not reached by N = {int(sobol_conv.Ns[-1])}'}"
+                   for o, n in reached.items()) + "."),
+               _img(F.convergence_overview(sobol_conv),
+                    "Sobol total indices with CI bands against the number of model runs, one panel per output, and "
+                    "the widest CI per output in the last panel."))
+
+
 def build_report(path: str | Path, X: np.ndarray, Y: np.ndarray, names_in: Sequence[str],
                  names_out: Sequence[str], *, units: Mapping[str, str] | None = None,
                  campaign_text: str | None = None, campaign_name: str = "campaign",
@@ -267,130 +385,20 @@ def build_report(path: str | Path, X: np.ndarray, Y: np.ndarray, names_in: Seque
                     f"({', '.join(names_out)}). Generated {prov['date_utc']}, revision {prov['git_revision']}."))
     parts.append(_summary_box(a, overall, rename, link))
     toc_at = len(parts)
-    toc: list[tuple[str, str]] = []
-
-    def h2(anchor: str, text: str) -> None:
-        toc.append((anchor, text))
-        parts.append(f"<h2 id='{anchor}'>{html.escape(text)}</h2>")
-
-    for n in list(notes) + a.notes:
-        parts.append(f"<div class='note'>{html.escape(n)}</div>")
-
-    # --- headline
-    imp = a.importance
-    h2("ranking", "1. Importance ranking (paper Table 4 layout)")
-    parts.append(_p("Overall = sum over outputs of |PCC| per input (as in the paper); rankings by decreasing |PCC|."))
-    parts.append(imp.to_table().to_html())
-    h2("pcc", "2. Pearson correlation coefficients (paper Fig 11)")
-    parts.append(_p("Signed PCC with 95 % Fisher-z confidence intervals; p-values from the t-test (n - 2 dof)."))
-    parts.append(a.pcc.to_table().to_html())
-    parts.append(a.pcc.to_table(long=True).to_html(".4g"))
-    strongest = np.unravel_index(int(np.nanargmax(np.abs(a.pcc.r))), a.pcc.r.shape)
-    parts.append(_img(F.pcc_bars(a.pcc, paper_overlay=a.agreement is not None, output_map=output_map,
-                                 input_map=input_map),
-                      f"Bar chart of the PCC of each of the {len(names_in)} inputs for each of the {len(names_out)} "
-                      f"outputs with 95 % CIs{', paper |PCC| overlaid' if a.agreement is not None else ''}; the "
-                      f"strongest is {names_in[strongest[1]]} on {names_out[strongest[0]]} "
-                      f"(r = {a.pcc.r[strongest]:.2f})."))
-
-    # --- paper comparison
-    h2("paper", "3. Comparison with the paper (Shojaeefard et al. 2017, Table 4)")
-    chk = P.overall_check()
-    typos = ", ".join(rename(S.Table(list(chk.typos), [])).columns)
-    parts.append(_p("The source text lost every minus sign, so paper values are magnitudes; comparisons use |PCC|. "
-                    f"Table 4's printed Overall row has two typos ({typos}); "
-                    "it is recomputed here. The paper's input names are shown as this campaign's."))
-    parts.append(rename(P.table3()).to_html(".6g"))
-    parts.append(rename(P.table4()).to_html(".4g"))
-    parts.append(rename(chk.to_table()).to_html())
-    if a.agreement is not None and a.compare is not None:
-        parts.append(rename(a.agreement.to_table()).to_html())
-        parts.append(rename(a.compare).to_html())
-        parts.append(_img(F.pcc_vs_paper(a.pcc, output_map=output_map, input_map=input_map),
-                          "Scatter of this campaign's |PCC| against the paper's Table 4 |PCC|, one point per input and "
-                          "output, with the line of equality."))
-    else:
-        parts.append(_p("Output / input names could not be matched to the paper's; no side-by-side comparison."))
-
-    # --- other measures
-    h2("measures", "4. Rank and regression measures")
-    parts.append(_p("Spearman (monotonic association), PRCC (monotonic effect with the other inputs held fixed "
-                    "by rank regression), SRC / SRRC (standardised (rank) regression coefficients with R², "
-                    f"bootstrap percentile CIs, B = {n_boot})."))
-    for tab in (a.spearman, a.prcc, a.src, a.srrc):
-        if tab is not None:
-            parts.append(tab.to_table().to_html())
-
-    # --- inputs
-    h2("inputs", "5. Input sample (paper Fig 10, Table 5)")
-    parts.append(_p(f"Largest off-diagonal |r| = {a.inputs.max_offdiag:.4f}; for independent sampling |r| below "
-                    f"{a.inputs.null_bound:.4f} is indistinguishable from 0 at 95 %. The paper's Table 5 values "
-                    f"(max 0.060) are likewise sampling noise (consistent with n ~ {P.table5_implied_n():.0f})."))
-    parts.append(a.inputs.to_table().to_html())
-    parts.append(rename(P.table5()).to_html())
-    parts.append(_img(F.pair_scatter(X, names_in, units),
-                      f"Pair scatter matrix of the {len(names_in)} sampled inputs ({', '.join(names_in)}), "
-                      f"{X.shape[0]} runs, histograms on the diagonal; largest off-diagonal |r| = "
-                      f"{a.inputs.max_offdiag:.3f}."))
-
-    # --- outputs
-    h2("outputs", "6. Outputs (paper Fig 12)")
-    qs = np.quantile(Y, [0.0, 0.25, 0.5, 0.75, 1.0], axis=0)
-    rows = [[nm, float(Y[:, i].mean()), float(Y[:, i].std(ddof=1))] + [float(q) for q in qs[:, i]]
-            for i, nm in enumerate(names_out)]
-    parts.append(S.Table(["output", "mean", "std", "min", "q25", "median", "q75", "max"], rows,
-                         "Output summary").to_html(".4g"))
-    parts.append(_img(F.output_boxplots(Y, names_out),
-                      f"Box plots of the {len(names_out)} outputs over the {Y.shape[0]} runs: "
-                      + "; ".join(f"{nm} median {qs[2, i]:.3g}" for i, nm in enumerate(names_out)) + "."))
-    if time_history is not None:
-        parts.append("<h3>Time histories of one run (paper Fig 7)</h3>")
-        chans = ", ".join(time_history[1])
-        parts.append(_img(F.time_history(time_history[0], time_history[1], window=window),
-                          f"Time histories of one run ({chans}) over {time_history[0][-1] - time_history[0][0]:.1f} "
-                          f"s{f', analysis window {window[0]:.1f}-{window[1]:.1f} s shaded' if window else ''}."))
-
-    # --- convergence
-    h2("convergence", "7. Convergence with sample size")
-    w = a.pcc_conv.width[-1]
-    parts.append(_p(f"PCC 95 % CI width at n = {int(a.pcc_conv.Ns[-1])}: max {np.nanmax(w):.3f}. A half-width of "
-                    f"0.05 at r = 0 needs about {a.pcc_conv.required_N(0.05)} runs."))
-    parts.append(_img(F.convergence_overview(a.pcc_conv),
-                      f"PCC estimates with 95 % CI bands against the number of runs, one panel per output "
-                      f"({', '.join(names_out)}), one line per input; the last panel shows the widest CI per output "
-                      f"falling as 1/√N to {np.nanmax(w):.3f} at n = {int(a.pcc_conv.Ns[-1])}."))
-
-    # --- sobol
-    if sobol is not None or sobol_conv is not None:
-        h2("sobol", "8. Sobol indices (separate Saltelli design)")
-        if sobol is not None:
-            parts.append(sobol.to_table().to_html())
-            parts.append(_img(F.sobol_bars(sobol),
-                              f"Sobol first-order (S1) and total (ST) indices with bootstrap CIs per input, one panel "
-                              f"per output, N = {sobol.N} base points."))
-            if sobol.S2 is not None:
-                parts.append(_p("Second-order indices S2 (the share of the variance from the interaction of two "
-                                "inputs alone), with bootstrap CI half-widths:"))
-                parts.append(sobol.s2_table().to_html())
-        if sobol_conv is not None:
-            reached = sobol_conv.converged_N(0.05)
-            parts.append(_p("N from which every S1/ST CI half-width stays ≤ 0.05: " + "; ".join(
-                f"{o}: {n if n is not None else f'not reached by N = {int(sobol_conv.Ns[-1])}'}"
-                for o, n in reached.items()) + "."))
-            parts.append(_img(F.convergence_overview(sobol_conv),
-                              "Sobol total indices with CI bands against the number of model runs, one panel per "
-                              "output, and the widest CI per output in the last panel."))
-
+    pg = _Page(parts)
+    pg.add(*[f"<div class='note'>{html.escape(n)}</div>" for n in list(notes) + a.notes])
+    _ranking_sections(pg, a, names_in, names_out, output_map, input_map)
+    _paper_section(pg, a, rename, output_map, input_map, n_boot)
+    _sample_sections(pg, a, X, Y, names_in, names_out, units, rename, time_history, window)
+    _sobol_section(pg, sobol, sobol_conv)
     if extra_tables:
-        h2("more", "Further tables: Overall bootstrap, road realisations")
-        for tab in extra_tables:
-            parts.append(rename(tab).to_html(".4g"))
-
-    # --- campaign and provenance
-    h2("campaign", "Campaign file")
-    parts.append(f"<p>{html.escape(campaign_name)}</p><pre>{html.escape(campaign_text or '(not given)')}</pre>")
-    h2("provenance", "Provenance")
-    parts.append(S.Table(["item", "value"], [[k, v] for k, v in prov.items()]).to_html())
+        pg.h2("more", "Further tables: Overall bootstrap, road realisations")
+        pg.add(*[rename(tab).to_html(".4g") for tab in extra_tables])
+    pg.h2("campaign", "Campaign file")
+    pg.add(f"<p>{html.escape(campaign_name)}</p><pre>{html.escape(campaign_text or '(not given)')}</pre>")
+    pg.h2("provenance", "Provenance")
+    pg.add(S.Table(["item", "value"], [[k, v] for k, v in prov.items()]).to_html())
+    toc = pg.toc
     parts.insert(toc_at, "<nav><b>Contents</b><ol>" + "".join(
         f"<li><a href='#{k}'>{html.escape(v)}</a></li>" for k, v in toc) + "</ol></nav>")
     parts.append("</body></html>")
