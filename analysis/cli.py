@@ -163,8 +163,11 @@ def campaign_report(d: str | Path, sobol_dir: str | Path | None = None, n_boot: 
     c = _load_dir_campaign(d)
     X, Y, names_in, names_out, ids, _index = _xy(d, c)
     Xf, Yf, keep = S.drop_nonfinite(X, Y)
-    if Xf.shape[0] < 4:
-        raise CampaignError(f"{d}: {Xf.shape[0]} finished runs with finite outputs; the report needs at least 4")
+    # partial correlations of k inputs with Fisher-z intervals need n - k - 2 > 0; the PCC convergence table n >= 5
+    need = max(5, Xf.shape[1] + 3)
+    if Xf.shape[0] < need:
+        raise CampaignError(f"{d}: {Xf.shape[0]} finished runs with finite outputs; the report of {Xf.shape[1]} "
+                            f"inputs needs at least {need}")
     notes = []
     from .roads import road_tables, variant_table
 
@@ -243,6 +246,8 @@ def campaign_report(d: str | Path, sobol_dir: str | Path | None = None, n_boot: 
 # ----------------------------------------------------------------------------------------------------------------------
 def _cmd_campaign(args) -> int:
     c = load_campaign(args.campaign, args.n, args.seed, args.roads)
+    _check_campaign_size(c)
+    _check_scheduler(args.scheduler)
     r = run_campaign(c, args.output, workers=args.workers, scheduler=args.scheduler, limit=args.limit,
                      progress=not args.quiet, run_into_limits=args.run_into_limits)
     print(r.summary())
@@ -270,6 +275,8 @@ def _cmd_report(args) -> int:
 
 def _cmd_sobol(args) -> int:
     c = load_campaign(args.campaign, args.n, args.seed, args.roads)
+    _check_campaign_size(c)
+    _check_scheduler(args.scheduler)
     if c.sampler != "saltelli":
         raise CampaignError(f"{args.campaign}: sampler must be saltelli for the sobol command")
     r = run_campaign(c, args.output, workers=args.workers, scheduler=args.scheduler, progress=not args.quiet)
@@ -298,6 +305,47 @@ def _cmd_all(args) -> int:
     return rc
 
 
+def _at_least(lo: int):
+    """argparse type: an integer >= ``lo`` (the message names the allowed range)."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = lo - 1
+        if value < lo:
+            raise argparse.ArgumentTypeError(f"{text!r} is invalid: allowed an integer >= {lo}")
+        return value
+
+    return parse
+
+
+def _check_campaign_size(c: Campaign) -> None:
+    """Refuse a design whose arrays would not fit in memory, before any is made (ParameterError naming --n)."""
+    from rig_sim import memory
+
+    # the design (a few float64 copies of n_runs x (k + 1) while it is sampled and scaled) and the metrics
+    # (n_runs x roads rows of ~64 float64 columns) are what grows with N
+    needed = c.n_runs * 8 * (3 * (len(c.names) + 1) + c.roads * 64)
+    memory.check("--n", c.n, needed, "a design size", f" for {c.n_runs} design points x {c.roads} roads")
+
+
+def _check_scheduler(address: str | None) -> None:
+    """A Dask scheduler that does not answer is one line now, not an OSError after distributed's 30 s."""
+    if not address:
+        return
+    import socket
+    from urllib.parse import urlsplit
+
+    u = urlsplit(address if "://" in address else f"tcp://{address}")
+    try:
+        with socket.create_connection((u.hostname or "127.0.0.1", u.port or 8786), timeout=5.0):
+            pass
+    except (OSError, ValueError) as exc:
+        raise CampaignError(f"--scheduler {address}: no Dask scheduler answers there "
+                            f"({getattr(exc, 'strerror', None) or exc})") from None
+
+
 def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="python -m analysis", description="Monte Carlo sensitivity campaigns of the "
                                  "Macpherson corner: campaign -> bags -> metrics -> PCC report.")
@@ -306,17 +354,18 @@ def _parser() -> argparse.ArgumentParser:
     def run_opts(p, out_required=True):
         p.add_argument("campaign", help="campaign YAML (config/campaigns/paper_table3.yaml)")
         p.add_argument("-o", "--output", required=out_required, help="campaign directory (created; resumed)")
-        p.add_argument("--n", type=int, default=None, help="override N")
-        p.add_argument("--seed", type=int, default=None, help="override the design seed")
-        p.add_argument("--roads", type=int, default=None, help="override R, the road realisations")
-        p.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
+        p.add_argument("--n", type=_at_least(1), default=None, help="override N")
+        p.add_argument("--seed", type=_at_least(0), default=None, help="override the design seed")
+        p.add_argument("--roads", type=_at_least(1), default=None, help="override R, the road realisations")
+        p.add_argument("--workers", type=_at_least(0), default=None, help="local processes (default: all cores; "
+                       "0: in this process)")
         p.add_argument("--scheduler", default=None, help="Dask scheduler address (tcp://host:8786) instead")
         p.add_argument("--quiet", action="store_true", help="no progress bar")
         p.add_argument(preflight.OPT_IN_FLAG, action="store_true", help=preflight.OPT_IN_HELP)
 
     p = sub.add_parser("campaign", help="run (or resume) a campaign: one bag per sample")
     run_opts(p)
-    p.add_argument("--limit", type=int, default=None, help="only samples with index < LIMIT")
+    p.add_argument("--limit", type=_at_least(0), default=None, help="only samples with index < LIMIT")
     p.set_defaults(fn=_cmd_campaign)
     p = sub.add_parser("metrics", help="metrics.csv from every bag under DIR/runs")
     p.add_argument("dir")
@@ -330,7 +379,7 @@ def _parser() -> argparse.ArgumentParser:
     p = sub.add_parser("report", help="PCC tables (paper Table 4 layout), figures and one HTML report")
     p.add_argument("dir")
     p.add_argument("--sobol", default=None, help="a Sobol campaign directory to include")
-    p.add_argument("--n-boot", type=int, default=1000, help="bootstrap resamples for SRC/SRRC CIs")
+    p.add_argument("--n-boot", type=_at_least(1), default=1000, help="bootstrap resamples for SRC/SRRC CIs")
     p.add_argument("--variant", default=None, help="a campaign directory of the same design and roads (e.g. servo "
                    "posts) whose PCC difference the report shows")
     p.add_argument("--link-summary", default=None, metavar="HTML",
@@ -359,9 +408,9 @@ def _parser() -> argparse.ArgumentParser:
     p.set_defaults(fn=_cmd_reindex)
     p = sub.add_parser("all", help="campaign -> metrics -> report")
     run_opts(p)
-    p.add_argument("--limit", type=int, default=None)
+    p.add_argument("--limit", type=_at_least(0), default=None)
     p.add_argument("--sobol", default=None)
-    p.add_argument("--n-boot", type=int, default=1000)
+    p.add_argument("--n-boot", type=_at_least(1), default=1000)
     p.add_argument("--link-summary", default=None, metavar="HTML",
                    help="a test summary page (python -m analysis summary) to link from the report")
     p.add_argument("--verbose", action="store_true", help="print the ranking tables on the terminal too")
@@ -384,7 +433,7 @@ def _cmd_unblock(args: argparse.Namespace) -> int:
         counts = unblock(args.src, args.dst, overwrite=args.overwrite)
     except (BagError, BagExistsError) as exc:  # nothing was written
         _err(f"unblock: {exc}; no output written")
-        return 1
+        return 2
     for topic, n in counts.items():
         print(f"{topic}: {'not copied (type unknown here)' if n < 0 else f'{n} messages'}")
     print(f"wrote {args.dst}")
@@ -402,9 +451,20 @@ def _cmd_reindex(args: argparse.Namespace) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit code."""
+    import yaml
+
+    from rig_sim.bag.errors import BagError
+    from rig_sim.errors import ParameterError
+
     args = _parser().parse_args(argv)
     try:
         return int(args.fn(args))
-    except (CampaignError, FileNotFoundError) as exc:
-        _err(str(exc))
+    except (CampaignError, ParameterError, BagError) as exc:
+        _err(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
+        return 2
+    except OSError as exc:  # a missing / unreadable / read-only path, a symlink loop, no space
+        _err(f"{exc.filename}: {exc.strerror}" if exc.filename and exc.strerror else str(exc))
+        return 2
+    except yaml.YAMLError as exc:
+        _err(f"not valid YAML: {str(exc).splitlines()[0]}")
         return 2

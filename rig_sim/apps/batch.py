@@ -13,6 +13,7 @@ import dataclasses
 import sys
 import time
 
+from rig_sim import memory
 from rig_sim.engine.run import run_test
 from rig_sim.errors import ParameterError, SimulationError
 from rig_sim.model.params import load_vehicle
@@ -20,6 +21,16 @@ from rig_sim.paths import config_dir
 from rig_sim.recording import write_run_bag
 from rig_sim.rig import preflight
 from rig_sim.rig.description import apply_overrides, load_test
+
+#: memory of a run per sample [bytes]: the peak of run_test (tracemalloc, 10 s sine) and the bag's message buffer
+BYTES_PER_SAMPLE = {"full_vehicle": 5500, "corner": 3000}
+
+
+def check_size(spec) -> None:
+    """Refuse (ParameterError naming duration) a test whose time histories and bag would not fit in memory."""
+    samples = spec.duration / spec.sample_period + 1
+    memory.check("duration", spec.duration, samples * BYTES_PER_SAMPLE.get(spec.model, 5500), "a duration",
+                 f" for the time histories and bag of {samples:.3g} samples")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -47,6 +58,7 @@ def main(argv: list[str] | None = None) -> int:
             spec = dataclasses.replace(spec, test_id=f"{spec.profile}-batch")
         start_ns = args.start_stamp if args.start_stamp is not None else (time.time_ns() // 1_000_000) * 1_000_000
         vehicle = load_vehicle(args.vehicle)
+        check_size(spec)  # before the pre-flight's command track and the run allocate anything
         preflight.gate(spec, vehicle, args.run_into_limits, lambda m: print(f"batch: {m}", file=sys.stderr))
         t0 = time.perf_counter()
         result = run_test(spec, vehicle)

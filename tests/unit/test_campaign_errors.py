@@ -98,6 +98,6 @@ def test_report_with_fewer_than_4_runs(tmp_path: Path, capsys) -> None:
     run_campaign(c, d, workers=0, progress=False)
     collect_metrics(d, workers=0, progress=False)
     rc = main(["report", str(d)])
-    _one_line_error(capsys, rc, "3", "at least 4")
+    _one_line_error(capsys, rc, "3", "at least")
     rc = main(["report", str(tmp_path / "nothing_here")])
     _one_line_error(capsys, rc, "metrics.csv")

@@ -54,7 +54,7 @@ def test_truncated_or_corrupt_source_leaves_no_output(tmp_path) -> None:
     with pytest.raises(BagError, match="truncated"):
         unblock(src, tmp_path / "out")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["src"]  # no output, no temporary left
-    assert main(["unblock", str(src), str(tmp_path / "out")]) == 1  # the CLI: one line, exit 1
+    assert main(["unblock", str(src), str(tmp_path / "out")]) == 2  # the CLI: one line, exit 2 (bad input)
     assert not (tmp_path / "out").exists()
 
 
