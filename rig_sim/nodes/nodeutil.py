@@ -134,10 +134,51 @@ def descriptor(p: Param):
     return d
 
 
+#: longest string parameter value [characters] (an id, a path, a YAML text), and most list entries [-]: a 20 MB
+#: test id would be repeated in every status and log line
+MAX_TEXT = 4096
+MAX_ITEMS = 1000
+
+
 def declare(node: Any, params: Sequence[Param]) -> None:
-    """Declare every parameter of ``params`` on ``node``; values outside a string choice are refused at set time."""
+    """Declare every parameter of ``params`` on ``node``; values outside a string choice are refused at set time.
+
+    Then: a parameter given on the command line or in a params file that ``params`` does not have is warned about,
+    with the closest valid name (ROS would ignore it without a word); a string longer than :data:`MAX_TEXT` or a list
+    longer than :data:`MAX_ITEMS` raises ``ParameterError``."""
     for p in params:
         node.declare_parameter(p.name, p.default, descriptor(p))
+    warn_unknown(node, params)
+    check_sizes(node, params)
+
+
+def warn_unknown(node: Any, params: Sequence[Param]) -> list[str]:
+    """Warn (once each) about overrides of parameters this node does not have; returns the warning lines."""
+    import difflib
+
+    known = [p.name for p in params]
+    given = getattr(node, "_parameter_overrides", {}) or {}
+    lines = []
+    for name in sorted(set(given) - set(known) - {"use_sim_time", "start_type_description_service"}):
+        close = difflib.get_close_matches(name, known, n=1, cutoff=0.6)
+        hint = f"; did you mean '{close[0]}'?" if close else f"; this node's parameters: {', '.join(known)}"
+        lines.append(f"unknown parameter '{name}' ignored{hint}")
+        node.get_logger().warning(lines[-1])
+    return lines
+
+
+def check_sizes(node: Any, params: Sequence[Param]) -> None:
+    """Raise ``ParameterError`` for a string parameter longer than MAX_TEXT or a list longer than MAX_ITEMS."""
+    from rig_sim.errors import ParameterError
+
+    for p in params:
+        value = node.get_parameter(p.name).value
+        if isinstance(value, str) and len(value) > MAX_TEXT:
+            raise ParameterError(p.name, f"<{len(value)} characters>", f"at most {MAX_TEXT} characters")
+        if isinstance(value, (list, tuple)) and len(value) > MAX_ITEMS:
+            raise ParameterError(p.name, f"<{len(value)} items>", f"at most {MAX_ITEMS} items")
+        if isinstance(value, (list, tuple)) and any(isinstance(v, str) and len(v) > MAX_TEXT for v in value):
+            raise ParameterError(p.name, "<a string of the list too long>", f"at most {MAX_TEXT} characters each")
 
 
 def check_choices(node: Any, params: Sequence[Param]) -> None:
