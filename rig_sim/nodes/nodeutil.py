@@ -271,7 +271,13 @@ def init_ros(args: Sequence[str] | None) -> None:
 
     use_dds_profile()
     install_signal_handlers()
-    rclpy.init(args=None if args is None else list(args), signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=None if args is None else list(args), signal_handler_options=SignalHandlerOptions.NO)
+    except Exception as exc:  # RCLError (no OSError): a --params-file missing or not YAML, a malformed -p NAME:=
+        prog = os.path.basename(sys.argv[0] or "rig_sim")
+        text = " ".join(str(exc).split()) or type(exc).__name__
+        sys.stderr.write(f"{prog}: error: the ROS arguments were refused: {text[:400]}\n")
+        raise SystemExit(EXIT_USAGE) from None
 
 
 def create_node(prog: str, factory: Callable[[], Any], usage_errors: tuple[type[BaseException], ...] = ()) -> Any:
