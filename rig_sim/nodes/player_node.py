@@ -10,7 +10,8 @@ republished latched (depth 1), the rest with the streams' QoS.
 
 Like ``ros2 bag play``: a topic whose message type is not installed here is skipped with one warning and
 the rest plays. A bag that cannot be read, is truncated (an unfinished recording: ``mcap recover`` or
-re-record it), or yields no message to play ends the player with a one-line error and exit code 1.
+re-record it), or yields no message to play ends the player with a one-line error and exit code 2, as does a
+bad parameter (``rate`` outside (0, 1000], a ``remap`` that is not ``'/from:=/to'``, ...).
 
 ``/rig/status`` is not republished unless ``publish_status`` is true: a replay in the domain of a live rig
 must not look like that rig's status (the recorder and suspension follow their test id anyway).
@@ -36,15 +37,17 @@ from rig_sim.topics import RECORDED
 
 PARAMETERS: list[Param] = [
     Param("bag", "", "bag directory or .mcap file to play (required)", None),
-    Param("rate", 1.0, "playback rate factor [-]; 0 = no waits", (0.0, 1000.0)),
+    Param("rate", 1.0, "playback rate factor [-]; 0 = no waits", (0.0, 1000.0)),  # rclpy refuses -1, 1e6
     Param("start_offset", 0.0, "skip this much of the bag [s]", (0.0, 1e9)),
     Param("loop", False, "play again from the start at the end", None),
     Param("topics", [""], "topics to play; [''] = all", None),
     Param("remap", [""], "topic remappings 'from:=to'", None),
     Param("clock", True, "publish /clock from the bag time", None),
-    Param("wait_for_subscribers", 0, "wait until the first played topic (the first of 'topics' that is played, or "
+    Param("wait_for_subscribers", 1, "wait until the first played topic (the first of 'topics' that is played, or "
           "of the bag's topics) has this many subscribers before playing; the other topics are not waited for [-]",
           (0, 1000)),
+    Param("wait_timeout", 10.0, "wait_for_subscribers waits at most this long, then plays anyway [s]; 0 = no limit",
+          (0.0, 86400.0)),
     Param("publish_status", False, "republish /rig/status from the bag (off: only the live rig publishes it)", None),
 ]
 SUMMARY = __doc__.split("\n\n")[0]
@@ -63,6 +66,19 @@ def _latched(qos_text: str) -> bool:
     return any(isinstance(p, dict) and p.get("durability") == "transient_local" for p in profiles)
 
 
+def _remaps(entries: list[str]) -> dict[str, str]:
+    """``['/a:=/b', ...]`` -> {'/a': '/b'}; ValueError naming an entry that is not two topic names."""
+    out = {}
+    for r in entries:
+        if not r:
+            continue
+        src, sep, dst = r.partition(":=")
+        if not sep or not src.startswith("/") or not dst.startswith("/") or len(dst) < 2:
+            raise ValueError(f"parameter remap: {r!r} is invalid: allowed 'FROM:=TO', two topic names (/a:=/b)")
+        out[src] = dst
+    return out
+
+
 class PlayerNode(Node):
     """Replays one bag."""
 
@@ -71,16 +87,16 @@ class PlayerNode(Node):
         nodeutil.declare(self, PARAMETERS)
         path = self.get_parameter("bag").value
         if not path:
-            raise SystemExit("player: parameter 'bag' is required (-p bag:=<bag directory>)")
+            raise ValueError("parameter 'bag' is required (-p bag:=<bag directory>)")
         self.bag = open_bag(path, strict=True)  # a truncated bag is an error (BagError), not a silent short play
         wanted = [t for t in self.get_parameter("topics").value if t] or list(self.bag.topics)
         missing = [t for t in wanted if t not in self.bag.topics]
         if missing:
-            raise SystemExit(f"player: topics {missing} are not in {path} (it has {sorted(self.bag.topics)})")
+            raise ValueError(f"parameter topics: {missing} are not in {path} (it has {sorted(self.bag.topics)})")
         if topics.STATUS in wanted and not self.get_parameter("publish_status").value:
             wanted.remove(topics.STATUS)
             self.get_logger().info(f"{topics.STATUS} not republished (publish_status:=true to replay it)")
-        remap = dict(r.split(":=", 1) for r in self.get_parameter("remap").value if r)
+        remap = _remaps(self.get_parameter("remap").value)
         self.pubs = {}
         for t in wanted:
             info = self.bag.topics[t]
@@ -96,7 +112,7 @@ class PlayerNode(Node):
             self.pubs[t] = self.create_publisher(cls, remap.get(t, t), profile)
         self.topics = list(self.pubs)
         if not any(self.bag.topics[t].count for t in self.topics):
-            raise SystemExit(f"player: {path} has no message to play on {self.topics or wanted} "
+            raise ValueError(f"{path} has no message to play on {self.topics or wanted} "
                              f"(topics in the bag: { {t: i.count for t, i in self.bag.topics.items()} })")
         self.clock_pub = self.create_publisher(Clock, topics.CLOCK, qos.CLOCK) if (
             self.get_parameter("clock").value and topics.CLOCK not in wanted) else None
@@ -108,11 +124,16 @@ class PlayerNode(Node):
         need = int(self.get_parameter("wait_for_subscribers").value)
         if need:  # the first played topic only (the Param text says so)
             first = self.pubs[self.topics[0]]
+            limit = float(self.get_parameter("wait_timeout").value)
             if first.get_subscription_count() < need:
                 self.get_logger().info(f"waiting for {need} subscriber(s) of {first.topic_name} (the first played "
-                                       "topic, wait_for_subscribers) before playing")
-            while _ok() and first.get_subscription_count() < need:
+                                       f"topic, wait_for_subscribers) before playing, at most {limit:g} s")
+            deadline = time.monotonic() + (limit or float("inf"))
+            while _ok() and first.get_subscription_count() < need and time.monotonic() < deadline:
                 rclpy.spin_once(self, timeout_sec=0.05)
+            if first.get_subscription_count() < need:
+                self.get_logger().warning(f"{first.get_subscription_count()} of {need} subscriber(s) of "
+                                          f"{first.topic_name} after {limit:g} s (wait_timeout): playing anyway")
         count = 0
         while _ok():
             t_first = None
@@ -146,14 +167,8 @@ def main(args: list[str] | None = None) -> None:
     if nodeutil.stop_requested():
         sys.exit(nodeutil.EXIT_OK)
     nodeutil.init_ros(args)
-    try:
-        node = PlayerNode()
-    except BagError as exc:
-        rclpy.try_shutdown()
-        raise SystemExit(f"player: {exc}") from None
-    except SystemExit:
-        rclpy.try_shutdown()
-        raise
+    # a bad parameter, a bag that cannot be read (also ELOOP, permissions), nothing to play: one line, exit 2
+    node = nodeutil.create_node("player", PlayerNode, usage_errors=(BagError,))
     n = -1
     try:
         n = node.play()
