@@ -121,7 +121,9 @@ def macpherson_xml(mb: MultibodyParams, p: CornerParams, opts: Options, dt: floa
     root = ET.Element("mujoco", model="macpherson")
     opt = sub(root, "option", timestep=dt, integrator="RK4", solver="Newton", tolerance=1e-12, iterations=100,
               gravity=(0.0, 0.0, -9.81 if opts.gravity else 0.0))
-    sub(opt, "flag", contact="disable")
+    # no contacts (the tyre is an actuator); no constraint islands: the model is one kinematic tree, one island
+    # anyway, and finding it each step costs ~5 % of the step (the same solution bit for bit)
+    sub(opt, "flag", contact="disable", island="disable")
     world = sub(root, "worldbody")
     pad_at = pts["contact"] if opts.tyre_at == "contact" else pts["q"]
     sub(world, "site", name="pad", pos=pad_at)
@@ -166,6 +168,21 @@ def macpherson_xml(mb: MultibodyParams, p: CornerParams, opts: Options, dt: floa
     return to_xml(root)
 
 
+def _set_preloads(model, mb: MultibodyParams, p: CornerParams, opts: Options, preload: tuple[float, float]) -> None:
+    """Write ``preload`` (tyre load, strut force [N]) into the compiled ``model`` where compiling
+    ``macpherson_xml(..., preload)`` puts it: the tyre's bias offset and the strut spring's reference length (a
+    second compilation, the same model array for array)."""
+    f_tyre, f_strut = preload
+    ks = float(p.ks)
+    model.actuator_biasprm[model.actuator("tyre").id, 0] = f_tyre
+    if opts.strut == "axis":
+        model.qpos_spring[model.joint("strut").qposadr[0]] = f_strut / ks
+    else:
+        pts = _points(mb, opts)
+        model.tendon_lengthspring[model.tendon("strut_arm").id, :] = (float(np.linalg.norm(pts["w"] - pts["s"]))
+                                                                       + f_strut / ks)
+
+
 def macpherson(mb: MultibodyParams, p: CornerParams, kin: KinematicsParams | None = None,
                opts: Options = Options(), dt: float = 0.001, rederive: bool = False, check: bool = True) -> Twin:
     """The compiled linkage (``Twin``) with static preloads; ``rederive``: q, s, w from ``p`` and ``kin``
@@ -180,17 +197,17 @@ def macpherson(mb: MultibodyParams, p: CornerParams, kin: KinematicsParams | Non
         if kin is None:
             raise ParameterError("kin", None, "KinematicsParams (top_mount_x) to re-derive the hard points")
         mb = mb.for_corner(p, kin)
-    bare = compile_xml(macpherson_xml(mb, p, opts, dt), "multibody.hard_points")
-    tw0 = Twin(name="macpherson", model=bare, xml="", zq0=float(mb.point("q")[2]), strut_joint="strut", closure=True,
-               info={"options": opts})
+    model = compile_xml(macpherson_xml(mb, p, opts, dt), "multibody.hard_points")
+    tw0 = Twin(name="macpherson", model=model, xml="", zq0=float(mb.point("q")[2]), strut_joint="strut",
+               closure=True, info={"options": opts})
     if check:
         check_closes(tw0, mb)
-    preload = static_preloads(tw0) if opts.gravity else (0.0, 0.0)
-    xml = macpherson_xml(mb, p, opts, dt, preload)
+    preload = static_preloads(tw0) if opts.gravity else (0.0, 0.0)  # kinematics only: the preloads play no part
+    _set_preloads(model, mb, p, opts, preload)
     changed = [f"{f.name}={getattr(opts, f.name)}" for f in dataclasses.fields(opts)
                if getattr(opts, f.name) != getattr(Options(), f.name)]
     return Twin(name="Macpherson (MuJoCo)" + (f" [{', '.join(changed)}]" if changed else ""),
-                model=compile_xml(xml, "multibody.hard_points"), xml=xml, zq0=float(mb.point("q")[2]),
+                model=model, xml=macpherson_xml(mb, p, opts, dt, preload), zq0=float(mb.point("q")[2]),
                 tyre_static=preload[0], strut_joint="strut",
                 strut_limits=(mb.strut_compression, mb.strut_extension), closure=True,
                 info={"options": opts, "preload": preload, "params": mb})

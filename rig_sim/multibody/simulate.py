@@ -25,6 +25,7 @@ from mujoco import rollout
 
 from rig_sim.engine.simulator import BlowUp
 from rig_sim.errors import ParameterError, SimulationError
+from rig_sim.multibody.mjtimer import profiler_clock_off
 from rig_sim.multibody.twin import Twin, read_component
 
 STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -92,8 +93,10 @@ def simulate(twins: Sequence[Twin], zr: np.ndarray, dt: float, threads: int = 1)
         datas = [mujoco.MjData(twins[idx[0]].model) for _ in range(max(1, min(int(threads), len(idx))))]
         models = [twins[i].model for i in idx]
         nu_g = models[0].nu
-        state, sens = rollout.rollout(models if len(models) > 1 else models[0], datas, x0[idx],
-                                      np.ascontiguousarray(ctrl[idx][:, :, :nu_g]))
+        # one thread pool kept for every call (a batch of designs calls this once per chunk)
+        with profiler_clock_off():
+            state, sens = rollout.rollout(models if len(models) > 1 else models[0], datas, x0[idx],
+                                          np.ascontiguousarray(ctrl[idx][:, :, :nu_g]), persistent_pool=True)
         for j, i in enumerate(idx):
             out[i] = _trajectory(twins[i], x0[i], state[j], sens[j], dt)
     return out

@@ -145,3 +145,47 @@ def test_tyre_damping_acts_on_the_velocity_relative_to_the_post() -> None:
     assert np.max(np.abs(bare.outputs["theta"] - ref)) / scale > 1e-2
     with pytest.raises(ParameterError, match=r"options\.tyre_damping"):
         macpherson(MB, p, VEH.kinematics, Options(tyre_damping=ct))
+
+
+def test_the_twin_model_is_its_mjcf_compiled_array_for_array() -> None:
+    """The preloads are written into the one compiled model (no second compilation): it must be the model its
+    recorded MJCF text compiles to, every numeric array equal, for the true linkage and every switch."""
+    import mujoco
+
+    from rig_sim.multibody.compare import SWITCHES
+
+    for opts in (Options(), *SWITCHES.values()):
+        tw = macpherson(MB, VEH.front, VEH.kinematics, opts, 0.001, check=False)
+        ref = mujoco.MjModel.from_xml_string(tw.xml)
+        names = [k for k in dir(ref) if not k.startswith("_") and isinstance(getattr(ref, k, None), np.ndarray)]
+        assert len(names) > 100
+        for k in names:
+            np.testing.assert_array_equal(getattr(tw.model, k), getattr(ref, k), err_msg=f"{opts} {k}")
+        assert (tw.info["preload"][0] > 3000.0) == opts.gravity  # the static tyre load is in (~ (ms + mu) g)
+
+
+def test_the_profiler_clock_off_changes_nothing_but_the_timers() -> None:
+    """simulate() runs with MuJoCo's profiler clock off (a quarter of a step's CPU): the same states bit for bit as
+    with the bindings' clock on, mjData.timer empty inside the block, and the clock back on after it."""
+    import mujoco
+
+    from rig_sim.multibody.mjtimer import profiler_clock_off
+
+    tw = macpherson(MB, VEH.front, VEH.kinematics, Options(), 0.001, check=False)
+
+    def run() -> tuple[np.ndarray, float]:
+        d = mujoco.MjData(tw.model)
+        out = []
+        for k in range(300):
+            d.ctrl[0] = 0.2 * np.cos(0.05 * k)  # post velocity [m/s]
+            mujoco.mj_step(tw.model, d)
+            out.append(np.concatenate([d.qpos, d.qvel, d.act]))
+        return np.array(out), float(d.timer[int(mujoco.mjtTimer.mjTIMER_STEP)].duration)
+
+    on, timed_on = run()
+    with profiler_clock_off():
+        off, timed_off = run()
+    again, timed_again = run()
+    np.testing.assert_array_equal(on, off)
+    np.testing.assert_array_equal(on, again)
+    assert timed_off == 0.0 and timed_on > 0.0 and timed_again > 0.0
