@@ -37,7 +37,7 @@ from rosgraph_msgs.msg import Clock
 
 from rig_interfaces.msg import ActuatorState, Progress, RigStatus, TestDescription
 from rig_interfaces.srv import StartTest, StopTest
-from rig_sim import streams, topics
+from rig_sim import memory, streams, topics
 from rig_sim.errors import ParameterError
 from rig_sim.model.params import load_vehicle
 from rig_sim.nodes import nodeutil, qos
@@ -351,6 +351,10 @@ class RigNode(Node):
         try:
             spec.validate()
             rig = spec.rig()
+            # the command track and its pre-flight copy (3 arrays of 4 posts, float64): refused before they exist
+            samples = spec.duration / spec.sample_period + 1
+            memory.check("duration", spec.duration, samples * 4 * 3 * 8 * 3, "a duration",
+                         f" for the command track of {samples:.3g} samples")
             track = command_track(spec, self._vehicle)
             bank = ActuatorBank(ActuatorLimits.from_rig(rig), ServoParams.from_rig(rig, spec.sample_period))
             checked = preflight.check_track(track, rig, spec.sample_period)
