@@ -33,10 +33,16 @@ def gb(n: float) -> str:
     return f"{n / 1e9:.1f} GB" if n >= 1e8 else f"{n / 1e6:.1f} MB"
 
 
-def check(field: str, value: object, needed: float, what: str) -> None:
-    """Raise ParameterError naming ``field=value`` when ``needed`` bytes (``what`` they are for) exceed
-    :data:`SHARE` of the memory available now."""
+def check(field: str, value: object, needed: float, what: str, detail: str = "") -> None:
+    """Raise ParameterError naming ``field=value`` when ``needed`` bytes exceed :data:`SHARE` of the memory available
+    now: "allowed <what> that fits in this machine's memory (...); this one needs ~N GB<detail>"."""
     total, avail = machine_bytes()
     if needed > SHARE * avail:
-        raise ParameterError(field, value, f"a size whose {what} fits this machine: it needs ~{gb(needed)}, the "
-                                           f"machine has {gb(total)} ({gb(avail)} available now)")
+        raise ParameterError(field, value, f"{what} that fits in this machine's memory ({gb(total)}, {gb(avail)} "
+                                           f"available now); this one needs ~{gb(needed)}{detail}")
+
+
+def track_bytes(duration: float, sample_period: float) -> float:
+    """Memory of a live test's command track [bytes]: displacement, velocity and acceleration (float64) of 4 posts
+    per sample, three times (the track, the pre-flight's copy, the servo's measured motion)."""
+    return (duration / sample_period + 1) * 4 * 3 * 8 * 3

@@ -24,6 +24,7 @@ from typing import Any
 
 import yaml
 
+from rig_sim import memory
 from rig_sim.apps.children import Children
 from rig_sim.errors import ParameterError
 from rig_sim.model.params import load_vehicle
@@ -184,6 +185,8 @@ def main(argv: list[str] | None = None) -> int:
         spec = apply_overrides(load_test(args.test), args.set)
         # refused here, before any process starts or any bag is opened
         vehicle = load_vehicle(args.vehicle or None)
+        memory.check("duration", spec.duration, memory.track_bytes(spec.duration, spec.sample_period), "a duration",
+                     " for the command track")  # before the pre-flight makes it
         preflight.gate(spec, vehicle, args.run_into_limits, lambda m: print(f"session: {m}", flush=True))
         problem = _option_error(args) or (_port_error("127.0.0.1", args.foxglove) if args.foxglove else "")
         if problem:
