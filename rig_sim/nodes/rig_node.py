@@ -352,9 +352,8 @@ class RigNode(Node):
             spec.validate()
             rig = spec.rig()
             # the command track and its pre-flight copy (3 arrays of 4 posts, float64): refused before they exist
-            samples = spec.duration / spec.sample_period + 1
-            memory.check("duration", spec.duration, samples * 4 * 3 * 8 * 3, "a duration",
-                         f" for the command track of {samples:.3g} samples")
+            need = memory.track_bytes(spec.duration, spec.sample_period)
+            memory.check("duration", spec.duration, need, "a duration", " for the command track")
             track = command_track(spec, self._vehicle)
             bank = ActuatorBank(ActuatorLimits.from_rig(rig), ServoParams.from_rig(rig, spec.sample_period))
             checked = preflight.check_track(track, rig, spec.sample_period)
