@@ -59,3 +59,4 @@ def test_echo_of_a_stream_gets_every_block(rig: Path) -> None:
     firsts = [int(ln.split("'first_index': ")[1].split(",")[0]) for ln in lines]
     assert len(lines) == 40 and "not received" not in err, (len(lines), err)
     assert firsts == list(range(firsts[0], firsts[0] + 40 * 50, 50)), firsts
+

@@ -99,3 +99,15 @@ def test_a_read_only_output_is_one_line_exit_2(read_only_dir: Path) -> None:
     """Item 9: main raised a traceback (OSError from mkdir)."""
     bag = read_only_dir / "bag"
     assert_refused(session("--output", str(bag), timeout=20.0), "Read-only file system", str(read_only_dir))
+
+
+def test_a_test_too_large_for_memory_is_refused_before_its_track_is_made(tmp_path: Path, monkeypatch) -> None:
+    """Item 8: the command track (and the pre-flight's copy) of a 4e7-sample test on a 2 GB machine is refused with
+    the bytes it needs and the machine's memory, before the pre-flight makes it."""
+    from rig_sim import memory
+
+    monkeypatch.setattr(memory, "machine_bytes", lambda: (4_000_000_000, 2_000_000_000))
+    bag = tmp_path / "bag"
+    res = session("--output", str(bag), "--set", "duration=40000", "--set", "start_delay=0")
+    assert_refused(res, "duration=40000", "this machine's memory (4.0 GB, 2.0 GB available now)", "11.5 GB")
+    no_node_started(bag)
