@@ -35,7 +35,7 @@ def _run(args: list[str], tmp_path: Path) -> tuple[int, str]:
 @pytest.mark.parametrize(("params", "word"), [
     (["-p", "rate:=-1.0"], "rate"), (["-p", "rate:=1000000.0"], "rate"),
     (["-p", "wait_for_subscribers:=false"], "wait_for_subscribers"), (["-p", "remap:=['garbage']"], "remap"),
-    (["-p", "topics:=['/nope']"], "/nope"),
+    (["-p", "topics:=['/nope']"], "/nope"), (["-p", "bag:=" + "x" * 5000], "at most 4096 characters"),
 ])
 def test_bad_player_parameters(ros_domain, small_bag: Path, tmp_path: Path, params: list[str], word: str) -> None:
     """Main: a traceback for rate -1 / 1e6, wait_for_subscribers:=false and remap:=['garbage']."""
