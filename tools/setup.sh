@@ -41,6 +41,7 @@ share_of() {  # $1 key: the step's progress in words
                   | tr -dc '0-9')
             if [ -n "$pct" ]; then echo "rig_interfaces $pct % built"; else echo "rig_interfaces: cmake + rosidl generation"; fi ;;
     kernels) echo "compiling (a cold compile is ~15 s of CPU)" ;;
+    venv) echo "python -m venv with its pip" ;;
   esac
 }
 ticker() {
@@ -105,8 +106,9 @@ colcon_build() {  # symlink install: editing Python sources needs no rebuild
 build_needed() { [ "$(cat install/.stamp-build 2>/dev/null)" != "$(build_hash)" ]; }
 
 if [ ! -x "$VENV/bin/python" ]; then
-  say "creating $VENV"
+  step_begin venv "creating $VENV"
   "$PY" -m venv "$VENV"
+  step_end venv
 fi
 req_hash=$(hash_of requirements.txt)
 if [ "$(cat "$VENV/.stamp-req" 2>/dev/null)" != "$req_hash" ]; then
