@@ -294,12 +294,33 @@ def create_node(prog: str, factory: Callable[[], Any], usage_errors: tuple[type[
         raise SystemExit(EXIT_USAGE) from None
 
 
+def loop_executor(node: Any) -> Any:
+    """The executor of ``node``'s main loop: one SingleThreadedExecutor per node, made at the first call.
+
+    ``rclpy.spin_once(node)`` uses the global executor and adds and removes the node on every call, i.e. on every
+    block; a persistent executor does neither (CPU per callback handed over: docs/performance.md, "Live chain").
+    """
+    executor = getattr(node, "rig_sim_executor", None)  # held here: a node refers to its executor only weakly
+    if executor is None:
+        from rclpy.executors import SingleThreadedExecutor
+
+        executor = node.rig_sim_executor = SingleThreadedExecutor(context=node.context)
+    if node not in executor.get_nodes():  # first call, or the node was spun elsewhere since
+        executor.add_node(node)
+    return executor
+
+
+def spin_once(node: Any, timeout: float = 0.05) -> None:
+    """Handle at most one ready callback of ``node`` (waiting up to ``timeout`` [s]) on its :func:`loop_executor`."""
+    loop_executor(node).spin_once(timeout_sec=timeout)
+
+
 def spin_while(node: Any, keep_going: Callable[[], bool], timeout: float = 0.05) -> None:
     """Spin ``node`` while ``keep_going()``, ROS is up and no stop signal has arrived."""
     import rclpy
 
     while rclpy.ok() and not stop_requested() and keep_going():
-        rclpy.spin_once(node, timeout_sec=timeout)
+        spin_once(node, timeout)
 
 
 # --------------------------------------------------------------------------------------------- guards

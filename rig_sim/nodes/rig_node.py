@@ -31,6 +31,7 @@ import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
@@ -44,6 +45,7 @@ from rig_sim.nodes import nodeutil, qos
 from rig_sim.nodes.convert import to_ros
 from rig_sim.nodes.nodeutil import Param
 from rig_sim.nodes.peers import RigPeers
+from rig_sim.nodes.timing import BlockTimes
 from rig_sim.paths import config_dir
 from rig_sim.rig import preflight
 from rig_sim.rig.actuator import ActuatorBank, ActuatorLimits, ServoParams
@@ -54,6 +56,9 @@ from rig_sim.rig.profiles import command_track, ramp_down
 EXIT_FAULT = nodeutil.EXIT_FAULT
 #: period of the status while a test runs [s] (2 Hz)
 STATUS_PERIOD = 0.5
+#: sample 0 waits at most this long [s] for every reader of /rig/test to acknowledge the description (a live reader
+#: acknowledges it long before sample 0 is due: the bound only matters for a reader that died while still matched)
+DESCRIPTION_ACK_WAIT = 2.0
 #: autostart listens this long [s] for the status of another rig in the domain (4 DDS announcement periods)
 PEER_DISCOVERY = 1.0
 #: consumers' diagnostics topics the rig listens to (DiagnosticStatus; an ERROR about the running test ends it)
@@ -112,6 +117,7 @@ class RunningTest:
     peak_vel: float = 0.0  # [m/s]
     peak_acc: float = 0.0  # [m/s^2]
     decile: int = 0  # last 10 % step logged
+    delivered: bool = False  # every reader of /rig/test has the description (or the wait for it is over)
 
     @property
     def n(self) -> int:
@@ -182,12 +188,26 @@ class RigNode(Node):
         self._timer = None
         self.finished = False
         self.refused = False
+        self._times = BlockTimes(("due", "begun", "stepped", "built", "published"))
+        warm_s = self._warm()
         self._publish_status()
         self.create_timer(STATUS_PERIOD, self._status_tick)
+        self.get_logger().info(f"ready: the per-block path and the logger run once in {warm_s:.2f} s")
         if self.get_parameter("autostart").value:
             self._autostart_t0 = time.monotonic()
             self._autostart_logged = -1.0
             self._autostart_timer = self.create_timer(0.05, self._autostart)
+
+    def _warm(self) -> float:
+        """Run the posts and the block message once, so a test's first block costs what every later one does; the
+        ``ready`` log line after it makes rclpy's first log call (which scans every loaded module: a pause of a
+        fraction of a second) before any test. Returns the time taken [s]."""
+        t0 = time.perf_counter()
+        rig = RigParameters()
+        bank = ActuatorBank(ActuatorLimits.from_rig(rig), ServoParams.from_rig(rig, _SPEC.sample_period))
+        z = np.zeros((4, 3))
+        to_ros(ActuatorState(), streams.actuator_state_dict(bank.step_block(z, z, z), 0))
+        return time.perf_counter() - t0
 
     # -------------------------------------------------------------- consumers in the graph
     def _subscriber_names(self, topic: str) -> set[str]:
@@ -365,25 +385,30 @@ class RigNode(Node):
                 return False, f"test refused: {refusal}", ""
             self.get_logger().warning("pre-flight: running into the limit on purpose (preflight:=allow): "
                                       f"{checked.breach_text()}")
-        start_ns = (time.time_ns() // 1_000_000) * 1_000_000
+        now_ns = time.time_ns()
+        start_ns = (now_ns // 1_000_000) * 1_000_000
+        # the pacing clock starts at the stamp of sample 0, and the block timer at once (its ticks fall one block
+        # period apart from here, each just after a block's last sample is due)
+        wall0 = time.monotonic() - (now_ns - start_ns) / 1e9
+        block = int(self.get_parameter("block_size").value)
+        rtf = float(self.get_parameter("real_time_factor").value)
+        self._timer = self.create_timer(max(block * spec.sample_period / rtf, 0.001) if rtf > 0 else 0.0005,
+                                        self._tick)
         if not spec.test_id:
             spec = dataclasses.replace(spec, test_id=f"{spec.profile}-{start_ns // 1_000_000}")
         tagged = nodeutil.tag_rig(spec.parameters_yaml, self.rig_id)  # who runs it: one rig per domain
         description = to_ros(TestDescription(), {**spec.to_dict(), "start_stamp": streams.time_dict(start_ns),
                                                  "parameters_yaml": tagged})
         self._pub_test.publish(description)
-        block = int(self.get_parameter("block_size").value)
-        rtf = float(self.get_parameter("real_time_factor").value)
         self._test = RunningTest(spec=spec, rig=rig, track=track, bank=bank, start_ns=start_ns, block=block,
-                                 rtf=rtf, wall0=time.monotonic(),
+                                 rtf=rtf, wall0=wall0,
                                  consumers=list(self.get_parameter("consumers").value),
                                  window=int(self.get_parameter("window_blocks").value))
         self._test_id = spec.test_id
         self._fault = ("", "")
+        self._times.reset()
         self._set_state(RigStatus.SETTLING if spec.start_delay > 0 else RigStatus.RUNNING,
                         f"test {spec.test_id} started: {spec.profile}, {spec.duration} s")
-        period = min(max(block * spec.sample_period / rtf / 5.0, 0.001), 0.01) if rtf > 0 else 0.0005
-        self._timer = self.create_timer(period, self._tick)
         self.get_logger().info(f"test {spec.test_id} started: {spec.profile} {spec.mode}, {spec.duration} s, "
                                f"{track.n} samples, block {block}, real-time factor "
                                f"{rtf or 'as fast as possible'}, consumers {self._test.consumers}")
@@ -393,16 +418,42 @@ class RigNode(Node):
         test = self._test
         if test is None or not self._running():
             return
+        if not test.delivered:
+            test.delivered = self._description_delivered(test)
+            if not test.delivered:
+                return
         if test.rtf > 0:
             # a block is released once its last sample is due at the real-time factor
             due = min(int((time.monotonic() - test.wall0) * test.rtf / test.spec.sample_period) + 1, test.n)
             while self._running() and (test.next + test.block <= due or (due == test.n > test.next)):
                 self._publish_block()
+            self._pace(test)
         else:
             for _ in range(8):  # a few blocks per tick, each gated by the consumers' progress
                 if not self._running() or not self._consumers_ready():
                     break
                 self._publish_block()
+
+    def _description_delivered(self, test: RunningTest) -> bool:
+        """Sample 0 leaves only once every matched reader of /rig/test has acknowledged the description (so a
+        consumer knows the test before its first block) -- or ``DESCRIPTION_ACK_WAIT`` after the start, logged."""
+        # a poll: 1 ns, as a zero timeout means 'unspecified' to rmw, i.e. wait forever
+        if self._pub_test.wait_for_all_acked(Duration(nanoseconds=1)):
+            return True
+        waited = time.monotonic() - test.wall0
+        if waited < DESCRIPTION_ACK_WAIT:
+            return False
+        self.get_logger().warning(f"test {test.spec.test_id}: the description was not acknowledged by every reader "
+                                  f"of {topics.TEST} within {waited:.1f} s; releasing sample 0 anyway")
+        return True
+
+    def _pace(self, test: RunningTest) -> None:
+        """Real time: a last block shorter than the others is due before the next block tick; tick then."""
+        left = test.n - test.next
+        if 0 < left < test.block and self._timer is not None:
+            due = test.wall0 + (test.n - 1) * test.spec.sample_period / test.rtf
+            self.destroy_timer(self._timer)
+            self._timer = self.create_timer(max(due - time.monotonic(), 0.001), self._tick)
 
     def _consumers_ready(self) -> bool:
         test = self._test
@@ -412,11 +463,18 @@ class RigNode(Node):
     def _publish_block(self) -> int:
         """Run the posts through the next block of commands and publish it; return its sample count."""
         test = self._test
+        t_begin = time.time_ns()
         spec, track, i0 = test.spec, test.track, test.next
         i1 = min(i0 + test.block, track.n)
         blk = test.bank.step_block(track.displacement[:, i0:i1], track.velocity[:, i0:i1],
                                    track.acceleration[:, i0:i1])
-        self._pub_state.publish(to_ros(ActuatorState(), streams.actuator_state_dict(blk, test.start_ns)))
+        t_stepped = time.time_ns()
+        msg = to_ros(ActuatorState(), streams.actuator_state_dict(blk, test.start_ns))
+        t_built = time.time_ns()
+        self._pub_state.publish(msg)
+        t_published = time.time_ns()
+        due = test.start_ns + int((i1 - 1) * spec.sample_period / test.rtf * 1e9) if test.rtf > 0 else t_begin
+        self._times.record(i0, (due, t_begin, t_stepped, t_built, t_published))
         test.next = i0 + blk.count
         if blk.count:
             test.peak_disp = max(test.peak_disp, float(np.max(np.abs(blk.displacement))))
@@ -469,6 +527,8 @@ class RigNode(Node):
             self.get_logger().error(f"test {self._test_id} ended in FAULT: {reason}")
         else:
             self.get_logger().info(f"test {self._test_id} ended: {reason}")
+        self.get_logger().info(f"test {self._test_id}: " + self._times.summary())
+        self._times.dump(self.get_name())
         if self.get_parameter("exit_on_finish").value:
             self.finished = True
 
@@ -575,7 +635,7 @@ def main(args: list[str] | None = None) -> None:
         # let reliable subscribers fetch the last samples and the final status before leaving
         deadline = time.monotonic() + (1.0 if node.finished else 0.3)
         while rclpy.ok() and time.monotonic() < deadline and nodeutil._Signals.count < 2:
-            rclpy.spin_once(node, timeout_sec=0.05)
+            nodeutil.spin_once(node, 0.05)
         if node.finished and nodeutil._Signals.count < 2:
             missing = node.flush(5.0)
             if missing:

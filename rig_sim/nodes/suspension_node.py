@@ -42,6 +42,7 @@ from rig_sim.model.params import load_vehicle
 from rig_sim.nodes import nodeutil, qos
 from rig_sim.nodes.convert import from_ros, stamp_ns, to_ros
 from rig_sim.nodes.nodeutil import Param
+from rig_sim.nodes.timing import BlockTimes
 from rig_sim.rig.description import MODELS, TestSpec
 
 #: gaps, model blow-ups and foreign input are reported here (and in the log)
@@ -130,6 +131,10 @@ class SuspensionNode(Node):
         self._pub_state = self.create_publisher(SuspensionState, topics.STATE, qos.STREAM)
         self._pub_progress = self.create_publisher(Progress, topics.PROGRESS, qos.PROGRESS)
         self._pub_diag = self.create_publisher(DiagnosticStatus, TOPIC_DIAGNOSTICS, qos.PROGRESS)
+        # ready before subscribing: for the rig, which starts a test once its consumers subscribe, subscribed = ready
+        warm_s = self._warm()
+        self.get_logger().info(f"ready: kernels loaded and every per-block path run once in {warm_s:.2f} s")
+        self._chains: dict[int, tuple] = {}  # start stamp [ns] -> (Simulator, SensorModel) built for that test
         self.create_subscription(TestDescription, topics.TEST,
                                  nodeutil.guarded(self, topics.TEST, self._on_test), qos.LATCHED)
         self.create_subscription(ActuatorState, topics.ACTUATOR,
@@ -141,6 +146,7 @@ class SuspensionNode(Node):
         self._pending: collections.deque = collections.deque()
         self._run: Run | None = None
         self._foreign_warned: set[int] = set()
+        self._times = BlockTimes(("received", "taken", "started", "converted", "integrated", "built", "published"))
         self.gaps = 0
         self.duplicates = 0
         self.finished = False
@@ -148,6 +154,22 @@ class SuspensionNode(Node):
         self._started_ns = time.time_ns()
         self._consumers_seen: set[str] = set()  # named consumers seen subscribed to both outputs
         self.create_timer(0.1, nodeutil.guarded(self, "timer", self._tick))
+
+    def _warm(self) -> float:
+        """Load every model's compiled kernels and run each per-block path once (integrate, sensor model, both
+        output messages, the input conversion), so that a test's first block costs what every later one does
+        (loading numba's cached kernels is most of it); returns the time taken [s]."""
+        t0 = time.perf_counter()
+        n = 3
+        for model in MODELS:
+            spec = TestSpec(model=model)
+            sim, sensors = make_chain(spec, self._vehicle)[1:]
+            block = sim.step_block(np.arange(n) * spec.sample_period, np.zeros((4, n)))
+            channels = sensors.process(block["channels"])
+            to_ros(SensorFrame(), streams.sensor_frame_dict(0, 0, spec.sample_period, channels))
+            to_ros(SuspensionState(), streams.suspension_state_dict(0, 0, spec.sample_period, block))
+        streams.actuator_arrays(from_ros(ActuatorState()))
+        return time.perf_counter() - t0
 
     def _tick(self) -> None:
         self._watch_consumers()
@@ -168,10 +190,12 @@ class SuspensionNode(Node):
         start = stamp_ns(msg.start_stamp)
         data.pop("start_stamp")
         try:
-            self._descriptions[start] = TestSpec.from_dict(data)
+            self._descriptions[start] = spec = TestSpec.from_dict(data)
         except ParameterError as exc:
             self.get_logger().error(f"ignoring invalid test description {msg.test_id}: {exc}")
             return
+        # the model chain is built now, before the test's first block arrives (>= one block period later)
+        self._chains = {start: make_chain(spec, self._vehicle)[1:]}
         run = self._run
         if run is not None and start != run.start_ns and not self._ended(run):
             self.get_logger().warning(f"test description of {msg.test_id} received while following test "
@@ -195,9 +219,11 @@ class SuspensionNode(Node):
                 return
             self._rig_done_test = msg.test_id
             self._log_end()
+        self._drain()  # blocks held for this status go on at once, not at the next timer tick
 
-    def _on_actuator(self, msg: ActuatorState) -> None:
-        self._pending.append((time.monotonic(), msg))
+    def _on_actuator(self, msg: ActuatorState, info: dict) -> None:
+        # the DDS reception time and the time the executor handed the block over start its timeline
+        self._pending.append((time.monotonic(), msg, (info["received_timestamp"], time.time_ns())))
         self._drain()
 
     # ------------------------------------------------------------------ test identity
@@ -213,7 +239,7 @@ class SuspensionNode(Node):
 
     def _drain(self) -> None:
         while self._pending:
-            arrived, msg = self._pending[0]
+            arrived, msg, marks = self._pending[0]
             start = self._start_of(msg)
             run = self._run
             if run is None or start != run.start_ns:
@@ -228,7 +254,7 @@ class SuspensionNode(Node):
                 if not self._begin(msg, start, waited=time.monotonic() - arrived):
                     return  # waiting for the test description / the rig's status
             self._pending.popleft()
-            self._process(msg)
+            self._process(msg, marks)
 
     def _begin(self, msg: ActuatorState, start: int, waited: float) -> bool:
         """Set up a new run for the test whose sample ``msg.first_index`` this is; False = wait."""
@@ -247,12 +273,13 @@ class SuspensionNode(Node):
         publish_from = 0
         if status is not None and self.get_name() in status.consumers:
             publish_from = int(status.consumer_next_index[list(status.consumers).index(self.get_name())])
-        _, sim, sensors = make_chain(spec, self._vehicle)
+        sim, sensors = self._chains.pop(start, None) or make_chain(spec, self._vehicle)[1:]
         self._run = Run(spec=spec, sim=sim, sensors=sensors, start_ns=start, next=int(msg.first_index),
                         publish_from=publish_from, last_input=time.monotonic(),
                         liftoff=LiftoffWatch(self._vehicle, spec.model))
         self._foreign_warned.discard(start)
         self.gaps = self.duplicates = 0
+        self._times.reset()
         text = f"test {spec.test_id or '?'}: {spec.model} model, sample period {msg.sample_period} s"
         if msg.first_index > 0:
             text += (f"; joined at sample {msg.first_index} (the stream's history starts there): the model starts "
@@ -264,10 +291,12 @@ class SuspensionNode(Node):
         return True
 
     # ------------------------------------------------------------------ the model
-    def _process(self, msg: ActuatorState) -> None:
+    def _process(self, msg: ActuatorState, marks: tuple[int, int]) -> None:
         run = self._run
+        t_start = time.time_ns()
         data = from_ros(msg)
         _, first, period, disp, _ = streams.actuator_arrays(data)
+        t_converted = time.time_ns()
         run.last_input = time.monotonic()
         if first < run.next:
             self.duplicates += 1
@@ -296,15 +325,20 @@ class SuspensionNode(Node):
         if run.liftoff is not None and run.liftoff.rows:
             self._warn_liftoff(run, run.liftoff.check(t, disp, block))
         channels = run.sensors.process(block["channels"])
+        t_integrated = time.time_ns()
         run.next = first + disp.shape[1]
         run.last_zr = disp[:, -1].copy()
         run.processed += disp.shape[1]
+        t_built = t_integrated
         if first >= run.publish_from:
             start = run.start_ns
-            self._pub_sensors.publish(to_ros(SensorFrame(), streams.sensor_frame_dict(start, first, period, channels)))
-            self._pub_state.publish(to_ros(SuspensionState(),
-                                           streams.suspension_state_dict(start, first, period, block)))
+            frame = to_ros(SensorFrame(), streams.sensor_frame_dict(start, first, period, channels))
+            state = to_ros(SuspensionState(), streams.suspension_state_dict(start, first, period, block))
+            t_built = time.time_ns()
+            self._pub_sensors.publish(frame)
+            self._pub_state.publish(state)
         self._pub_progress.publish(Progress(consumer=self.get_name(), test_id=run.spec.test_id, next_index=run.next))
+        self._times.record(first, (*marks, t_start, t_converted, t_integrated, t_built, time.time_ns()))
         self._log_end()
 
     def _bridge(self, run: Run, first: int, zr_next: np.ndarray) -> None:
@@ -344,7 +378,9 @@ class SuspensionNode(Node):
         status = self._status.get(run.spec.test_id)
         self.get_logger().info(f"test {run.spec.test_id} ended ({status.state_name if status else 'rig done'}): "
                                f"{run.processed} samples computed, published from sample {run.publish_from} to "
-                               f"{run.next - 1}, gaps {self.gaps}, duplicates ignored {self.duplicates}")
+                               f"{run.next - 1}, gaps {self.gaps}, duplicates ignored {self.duplicates}; "
+                               + self._times.summary())
+        self._times.dump(self.get_name())
 
     def flush(self) -> list[str]:
         """Before leaving: the named ``consumers`` subscribe to the outputs and every reliable reader has acknowledged
@@ -389,7 +425,7 @@ def main(args: list[str] | None = None) -> None:
     code = nodeutil.EXIT_OK
     try:
         while rclpy.ok() and not node.finished and not nodeutil.stop_requested():
-            rclpy.spin_once(node, timeout_sec=0.05)
+            nodeutil.spin_once(node, 0.05)
             if exit_on_finish and node.done():
                 quiet_since = quiet_since or time.monotonic()
                 if time.monotonic() - quiet_since > 1.0:
@@ -400,7 +436,7 @@ def main(args: list[str] | None = None) -> None:
             code = nodeutil.EXIT_FAULT
             deadline = time.monotonic() + 0.5
             while rclpy.ok() and time.monotonic() < deadline and not nodeutil.stop_requested():
-                rclpy.spin_once(node, timeout_sec=0.05)
+                nodeutil.spin_once(node, 0.05)
         node.flush()
     finally:
         node.destroy_node()
