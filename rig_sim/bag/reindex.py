@@ -14,8 +14,8 @@ from pathlib import Path
 
 import yaml
 
+from rig_sim.bag.bagmeta import ROS_DISTRO, metadata_map, metadata_yaml_text, write_atomic
 from rig_sim.bag.reader import Bag
-from rig_sim.bag.writer import ROS_DISTRO, metadata_map, metadata_yaml_text, write_atomic
 
 
 def _profiles(text: str) -> list[dict]:
