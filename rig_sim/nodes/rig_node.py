@@ -215,7 +215,7 @@ class RigNode(Node):
 
     def _autostart(self) -> None:
         """Start the parameter-described test once every consumer subscribes (or the wait is over)."""
-        consumers = list(self.get_parameter("consumers").value)
+        consumers = [c for c in self.get_parameter("consumers").value if c]  # [''] = none, not a node named ''
         wanted = len(consumers)
         waited = time.monotonic() - self._autostart_t0
         limit = self.get_parameter("autostart_wait").value
@@ -402,7 +402,7 @@ class RigNode(Node):
         self._pub_test.publish(description)
         self._test = RunningTest(spec=spec, rig=rig, track=track, bank=bank, start_ns=start_ns, block=block,
                                  rtf=rtf, wall0=wall0,
-                                 consumers=list(self.get_parameter("consumers").value),
+                                 consumers=[c for c in self.get_parameter("consumers").value if c],
                                  window=int(self.get_parameter("window_blocks").value))
         self._test_id = spec.test_id
         self._fault = ("", "")
