@@ -39,6 +39,8 @@ EXEMPT: dict[str, str] = {
     "install/rig_sim/lib/rig_sim/player": "live replay into a suspension: tests/live/test_player*.py",
     "python -m rig_sim.cli twr": "time waveform replication, several simulated iterations: tests/unit/test_twr.py "
                                  "and bench/bench_twr.py",
+    "python -m rig_sim.cli random": "random vibration control with the user's spec file (spec.yaml), tens of "
+                                    "frames: tests/unit/test_control_random.py",
     "python -m rig_sim.cli road": "a measured road file the user supplies (roads/measured.crg): the formats tests",
     "python -m rig_sim.cli run --test my_road.yaml": "the user's own test file (my_road.yaml): the measured-road "
                                                      "tests",
