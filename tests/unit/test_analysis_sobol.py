@@ -22,13 +22,14 @@ def test_ishigami_analytic_values() -> None:
 
 
 def test_ishigami_indices_within_bootstrap_interval() -> None:
-    N = 2**13
+    N = 2**11  # 16384 model runs: 95 % half-widths ~0.02-0.06, narrower than the gaps between the three ST
     X = so.sample(PROBLEM, N, seed=1)
     assert X.shape == (so.design_size(PROBLEM, N), 3)
     res = so.analyze(PROBLEM, so.ishigami(X), seed=1, names_out=["ishigami"])
     s1, stt = so.ishigami_analytic()
     assert np.all(np.abs(res.S1[0] - s1) <= res.S1_conf[0]), (res.S1, res.S1_conf)
     assert np.all(np.abs(res.ST[0] - stt) <= res.ST_conf[0]), (res.ST, res.ST_conf)
+    assert res.S1_conf[0].max() < 0.07 and res.ST_conf[0].max() < 0.07  # an interval that can tell them apart
     assert res.ranking("ST")["ishigami"] == ["x1", "x2", "x3"]
     assert len(res.to_table().rows) == 3
 
