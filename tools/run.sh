@@ -70,8 +70,10 @@ fi
 runs=$(grep -m1 -o '[0-9]* runs in the design x roads; [0-9]* written, [0-9]* already finished, [0-9]* failed' \
   "$logs/campaign.txt" | sed 's/ in the design x roads//' || true)
 echo
+setup_s=$(cat build/.setup-seconds 2>/dev/null || echo 0)
+run_s=$(( $(date +%s) - t_run ))
 echo "======== rig_sim make run: $( [ $session_rc -eq 0 ] && [ $campaign_rc -eq 0 ] && echo done || echo 'done with errors' )" \
-  "in $(minsec $(( $(date +%s) - t_run ))) (set-up before it: $(cat build/.setup-seconds 2>/dev/null || echo '?') s) ========"
+  "in $(minsec $(( setup_s + run_s ))) (set-up $(minsec "$setup_s") + session and campaign $(minsec "$run_s")) ========"
 echo "live session   heave step (5 s): $state, $samples samples, $(minsec "$t_session") (exit $session_rc)"
 if [ -f "$summary" ]; then
   echo "  summary      $summary"
