@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -449,6 +450,11 @@ def _cmd_reindex(args: argparse.Namespace) -> int:
     return 0
 
 
+def _one_line_warning(message, category, filename, lineno, line=None) -> str:
+    """A warning as the user reads it: one line, no internal file:line or source line."""
+    return f"analysis: warning: {message}\n"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit code."""
     import yaml
@@ -457,6 +463,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from rig_sim.errors import ParameterError
 
     args = _parser().parse_args(argv)
+    warnings.formatwarning = _one_line_warning
     try:
         return int(args.fn(args))
     except (CampaignError, ParameterError, BagError) as exc:

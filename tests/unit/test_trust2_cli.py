@@ -103,3 +103,27 @@ def test_a_report_of_too_few_runs_is_one_line(tmp_path: Path, capsys) -> None:
     capsys.readouterr()
     assert analysis_main(["report", str(d)]) == 2
     one_line(capsys, "4 finished runs", "needs at least")
+
+
+def test_bag_warnings_are_one_line_without_internals(tmp_path: Path) -> None:
+    """Item 12: BagWarnings came with an internal file:line and the source line."""
+    import subprocess
+    import sys
+
+    sys.path.insert(0, str(ROOT / "tests"))
+    from bag_samples import SENSOR, block
+
+    from rig_sim.bag import BagWriter
+
+    bag = tmp_path / "cut"
+    with BagWriter(bag, chunk_size=20_000) as w:
+        w.add_topic("/suspension/sensors", SENSOR)
+        for b in range(40):
+            w.write_message("/suspension/sensors", block(SENSOR, b * 100, 100), 10**9 + b)
+    mcap = bag / "cut_0.mcap"
+    mcap.write_bytes(mcap.read_bytes()[: mcap.stat().st_size * 2 // 3])  # an unfinished recording
+    res = subprocess.run([sys.executable, "-m", "analysis", "summary", str(bag), "-o", str(tmp_path / "out")],
+                         capture_output=True, text=True, timeout=120, cwd=ROOT)
+    warned = [ln for ln in res.stderr.splitlines() if "truncated MCAP file" in ln]
+    assert warned and all(ln.startswith("analysis: warning: ") for ln in warned), res.stderr
+    assert ".py:" not in res.stderr and "Traceback" not in res.stderr, res.stderr
