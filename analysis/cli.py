@@ -374,7 +374,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--transient", type=float, default=None, help="seconds discarded (default: the campaign's)")
     p.add_argument("--from-bags", action="store_true", help="re-read every kept bag instead of the rows the "
                    "campaign workers read from the bags")
-    p.add_argument("--workers", type=int, default=None)
+    p.add_argument("--workers", type=_at_least(0), default=None)
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(fn=_cmd_metrics)
     p = sub.add_parser("report", help="PCC tables (paper Table 4 layout), figures and one HTML report")
