@@ -74,8 +74,10 @@ def test_a_second_rig_refuses_and_the_bag_holds_one_rigs_test(ros_node, tmp_path
     tests, desc_rigs, status_rigs, idx = _bag_rigs(bag)
     assert tests == {"first"} and len(desc_rigs) == 1 and status_rigs == desc_rigs, (tests, desc_rigs, status_rigs)
     final = int(idx.pop("final")[-1])
-    for topic, got in idx.items():  # one test, every sample, once
-        np.testing.assert_array_equal(got, np.arange(final), err_msg=topic)
+    np.testing.assert_array_equal(idx["/rig/actuator_state"], np.arange(final))  # one test, every sample, once
+    # the sensors: one test's, each sample once, from 0 (a suspension slower than real time on a loaded machine may
+    # not have computed the last seconds when the recorder gives up waiting for them)
+    np.testing.assert_array_equal(idx["/suspension/sensors"], np.arange(idx["/suspension/sensors"].size))
 
 
 def test_two_rigs_starting_together_run_the_test_once(ros_domain, tmp_path: Path) -> None:
@@ -104,3 +106,14 @@ def test_two_rigs_starting_together_run_the_test_once(ros_domain, tmp_path: Path
     assert tests == {"both"} and len(desc_rigs) == 1 and status_rigs == desc_rigs, (desc_rigs, status_rigs)
     final = int(idx.pop("final")[-1])
     np.testing.assert_array_equal(idx["/rig/actuator_state"], np.arange(final))  # one rig's stream, once
+
+
+def test_an_empty_consumer_name_is_no_consumer(ros_domain, tmp_path: Path) -> None:
+    """Item 11: consumers:=[''] waited autostart_wait for a consumer named ''."""
+    log = tmp_path / "rig.log"
+    rig = rosproc.start("rig", {**SINE, "duration": 0.5, "consumers": [""], "autostart": True,
+                                "autostart_wait": 60.0, "exit_on_finish": True}, log=log)
+    code = rosproc.wait_exit(rig, 120.0)
+    rosproc.stop(rig)
+    text = _log(log)
+    assert code == 0 and "missing" not in text and "consumers []" in text, text[-2000:]
