@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -60,3 +61,19 @@ def test_echo_of_a_stream_gets_every_block(rig: Path) -> None:
     assert len(lines) == 40 and "not received" not in err, (len(lines), err)
     assert firsts == list(range(firsts[0], firsts[0] + 40 * 50, 50)), firsts
 
+
+
+def test_progress_lines_stop_at_stop(rig: Path) -> None:
+    """Issue 21: '90 % (3.5 of 10 s)' was logged after ctl stop (the ramp-down's shorter track)."""
+    started = ctl("start", SINE, "--set", "duration=20", "--set", "start_delay=0", "--timeout", "60")
+    assert started.returncode == 0, started.stderr
+    deadline = time.monotonic() + 60.0
+    while "10 % (" not in rig.read_text() and time.monotonic() < deadline:  # the test is under way
+        time.sleep(0.05)
+    assert ctl("stop", "--timeout", "60").returncode == 0
+    deadline = time.monotonic() + 60.0
+    while "ended: stopped" not in rig.read_text() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    text = rig.read_text()
+    after = text[text.index("stop requested"):]
+    assert "ended: stopped" in after and " % (" not in after, after
