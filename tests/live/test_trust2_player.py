@@ -64,3 +64,44 @@ def test_an_unknown_parameter_is_warned_with_the_closest_name(ros_domain, small_
     code, text = _run(["--ros-args", "-p", f"bag:={small_bag}", "-p", "rat:=0.0", "-p", "wait_for_subscribers:=0"],
                       tmp_path)
     assert code == 0 and "unknown parameter 'rat' ignored; did you mean 'rate'?" in text, (code, text)
+
+
+def test_a_replayed_status_does_not_reach_a_live_bag(ros_node, tmp_path: Path) -> None:
+    """Item 5: a player with publish_status:=true during a live recording put foreign /rig/status rows into the
+    live bag while the recorder's log said they were ignored."""
+    from analysis.reader import open_bag
+    from rig_interfaces.msg import RigStatus
+    from rig_interfaces.srv import StopTest
+    from rig_sim import topics
+    from rig_sim.engine.run import run_test
+    from rig_sim.model.params import load_vehicle
+    from rig_sim.nodes import qos
+    from rig_sim.recording import write_run_bag
+    from rig_sim.rig.description import TestSpec
+
+    node, executor = ros_node
+    status: list = []
+    node.create_subscription(RigStatus, topics.STATUS, status.append, qos.LATCHED)
+    old = write_run_bag(run_test(TestSpec(test_id="old", duration=0.5, start_delay=0.0), load_vehicle()),
+                        tmp_path / "old", 10**18)
+    live = tmp_path / "live"
+    rec = rosproc.start("recorder", {"output": str(live), "stop_on_finish": True}, log=tmp_path / "recorder.log")
+    rig = rosproc.start("rig", {"profile": "sine", "amplitude": 0.005, "duration": 120.0, "start_delay": 0.0,
+                                "test_id": "live", "autostart": True, "autostart_wait": 120.0,
+                                "consumers": ["recorder"], "exit_on_finish": True}, log=tmp_path / "rig.log")
+    try:
+        assert rosproc.spin_until(executor, lambda: any(s.test_id == "live" and s.state_name == "running"
+                                                        for s in status), 180.0)
+        player = rosproc.start("player", {"bag": str(old), "rate": 0.0, "publish_status": True,
+                                          "wait_for_subscribers": 0}, log=tmp_path / "player.log")
+        assert rosproc.spin_until(executor, lambda: player.poll() is not None, 120.0)
+        assert rosproc.spin_until(executor, lambda: any(s.test_id == "old" for s in status), 10.0)  # it was sent
+        rosproc.call(node, executor, StopTest, topics.SERVICE_STOP, StopTest.Request(reason="done"))
+        assert rosproc.wait_exit(rec, 120.0) == 0
+    finally:
+        rosproc.stop(rig)
+        rosproc.stop(rec)
+    with open_bag(live) as b:
+        ids = {r.msg["test_id"] for r in b.read_messages(["/rig/status"])}
+    assert "old" not in ids and "live" in ids, ids
+    assert "ignored (not written)" in (tmp_path / "recorder.log").read_text()
