@@ -7,9 +7,10 @@ and the load average).
     cd /work/main && source tools/env.sh && python bench/bench_kernel_ab.py --against HEAD~1 [--model corner]
         [--sets 256] [--duration 5] [--repeat 9]
 
-The corner is timed through ``corner_sets`` (the 8-lane batch loop ``run_batch`` uses), the full vehicle through
-``simulate_sets``. A folder may hold only some of the three files (the others are the package's); a B kernel that
-defines ``bench_params(D)`` gets its parameter table converted by it (a prototype with another layout).
+The corner is timed through ``corner_sets`` (the 8-lane batch loop ``run_batch`` uses; ``--loop simulate``: the
+one-set loop of the live Simulator and ``run_test``), the full vehicle through ``simulate_sets``. A folder may hold
+only some of the three files (the others are the package's); a B kernel that defines ``bench_params(D)`` gets its
+parameter table converted by it (a prototype with another layout).
 """
 
 from __future__ import annotations
@@ -87,7 +88,7 @@ def inputs(model: str, sets: int, duration: float):
     return D, np.ascontiguousarray(post), spec.sample_period, np.array(sel, dtype=np.int64)
 
 
-def runner(model: str, D: np.ndarray, U: np.ndarray, dt: float, sel: np.ndarray):
+def runner(model: str, D: np.ndarray, U: np.ndarray, dt: float, sel: np.ndarray, loop: str = "batch"):
     """fn(kernel module) -> (CPU s, outputs) of one run of every set."""
     N, n = D.shape[0], U.shape[1]
     ns = 4 if model == "corner" else 14
@@ -98,10 +99,11 @@ def runner(model: str, D: np.ndarray, U: np.ndarray, dt: float, sel: np.ndarray)
         fk, fx = np.full(N, -1, np.int64), np.zeros((N, ns))
         S = np.empty((1, ns, 1))
         t0 = time.process_time()
-        if model == "corner":
+        if model == "corner" and loop == "batch":
             mod.corner_sets(Dm, U, dt, 1e3, sel, False, Y, S, False, 0, N, fk, fx)
         else:
-            mod.simulate_sets(mod.MODEL_VEHICLE, Dm, U, dt, 1, 1e3, sel, False, Y, S, False, 0, N, fk, fx)
+            tag = mod.MODEL_CORNER if model == "corner" else mod.MODEL_VEHICLE
+            mod.simulate_sets(tag, Dm, U, dt, 1, 1e3, sel, False, Y, S, False, 0, N, fk, fx)
         return time.process_time() - t0, Y
 
     return run
@@ -111,12 +113,13 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--against", required=True, help="git revision or folder of the B side's kernel files")
     ap.add_argument("--model", choices=("corner", "full_vehicle"), default="corner")
+    ap.add_argument("--loop", choices=("batch", "simulate"), default="batch", help="the corner's loop")
     ap.add_argument("--duration", type=float, default=5.0, help="test length [s]")
     ap.add_argument("--sets", type=int, default=256, help="parameter sets")
     ap.add_argument("--repeat", type=int, default=9, help="interleaved repeats")
     args = ap.parse_args()
     D, U, dt, sel = inputs(args.model, args.sets, args.duration)
-    run = runner(args.model, D, U, dt, sel)
+    run = runner(args.model, D, U, dt, sel, args.loop)
     with tempfile.TemporaryDirectory() as tmp:
         sides = {"A package": kernel, f"B {args.against}": load_b(args.against, Path(tmp))}
         ref = {k: run(m)[1] for k, m in sides.items()}  # compile + first touch
@@ -127,7 +130,8 @@ def main() -> None:
                 times[k].append(run(sides[k])[0])
     samples = args.sets * U.shape[1]
     print(os.popen("uptime").read().strip())
-    print(f"{args.model}: {args.sets} sets x {U.shape[1]} samples, {args.repeat} interleaved repeats; "
+    loop = "simulate" if args.model != "corner" else args.loop
+    print(f"{args.model} ({loop}): {args.sets} sets x {U.shape[1]} samples, {args.repeat} interleaved repeats; "
           f"results equal bit for bit: {same}")
     for k, ts in times.items():
         ts.sort()
