@@ -21,13 +21,12 @@ compiled code cannot call a Python model and must not allocate per stage. :func:
 stages out once more because its state is (4, LANES) columns, not one vector: calling :func:`_rk4` per lane
 would give up the SIMD evaluation across lanes that is the point of that loop.
 
-The equations read the corner's parameters by name (``corner_eqs.CornerRecord``: ``p.ks``), here made per lane
-from the structure-of-arrays table (``lane_record(DT, g)``): a record of floats that after inlining compiles to the
-same loads as indexing ``DT[:, g]`` (same instruction count and mix, equal speed within noise;
-bench/bench_kernel_ab.py, docs/performance.md). Two index maps stay: the vehicle's per-corner entries
-(``d[V_LX + i]``, indexed by the corner loop, which a record's fixed names cannot be) and the work vectors
-(``w[o + VW_GEO + W_Q2]``, written in place by one function at a per-corner offset and read by the next; a record
-is immutable).
+Parameters and work values stay positional index maps (``d[R_CS]``, ``w[o + VW_GEO + W_Q2]``), measured: the
+corner's parameters read by name through a record of floats (a namedtuple built from the vector or from a lane of
+the structure-of-arrays table) compile to the same 8-lane loop and run the corner as fast, but the full vehicle
+ran 7-13 % slower (the record's loads are held across the arm angle's libm calls), and the equations are shared
+by both models (bench/bench_kernel_ab.py against the commit that tried it; docs/performance.md). A record is
+immutable, so the work vectors, written in place at a per-corner offset, could not be one anyway.
 
 The scratch arrays of :func:`corner_group` live in its stack frame (:func:`_stack`, numba's codegen API):
 heap arrays (``np.empty``) instead make the corner batch ~1.7x slower, because LLVM can then no longer keep
@@ -50,9 +49,7 @@ from rig_sim.model.corner_eqs import (
     corner_eval,
     corner_eval_cs,
     corner_outputs,
-    corner_record,
     geometry_angle_outputs,
-    lane_record,
 )
 from rig_sim.model.vehicle_eqs import N_VWORK, V_NSENS, VY_SENSOR, vehicle_eval, vehicle_outputs
 
@@ -122,16 +119,8 @@ def n_outputs(model: str, d: np.ndarray) -> int:
     return N_OUTPUTS if model == "corner" else VY_SENSOR + int(d[V_NSENS])
 
 
-def _params(model, d):
-    """The parameters ``model``'s equations take (compiled only): the corner's by name (``corner_record``, read
-    from the vector once per run, not once per evaluation, where its loads would be held across the libm calls),
-    the full vehicle's vector ``d`` (its equations read the front corners' record where they use it)."""
-    raise NotImplementedError
-
-
 def _eval(model, d, x, u, xd, w) -> None:
-    """xdot of ``model`` with parameters d = ``_params(model, vector)`` (compiled only: the overload below picks
-    the model's equations at compile time)."""
+    """xdot of ``model`` (compiled only: the overload below picks the model's equations at compile time)."""
     raise NotImplementedError
 
 
@@ -148,13 +137,6 @@ def _ns(model) -> int:
 def _ny(model, d) -> int:
     """Output vector length of ``model`` (compiled only, see ``_eval``)."""
     raise NotImplementedError
-
-
-@overload(_params)
-def _ov_params(model, d):
-    if _is_corner(model):
-        return lambda model, d: corner_record(d)
-    return lambda model, d: d
 
 
 @overload(_eval)
@@ -186,23 +168,22 @@ def _ov_ny(model, d):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _rk4(model: int, p: object, x: np.ndarray, k1: np.ndarray, u0: np.ndarray, u1: np.ndarray, h: float,
+def _rk4(model: int, d: np.ndarray, x: np.ndarray, k1: np.ndarray, u0: np.ndarray, u1: np.ndarray, h: float,
          ns: int, um: np.ndarray, xs: np.ndarray, k2: np.ndarray, k3: np.ndarray, k4: np.ndarray,
          w: np.ndarray) -> None:
-    """One RK4 step of size h [s] of x in place, k1 = f(x, u0) given (``integrator.rk4_step``); p =
-    ``_params(model, vector)``."""
+    """One RK4 step of size h [s] of x in place, k1 = f(x, u0) given (``integrator.rk4_step``)."""
     for i in range(4):
         um[i] = 0.5 * (u0[i] + u1[i])
     h2 = 0.5 * h
     for i in range(ns):
         xs[i] = x[i] + h2 * k1[i]
-    _eval(model, p, xs, um, k2, w)
+    _eval(model, d, xs, um, k2, w)
     for i in range(ns):
         xs[i] = x[i] + h2 * k2[i]
-    _eval(model, p, xs, um, k3, w)
+    _eval(model, d, xs, um, k3, w)
     for i in range(ns):
         xs[i] = x[i] + h * k3[i]
-    _eval(model, p, xs, u1, k4, w)
+    _eval(model, d, xs, u1, k4, w)
     c = h / 6.0
     for i in range(ns):
         x[i] = x[i] + c * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
@@ -223,7 +204,6 @@ def simulate(model: int, d: np.ndarray, x: np.ndarray, up: np.ndarray, has_up: b
     ns = _ns(model)
     n = U.shape[1]
     ny = _ny(model, d)
-    p = _params(model, d)
     k1 = np.empty(ns)
     k2 = np.empty(ns)
     k3 = np.empty(ns)
@@ -251,7 +231,7 @@ def simulate(model: int, d: np.ndarray, x: np.ndarray, up: np.ndarray, has_up: b
                     for i in range(4):
                         ua[i] = up[i]
                 if j or not have_k1:  # (at j = 0, k1 = f(x, up) is the previous sample's evaluation)
-                    _eval(model, p, x, ua, k1, w)
+                    _eval(model, d, x, ua, k1, w)
                 if j + 1 < substeps:
                     c = (j + 1) / substeps
                     for i in range(4):
@@ -259,14 +239,14 @@ def simulate(model: int, d: np.ndarray, x: np.ndarray, up: np.ndarray, has_up: b
                 else:
                     for i in range(4):
                         ub[i] = u[i]
-                _rk4(model, p, x, k1, ua, ub, h, ns, um, xs, k2, k3, k4, w)
+                _rk4(model, d, x, k1, ua, ub, h, ns, um, xs, k2, k3, k4, w)
             for i in range(ns):
                 if not (abs(x[i]) <= bound):  # also catches NaN
                     return k
         has_up = True
-        _eval(model, p, x, u, k1, w)  # outputs at sample k = first stage of the next step
+        _eval(model, d, x, u, k1, w)  # outputs at sample k = first stage of the next step
         have_k1 = True
-        _outputs(model, p, x, k1, w, y, angles)
+        _outputs(model, d, x, k1, w, y, angles)
         for j in range(nsel):
             Y[j, k] = y[sel[j]]
         if store_state:
@@ -368,17 +348,17 @@ def corner_group(D: np.ndarray, U: np.ndarray, dt: float, bound: float, sel: np.
                 kn = 0
             Kn = K[kn]
             for g in range(LANES):
-                CS[0, g], CS[1, g] = arm_cos_sin(lane_record(DT, g), XS[2, g])
+                CS[0, g], CS[1, g] = arm_cos_sin(DT[:, g], XS[2, g])
             for g in range(LANES):
-                corner_eval_cs(lane_record(DT, g), XS[:, g], us, Kn[:, g], W[:, g], CS[0, g], CS[1, g])
+                corner_eval_cs(DT[:, g], XS[:, g], us, Kn[:, g], W[:, g], CS[0, g], CS[1, g])
         if live == 0:
             break
         K1 = K[0]
         for g in range(LANES):
-            corner_outputs(lane_record(DT, g), X[:, g], K1[:, g], W[:, g], YV[:, g], False)
+            corner_outputs(DT[:, g], X[:, g], K1[:, g], W[:, g], YV[:, g], False)
         if angles:
             for g in range(LANES):
-                geometry_angle_outputs(lane_record(DT, g), W[:, g], 0, YV[:, g], 0)
+                geometry_angle_outputs(DT[:, g], W[:, g], 0, YV[:, g], 0)
         for g in range(m):
             if LIVE[0, g] != 0.0:
                 for j in range(nsel):

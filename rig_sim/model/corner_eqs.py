@@ -7,8 +7,7 @@ equations is tests/oracle_models.py; tests/test_model_oracle.py proves both agre
 
 Parameters travel as one float64 vector ``d`` per parameter set, laid out by the named indices ``P_*`` below:
 the raw ``CornerParams`` and ``KinematicsParams`` fields (``R_*``, SI units) followed by the constants derived
-from them once by :func:`corner_derive` (static strut length, trig of theta0, strut top position, ...). The
-equations read it by name, ``p.ks``, ``p.l0``, through the record :data:`CornerRecord` (no cost, see there).
+from them once by :func:`corner_derive` (static strut length, trig of theta0, strut top position, ...).
 Intermediates of one evaluation are named entries ``W_*`` of a work vector, never positional tuples.
 
 No fastmath: IEEE operations in source order (no reassociation, no FMA contraction), libm transcendentals, so
@@ -19,7 +18,6 @@ Equations: see rig_sim/model/corner.py's module doc and docs/model.md.
 from __future__ import annotations
 
 import math
-from collections import namedtuple
 
 import numpy as np
 from numba import njit
@@ -58,17 +56,6 @@ P_COSA = 23  # cos(alpha)
 P_SINA = 24  # sin(alpha)
 N_PARAMS = 25
 
-#: the parameter vector read by name: the compiled equations take a ``CornerRecord`` (p.ks, p.l0), made from a
-#: vector by :func:`corner_record` or from a lane of the batch kernel's table by :func:`lane_record`. A namedtuple
-#: of floats, so after inlining the compiler loads only the fields an equation reads, straight from the vector:
-#: the same machine code as indexing the vector (bench/bench_kernel_ab.py; docs/performance.md).
-CornerRecord = namedtuple("CornerRecord", (*RAW_FIELDS, "a2", "b2", "phi", "l0", "sin0", "cos0", "dl0", "wy", "wz",
-                                           "sigma0", "cosa", "sina"))
-# the fields are the vector's entries in order (the index maps above write the vector; the equations read names)
-assert len(CornerRecord._fields) == N_PARAMS and CornerRecord._fields.index("sina") == P_SINA
-assert [CornerRecord._fields[i] for i in (R_MS, R_C, R_TYRE_MIN, P_A2, P_L0)] == ["ms", "C", "tyre_min_force", "a2",
-                                                                                 "l0"]
-
 # ---------------------------------------------------------------------------------- intermediates of one evaluation
 W_Z = 0  # tyre deflection zq - zr [m] (+ compression is negative: Z < 0 pushes up)
 W_DLEN = 1  # strut length change l - l0 [m]
@@ -86,21 +73,6 @@ Y_CAMBER, Y_CASTER, Y_KINGPIN, Y_ZS_DDOT, Y_ZU_DDOT, Y_TYRE = range(9, 15)
 N_OUTPUTS = 15
 #: outputs that need the kinematic angles (three atan2; skipped when none of them is stored)
 ANGLE_OUTPUTS = ("camber", "caster", "kingpin")
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def corner_record(d: np.ndarray) -> CornerRecord:
-    """The corner parameters of vector ``d`` (``P_*`` layout, from offset 0) by name."""
-    return CornerRecord(d[0], d[1], d[2], d[3], d[4], d[5], d[6], d[7], d[8], d[9], d[10], d[11], d[12], d[13],
-                        d[14], d[15], d[16], d[17], d[18], d[19], d[20], d[21], d[22], d[23], d[24])
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def lane_record(DT: np.ndarray, g: int) -> CornerRecord:
-    """The corner parameters of lane g of a structure-of-arrays table DT (N_PARAMS, lanes) by name."""
-    return CornerRecord(DT[0, g], DT[1, g], DT[2, g], DT[3, g], DT[4, g], DT[5, g], DT[6, g], DT[7, g], DT[8, g],
-                        DT[9, g], DT[10, g], DT[11, g], DT[12, g], DT[13, g], DT[14, g], DT[15, g], DT[16, g],
-                        DT[17, g], DT[18, g], DT[19, g], DT[20, g], DT[21, g], DT[22, g], DT[23, g], DT[24, g])
 
 
 def kernel_array(a: object, shape: tuple) -> np.ndarray:
@@ -130,9 +102,8 @@ def corner_derive(raw: np.ndarray, d: np.ndarray) -> None:
     d[P_COS0] = math.cos(th0)
     # the static strut length and lever exactly as strut() gives them at theta = 0, so that x = 0 is an
     # equilibrium to the last bit
-    p = corner_record(d)  # (l0, dl0 and what follows them are not read by arm_cos_sin and strut)
-    cb0, sb0 = arm_cos_sin(p, 0.0)
-    l0, dl0 = strut(p, cb0, sb0)
+    cb0, sb0 = arm_cos_sin(d, 0.0)
+    l0, dl0 = strut(d, cb0, sb0)
     d[P_L0] = l0
     d[P_DL0] = dl0
     wy = A * d[P_COSA]
@@ -152,54 +123,54 @@ def corner_derive_many(raw: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def strut(p: CornerRecord, cb: float, sb: float) -> tuple:
+def strut(d: np.ndarray, cb: float, sb: float) -> tuple:
     """(l, l') of the strut w-p [m, m/rad] from cos/sin(beta) (Eqs 7, 11): l = sqrt(a - b cos(phi - theta)),
     l' = -b sin(phi - theta) / (2 l), with phi - theta = alpha - beta, so its cosine and sine come from those of
     alpha (constants) and beta (already needed): two libm calls per evaluation, not four."""
-    ca, sa = p.cosa, p.sina
+    ca, sa = d[P_COSA], d[P_SINA]
     cos_arg = ca * cb + sa * sb  # cos(alpha - beta)
     sin_arg = sa * cb - ca * sb  # sin(alpha - beta)
-    b = p.b2
-    lth = math.sqrt(p.a2 - b * cos_arg)
+    b = d[P_B2]
+    lth = math.sqrt(d[P_A2] - b * cos_arg)
     return lth, -b * sin_arg / (2.0 * lth)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def geometry_forces(p: CornerRecord, zs: float, th: float, thd: float, zr: float, w: np.ndarray, o: int) -> float:
+def geometry_forces(d: np.ndarray, zs: float, th: float, thd: float, zr: float, w: np.ndarray, o: int) -> float:
     """Generalised forces of one geometry corner (Eqs 5-16): returns Q1 [N]; fills w[o + W_*] (Q2 in W_Q2).
 
     zs: body vertical displacement at the strut top [m]; th, thd: arm angle [rad] and rate [rad/s]; zr: post
     displacement [m]. Q1 = mu C sin(beta) thd^2 + F, Q2 = -ks (l - l0) l' - cs l'^2 thd + C cos(beta) F with the
     tyre force change F = max(-kt Z, R_TYRE_MIN) (-kt Z for a linear tyre).
     """
-    cb, sb = arm_cos_sin(p, th)
-    return geometry_forces_cs(p, zs, thd, zr, cb, sb, w, o)
+    cb, sb = arm_cos_sin(d, th)
+    return geometry_forces_cs(d, zs, thd, zr, cb, sb, w, o)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def arm_cos_sin(p: CornerRecord, th: float) -> tuple:
+def arm_cos_sin(d: np.ndarray, th: float) -> tuple:
     """(cos(beta), sin(beta)), beta = th - theta0, of arm angle th [rad]: the only libm calls of an evaluation.
 
     Split from :func:`geometry_forces_cs` so that the batch kernel can call libm once per parameter set and
     evaluate everything else for several sets at once (SIMD lanes); the same operations either way."""
-    beta = th - p.theta0
+    beta = th - d[R_THETA0]
     return math.cos(beta), math.sin(beta)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def geometry_forces_cs(p: CornerRecord, zs: float, thd: float, zr: float, cb: float, sb: float, w: np.ndarray,
+def geometry_forces_cs(d: np.ndarray, zs: float, thd: float, zr: float, cb: float, sb: float, w: np.ndarray,
                        o: int) -> float:
     """:func:`geometry_forces` given cb, sb = :func:`arm_cos_sin` of the arm angle (no libm call)."""
-    mu, ks, cs, kt, C = p.mu, p.ks, p.cs, p.kt, p.C
-    lth, dl = strut(p, cb, sb)
-    Z = zs + C * (sb + p.sin0) - zr
+    mu, ks, cs, kt, C = d[R_MU], d[R_KS], d[R_CS], d[R_KT], d[R_C]
+    lth, dl = strut(d, cb, sb)
+    Z = zs + C * (sb + d[P_SIN0]) - zr
     # the tyre force change F = -kt Z, bounded below by R_TYRE_MIN (a unilateral tyre off its pad carries
     # nothing; -inf for a linear tyre, where max() returns -kt Z itself)
-    tyre_f = max(-(kt * Z), p.tyre_min_force)
+    tyre_f = max(-(kt * Z), d[R_TYRE_MIN])
     q1 = mu * C * sb * thd * thd + tyre_f
-    w[o + W_Q2] = -ks * (lth - p.l0) * dl - cs * dl * dl * thd + C * cb * tyre_f
+    w[o + W_Q2] = -ks * (lth - d[P_L0]) * dl - cs * dl * dl * thd + C * cb * tyre_f
     w[o + W_Z] = Z
-    w[o + W_DLEN] = lth - p.l0
+    w[o + W_DLEN] = lth - d[P_L0]
     w[o + W_DL] = dl
     w[o + W_CB] = cb
     w[o + W_SB] = sb
@@ -207,20 +178,20 @@ def geometry_forces_cs(p: CornerRecord, zs: float, thd: float, zr: float, cb: fl
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def corner_eval(p: CornerRecord, x: np.ndarray, u: np.ndarray, xd: np.ndarray, w: np.ndarray) -> None:
+def corner_eval(d: np.ndarray, x: np.ndarray, u: np.ndarray, xd: np.ndarray, w: np.ndarray) -> None:
     """xdot (Eq. 19) of the stand-alone corner into ``xd`` (4,): x = [zs, zs_dot, theta, theta_dot], u[0] = zr
     (post FL) [m]; intermediates into ``w``. zs_ddot = (C Q1 - cb Q2) / (C den), theta_ddot = ((ms + mu) Q2 -
     mu C cb Q1) / (mu C^2 den), den = ms + mu sin^2(beta) (Eqs 20-22)."""
-    cb, sb = arm_cos_sin(p, x[2])
-    corner_eval_cs(p, x, u, xd, w, cb, sb)
+    cb, sb = arm_cos_sin(d, x[2])
+    corner_eval_cs(d, x, u, xd, w, cb, sb)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def corner_eval_cs(p: CornerRecord, x: np.ndarray, u: np.ndarray, xd: np.ndarray, w: np.ndarray, cb: float,
+def corner_eval_cs(d: np.ndarray, x: np.ndarray, u: np.ndarray, xd: np.ndarray, w: np.ndarray, cb: float,
                    sb: float) -> None:
-    """:func:`corner_eval` given cb, sb = :func:`arm_cos_sin` (p, x[2]) (no libm call)."""
-    ms, mu, C = p.ms, p.mu, p.C
-    q1 = geometry_forces_cs(p, x[0], x[3], u[0], cb, sb, w, 0)
+    """:func:`corner_eval` given cb, sb = :func:`arm_cos_sin` (d, x[2]) (no libm call)."""
+    ms, mu, C = d[R_MS], d[R_MU], d[R_C]
+    q1 = geometry_forces_cs(d, x[0], x[3], u[0], cb, sb, w, 0)
     q2 = w[W_Q2]
     den = ms + mu * sb * sb
     xd[0] = x[1]
@@ -230,37 +201,37 @@ def corner_eval_cs(p: CornerRecord, x: np.ndarray, u: np.ndarray, xd: np.ndarray
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def geometry_angles(p: CornerRecord, cb: float, sb: float) -> tuple:
+def geometry_angles(d: np.ndarray, cb: float, sb: float) -> tuple:
     """(camber, caster, kingpin) [rad] from cos/sin(beta) (rig_sim/model/kinematics.py's doc): kingpin =
     atan2(q_y - w_y, w_z - q_z), caster = atan2(w_x, w_z - q_z), camber = static_camber - (sigma - sigma0)."""
-    C, B = p.C, p.B
-    wy, wz = p.wy, p.wz
+    C, B = d[R_C], d[R_B]
+    wy, wz = d[P_WY], d[P_WZ]
     dz = wz - C * sb
     kingpin = math.atan2(C * cb - wy, dz)
-    caster = math.atan2(p.top_mount_x, dz)
+    caster = math.atan2(d[R_TOP_MOUNT_X], dz)
     sigma = math.atan2(B * cb - wy, wz - B * sb)
-    camber = p.static_camber - (sigma - p.sigma0)
+    camber = d[R_STATIC_CAMBER] - (sigma - d[P_SIGMA0])
     return camber, caster, kingpin
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def geometry_angle_outputs(p: CornerRecord, w: np.ndarray, wo: int, y: np.ndarray, o: int) -> None:
+def geometry_angle_outputs(d: np.ndarray, w: np.ndarray, wo: int, y: np.ndarray, o: int) -> None:
     """camber, caster, kingpin (three atan2) into y[o + Y_CAMBER/CASTER/KINGPIN] from the intermediates w[wo + W_*]
     of ``geometry_forces``."""
-    camber, caster, kingpin = geometry_angles(p, w[wo + W_CB], w[wo + W_SB])
+    camber, caster, kingpin = geometry_angles(d, w[wo + W_CB], w[wo + W_SB])
     y[o + Y_CAMBER] = camber
     y[o + Y_CASTER] = caster
     y[o + Y_KINGPIN] = kingpin
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def geometry_outputs(p: CornerRecord, zs: float, th: float, thd: float, thdd: float, zsdd: float, w: np.ndarray,
+def geometry_outputs(d: np.ndarray, zs: float, th: float, thd: float, thdd: float, zsdd: float, w: np.ndarray,
                      wo: int, y: np.ndarray, o: int, angles: bool) -> None:
     """The 15 corner outputs (``OUTPUTS``) of a geometry corner into y[o:o + 15] (SuspensionState signs), from
     the intermediates w[wo + W_*] of ``geometry_forces``; zs [m] and zsdd [m/s^2] of the body at the strut top."""
-    C = p.C
+    C = d[R_C]
     cb, sb = w[wo + W_CB], w[wo + W_SB]
-    rel = C * (sb + p.sin0)  # zu - zs
+    rel = C * (sb + d[P_SIN0])  # zu - zs
     y[o + Y_ZS] = zs
     y[o + Y_THETA] = th
     y[o + Y_THETA_DOT] = thd
@@ -271,20 +242,20 @@ def geometry_outputs(p: CornerRecord, zs: float, th: float, thd: float, thdd: fl
     y[o + Y_D] = -rel
     y[o + Y_V] = -C * cb * thd
     if angles:
-        geometry_angle_outputs(p, w, wo, y, o)
+        geometry_angle_outputs(d, w, wo, y, o)
     else:
         y[o + Y_CAMBER] = 0.0
         y[o + Y_CASTER] = 0.0
         y[o + Y_KINGPIN] = 0.0
     y[o + Y_ZS_DDOT] = zsdd
     y[o + Y_ZU_DDOT] = zsdd + C * (cb * thdd - sb * thd * thd)
-    y[o + Y_TYRE] = max(-p.kt * w[wo + W_Z], p.tyre_min_force)
+    y[o + Y_TYRE] = max(-d[R_KT] * w[wo + W_Z], d[R_TYRE_MIN])
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def corner_outputs(p: CornerRecord, x: np.ndarray, xd: np.ndarray, w: np.ndarray, y: np.ndarray, angles: bool) -> None:
+def corner_outputs(d: np.ndarray, x: np.ndarray, xd: np.ndarray, w: np.ndarray, y: np.ndarray, angles: bool) -> None:
     """Outputs (``OUTPUTS``) of the stand-alone corner into y (15,), from ``corner_eval``'s xd and w."""
-    geometry_outputs(p, x[0], x[2], x[3], xd[3], xd[1], w, 0, y, 0, angles)
+    geometry_outputs(d, x[0], x[2], x[3], xd[3], xd[1], w, 0, y, 0, angles)
 
 
 # ---------------------------------------------------------------------------------- vectorised wrappers
@@ -307,12 +278,12 @@ def corner_eval_many(D: np.ndarray, X: np.ndarray, ZR: np.ndarray, angles: bool)
     w = np.empty(N_WORK)
     y = np.empty(N_OUTPUTS)
     for k in range(n):
-        p = corner_record(param_row(D, k))
+        d = param_row(D, k)
         for i in range(4):
             x[i] = X[i, k]
         u[0] = ZR[k]
-        corner_eval(p, x, u, xd, w)
-        corner_outputs(p, x, xd, w, y, angles)
+        corner_eval(d, x, u, xd, w)
+        corner_outputs(d, x, xd, w, y, angles)
         for i in range(4):
             XD[i, k] = xd[i]
         for i in range(N_OUTPUTS):
@@ -326,9 +297,9 @@ def angles_many(D: np.ndarray, theta: np.ndarray) -> np.ndarray:
     n = theta.shape[0]
     out = np.empty((3, n))
     for k in range(n):
-        p = corner_record(param_row(D, k))
-        cb, sb = arm_cos_sin(p, theta[k])
-        camber, caster, kingpin = geometry_angles(p, cb, sb)
+        d = param_row(D, k)
+        cb, sb = arm_cos_sin(d, theta[k])
+        camber, caster, kingpin = geometry_angles(d, cb, sb)
         out[0, k] = camber
         out[1, k] = caster
         out[2, k] = kingpin
@@ -341,9 +312,9 @@ def strut_many(D: np.ndarray, theta: np.ndarray) -> np.ndarray:
     n = theta.shape[0]
     out = np.empty((2, n))
     for k in range(n):
-        p = corner_record(param_row(D, k))
-        cb, sb = arm_cos_sin(p, theta[k])
-        lth, dl = strut(p, cb, sb)
+        d = param_row(D, k)
+        cb, sb = arm_cos_sin(d, theta[k])
+        lth, dl = strut(d, cb, sb)
         out[0, k] = lth
         out[1, k] = dl
     return out
@@ -357,10 +328,10 @@ def energy_many(D: np.ndarray, X: np.ndarray, ZR: np.ndarray) -> np.ndarray:
     out = np.empty(n)
     w = np.empty(N_WORK)
     for k in range(n):
-        p = corner_record(param_row(D, k))
+        d = param_row(D, k)
         zsd, thd = X[1, k], X[3, k]
-        geometry_forces(p, X[0, k], X[2, k], thd, ZR[k], w, 0)
-        ms, mu, C = p.ms, p.mu, p.C
+        geometry_forces(d, X[0, k], X[2, k], thd, ZR[k], w, 0)
+        ms, mu, C = d[R_MS], d[R_MU], d[R_C]
         T = 0.5 * (ms + mu) * zsd * zsd + 0.5 * mu * C * C * thd * thd + mu * C * w[W_CB] * zsd * thd
-        out[k] = T + 0.5 * p.ks * w[W_DLEN] * w[W_DLEN] + 0.5 * p.kt * w[W_Z] * w[W_Z]
+        out[k] = T + 0.5 * d[R_KS] * w[W_DLEN] * w[W_DLEN] + 0.5 * d[R_KT] * w[W_Z] * w[W_Z]
     return out

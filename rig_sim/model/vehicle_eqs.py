@@ -21,6 +21,8 @@ from numba import njit
 from rig_sim.model.corner_eqs import (
     N_OUTPUTS,
     N_PARAMS,
+    R_C,
+    R_MU,
     W_CB,
     W_Q2,
     W_SB,
@@ -39,9 +41,7 @@ from rig_sim.model.corner_eqs import (
     Y_ZS_DDOT,
     Y_ZU,
     Y_ZU_DDOT,
-    arm_cos_sin,
-    corner_record,
-    geometry_forces_cs,
+    geometry_forces,
     geometry_outputs,
     param_row,
 )
@@ -118,9 +118,7 @@ def _body_accelerations(locked: bool, s00: float, s01: float, s02: float, s11: f
 @njit(cache=True, error_model="numpy", inline="always")
 def vehicle_eval(d: np.ndarray, x: np.ndarray, u: np.ndarray, xd: np.ndarray, w: np.ndarray) -> None:
     """xdot (14,) of the vehicle into ``xd`` for state x (14,) and post displacements u (4,) [m]; intermediates
-    into ``w`` (N_VWORK,). Locked: pitch and roll states are read as 0 and their derivatives are 0. The front
-    corners' parameters are read by name (``corner_record(d)``) where they are used, after the libm calls of the
-    arm angle: a record made once up front holds its loads across those calls (~10 % slower, measured)."""
+    into ``w`` (N_VWORK,). Locked: pitch and roll states are read as 0 and their derivatives are 0."""
     z, p, r = x[0], x[1], x[2]
     zd, pd, rd = x[7], x[8], x[9]
     locked = d[V_LOCKED] != 0.0
@@ -129,7 +127,7 @@ def vehicle_eval(d: np.ndarray, x: np.ndarray, u: np.ndarray, xd: np.ndarray, w:
         r = 0.0
         pd = 0.0
         rd = 0.0
-    mu, C = corner_record(d).mu, corner_record(d).C
+    mu, C = d[R_MU], d[R_C]
     mur, kr, cr, ktr = d[V_MUR], d[V_KR], d[V_CR], d[V_KTR]
     s00, s11, s22 = d[V_M0], d[V_M1], d[V_M2]
     s01 = 0.0
@@ -147,8 +145,7 @@ def vehicle_eval(d: np.ndarray, x: np.ndarray, u: np.ndarray, xd: np.ndarray, w:
         w[o + VW_ZC] = zc
         w[o + VW_ZCD] = zcd
         if d[V_KIND + i] != 0.0:  # geometry corner: G = Q1 - cos(beta) Q2 / C, mass term mu sin^2(beta) J J^T
-            cb, sb = arm_cos_sin(corner_record(d), qi)
-            q1 = geometry_forces_cs(corner_record(d), zc, qid, u[i], cb, sb, w, o + VW_GEO)
+            q1 = geometry_forces(d, zc, qi, qid, u[i], w, o + VW_GEO)
             cb, sb = w[o + VW_GEO + W_CB], w[o + VW_GEO + W_SB]
             G = q1 - cb * w[o + VW_GEO + W_Q2] / C
             m = mu * sb * sb
@@ -215,8 +212,7 @@ def vehicle_outputs(d: np.ndarray, x: np.ndarray, xd: np.ndarray, w: np.ndarray,
         zc = w[o + VW_ZC]
         acc = a0 + d[V_LX + i] * a1 + d[V_LY + i] * a2
         if d[V_KIND + i] != 0.0:
-            geometry_outputs(corner_record(d), zc, x[3 + i], x[10 + i], xd[10 + i], acc, w, o + VW_GEO, y, yo,
-                             angles)
+            geometry_outputs(d, zc, x[3 + i], x[10 + i], xd[10 + i], acc, w, o + VW_GEO, y, yo, angles)
         else:
             dz, dzd = w[o + VW_DZ], w[o + VW_DZD]
             y[yo + Y_ZS] = zc
