@@ -59,7 +59,7 @@ class Param(NamedTuple):
 
     def allowed_text(self) -> str:
         """The allowed values in words."""
-        if self.spec is not None:
+        if self.spec is not None and not self.spec.choices:
             return self.spec.text(self.name) + (f" (checked for {', '.join(self.spec.applies)})"
                                                 if self.spec.applies else "")
         a = self.allowed

@@ -51,7 +51,7 @@ class FieldSpec:
     def text(self, name: str = "x") -> str:
         """The allowed values in words, e.g. ``"0 < x <= 1 s"``, ``"> 0 Hz"``, ``"one of servo, ideal"``."""
         if self.choices:
-            return "one of " + ", ".join(map(str, self.choices))
+            return f"one of {list(self.choices)}"
         if self.string:
             return "a string"
         unit = "" if self.unit in ("", "-") else f" {self.unit}"
