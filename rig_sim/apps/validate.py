@@ -68,6 +68,7 @@ def run_validation(out: Path, proto: dict, vehicle_path: str | None, threads: in
     """Every comparison of the module doc; figures into ``out``; the numbers as a JSON-able dict."""
     from rig_sim.model.params import load_vehicle
     from rig_sim.multibody.hardpoints import load_multibody
+    from rig_sim.multibody.mjtimer import profiler_clock_off
 
     t0 = time.perf_counter()
     veh = load_vehicle(vehicle_path)
@@ -80,12 +81,13 @@ def run_validation(out: Path, proto: dict, vehicle_path: str | None, threads: in
         res[name] = fn(*a)
         timing[f"{name}_s"] = time.perf_counter() - s
 
-    stage("setup_check", _setup_check, veh, proto)
-    stage("linkage", _linkage, veh, mb, out)
-    stage("step", _step, veh, mb, proto, out)
-    stage("road_c", _road_c, veh, mb, proto, threads, out)
-    stage("road_d", _road_d, veh, mb, proto, threads)
-    stage("pcc", _pcc, veh, mb, proto, threads)
+    with profiler_clock_off():  # also for the linearisations and sweeps (simulate() does it for the rollouts)
+        stage("setup_check", _setup_check, veh, proto)
+        stage("linkage", _linkage, veh, mb, out)
+        stage("step", _step, veh, mb, proto, out)
+        stage("road_c", _road_c, veh, mb, proto, threads, out)
+        stage("road_d", _road_d, veh, mb, proto, threads)
+        stage("pcc", _pcc, veh, mb, proto, threads)
     timing["total_s"] = time.perf_counter() - t0
     res["timing"] = timing
     return res
