@@ -11,6 +11,7 @@ nested fields for them); ``TestSpec.rig()`` parses and validates it.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -127,6 +128,13 @@ class RigParameters:
         return yaml.safe_dump(diff, sort_keys=True) if diff else ""
 
 
+@functools.lru_cache(maxsize=256)
+def _rig_of_text(text: str) -> RigParameters:
+    """The rig parameters of a ``parameters_yaml`` text, parsed once per process (RigParameters is frozen, so copies
+    of a spec -- ``dataclasses.replace``, one per campaign run -- share the object)."""
+    return RigParameters.from_yaml(text)
+
+
 @dataclass
 class TestSpec:
     """One rig test; fields are exactly those of ``TestDescription.msg`` (same names, SI units).
@@ -181,7 +189,8 @@ class TestSpec:
         built this spec, or on the first call) and then passed on as the object."""
         rig = self.__dict__.get("_rig")
         if rig is None:
-            rig = RigParameters.from_yaml(self.parameters_yaml)
+            text = self.parameters_yaml
+            rig = _rig_of_text(text) if isinstance(text, str) else RigParameters.from_yaml(text)
             object.__setattr__(self, "_rig", rig)
         return rig
 

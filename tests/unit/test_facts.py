@@ -184,6 +184,8 @@ def test_rig_parameters_are_parsed_once_and_passed_typed() -> None:
     rig = spec.rig()
     assert rig is spec.rig() and rig == RigParameters(taper=0.05, actuator="ideal")
     assert spec.replace(duration=2.0).rig() is rig  # carried along, not parsed again
+    copies = [dataclasses.replace(spec, test_id=f"run{i}") for i in range(2)]  # a campaign's per-run copies
+    assert copies[0].rig() is copies[1].rig() == rig  # one parse of the same text per process
     typed = TestSpec.from_dict({"rig": RigParameters(stroke_limit=0.2)})
     assert typed.parameters_yaml.strip() == "stroke_limit: 0.2" and typed.rig().stroke_limit == 0.2
     spec.parameters_yaml = "taper: 0.1\n"  # the typed object follows its text
