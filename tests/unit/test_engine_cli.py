@@ -23,8 +23,9 @@ def test_modes_json(capsys):
 def test_run_writes_csv_and_png(tmp_path, capsys):
     test = str(config_dir() / "tests" / "step.yaml")
     rc = main(["run", "--test", test, "--set", "duration=1.5", "--set", "model=corner", "--set",
-               "servo_bandwidth=40", "-o", str(tmp_path), "--json"])
+               "servo_bandwidth=40", "-o", str(tmp_path), "--json", "--no-summary"])  # the summary page: README test
     assert rc == 0
+    assert not (tmp_path / "step_bag").exists() and not (tmp_path / "step_summary").exists()
     out = json.loads(capsys.readouterr().out)
     assert out["status"] == "finished" and out["samples"] == 1501
     assert out["step"]["peak_theta_rad"] > 0 and out["step"]["command_final_m"] == pytest.approx(0.0125)
