@@ -1,6 +1,6 @@
 """Campaign pipeline: resumable and deterministic runs, R roads reproducible, failures and corrupt bags reported,
 Dask == local pool, lean bags == full bags for the metrics, PCC table in the paper's Table 4 layout plus the
-road-realisation tables. Small campaigns (N = 24, 2 s runs) so the suite stays fast."""
+road-realisation tables. Small campaigns (N = 16, 2 s runs) so the suite stays fast."""
 
 from __future__ import annotations
 
@@ -29,7 +29,7 @@ ROOT = Path(__file__).resolve().parents[2]
 TABLE3_YAML = ROOT / "config" / "campaigns" / "paper_table3.yaml"
 
 
-def small(n: int = 24, roads: int = 2, **over) -> Campaign:
+def small(n: int = 16, roads: int = 2, **over) -> Campaign:
     """The paper campaign, shrunk: n runs of 2 s (0.5 s transient) on ``roads`` roads, chunks of 8."""
     c = load_campaign(TABLE3_YAML, n=n, seed=7)
     doc = c.to_dict()
@@ -59,12 +59,13 @@ def messages(bag: Path) -> list[tuple[str, int, bytes]]:
 
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory) -> Path:
-    """An uninterrupted 24-run x 2-road campaign (local pool, 2 workers) with its metrics."""
+    """An uninterrupted 16-run x 2-road campaign (local pool, 2 workers) with its metrics (16 runs: the report's
+    partial correlations of 8 inputs need at least 11)."""
     d = tmp_path_factory.mktemp("ref")
     r = run_campaign(small(), d, workers=2, progress=False)
-    assert len(r.written) == 48 and not r.failures
+    assert len(r.written) == 32 and not r.failures
     m = collect_metrics(d, workers=2, progress=False)
-    assert not m.errors and len(m.rows) == 48
+    assert not m.errors and len(m.rows) == 32
     return d
 
 
@@ -118,27 +119,27 @@ def test_resumed_campaign_equals_uninterrupted_bit_for_bit(reference: Path, tmp_
     mc.write_bytes(mc.read_bytes()[:-100])
     assert not bag_finished(mc.parent) and bag_finished(d / "runs" / run_id(8, 0))
     r2 = run_campaign(c, d, workers=0, progress=False)
-    assert (3, 1) in r2.written and (9, 0) in r2.written and (20, 0) in r2.written and (2, 0) not in r2.written
+    assert (3, 1) in r2.written and (9, 0) in r2.written and (15, 0) in r2.written and (2, 0) not in r2.written
     assert run_campaign(c, d, workers=0, progress=False).jobs_run == 0  # all finished: nothing simulated
     collect_metrics(d, workers=1, progress=False)
     assert (d / "metrics.csv").read_bytes() == (reference / "metrics.csv").read_bytes()
-    for i in range(24):
+    for i in range(16):
         for road in (0, 1):
             assert messages(d / "runs" / run_id(i, road)) == messages(reference / "runs" / run_id(i, road))
     with pytest.raises(CampaignError):  # another design into the same directory
-        run_campaign(small(n=25), d, workers=0, progress=False)
+        run_campaign(small(n=17), d, workers=0, progress=False)
 
 
 def test_roads_reproducible_and_independent(tmp_path: Path) -> None:
     """Road r is the same realisation whatever R and whoever runs it; different roads differ (common random
     numbers within a road: every sample of road r sees the same road)."""
-    c2, c3 = small(8, roads=2), small(8, roads=3)
+    c2, c3 = small(4, roads=2), small(4, roads=3)
     run_campaign(c2, tmp_path / "a", workers=0, progress=False)
     run_campaign(c3, tmp_path / "b", workers=0, progress=False)
     def runs_only(bag: Path) -> list:  # the rig_sim.campaign record names R and the fingerprint: not the run
         return [m for m in messages(bag) if m[0] != "meta:rig_sim.campaign"]
 
-    for i in (0, 7):
+    for i in (0, 3):
         for road in (0, 1):
             assert runs_only(tmp_path / "a" / "runs" / run_id(i, road)) == runs_only(
                 tmp_path / "b" / "runs" / run_id(i, road))
@@ -157,13 +158,13 @@ def test_roads_reproducible_and_independent(tmp_path: Path) -> None:
 def test_lean_bags_give_the_full_bags_metrics(tmp_path: Path) -> None:
     """record: metrics writes only the metric channels (no FR/RL/RR copies of the corner) and gives bit-for-bit
     the metrics of record: full; keep_bags: K deletes the others after their metrics were read from them."""
-    full = run_campaign(small(8, roads=1, record="full"), tmp_path / "full", workers=0, progress=False)
-    lean = run_campaign(small(8, roads=1, record="metrics", keep_bags=3), tmp_path / "lean", workers=0,
+    full = run_campaign(small(4, roads=1, record="full"), tmp_path / "full", workers=0, progress=False)
+    lean = run_campaign(small(4, roads=1, record="metrics", keep_bags=2), tmp_path / "lean", workers=0,
                         progress=False)
     mf = collect_metrics(tmp_path / "full", workers=0, progress=False)
     ml = collect_metrics(tmp_path / "lean", workers=0, progress=False)
     assert [r["metrics"] for r in mf.rows] == [r["metrics"] for r in ml.rows]
-    assert sorted(p.name for p in (tmp_path / "lean" / "runs").iterdir()) == [run_id(i) for i in range(3)]
+    assert sorted(p.name for p in (tmp_path / "lean" / "runs").iterdir()) == [run_id(i) for i in range(2)]
     assert lean.bag_bytes < 0.5 * full.bag_bytes
     from analysis.reader import open_bag
 
@@ -245,11 +246,11 @@ def test_dask_local_cluster_equals_local_pool(reference: Path, tmp_path: Path) -
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
                                   dashboard_address=None) as cluster:
         r = run_campaign(small(), tmp_path / "dask", scheduler=cluster.scheduler_address, progress=False)
-        assert len(r.written) == 48 and not r.failures
+        assert len(r.written) == 32 and not r.failures
         assert len(r.workers) == 2  # both Dask workers computed jobs
         collect_metrics(tmp_path / "dask", scheduler=cluster.scheduler_address, progress=False, from_bags=True)
     assert (tmp_path / "dask" / "metrics.csv").read_bytes() == (reference / "metrics.csv").read_bytes()
-    for i in (0, 23):
+    for i in (0, 15):
         for road in (0, 1):
             assert messages(tmp_path / "dask" / "runs" / run_id(i, road)) == messages(
                 reference / "runs" / run_id(i, road))
@@ -274,8 +275,18 @@ def test_metrics_params_csv_for_bags_without_metadata(tmp_path: Path) -> None:
         assert next(csv.reader(fh))[:7] == ["run_id", "index", "road", "status", "samples", "ks", "cs"]
 
 
+class _NoFigures:
+    """analysis.figures for a report whose figures are not looked at: every figure function returns nothing and
+    its PNG is empty."""
+
+    def __getattr__(self, name: str):
+        return lambda *args, **kwargs: b""
+
+
 @pytest.mark.slow
-def test_report_pcc_table4_layout_and_road_tables(reference: Path, tmp_path: Path) -> None:
+def test_report_pcc_table4_layout_and_road_tables(reference: Path, tmp_path: Path,
+                                                  monkeypatch: pytest.MonkeyPatch) -> None:
+    from analysis import report
     from analysis.cli import campaign_report
 
     d = tmp_path / "rep"
@@ -299,7 +310,9 @@ def test_report_pcc_table4_layout_and_road_tables(reference: Path, tmp_path: Pat
     assert (d / "report" / "tables" / "overall_roads.csv").exists()
     assert (d / "report" / "tables" / "paper_compare_roads.csv").exists()
     assert "road realisations" in html.read_text(encoding="utf-8")
-    # a variant campaign's difference per cell (here the campaign against itself: every difference 0)
+    # a variant campaign's difference per cell (here the campaign against itself: every difference 0); its tables
+    # only: the figures, drawn above, are not drawn again
+    monkeypatch.setattr(report, "F", _NoFigures())
     campaign_report(d, n_boot=50, log=lambda s: None, variant_dir=reference)
     with open(d / "report" / "tables" / "variant_compare.csv", newline="", encoding="utf-8") as fh:
         var = list(csv.DictReader(fh))
