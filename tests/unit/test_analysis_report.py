@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import base64
 import re
+import struct
 import sys
 from pathlib import Path
 
@@ -30,19 +32,23 @@ def _campaign(n: int = 300, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     return X, 1.0 + U @ W * 0.1 + 0.02 * rng.normal(size=(n, 5)) + 2.0
 
 
-@pytest.mark.slow
+def _png_dpi(png: bytes) -> float:
+    """The resolution [dots per inch] a PNG's pHYs chunk records (pixels per metre x 0.0254)."""
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    i = png.index(b"pHYs")
+    ppm_x, ppm_y, unit = struct.unpack(">IIB", png[i + 4:i + 13])
+    assert unit == 1 and ppm_x == ppm_y
+    return ppm_x * 0.0254
+
+
 def test_figures_write_png(tmp_path: Path) -> None:
+    """The figures the report does not draw (those it draws are checked in its PNGs below)."""
     X, Y = _campaign()
     t = S.pcc(X, Y, NAMES, list(P.DEFAULT_OUTPUT_MAP.values()))
     paths = {
-        "pair": F.pair_scatter(X, NAMES),
-        "bars": F.pcc_bars(t, paper_overlay=True),
         "vs": F.pcc_vs_paper(t),
-        "box": F.output_boxplots(Y, t.names_out),
         "conv": F.convergence_plot(so.pcc_convergence(X, Y)),
     }
-    tt = np.linspace(0, 5, 500)
-    paths["th"] = F.time_history(tt, {"zs": 0.01 * np.sin(tt), "theta": 0.1 * tt}, window=(1.0, 5.0))
     for name, fig in paths.items():
         p = tmp_path / f"{name}.png"
         F.save(fig, p)
@@ -61,7 +67,9 @@ def test_report_is_self_contained(tmp_path: Path) -> None:
                          seeds={"sampling": 0}, n_boot=100, time_history=(tt, {"zs": np.sin(tt)}), sobol=sob)
     text = out.read_text()
     assert "<img" in text and "src=\"http" not in text and "src='http" not in text
-    assert len(re.findall(r"data:image/png;base64,", text)) >= 6
+    pngs = [base64.b64decode(b) for b in re.findall(r"data:image/png;base64,([A-Za-z0-9+/=]+)", text)]
+    assert len(pngs) >= 6  # pcc bars, pair scatter, box plots, time history, PCC convergence, Sobol bars
+    assert all(_png_dpi(png) == pytest.approx(F.DPI, abs=0.1) for png in pngs)
     for needle in ("Overall", "TYPO", "runs: 300", "git_revision", "SALib", "seed_sampling", "Kendall tau", "prcc",
                    "srrc", "Sobol indices"):
         assert needle in text, needle
