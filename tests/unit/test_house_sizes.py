@@ -21,7 +21,6 @@ KNOWN = {
     ("rig_sim/bag/writer.py", ""): "trust (crash-safe metadata)",
     ("rig_sim/nodes/rig_node.py", ""): "nodes",
     ("analysis/cli.py", "campaign_report"): "analysis entry points",
-    ("analysis/report.py", "build_report"): "analysis report",
 }
 
 
