@@ -286,7 +286,7 @@ class TestSpec:
 #: parameters of the rig node that belong to the node, not to a test (rig_sim/nodes/rig_node.py declares them);
 #: a test file that is a ROS parameters file may carry them, ``load_test`` ignores them.
 RIG_NODE_ONLY = ("block_size", "real_time_factor", "consumers", "window_blocks", "autostart", "autostart_wait",
-                 "exit_on_finish", "vehicle", "on_consumer_lost", "consumer_timeout")
+                 "exit_on_finish", "vehicle", "on_consumer_lost", "consumer_timeout", "preflight")
 
 
 def unwrap_ros_parameters(data: dict, where: str = "test file") -> dict:

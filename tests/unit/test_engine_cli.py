@@ -41,8 +41,13 @@ def test_run_writes_csv_and_png(tmp_path, capsys):
 
 def test_run_fault_exit_code_and_bad_set(tmp_path, capsys):
     test = str(config_dir() / "tests" / "sine.yaml")
-    rc = main(["run", "--test", test, "--set", "velocity_limit=0.01", "--set", "duration=1.0", "-o", str(tmp_path)])
-    assert rc == 3
+    breach = ["run", "--test", test, "--set", "velocity_limit=0.01", "--set", "duration=1.0", "-o", str(tmp_path)]
+    # the pre-flight refuses it before anything moves (exit 2, nothing written) ...
+    assert main(breach) == 2
+    err = capsys.readouterr().err
+    assert "post FL: velocity" in err and "refused" in err and not any(tmp_path.iterdir())
+    # ... and run into the limit on purpose, the rig faults where the pre-flight said: exit 3
+    assert main([*breach, "--run-into-limits"]) == 3
     assert "post FL: velocity" in capsys.readouterr().out
     assert main(["run", "--test", test, "--set", "nonsense=1", "-o", str(tmp_path)]) == 2
     assert "nonsense" in capsys.readouterr().err
