@@ -218,3 +218,16 @@ def test_suspension_node_warns_once_per_tyre_at_its_first_lift_off(class_e_run) 
         assert t == pytest.approx(result.t[first]) and force <= -load and load == lifts[corner] and tyre == "unilateral"
     assert not watch.rows  # every tyre reported: nothing watched any more
     assert [h[0] for h in LiftoffWatch(v, "corner").check(result.t[:50], np.full((4, 50), -1.0), block)] == ["FL"]
+
+
+def test_liftoff_loads_are_the_model_bounds() -> None:
+    """What each model's tyre can lose: the full vehicle's axle means of the static loads (their sum the weight),
+    the corner's (ms + mu) g at FL; the compiled bound is minus these; an unknown model is a one-line error."""
+    loads = VEH.liftoff_loads()
+    assert sum(loads.values()) == pytest.approx(VEH.mass * VEH.gravity, rel=1e-12)
+    assert loads["FL"] == loads["FR"] > loads["RL"] == loads["RR"]
+    corner = VEH.liftoff_loads("corner")
+    assert list(corner) == ["FL"] and -corner["FL"] == VEH.front.replace(tyre="unilateral").tyre_min_force
+    with pytest.raises(ParameterError) as info:
+        VEH.liftoff_loads("bicycle")
+    assert "model" in str(info.value) and "\n" not in str(info.value)
