@@ -22,7 +22,7 @@ import numpy as np
 
 from rig_sim import topics
 from rig_sim.bag.reader import BagError, open_bag
-from rig_sim.errors import ParameterError
+from rig_sim.errors import ParameterError, one_of
 from rig_sim.formats import ChannelSet, base, write_channels
 
 from .summary.compute import _msg_units
@@ -71,7 +71,7 @@ def export(bag_path: str | Path, fmt: str, out: str | Path | None = None, wanted
            log=print) -> Path:
     """Write the bag's channels as ``fmt`` (rsp, mf4, csv) to ``out`` (default ``<bag>.<ext>``); the path."""
     if fmt not in FORMATS:
-        raise ParameterError("--to", fmt, f"one of {sorted(FORMATS)}")
+        raise ParameterError("--to", fmt, one_of(sorted(FORMATS)))
     src = Path(bag_path)
     dst = Path(out) if out else src.with_name(src.stem + FORMATS[fmt]) if src.suffix == ".mcap" else \
         src.parent / (src.name + FORMATS[fmt])

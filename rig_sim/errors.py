@@ -19,6 +19,11 @@ class ParameterError(ValueError):
         super().__init__(f"{field}={value!r} is invalid: allowed {allowed}")
 
 
+def one_of(choices: object) -> str:
+    """``"one of A, B, C"``: the allowed values of a choice as a user reads them (no Python list or quotes)."""
+    return "one of " + ", ".join(str(c) for c in choices)  # type: ignore[union-attr]
+
+
 class SimulationError(RuntimeError):
     """The integration blew up (non-finite or runaway state); nothing non-finite is written out."""
 

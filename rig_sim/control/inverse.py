@@ -24,7 +24,7 @@ from scipy import fft as sfft
 from rig_sim.control.bands import band_weight, check_band
 from rig_sim.control.identify import FRF
 from rig_sim.control.spectra import interp_lines
-from rig_sim.errors import ParameterError
+from rig_sim.errors import ParameterError, one_of
 
 METHODS = ("tikhonov", "svd")
 
@@ -71,7 +71,7 @@ def regularised_pinv(A: np.ndarray, beta: float | np.ndarray = 1e-3, method: str
     (module doc). ``beta`` [-]: a number or one per frequency (nf,). beta = 0: the Moore-Penrose inverse.
     The one inverse of the project: the drive iteration and the random controller both call it."""
     if method not in METHODS:
-        raise ParameterError("method", method, f"one of {list(METHODS)}")
+        raise ParameterError("method", method, one_of(list(METHODS)))
     U, s, Vh = np.linalg.svd(A, full_matrices=False)  # U (nf, n_out, r), s (nf, r), Vh (nf, r, n_in)
     smax = s[:, :1]
     b = np.broadcast_to(np.asarray(beta, dtype=float), (A.shape[0],))[:, None]
@@ -103,7 +103,7 @@ def pseudo_inverse(frf: FRF, band: tuple[float, float] = (0.5, 30.0), weights: n
     little response (a weak, ill-conditioned FRF: slow rigid-body motion) and leaves the rest alone; the iteration's
     fixed point is unchanged (H+ e = 0 still means A^H W e = 0), only how fast each direction gets there."""
     if method not in METHODS:
-        raise ParameterError("method", method, f"one of {list(METHODS)}")
+        raise ParameterError("method", method, one_of(list(METHODS)))
     if not (np.isfinite(beta) and 0.0 <= beta < 1.0):
         raise ParameterError("beta", beta, "0 <= beta < 1 (relative to the largest singular value)")
     if not (np.isfinite(edge) and 0.0 <= edge <= 4.0):

@@ -43,7 +43,7 @@ from rig_sim.control.identify import FRF
 from rig_sim.control.inverse import METHODS, Inverse, apply_lines, pseudo_inverse
 from rig_sim.control.metrics import ChannelMetrics, channel_metrics, drive_error, drive_error_spans
 from rig_sim.control.target import Target
-from rig_sim.errors import ParameterError
+from rig_sim.errors import ParameterError, one_of
 from rig_sim.rig.description import TestSpec
 
 
@@ -79,7 +79,7 @@ class TWRConfig:
         if not (np.isfinite(self.edge) and 0.0 <= self.edge <= 4.0):
             raise ParameterError("edge", self.edge, "0 .. 4 octaves")
         if self.method not in METHODS:
-            raise ParameterError("method", self.method, f"one of {list(METHODS)}")
+            raise ParameterError("method", self.method, one_of(list(METHODS)))
         if not (np.isfinite(self.gain) and 0.0 < self.gain <= 2.0):
             raise ParameterError("gain", self.gain, "0 < g <= 2")
         if not (isinstance(self.max_iterations, int) and 1 <= self.max_iterations <= 100):

@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from rig_sim.control.target import check_channels
-from rig_sim.errors import ParameterError, read_yaml_file
+from rig_sim.errors import ParameterError, one_of, read_yaml_file
 from rig_sim.formats.units import G0
 from rig_sim.layout import DISP_CHANNELS
 
@@ -48,7 +48,7 @@ def asd_scale(channel: str, unit: str) -> float:
     table = DISP_ASD_UNITS if channel in DISP_CHANNELS else ACC_ASD_UNITS
     u = str(unit).replace(" ", "")
     if u not in table:
-        raise ParameterError(f"spec.{channel}.units", unit, f"one of {sorted(table)}")
+        raise ParameterError(f"spec.{channel}.units", unit, one_of(sorted(table)))
     return table[u]
 
 

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rig_sim.errors import ParameterError
+from rig_sim.errors import ParameterError, one_of
 from rig_sim.formats.units import SI_UNITS
 from rig_sim.layout import DISP_CHANNELS
 from rig_sim.layout import SENSOR_CHANNELS as CHANNELS
@@ -39,7 +39,7 @@ def check_channels(channels) -> tuple[str, ...]:
     """Validate a channel list: non-empty, SensorFrame names, no repeats."""
     chans = tuple(str(c).strip() for c in channels)
     if not chans:
-        raise ParameterError("channels", list(channels), f"at least one of {list(CHANNELS)}")
+        raise ParameterError("channels", list(channels), f"at least {one_of(list(CHANNELS))}")
     bad = [c for c in chans if c not in CHANNELS]
     if bad:
         raise ParameterError("channels", bad, f"SensorFrame channels {list(CHANNELS)}")
@@ -165,7 +165,7 @@ def from_csv(path: str | Path, channels=None) -> Target:
                 raise ParameterError("target", f"{path}: column {name!r}", f"SensorFrame channels {list(CHANNELS)}")
             table = _DISP_UNITS if name in DISP_CHANNELS else _ACC_UNITS
             if unit not in table:
-                raise ParameterError("target", f"{path}: unit of {name} {unit!r}", f"one of {sorted(table)}")
+                raise ParameterError("target", f"{path}: unit of {name} {unit!r}", one_of(sorted(table)))
             names.append(name)
             scales.append(table[unit])
     try:

@@ -23,7 +23,7 @@ import numpy as np
 
 from rig_sim.engine import kernel
 from rig_sim.engine.sensors import ideal_channels
-from rig_sim.errors import ParameterError, SimulationError
+from rig_sim.errors import ParameterError, SimulationError, one_of
 from rig_sim.layout import BODY_FIELDS, CORNERS
 from rig_sim.layout import CORNER_STATE_FIELDS as CORNER_FIELDS
 from rig_sim.model.corner_eqs import N_OUTPUTS as N_CORNER_OUTPUTS
@@ -67,7 +67,7 @@ class Simulator:
     def __init__(self, vehicle, model: str = "full_vehicle", dt: float = 0.001, substeps: int = 1,
                  corner_params=None, max_abs_state: float = 1e3) -> None:
         if model not in MODELS:
-            raise ParameterError("model", model, f"one of {list(MODELS)}")
+            raise ParameterError("model", model, one_of(list(MODELS)))
         if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0.0):
             raise ParameterError("dt", dt, "a finite sample period > 0 s")
         if not (isinstance(substeps, int) and substeps >= 1):

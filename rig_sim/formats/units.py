@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from rig_sim.errors import ParameterError
+from rig_sim.errors import ParameterError, one_of
 from rig_sim.formats.base import ChannelSet
 
 G0 = 9.80665  # standard gravity [m/s^2], for channels given in g
@@ -35,7 +35,7 @@ def si_unit(unit: str, what: str) -> tuple[str, float]:
     key = unit.strip()
     if key in SI_UNITS:
         return SI_UNITS[key]
-    raise ParameterError(f"unit of {what}", unit, f"one of {sorted(SI_UNITS)}")
+    raise ParameterError(f"unit of {what}", unit, one_of(sorted(SI_UNITS)))
 
 
 def to_si(cs: ChannelSet, where: str = "file") -> ChannelSet:

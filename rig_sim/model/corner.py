@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rig_sim.errors import ParameterError
+from rig_sim.errors import ParameterError, one_of
 from rig_sim.model import corner_eqs as eq
 from rig_sim.model.kinematics import MacphersonKinematics
 from rig_sim.model.params import CornerParams, KinematicsParams
@@ -229,5 +229,5 @@ class MacphersonCorner:
             Cy = np.array([rows[n][0] for n in names])
             Dy = np.array([rows[n][1] for n in names])
         except KeyError as exc:
-            raise ParameterError("names", exc.args[0], f"one of {sorted(rows)}") from exc
+            raise ParameterError("names", exc.args[0], one_of(sorted(rows))) from exc
         return Cy, Dy

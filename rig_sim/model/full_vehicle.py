@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rig_sim.errors import ParameterError
+from rig_sim.errors import ParameterError, one_of
 from rig_sim.model import corner_eqs as ceq
 from rig_sim.model import vehicle_eqs as vq
 from rig_sim.model.corner import MacphersonCorner
@@ -92,7 +92,7 @@ class FullVehicle:
     def __init__(self, vehicle: VehicleParams, constraint: str | None = None) -> None:
         vehicle.validate()
         if constraint not in CONSTRAINTS:
-            raise ParameterError("constraint", constraint, f"one of {CONSTRAINTS}")
+            raise ParameterError("constraint", constraint, one_of(CONSTRAINTS))
         self.vehicle = vehicle
         self.constraint = constraint
         self.locked = constraint is not None

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import trapezoid
 
-from rig_sim.errors import ParameterError
+from rig_sim.errors import ParameterError, one_of
 
 
 @dataclass(frozen=True)
@@ -109,7 +109,7 @@ def iso8608_psd(road_class: str, speed: float, waviness: float = 2.0) -> Callabl
     S(f) = Gd(n0) (n / n0)^-w / v, n = f / v, n0 = 0.1 cycle/m (analysis helper; the rig's road generator
     in rig_sim.rig is the authority for time signals)."""
     if road_class not in ISO8608_GD_N0:
-        raise ParameterError("road_class", road_class, f"one of {sorted(ISO8608_GD_N0)}")
+        raise ParameterError("road_class", road_class, one_of(sorted(ISO8608_GD_N0)))
     if not speed > 0:
         raise ParameterError("speed", speed, "> 0 m/s")
     gd = ISO8608_GD_N0[road_class]

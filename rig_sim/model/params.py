@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from rig_sim.errors import ParameterError, read_yaml_file
+from rig_sim.errors import ParameterError, one_of, read_yaml_file
 from rig_sim.layout import POST_LABELS as CORNERS
 from rig_sim.layout import SENSOR_CHANNELS as SENSOR_NAMES
 from rig_sim.paths import config_dir
@@ -104,7 +104,7 @@ class CornerParams:
             _check_positive(name, getattr(self, name), unit)
         _check_positive("cs", self.cs, "N s/m", allow_zero=True)
         if self.tyre not in TYRES:
-            raise ParameterError("tyre", self.tyre, f"one of {list(TYRES)}")
+            raise ParameterError("tyre", self.tyre, one_of(list(TYRES)))
         _check_range("alpha", self.alpha, 0.0, math.pi, "rad")
         _check_range("theta0", self.theta0, -math.pi / 4, math.pi / 4, "rad")
         phi = np.asarray(self.alpha, dtype=float) + np.asarray(self.theta0, dtype=float)
@@ -182,7 +182,7 @@ class LinearCornerParams:
             _check_positive(name, getattr(self, name), unit)
         _check_positive("cs", self.cs, "N s/m", allow_zero=True)
         if self.tyre not in TYRES:
-            raise ParameterError("tyre", self.tyre, f"one of {list(TYRES)}")
+            raise ParameterError("tyre", self.tyre, one_of(list(TYRES)))
         return self
 
     def replace(self, **kw: Any) -> LinearCornerParams:
@@ -213,7 +213,7 @@ class SensorPosition:
         if self.body not in ("sprung", "unsprung"):
             raise ParameterError(f"{name}.body", self.body, "'sprung' or 'unsprung'")
         if self.corner is not None and self.corner not in CORNERS:
-            raise ParameterError(f"{name}.corner", self.corner, f"one of {CORNERS} or None")
+            raise ParameterError(f"{name}.corner", self.corner, f"{one_of(CORNERS)} or None")
         if self.quantity not in ("acceleration", "displacement"):
             raise ParameterError(f"{name}.quantity", self.quantity, "'acceleration' or 'displacement'")
         if (self.body == "unsprung" or self.quantity == "displacement") and self.corner is None:
@@ -372,7 +372,7 @@ def _value(key: str, entry: Any, where: str) -> tuple[str, float]:
         unit = "rad"
     expected = _UNITS.get(key)
     if expected is None:
-        raise ParameterError(f"{where}{key}", entry, f"a known key, one of {sorted(_UNITS)}")
+        raise ParameterError(f"{where}{key}", entry, f"a known key, {one_of(sorted(_UNITS))}")
     if unit != expected:
         raise ParameterError(f"{where}{key}.unit", unit, f"'{expected}'")
     return key, float(value)
@@ -395,7 +395,7 @@ def _tyre(entry: Any, where: str) -> str:
     if entry is None:
         return "linear"
     if not isinstance(entry, dict) or entry.get("value") not in TYRES or "source" not in entry:
-        raise ParameterError(f"{where}.tyre", entry, f"a mapping with value one of {list(TYRES)}, unit and source")
+        raise ParameterError(f"{where}.tyre", entry, f"a mapping with value {one_of(list(TYRES))}, unit and source")
     return str(entry["value"])
 
 

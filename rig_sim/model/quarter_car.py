@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rig_sim.errors import ParameterError
+from rig_sim.errors import ParameterError, one_of
 from rig_sim.model.corner import MacphersonCorner
 from rig_sim.model.params import CornerParams, LinearCornerParams
 
@@ -83,4 +83,4 @@ class QuarterCar:
         try:
             return np.array([rows[n][0] for n in names]), np.array([rows[n][1] for n in names])
         except KeyError as exc:
-            raise ParameterError("names", exc.args[0], f"one of {sorted(rows)}") from exc
+            raise ParameterError("names", exc.args[0], one_of(sorted(rows))) from exc

@@ -35,7 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rig_sim.errors import ParameterError
+from rig_sim.errors import ParameterError, one_of
 from rig_sim.model.params import CornerParams, KinematicsParams
 from rig_sim.multibody.hardpoints import MultibodyParams
 from rig_sim.multibody.mjcf import sub, to_xml
@@ -74,7 +74,7 @@ class Options:
         for name, allowed in (("tyre", ("unilateral", "linear")), ("masses", ("links", "point")),
                               ("tyre_at", ("contact", "q")), ("strut", ("axis", "arm_point"))):
             if getattr(self, name) not in allowed:
-                raise ParameterError(f"options.{name}", getattr(self, name), f"one of {list(allowed)}")
+                raise ParameterError(f"options.{name}", getattr(self, name), one_of(list(allowed)))
         if not (self.tyre_damping >= 0.0 and np.isfinite(self.tyre_damping)):
             raise ParameterError("options.tyre_damping", self.tyre_damping, "finite and >= 0 N s/m")
         if self.tyre_damping > 0.0 and self.tyre == "unilateral":

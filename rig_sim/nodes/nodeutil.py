@@ -184,13 +184,13 @@ def check_sizes(node: Any, params: Sequence[Param]) -> None:
 def check_choices(node: Any, params: Sequence[Param]) -> None:
     """Raise ``ParameterError`` when a string parameter's value is not one of its allowed strings, or a core
     field's value is outside its range (:func:`refusal`)."""
-    from rig_sim.errors import ParameterError
+    from rig_sim.errors import ParameterError, one_of
 
     for p in params:
         value = node.get_parameter(p.name).value
         if isinstance(p.allowed, tuple) and p.allowed and isinstance(p.allowed[0], str):
             if value not in p.allowed:
-                raise ParameterError(p.name, value, f"one of {list(p.allowed)}")
+                raise ParameterError(p.name, value, one_of(list(p.allowed)))
         reason = refusal(p, value)
         if reason:
             raise ParameterError(p.name, value, reason)

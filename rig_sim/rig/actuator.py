@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import expm
 
-from rig_sim.errors import ParameterError
+from rig_sim.errors import ParameterError, one_of
 from rig_sim.layout import POST_LABELS
 from rig_sim.rig.description import ACTUATORS, RigParameters
 
@@ -75,7 +75,7 @@ class ServoParams:
         if self.bandwidth >= 0.5 / self.sample_period:
             raise ParameterError("servo.bandwidth", self.bandwidth, f"< Nyquist {0.5 / self.sample_period} Hz")
         if self.actuator not in ACTUATORS:
-            raise ParameterError("servo.actuator", self.actuator, f"one of {list(ACTUATORS)}")
+            raise ParameterError("servo.actuator", self.actuator, one_of(list(ACTUATORS)))
 
     @classmethod
     def from_rig(cls, rig: RigParameters, sample_period: float) -> ServoParams:

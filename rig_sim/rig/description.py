@@ -19,7 +19,7 @@ from typing import Any
 
 import yaml
 
-from rig_sim.errors import ParameterError, parse_yaml, read_yaml_file
+from rig_sim.errors import ParameterError, one_of, parse_yaml, read_yaml_file
 from rig_sim.rig.fields import field_specs, spec_field
 
 PROFILES = ("step", "sine", "sweep", "bounce", "iso_shaping", "iso_psd", "drive_file", "measured")
@@ -107,7 +107,7 @@ class RigParameters:
         kw: dict[str, Any] = {}
         for key, value in data.items():
             if key not in known:
-                raise ParameterError(f"parameters_yaml.{key}", value, f"one of {sorted(known)}")
+                raise ParameterError(f"parameters_yaml.{key}", value, one_of(sorted(known)))
             if known[key].type in ("int", int) and (isinstance(value, bool) or not isinstance(value, int)):
                 raise ParameterError(f"parameters_yaml.{key}", value, "an integer")
             if known[key].type in ("float", float) and not isinstance(value, bool):

@@ -12,7 +12,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from rig_sim.errors import ParameterError
+from rig_sim.errors import ParameterError, one_of
 
 INF = math.inf
 
@@ -51,7 +51,7 @@ class FieldSpec:
     def text(self, name: str = "x") -> str:
         """The allowed values in words, e.g. ``"0 < x <= 1 s"``, ``"> 0 Hz"``, ``"one of servo, ideal"``."""
         if self.choices:
-            return f"one of {list(self.choices)}"
+            return one_of(list(self.choices))
         if self.string:
             return "a string"
         unit = "" if self.unit in ("", "-") else f" {self.unit}"

@@ -38,7 +38,7 @@ from scipy import signal
 from scipy.interpolate import CubicSpline
 from scipy.ndimage import uniform_filter1d
 
-from rig_sim.errors import ParameterError
+from rig_sim.errors import ParameterError, one_of
 from rig_sim.formats import FormatWarning, crg, csvfile, si_unit
 from rig_sim.layout import POST_LABELS
 from rig_sim.rig import road
@@ -87,7 +87,7 @@ def load_profile(path: str | os.PathLike, tracks: tuple[float, float] | None = N
     """Read a measured road (``.csv`` distance domain or ``.crg``); ``tracks`` (front, rear) [m] place the wheel
     paths on a CRG road; ``road_tracks`` assigns two tracks to the posts (see the module doc)."""
     if road_tracks not in ROAD_TRACKS:
-        raise ParameterError("road_tracks", road_tracks, f"one of {list(ROAD_TRACKS)}")
+        raise ParameterError("road_tracks", road_tracks, one_of(list(ROAD_TRACKS)))
     p = Path(path)
     if p.suffix.lower() == ".crg":
         return _load_crg(p, tracks, road_tracks)

@@ -24,8 +24,9 @@ def test_parameters_ranges_refusals_and_limit_fault(ros_node, tmp_path) -> None:
     node, executor = ros_node
     status: list = []
     node.create_subscription(RigStatus, topics.STATUS, status.append, qos.LATCHED)
-    rig = rosproc.start("rig", {"consumers": ["nobody"], "block_size": 50, "velocity_limit": 1.5},
-                        log=tmp_path / "rig.log")
+    # preflight allow: the limit fault below is the rig's own, in the run (the refusal is test_preflight's)
+    rig = rosproc.start("rig", {"consumers": ["nobody"], "block_size": 50, "velocity_limit": 1.5,
+                                "preflight": "allow"}, log=tmp_path / "rig.log")
     try:
         names = rosproc.call(node, executor, ListParameters, "/rig/list_parameters",
                              ListParameters.Request()).result.names
@@ -60,7 +61,7 @@ def test_parameters_ranges_refusals_and_limit_fault(ros_node, tmp_path) -> None:
         req = StartTest.Request()
         req.test.profile, req.test.road_class = "iso_shaping", "Z"
         resp = rosproc.call(node, executor, StartTest, "/rig/start_test", req)
-        assert not resp.accepted and "road_class" in resp.message and "'A'" in resp.message
+        assert not resp.accepted and "road_class" in resp.message and "A, B, C" in resp.message
 
         # a limit breach aborts the test with a fault naming the post and the limit
         req = StartTest.Request()
@@ -138,7 +139,7 @@ def test_actuator_parameter_ideal_servo_and_refusal(ros_node, tmp_path) -> None:
     finally:
         rosproc.stop(bad)
     text = (tmp_path / "bad.log").read_text()
-    assert "actuator='magic' is invalid: allowed one of ['servo', 'ideal']" in text and "Traceback" not in text
+    assert "actuator='magic' is invalid: allowed one of servo, ideal" in text and "Traceback" not in text
 
     rig = rosproc.start("rig", {"consumers": ["nobody"], "actuator": "ideal", "real_time_factor": 4.0},
                         log=tmp_path / "rig.log")
