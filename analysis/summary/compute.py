@@ -9,6 +9,7 @@ DAQ zeroed at rest reports them.
 from __future__ import annotations
 
 import re
+import warnings
 from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
@@ -18,7 +19,7 @@ import numpy as np
 import yaml
 
 from rig_sim import topics as T
-from rig_sim.bag import BagError, open_bag
+from rig_sim.bag import BagError, BagWarning, open_bag
 from rig_sim.layout import ACC_CHANNELS, CORNERS, DISP_CHANNELS, POSTS
 from rig_sim.model.params import VehicleParams, load_vehicle
 
@@ -210,8 +211,14 @@ def _rig_parameters(test: dict, notes: list[str]) -> dict[str, Any]:
 def summarize(bag_path: str | Path, vehicle: VehicleParams | None = None) -> TestSummary:
     """Read the bag and compute every number of the summary (see the module doc); ``vehicle``: for the tyre
     rates and static loads (default the Logan, :mod:`.tyre`)."""
-    notes: list[str] = []
-    test, status, streams, types = _read(bag_path)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", BagWarning)
+        test, status, streams, types = _read(bag_path)
+    damaged = [w for w in caught if issubclass(w.category, BagWarning)]
+    for w in caught:  # still said where the caller shows warnings (the analysis CLI: one line each)
+        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    # a truncated or damaged bag is summarised as far as it reads, and the page and summary.json say so
+    notes: list[str] = [f"damaged bag, the summary covers what it holds: {w.message}" for w in damaged]
     act, sen = streams[T.ACTUATOR], streams[T.SENSORS]
     if len(act) != len(sen) or not np.array_equal(act.index, sen.index):
         notes.append(f"actuator ({len(act)}) and sensor ({len(sen)}) samples differ; the first "
