@@ -197,10 +197,11 @@ def check_choices(node: Any, params: Sequence[Param]) -> None:
 
 
 def refusal(p: Param, value: Any) -> str:
-    """What is allowed, when ``value`` is outside the core's range of ``p`` (a field checked for every test), else
-    ""."""
-    if p.spec is None or p.spec.applies:
-        return ""  # not a core field, or one the core checks only for some profiles (at the start of the test)
+    """What is allowed, when ``value`` is outside the core's range of ``p``, else "". A field the core checks only
+    for some profiles (``speed`` for roads) is held to its range here too: the range is the field's whatever the
+    profile, and a value outside it would only make every later test of such a profile refused at its start."""
+    if p.spec is None:
+        return ""  # not a core field
     from rig_sim.errors import ParameterError
 
     try:

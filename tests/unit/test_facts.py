@@ -161,6 +161,11 @@ def test_node_parameter_tables_are_the_core_dataclass_fields() -> None:
     assert nodeutil.refusal(table["servo_bandwidth"], 0.0) == err.value.allowed == "a finite number > 0 Hz"
     assert nodeutil.refusal(table["servo_bandwidth"], 2000.0) == ""  # the core has no upper bound: neither has the node
     assert nodeutil.refusal(table["coherence"], 1.5) == "0 <= coherence <= 1"
+    # a profile-only field keeps its range at set time: speed 0 would refuse every later road test at its start
+    with pytest.raises(Exception) as err:
+        TestSpec(profile="iso_shaping", speed=0.0).validate()
+    assert nodeutil.refusal(table["speed"], 0.0) == err.value.allowed != ""
+    assert nodeutil.refusal(table["speed"], 10.0) == ""
 
 
 def test_no_node_declares_a_range_of_a_core_field_by_hand() -> None:
