@@ -211,12 +211,18 @@ def _rig_parameters(test: dict, notes: list[str]) -> dict[str, Any]:
 def summarize(bag_path: str | Path, vehicle: VehicleParams | None = None) -> TestSummary:
     """Read the bag and compute every number of the summary (see the module doc); ``vehicle``: for the tyre
     rates and static loads (default the Logan, :mod:`.tyre`)."""
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", BagWarning)
-        test, status, streams, types = _read(bag_path)
-    damaged = [w for w in caught if issubclass(w.category, BagWarning)]
-    for w in caught:  # still said where the caller shows warnings (the analysis CLI: one line each)
-        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    said: list = []
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", BagWarning)
+            try:
+                test, status, streams, types = _read(bag_path)
+            finally:
+                said = list(caught)
+    finally:  # said again outside, also when the bag cannot be summarised (the analysis CLI: one line each)
+        for w in said:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    damaged = [w for w in said if issubclass(w.category, BagWarning)]
     # a truncated or damaged bag is summarised as far as it reads, and the page and summary.json say so
     notes: list[str] = [f"damaged bag, the summary covers what it holds: {w.message}" for w in damaged]
     act, sen = streams[T.ACTUATOR], streams[T.SENSORS]

@@ -130,7 +130,11 @@ def _start(ctl: _Ctl, args: argparse.Namespace) -> int:
     except ParameterError as exc:
         print(f"ctl: error: {exc}", file=sys.stderr)
         return 2
-    spec = dataclasses.replace(spec, test_id=args.test_id or unique_test_id(spec.test_id or spec.profile))
+    # an id the user gives (--test-id, or --set test_id=...) is used as given; a file's id is made unique, so two
+    # starts of the same file are two tests
+    given = args.test_id or ("" if not any(kv.split("=", 1)[0].strip() == "test_id" for kv in args.set)
+                             else spec.test_id)
+    spec = dataclasses.replace(spec, test_id=given or unique_test_id(spec.test_id or spec.profile))
     statuses = _watch_status(ctl)
     request = StartTest.Request(test=to_ros(TestDescription(), {**spec.to_dict(), "start_stamp": streams.time_dict(0)}))
     if args.run_into_limits:  # the rig's pre-flight lets this one start (then back to refusing)
