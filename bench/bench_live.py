@@ -17,7 +17,7 @@ time of the block's last sample: start stamp + index * 1 ms). The test is starte
 once the listener is matched with the rig and the suspension, so no block reaches it late by discovery; a
 run that receives nothing (the rig refused the test, a node died) reports NaN figures and why, exit 1.
 The latency includes the rig's release of the block (once its last sample is due), DDS twice and
-the suspension's integration. Targets on a 2-core machine (issue 25): RTF 1.0 with 0 lost samples, all nodes
+the suspension's integration. Targets on a 2-core machine: RTF 1.0 with 0 lost samples, all nodes
 together <= 1 core, first output and p99 <= one block + 5 ms, as-fast-as-possible >= 5x real time.
 """
 

@@ -1,4 +1,4 @@
-"""What the crash-safe metadata.yaml costs a live recorder at 1 kHz (issue 24: < 2 % of the recorder's CPU).
+"""What the crash-safe metadata.yaml costs a live recorder at 1 kHz (< 2 % of the recorder's CPU).
 
 Runs ``session`` (rig + suspension + recorder over Fast DDS, real time, 1 kHz, blocks of 50) for ``--duration``
 seconds on a private ROS domain and reads the recorder's own account at close: how often metadata.yaml was

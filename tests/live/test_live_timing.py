@@ -1,4 +1,4 @@
-"""The live chain on time (issue 25): a suspension is ready before it subscribes, the rig releases sample 0 only
+"""The live chain on time: a suspension is ready before it subscribes, the rig releases sample 0 only
 once the readers of /rig/test hold the description, and every block (a last, shorter one too) leaves the rig
 when its last sample is due, never before. No speed figure is asserted here (bench/bench_live.py prints them)."""
 

@@ -1,4 +1,4 @@
-"""``ctl`` against a live rig (issue 21 ctl items): start waits for the test's first status, ``--wait`` reports a
+"""``ctl`` against a live rig: start waits for the test's first status, ``--wait`` reports a
 fault with its reason and exit 3, unique test ids, and ``echo`` of a stream gets every block."""
 
 from __future__ import annotations
@@ -64,7 +64,7 @@ def test_echo_of_a_stream_gets_every_block(rig: Path) -> None:
 
 
 def test_progress_lines_stop_at_stop(rig: Path) -> None:
-    """Issue 21: '90 % (3.5 of 10 s)' was logged after ctl stop (the ramp-down's shorter track)."""
+    """'90 % (3.5 of 10 s)' was logged after ctl stop (the ramp-down's shorter track)."""
     started = ctl("start", SINE, "--set", "duration=20", "--set", "start_delay=0", "--timeout", "60")
     assert started.returncode == 0, started.stderr
     deadline = time.monotonic() + 60.0

@@ -1,4 +1,4 @@
-"""The foxglove node takes every Foxglove client (issue 21 live view; issue 24 items 6, 10): a client asking for
+"""The foxglove node takes every Foxglove client: a client asking for
 ``foxglove.websocket.v1`` connects (main: HTTP 400) and gets the same server info and channels as one asking for the
 SDK's ``foxglove.sdk.v1``; a bad or busy port is one line and exit 2."""
 

@@ -1,4 +1,4 @@
-"""Crash-safe bag metadata, live (issue 24 item 4 and the Done-when): a recorder killed with SIGKILL, 5 times, and
+"""Crash-safe bag metadata, live: a recorder killed with SIGKILL, 5 times, and
 a session killed with SIGKILL, 5 times, leave a metadata.yaml that parses and counts exactly what the MCAP file
 holds (main: 0 messages, for the rest of time, after the recorder's SIGKILL)."""
 

@@ -1,4 +1,4 @@
-"""Node start-up errors are one line and exit 2 (issue 24 items 9-11): the player's parameters, ROS arguments rclpy
+"""Node start-up errors are one line and exit 2: the player's parameters, ROS arguments rclpy
 refuses, a bag behind a symlink loop, and an unknown parameter warned with the closest valid name."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""One rig per domain, live (issue 24 item 1): a second rig refuses to start while another runs a test, two rigs
+"""One rig per domain, live: a second rig refuses to start while another runs a test, two rigs
 that get one StartTest together run it once, and the recorder's bag holds one rig's test only."""
 
 from __future__ import annotations

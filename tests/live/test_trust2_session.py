@@ -1,4 +1,4 @@
-"""``session`` live (issue 24 items 3, 12): a child that dies mid-test ends the session at once with its reason; a
+"""``session`` live: a child that dies mid-test ends the session at once with its reason; a
 double Ctrl-C ends it as one does (every process cleanly, exit 0, the summary written)."""
 
 from __future__ import annotations

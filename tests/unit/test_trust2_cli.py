@@ -1,4 +1,4 @@
-"""Entry points without DDS (issue 24 items 7-12): size checks before allocation, argument ranges, paths that
+"""Entry points without DDS: size checks before allocation, argument ranges, paths that
 cannot be read or written, and messages that name the user's flags -- one line, exit 2, no traceback."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""``ctl`` without DDS (issue 24 items 6, 11; issue 21 ctl): timeouts and counts validated before ROS starts, options
+"""``ctl`` without DDS: timeouts and counts validated before ROS starts, options
 after the command, unique test ids, and the echo's account of samples it did not receive."""
 
 from __future__ import annotations

@@ -1,5 +1,4 @@
-"""``--help`` of the foxglove node exits 0 at once with its parameter table (issue 24 item 6: main started the
-WebSocket server and never exited)."""
+"""``--help`` of the foxglove node exits 0 at once with its parameter table."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""``session`` refuses what it cannot do before any process starts (issue 24 items 3, 9; issue 21 busy port): one
+"""``session`` refuses what it cannot do before any process starts: one
 line on stderr, exit 2, no node started (no node log written)."""
 
 from __future__ import annotations
@@ -71,7 +71,7 @@ def test_bad_options_are_refused_before_any_node_starts(tmp_path: Path, args: li
 
 
 def test_a_busy_foxglove_port_is_one_line_before_the_test(tmp_path: Path) -> None:
-    """Issue 21: a busy port showed only as session exit 1 after the test."""
+    """a busy port showed only as session exit 1 after the test."""
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as busy:
         busy.bind(("127.0.0.1", 0))
         busy.listen(1)
