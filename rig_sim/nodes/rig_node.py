@@ -44,7 +44,7 @@ from rig_sim.model.params import load_vehicle
 from rig_sim.nodes import nodeutil, qos
 from rig_sim.nodes.convert import to_ros
 from rig_sim.nodes.nodeutil import Param
-from rig_sim.nodes.peers import RigPeers
+from rig_sim.nodes.peers import FRESH_S, RigPeers
 from rig_sim.nodes.timing import BlockTimes
 from rig_sim.paths import config_dir
 from rig_sim.rig import preflight
@@ -224,8 +224,12 @@ class RigNode(Node):
         # discovery is still under way, and the test would start without it
         names = self._subscriber_names(topics.ACTUATOR) & self._subscriber_names(topics.TEST)
         missing = [c for c in consumers if not _present(c, names)]
-        if (waited < PEER_DISCOVERY or self._peers.unheard(self.count_publishers(topics.STATUS))) and waited < limit:
-            return  # another rig may be running a test in this domain: hear its status first (one rig per domain)
+        # another rig may be running a test in this domain: hear its status first (one rig per domain). A running
+        # rig publishes its status at 2 Hz, so a status publisher silent for FRESH_S after discovery is not one
+        # (a player without publish_status, a monitor): it must not hold the start for the whole autostart_wait
+        hearing = waited < PEER_DISCOVERY + FRESH_S and self._peers.unheard(self.count_publishers(topics.STATUS))
+        if (waited < PEER_DISCOVERY or hearing) and waited < limit:
+            return
         ready = wanted - len(missing)
         if missing and waited < limit:
             if waited - self._autostart_logged >= 2.0 or self._autostart_logged < 0:
