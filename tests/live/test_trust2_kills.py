@@ -84,5 +84,7 @@ def test_session_sigkill_leaves_a_closed_bag(ros_domain, tmp_path: Path, run: in
         sess.wait(10)
     assert _wait(lambda: "bag closed" in recorder_log.read_text(), 60.0), recorder_log.read_text()[-2000:]
     assert assert_consistent(bag) > 0
-    rig_log = (bag.parent / f"{bag.name}_logs" / "rig.log").read_text()
-    assert "SIGTERM" in rig_log, rig_log[-2000:]  # the rig was stopped by the signal the kernel sent it
+    # the rig was stopped by the signal the kernel sent it; it logs that at its next loop turn, which may come
+    # after the recorder has closed the bag (the two react to the same signal independently)
+    rig_log = bag.parent / f"{bag.name}_logs" / "rig.log"
+    assert _wait(lambda: "stopped by SIGTERM" in rig_log.read_text(), 30.0), rig_log.read_text()[-2000:]
