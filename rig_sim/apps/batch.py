@@ -14,6 +14,7 @@ import sys
 import time
 
 from rig_sim import memory
+from rig_sim.bag.errors import one_line_warnings
 from rig_sim.engine.run import run_test
 from rig_sim.errors import ParameterError, SimulationError
 from rig_sim.model.params import load_vehicle
@@ -48,6 +49,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="skip the one-page test summary (default: written to <output>_summary/summary.html)")
     parser.add_argument(preflight.OPT_IN_FLAG, action="store_true", help=preflight.OPT_IN_HELP)
     args = parser.parse_args(argv)
+    one_line_warnings("batch")
     try:
         if args.block_size < 1:
             raise ParameterError("--block-size", args.block_size, "an integer >= 1 (samples per message)")

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from rig_sim.bag.errors import one_line_warnings
 from rig_sim.errors import ParameterError, SimulationError
 from rig_sim.layout import CORNERS
 from rig_sim.rig import preflight
@@ -220,6 +221,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    one_line_warnings("rig_sim")
     try:
         return args.func(args)
     except ParameterError as exc:

@@ -26,6 +26,7 @@ import yaml
 
 from rig_sim import memory
 from rig_sim.apps.children import Children
+from rig_sim.bag.errors import one_line_warnings
 from rig_sim.errors import ParameterError
 from rig_sim.model.params import load_vehicle
 from rig_sim.nodes import nodeutil
@@ -181,6 +182,7 @@ def main(argv: list[str] | None = None) -> int:
     """Command line of ``session``."""
     args = _parser().parse_args(argv)
     nodeutil.install_signal_handlers()  # until the processes run: a signal only sets the stop flag
+    one_line_warnings("session")  # a damaged bag's BagWarning (the summary): one line
     try:
         spec = apply_overrides(load_test(args.test), args.set)
         # refused here, before any process starts or any bag is opened

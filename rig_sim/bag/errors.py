@@ -17,3 +17,14 @@ class BagWarning(UserWarning):
 def warn(msg: str) -> None:
     """Warn ``msg`` as a :class:`BagWarning`, attributed to the code that opened or read the bag."""
     warnings.warn(BagWarning(msg), stacklevel=4)
+
+
+def one_line_warnings(prog: str) -> None:
+    """Print every warning of this process (a :class:`BagWarning` above all) as a user reads it: one line
+    ``<prog>: warning: <message>``, without Python's internal file:line and source line (entry points call it)."""
+
+    def one_line(message: Warning | str, category: type[Warning], filename: str, lineno: int,
+                 line: str | None = None) -> str:
+        return f"{prog}: warning: {' '.join(str(message).split())}\n"
+
+    warnings.formatwarning = one_line

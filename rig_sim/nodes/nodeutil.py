@@ -270,6 +270,9 @@ def init_ros(args: Sequence[str] | None) -> None:
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
+    from rig_sim.bag.errors import one_line_warnings
+
+    one_line_warnings(os.path.basename(sys.argv[0] or "rig_sim"))  # a damaged bag's BagWarning: one line
     use_dds_profile()
     install_signal_handlers()
     try:

@@ -66,6 +66,20 @@ def test_an_unknown_parameter_is_warned_with_the_closest_name(ros_domain, small_
     assert code == 0 and "unknown parameter 'rat' ignored; did you mean 'rate'?" in text, (code, text)
 
 
+def test_a_bag_warning_of_the_player_is_one_line(ros_domain, small_bag: Path, tmp_path: Path) -> None:
+    """Item 12: a BagWarning (here: no metadata.yaml, the .mcap file is read) came in Python's two-line format
+    with an internal file:line and the source line."""
+    import shutil
+
+    bag = tmp_path / "bag"
+    shutil.copytree(small_bag, bag)
+    (bag / "metadata.yaml").unlink()
+    code, text = _run(["--ros-args", "-p", f"bag:={bag}", "-p", "wait_for_subscribers:=0"], tmp_path)
+    warned = [ln for ln in text.splitlines() if "no metadata.yaml" in ln]
+    assert code == 0 and len(warned) == 1 and warned[0].startswith("player: warning: "), (code, text)
+    assert ".py:" not in text and "warnings.warn" not in text, text
+
+
 def test_a_replayed_status_does_not_reach_a_live_bag(ros_node, tmp_path: Path) -> None:
     """Item 5: a player with publish_status:=true during a live recording put foreign /rig/status rows into the
     live bag while the recorder's log said they were ignored."""
