@@ -27,7 +27,7 @@ RMS of 0.028, i.e. they are what independent sampling with n ~ 1300 runs (moment
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,6 +53,8 @@ __all__ = [
     "compare_roads",
     "folded_ci",
     "overall_check",
+    "paper_input_order",
+    "paper_output_columns",
     "paper_pairs",
     "paper_ranking",
     "ranking_agreement",
@@ -228,6 +230,20 @@ def resolve_names(ours: Sequence[str], theirs: Sequence[str], mapping: Mapping[s
         elif _norm(p) in lut:
             out[p] = lut[_norm(p)]
     return out
+
+
+def paper_input_order(params: Sequence[str]) -> list[str]:
+    """Our input names, those the paper has (:data:`INPUTS`, matched by :func:`resolve_names`) first in its order,
+    then the others as given."""
+    lut = resolve_names(params, INPUTS, None)
+    return [lut[p] for p in INPUTS if p in lut] + [p for p in params if p not in lut.values()]
+
+
+def paper_output_columns(columns: Iterable[str]) -> list[str]:
+    """The metric columns of the paper's outputs (:data:`DEFAULT_OUTPUT_MAP`) present in ``columns``, in the
+    paper's order."""
+    have = set(columns)
+    return [DEFAULT_OUTPUT_MAP[o] for o in OUTPUTS if DEFAULT_OUTPUT_MAP[o] in have]
 
 
 def folded_ci(lo: float, hi: float) -> tuple[float, float]:

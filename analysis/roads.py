@@ -22,9 +22,8 @@ def road_outputs(d: str | Path) -> tuple[np.ndarray, list[np.ndarray], list[str]
     c = load_dir_campaign(d)
     _header, cols, _ids = read_metrics_csv(d / "metrics.csv")
     params = list(c.names) if c else []
-    lut = P.resolve_names(params, P.INPUTS, None)
-    names_in = [lut[p] for p in P.INPUTS if p in lut] + [p for p in params if p not in lut.values()]
-    names_out = [P.DEFAULT_OUTPUT_MAP[o] for o in P.OUTPUTS if P.DEFAULT_OUTPUT_MAP[o] in cols]
+    names_in = P.paper_input_order(params)
+    names_out = P.paper_output_columns(cols)
     road = cols.get("road", np.zeros(cols["index"].size))
     roads = sorted({int(r) for r in road[np.isfinite(road)]})
     by_road = []

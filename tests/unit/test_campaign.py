@@ -287,7 +287,7 @@ class _NoFigures:
 def test_report_pcc_table4_layout_and_road_tables(reference: Path, tmp_path: Path,
                                                   monkeypatch: pytest.MonkeyPatch) -> None:
     from analysis import report
-    from analysis.cli import campaign_report
+    from analysis.campaign_report import campaign_report
 
     d = tmp_path / "rep"
     shutil.copytree(reference, d)

@@ -20,7 +20,6 @@ EXEMPT = "over 80 lines"
 KNOWN = {
     ("rig_sim/bag/writer.py", ""): "trust (crash-safe metadata)",
     ("rig_sim/nodes/rig_node.py", ""): "nodes",
-    ("analysis/cli.py", "campaign_report"): "analysis entry points",
 }
 
 

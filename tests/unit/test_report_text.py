@@ -16,7 +16,7 @@ from analysis import paper as P
 from analysis import report as R
 from analysis import sobol as SB
 from analysis import stats as S
-from analysis.cli import _live_summary_link
+from analysis.campaign_report import _live_summary_link
 from analysis.page import no_negative_zero, p_value
 
 

@@ -15,7 +15,7 @@ from test_analysis_report import NAMES, _campaign
 from analysis import paper as P
 from analysis import report as R
 from analysis import stats as S
-from analysis.cli import overall_bootstrap
+from analysis.campaign_report import overall_bootstrap
 
 
 @pytest.fixture(scope="module")
