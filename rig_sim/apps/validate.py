@@ -14,13 +14,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from rig_sim.errors import ParameterError, SimulationError
+from rig_sim.errors import ParameterError
 
 #: run lengths [s], transients [s] and the design size of the two modes
 PROTOCOL = {
@@ -245,24 +244,3 @@ def _pcc(veh, mb, proto: dict, threads: int) -> dict:
             "rms_mean": {"2-DOF": Y2.mean(axis=0).tolist(), "twin": Ym.mean(axis=0).tolist()},
             "seconds": {"2-DOF": t2, "twin": tm}, "road_s": proto["pcc_road"], "transient_s": proto["pcc_transient"]}
 
-
-def main(argv: list[str] | None = None) -> int:
-    """``python -m rig_sim.apps.validate`` (the same as ``python -m rig_sim.cli validate``)."""
-    parser = argparse.ArgumentParser(prog="python -m rig_sim.apps.validate")
-    add_parser(parser.add_subparsers(dest="command"))
-    args = parser.parse_args(["validate", *(sys.argv[1:] if argv is None else argv)])
-    try:
-        return args.func(args)
-    except ParameterError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except SimulationError as exc:
-        print(f"simulation error: {exc}", file=sys.stderr)
-        return 4
-    except OSError as exc:  # the output folder cannot be written
-        print(f"error: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
-        return 2
-
-
-if __name__ == "__main__":
-    sys.exit(main())

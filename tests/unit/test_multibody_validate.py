@@ -5,12 +5,11 @@ import json
 import pytest
 
 from rig_sim.apps.cli import main as cli_main
-from rig_sim.apps.validate import main
 
 
 @pytest.mark.slow  # ~10 s on a loaded 2-core machine: it runs every comparison of docs/validation.md once
 def test_validate_quick_writes_the_report_and_its_checks_hold(tmp_path) -> None:
-    assert main(["--quick", "-o", str(tmp_path)]) == 0
+    assert cli_main(["validate", "--quick", "-o", str(tmp_path)]) == 0
     res = json.loads((tmp_path / "validation.json").read_text())
     assert max(max(r.values()) for r in res["setup_check"].values()) <= 1e-6  # item (1)
     assert max(res["road_c"]["closure_max_m"].values()) <= 1e-6  # the loop's gap
