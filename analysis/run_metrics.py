@@ -1,5 +1,6 @@
 """Scalar summaries of one simulated run (a ``RunResult``) for the docs table and ``rig_sim.cli run``: step-test
-peaks and settling, road RMS values (:func:`analysis.metrics.rms`, the one RMS).
+peaks, settling and overshoot (:func:`analysis.spectra.step_response`, the one step-response definition), road
+RMS values (:func:`analysis.metrics.rms`, the one RMS).
 
 Every key carries its SI unit as a suffix (``_m``, ``_m_s2``, ``_rad``, ``_s``; ``_ratio`` for dimensionless).
 """
@@ -11,36 +12,38 @@ import numpy as np
 from rig_sim.engine.run import RunResult
 
 from .metrics import rms as _rms
+from .spectra import step_response
 
 
 def step_metrics(result: RunResult, band: float = 0.02) -> dict[str, float]:
     """Heave-step metrics of corner FL (and the body CG accelerometer).
 
     peak_zs_ddot_m_s2: max |sprung acceleration| at the FL strut; peak_acc_cg_m_s2; peak_theta_rad: max
-    |control-arm angle|; settling_time_s: time from the start of the step until zs stays within ``band`` *
-    amplitude of the **commanded** final value (the step amplitude: the static response of a heave step on a
-    linear suspension is the post displacement, and the command does not depend on the test length, whereas
-    ``zs`` at the end of a finite test is still converging); overshoot_ratio: (max zs - commanded) / amplitude;
-    final_zs_m: zs at the end of the test; command_final_m: the commanded final displacement of post FL.
+    |control-arm angle|; settling_time_s and overshoot_ratio: :func:`analysis.spectra.step_response` (the one
+    step-response definition, also the summary page's) of ``zs`` against post FL's **command** -- settling from
+    the command's start until zs stays within ``band`` x step of the commanded final value (the static response
+    of a heave step on a linear suspension is the post displacement, and the command does not depend on the test
+    length, whereas ``zs`` at the end of a finite test is still converging), overshoot = max excursion beyond it /
+    step (0 if none); NaN where not reached or the command does not move; final_zs_m: zs at the end of the test;
+    command_final_m: the commanded final displacement of post FL.
     """
     spec = result.spec
     fl = result.suspension["fl"]
     zs = fl["zs"]
-    t = result.t - spec.start_delay
-    final = float(result.command.displacement[0, -1]) if result.command is not None else float(spec.amplitude)
-    amp = abs(spec.amplitude) if spec.amplitude else 1.0
-    outside = np.nonzero(np.abs(zs - final) > band * amp)[0]
-    settle = float(t[outside[-1] + 1]) if outside.size and outside[-1] + 1 < t.size else float("nan")
-    if not outside.size:
-        settle = 0.0
+    if result.command is not None:
+        command = result.command.displacement[0]
+    else:  # a batch set's view carries no command track: the step as the test states it
+        command = np.where(result.t > spec.start_delay, float(spec.amplitude), 0.0)
+    step = step_response(result.t, command, zs, band)
+    nan = float("nan")
     return {
         "peak_zs_ddot_m_s2": float(np.max(np.abs(fl["zs_ddot"]))),
         "peak_acc_cg_m_s2": float(np.max(np.abs(result.sensors["acc_cg"]))),
         "peak_theta_rad": float(np.max(np.abs(fl["theta"]))),
-        "settling_time_s": settle,
-        "overshoot_ratio": float((np.max(zs) - final) / amp),
+        "settling_time_s": step.settling_time if step else nan,
+        "overshoot_ratio": step.overshoot if step else nan,
         "final_zs_m": float(zs[-1]),
-        "command_final_m": final,
+        "command_final_m": float(command[-1]),
     }
 
 
