@@ -4,3 +4,6 @@
 string consumer                  # consumer name, e.g. "suspension" or "recorder"
 string test_id                   # the test the consumer is processing
 uint64 next_index                # index of the next actuator sample the consumer expects [-]
+uint64 written_index             # index of the next actuator sample the consumer holds durably [-]: the recorder's
+                                 # bag has every sample before it in whole chunks that its metadata.yaml counts (a
+                                 # kill -9 keeps them); a consumer that keeps nothing (the suspension) = next_index

@@ -21,3 +21,5 @@ float64 velocity_margin          # velocity limit minus the largest |post veloci
 float64 acceleration_margin      # acceleration limit minus the largest |post acceleration| so far [m/s^2]
 string[] consumers               # consumers the rig follows (its parameter consumers)
 uint64[] consumer_next_index     # per consumer (same order): next sample it reported on /rig/progress [-]
+uint64[] consumer_written_index  # per consumer (same order): next sample it reported as durably held (the recorder:
+                                 # in its bag; /rig/progress written_index) [-]

@@ -538,6 +538,20 @@ class BagWriter:
             with contextlib.suppress(OSError):
                 os.unlink(self._meta_tmp)
 
+    @property
+    def durable_count(self) -> int:
+        """Messages that the metadata.yaml on disk counts: all of them are in whole chunks of the MCAP file, so a
+        SIGKILL of the process keeps them (the first ``durable_count`` messages written, in writing order)."""
+        return self._meta_state[0]
+
+    def flush_if_due(self) -> None:
+        """Finish the chunk in progress when ``flush_interval`` has passed since the last one -- for a timer of a
+        recording whose messages have paused (otherwise only the next message's write checks the interval)."""
+        with self._locked():
+            self._check_open()
+            if self._count > self._meta_state[0]:
+                self._maybe_flush_by_time()
+
     def flush(self) -> None:
         """Finish the chunk in progress and hand it to the OS (fsync too if ``fsync``)."""
         with self._locked():

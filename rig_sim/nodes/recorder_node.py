@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import sys
 import time
+from collections import deque
 from datetime import datetime
 from pathlib import Path
 from typing import Any
@@ -112,6 +113,10 @@ class RecorderNode(Node):
         self.duplicates = 0
         self.io_error = ""
         self._last_index: dict[str, int] = {}
+        #: (writer's message count once the block was written, next sample index after it) of the actuator blocks
+        #: not yet durable, and the next index of the last durable one: what /rig/progress says is in the bag
+        self._unsaved: deque[tuple[int, int]] = deque()
+        self._saved_index = 0
         self._final: tuple[str, int] | None = None
         self._final_since = 0.0
         self.done = False
@@ -147,6 +152,7 @@ class RecorderNode(Node):
                                      sub_qos, raw=True)
             self._subscribed.add(topic)
         self._retry_parameters()
+        self._flush_due()
         self._check_finished()
 
     def _register(self, topic: str, msgtype: str) -> None:
@@ -212,7 +218,30 @@ class RecorderNode(Node):
             self._written[key] = nxt
             self._last_index[topic] = max(self._last_index.get(topic, 0), nxt)
             if topic == topics.ACTUATOR:
-                self._progress_pub.publish(Progress(consumer=self.get_name(), test_id=self._test_id, next_index=nxt))
+                self._unsaved.append((self.writer.message_count, nxt))
+                self._report_progress(nxt)
+
+    def _report_progress(self, received: int) -> None:
+        """/rig/progress: ``next_index`` = what was received (the rig's back-pressure must not wait for a chunk),
+        ``written_index`` = what the bag holds durably (whole chunks that metadata.yaml counts)."""
+        durable = self.writer.durable_count
+        while self._unsaved and self._unsaved[0][0] <= durable:
+            self._saved_index = self._unsaved.popleft()[1]
+        self._progress_pub.publish(Progress(consumer=self.get_name(), test_id=self._test_id, next_index=received,
+                                            written_index=self._saved_index))
+
+    def _flush_due(self) -> None:
+        """Timer: a chunk whose flush_interval has passed reaches the file (and the rig hears it is written) also
+        while no message comes -- after the test's last block, or while the streams pause."""
+        if self.done or not self._unsaved:
+            return
+        try:
+            self.writer.flush_if_due()
+        except OSError as exc:
+            self._io_failure(exc)
+            return
+        if self.writer.durable_count >= self._unsaved[0][0]:
+            self._report_progress(self._last_index.get(topics.ACTUATOR, 0))
 
     def _accept_status(self, status: dict[str, Any]) -> bool:
         """Write this status? While a test is followed: only its own, from its rig (others: warned once, dropped)."""
@@ -260,6 +289,8 @@ class RecorderNode(Node):
         self._test_start = int(stamp["sec"]) * 1_000_000_000 + int(stamp["nanosec"])
         self._test_ended = False
         self._last_index = {}
+        self._unsaved.clear()
+        self._saved_index = 0
         self._final = None
         self.writer.write_metadata("rig_sim.test", streams.metadata_record(desc))
         own = {name: p.value for name, p in self.get_parameters_by_prefix("").items()}

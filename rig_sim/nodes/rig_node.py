@@ -110,6 +110,7 @@ class RunningTest:
     next: int = 0  # index of the next sample to publish [-]
     finish_reason: str = ""
     progress: dict[str, int] = field(default_factory=dict)  # consumer -> next index it expects [-]
+    written: dict[str, int] = field(default_factory=dict)  # consumer -> next index it holds durably [-]
     progress_time: dict[str, float] = field(default_factory=dict)  # consumer -> monotonic time of its last report
     in_graph: set[str] = field(default_factory=set)  # consumers seen subscribed during this test
     lost: dict[str, str] = field(default_factory=dict)  # consumer -> why it is considered lost
@@ -133,6 +134,15 @@ class RunningTest:
         """Stroke [m], velocity [m/s], acceleration [m/s^2] limit minus the peak so far."""
         return (self.rig.stroke_limit - self.peak_disp, self.rig.velocity_limit - self.peak_vel,
                 self.rig.acceleration_limit - self.peak_acc)
+
+    def held(self, consumer: str) -> int:
+        """Next sample index ``consumer`` holds durably (the recorder: in its bag), as it reported it [-]."""
+        return min(self.written.get(consumer, 0), self.progress.get(consumer, 0))
+
+    def unwritten(self, consumer: str) -> str:
+        """What ``consumer`` received but had not yet written (the recorder's chunk in progress), or ""."""
+        more = self.progress.get(consumer, 0) - self.held(consumer)
+        return f" ({more} more received, not written)" if more > 0 else ""
 
     def gating(self) -> list[str]:
         """Consumers whose progress gates the as-fast-as-possible mode (lost ones no longer do)."""
@@ -327,6 +337,7 @@ class RigNode(Node):
             return  # progress of another test (a replay, an old consumer): not ours
         c = str(msg.consumer)
         test.progress[c] = max(test.progress.get(c, 0), int(msg.next_index))
+        test.written[c] = max(test.written.get(c, 0), int(msg.written_index))
         test.progress_time[c] = time.monotonic()
         if c in test.lost and self._running():  # a restarted consumer reports again
             self.get_logger().info(f"test {test.spec.test_id}: consumer {c} is back (was lost: {test.lost.pop(c)})")
@@ -572,7 +583,7 @@ class RigNode(Node):
                     and now - test.progress_time[c] > timeout:
                 why = f"no progress for {now - test.progress_time[c]:.1f} s"
             if why:
-                self._consumer_lost(c, f"{c} at sample {test.progress.get(c, 0)} ({why})")
+                self._consumer_lost(c, f"{c} at sample {test.held(c)}{test.unwritten(c)} ({why})")
                 if not self._running():
                     return
 
@@ -608,6 +619,7 @@ class RigNode(Node):
             msg.stroke_margin, msg.velocity_margin, msg.acceleration_margin = test.margins()
             msg.consumers = list(test.consumers)
             msg.consumer_next_index = [int(test.progress.get(c, 0)) for c in test.consumers]
+            msg.consumer_written_index = [int(test.held(c)) for c in test.consumers]
         self._pub_status.publish(msg)
 
     @property

@@ -337,7 +337,8 @@ class SuspensionNode(Node):
             t_built = time.time_ns()
             self._pub_sensors.publish(frame)
             self._pub_state.publish(state)
-        self._pub_progress.publish(Progress(consumer=self.get_name(), test_id=run.spec.test_id, next_index=run.next))
+        self._pub_progress.publish(Progress(consumer=self.get_name(), test_id=run.spec.test_id, next_index=run.next,
+                                             written_index=run.next))  # it keeps nothing: done = processed
         self._times.record(first, (*marks, t_start, t_converted, t_integrated, t_built, time.time_ns()))
         self._log_end()
 
