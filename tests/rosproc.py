@@ -51,11 +51,11 @@ def stop(proc: subprocess.Popen, sig: int = signal.SIGINT, timeout: float = 10.0
 def wait_exit(proc: subprocess.Popen, timeout: float) -> int | None:
     """Wait up to ``timeout`` s for ``proc`` to exit by itself."""
     deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if proc.poll() is not None:
-            return proc.returncode
+    while proc.poll() is None:  # polled at least once: wait_exit(p, 0) is "has it exited?"
+        if time.monotonic() >= deadline:
+            return None
         time.sleep(0.05)
-    return None
+    return proc.returncode
 
 
 @contextmanager

@@ -67,8 +67,11 @@ def test_participants_joining_an_idle_one_meet_it_within_a_second(ros_node) -> N
                  for i in range(3)]
         try:
             rosproc.spin_until(executor, lambda first=first: len(first) == 3, 6.0)
+            ready = [json.loads(p.stdout.readline())["ready"] for p in procs]
         finally:
-            ready = [json.loads(p.communicate(timeout=30)[0].splitlines()[0])["ready"] for p in procs]
+            for p in procs:  # heard (or not) by now: the probes' remaining seconds would only be waited out
+                p.terminate()
+                p.communicate(timeout=30)
         for s in subs:
             node.destroy_subscription(s)
         assert len(first) == 3, f"round {round_}: heard only probes {sorted(first)}"
