@@ -21,6 +21,23 @@ def pytest_configure(config: pytest.Config) -> None:
     nodeutil.use_dds_profile()
 
 
+LIVE = ROOT / "tests" / "live"
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """The longest tests first -- those marked ``slow``, then the live (DDS) ones, then the unit tests -- each group
+    in its collection order. ``make test`` hands tests out in this order to whichever worker is free
+    (``--dist load``), so a long test never starts last and holds the run while the other worker idles; and the
+    live tests, which mostly wait on processes and DDS, run beside the CPU-bound unit tests."""
+    def rank(item: pytest.Item) -> int:
+        if item.get_closest_marker("slow") is not None:
+            return 0
+        return 1 if LIVE in Path(str(item.fspath)).resolve().parents else 2
+
+    items.sort(key=rank)  # stable: the order within each group is kept
+
+
 @pytest.fixture
 def ros_domain(monkeypatch: pytest.MonkeyPatch):
     """A ROS_DOMAIN_ID (1..100) private to this test, set in os.environ for subprocesses and rclpy."""

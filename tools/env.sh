@@ -15,4 +15,8 @@ export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 # Keep discovery on loopback; on a real rig network export ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET first.
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 export RIG_SIM_ROOT="$_rig_root"
+# Python's compiled bytecode is kept (__pycache__/, ignored by git): with PYTHONDONTWRITEBYTECODE set (as this
+# machine's environment does), every process -- the suite starts some 200 -- compiled numpy, scipy,
+# rclpy and rig_sim from source again (several times the start-up CPU) and pytest re-rewrote every test module
+unset PYTHONDONTWRITEBYTECODE
 unset _rig_root _rig_venv

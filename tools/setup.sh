@@ -6,6 +6,7 @@
 #   4. the numba kernels compiled into their cache.
 # Each step runs only when its inputs changed (stamps in .venv/ and install/).
 set -euo pipefail
+unset PYTHONDONTWRITEBYTECODE  # keep compiled bytecode: see tools/env.sh
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
 VENV="$ROOT/.venv"
