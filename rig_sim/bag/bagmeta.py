@@ -112,7 +112,7 @@ def metadata_yaml_text(meta: Mapping[str, Any]) -> str:
     return nested(dump(dict(meta)))
 
 
-#: metadata text templates by bag shape (see BagWriter._metadata_text)
+#: metadata text templates by bag shape (see metadata_text)
 TEMPLATES: dict[tuple, list[str | int]] = {}
 #: number slot k of a template is dumped as MARK + k (19 digits; no QoS number or name has them)
 MARK = 1_234_567_890_123_456_000
@@ -150,3 +150,48 @@ def plain(value: Any) -> Any:
 def yaml_text(value: Any) -> str:
     text = yaml.safe_dump(plain(value), default_flow_style=True, sort_keys=False).strip()
     return text[:-4].rstrip() if text.endswith("\n...") else text
+
+
+def metadata_text(topics: Sequence[Any], mcap_name: str, start: int, duration: int, count: int,
+                  custom_data: Mapping[str, str] | None, ros_distro: str) -> str:
+    """``yaml.dump`` of the :func:`metadata_map` of one file ``mcap_name`` (block style, keys in order) -- from a
+    template. ``topics``: objects with ``name``, ``msgtype``, ``qos_profiles``, ``qos_text`` (their YAML text),
+    ``type_hash`` and ``count``; ``start`` [ns since the epoch], ``duration`` [ns], ``count`` messages.
+
+    Between bags only the numbers and the file name change, so the text of a bag's shape (its topics with their
+    QoS text and hash, custom data, distro) is dumped once per process with marker values in the number and name
+    slots and then filled in (tests/unit/test_bag_io.py checks it equal to a dump of the whole map, also for names
+    that YAML must quote: those take the dump).
+    """
+    def whole() -> dict:
+        return metadata_map([(t.name, t.msgtype, t.qos_profiles, t.type_hash, t.count) for t in topics],
+                            [(mcap_name, start, duration, count)], custom_data, ros_distro)
+
+    if not PLAIN_NAME.fullmatch(mcap_name):
+        return dump(whole())
+    key = (tuple((t.name, t.msgtype, t.qos_text, t.type_hash) for t in topics),
+           tuple((custom_data or {}).items()), ros_distro)
+    parts = TEMPLATES.get(key)
+    if parts is None:
+        if len(TEMPLATES) > 1024:
+            TEMPLATES.clear()
+        parts = TEMPLATES[key] = _template(whole(), len(topics))
+    numbers = [duration, start, count, *(t.count for t in topics), start, duration, count]
+    return "".join(p if isinstance(p, str) else mcap_name if p < 0 else str(int(numbers[p])) for p in parts)
+
+
+def _template(meta: dict, n_topics: int) -> list[str | int]:
+    """The text of ``meta`` split at its slots: str pieces, number slot k (>= 0) or the file name (-1)."""
+    mark = [MARK + k for k in range(6 + n_topics)]
+    meta["duration"]["nanoseconds"], meta["starting_time"]["nanoseconds_since_epoch"] = mark[0], mark[1]
+    meta["message_count"] = mark[2]
+    for k, entry in enumerate(meta["topics_with_message_count"]):
+        entry["message_count"] = mark[3 + k]
+    f = meta["files"][0]
+    f["starting_time"]["nanoseconds_since_epoch"], f["duration"]["nanoseconds"] = mark[3 + n_topics], mark[
+        4 + n_topics]
+    f["message_count"] = mark[5 + n_topics]
+    meta["relative_file_paths"] = [NAME_MARK]
+    f["path"] = NAME_MARK
+    pieces = SLOT_RE.split(dump(meta))
+    return [piece if i % 2 == 0 else -1 if piece == NAME_MARK else int(piece) - MARK for i, piece in enumerate(pieces)]

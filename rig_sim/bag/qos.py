@@ -125,3 +125,29 @@ def _yaml_text(key: str) -> str:
     import ast
 
     return yaml.safe_dump(ast.literal_eval(key), sort_keys=False, default_flow_style=False)
+
+
+#: (profiles, their YAML text) by (topic, Qos objects): campaigns add the same topics to thousands of bags
+_PROFILES_CACHE: dict[tuple, tuple[list[dict], str]] = {}
+
+
+def profiles_and_text(topic: str, given: Sequence[QosLike] | QosLike | None) -> tuple[list[dict], str]:
+    """:func:`normalise` of ``given`` (None: the topic's offered profile) and its channel-metadata YAML text (the
+    writer's ``offered_qos_profiles``), cached by value."""
+    if given is None:
+        key: tuple | None = (topic,)
+    elif isinstance(given, Qos):
+        key = ("", given)
+    elif isinstance(given, (list, tuple)) and all(isinstance(q, Qos) for q in given):
+        key = ("", *given)
+    else:
+        key = None  # maps: not hashable, taken as they are
+    hit = _PROFILES_CACHE.get(key) if key is not None else None
+    if hit is None:
+        profiles = normalise(offered_for(topic) if given is None else given)
+        hit = (profiles, to_yaml_text(profiles))
+        if key is not None:
+            if len(_PROFILES_CACHE) > 1024:
+                _PROFILES_CACHE.clear()
+            _PROFILES_CACHE[key] = hit
+    return hit

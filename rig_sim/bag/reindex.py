@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 import warnings
 from pathlib import Path
+from typing import Any
 
 import yaml
 
@@ -39,6 +40,23 @@ def _recorded_info(bag: Bag) -> tuple[dict | None, str]:
     return (custom if isinstance(custom, dict) else None), str(info.get("ros_distro") or ROS_DISTRO)
 
 
+def held(mcap: Path) -> tuple[dict[str, Any], list[int], tuple[dict | None, str] | None]:
+    """What one MCAP file holds as :mod:`rig_sim.bag.reader` reads it (complete records up to the first unreadable
+    one; the truncation that makes us ask is not warned about): its topics (the reader's ``TopicInfo`` by name),
+    every message's log time [ns], and the (custom_data, ros_distro) of its ``rosbag2`` record (None: none).
+
+    Raises:
+        rig_sim.bag.errors.BagError: the file is not MCAP at all (or any error of reading it).
+    """
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # a truncated file is why we ask
+        with Bag(mcap) as bag:
+            topics = dict(bag.topics)
+            times = [t for _, t, _, _ in bag.raw_messages(list(bag.topics))]
+            recorded = _recorded_info(bag) if bag.metadata.get("rosbag2") else None
+    return topics, times, recorded
+
+
 def reindex(path: str | os.PathLike) -> dict:
     """Write ``<path>/metadata.yaml`` from the MCAP files in the bag directory ``path``; return its map.
 
@@ -57,14 +75,11 @@ def reindex(path: str | os.PathLike) -> dict:
     files = []
     custom, distro = None, ROS_DISTRO
     for mcap in mcaps:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # a truncated file is what reindex is for
-            with Bag(mcap) as bag:
-                for name, info in bag.topics.items():
-                    entry = topics.setdefault(name, [name, info.type, _profiles(info.qos), info.type_hash, 0])
-                    entry[4] += info.count
-                times = [t for _, t, _, _ in bag.raw_messages(list(bag.topics))]
-                custom, distro = _recorded_info(bag) if bag.metadata.get("rosbag2") else (custom, distro)
+        infos, times, recorded = held(mcap)
+        for name, info in infos.items():
+            entry = topics.setdefault(name, [name, info.type, _profiles(info.qos), info.type_hash, 0])
+            entry[4] += info.count
+        custom, distro = recorded or (custom, distro)
         t0, t1 = (min(times), max(times)) if times else (0, 0)
         files.append((mcap.name, t0, t1 - t0, len(times)))
     meta = metadata_map([tuple(t) for t in topics.values()], files, custom, distro)

@@ -18,7 +18,6 @@ EXEMPT = "over 80 lines"
 
 #: (path, function qualname or "" for the module) -> the room's owner, to be split
 KNOWN = {
-    ("rig_sim/bag/writer.py", ""): "trust (crash-safe metadata)",
     ("rig_sim/nodes/rig_node.py", ""): "nodes",
 }
 

@@ -22,8 +22,7 @@ import yaml
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from bag_samples import SENSOR, block
 
-from rig_sim.bag import BagWriter
-from rig_sim.bag import writer as bag_writer
+from rig_sim.bag import BagWriter, metafile
 from rig_sim.bag.reader import Bag
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -158,7 +157,7 @@ def test_metadata_after_every_chunk(tmp_path: Path) -> None:
 def test_metadata_write_failure_cuts_the_file_back(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """No room for metadata.yaml after a chunk: the chunk is cut off again so file and metadata still agree."""
     path = tmp_path / "nometa"
-    real = bag_writer.write_file
+    real = metafile.write_file
     calls = {"n": 0}
 
     def failing(p: Path, data: bytes, fsync: bool = False) -> None:
@@ -167,7 +166,7 @@ def test_metadata_write_failure_cuts_the_file_back(tmp_path: Path, monkeypatch: 
             raise OSError(errno.ENOSPC, "No space left on device")
         real(p, data, fsync)
 
-    monkeypatch.setattr(bag_writer, "write_file", failing)
+    monkeypatch.setattr(metafile, "write_file", failing)
     w = BagWriter(path, chunk_size=20_000, flush_interval=None)
     w.add_topic(TOPIC, SENSOR)
     with pytest.raises(OSError):
