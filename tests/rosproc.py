@@ -6,7 +6,7 @@ import os
 import signal
 import subprocess
 import time
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -38,14 +38,25 @@ def start(executable: str, params: dict[str, Any] | None = None, extra: list[str
 
 def stop(proc: subprocess.Popen, sig: int = signal.SIGINT, timeout: float = 10.0) -> int:
     """Send ``sig`` and wait; kill after ``timeout``. Returns the exit code."""
-    if proc.poll() is None:
-        proc.send_signal(sig)
+    stop_all([proc], sig, timeout)
+    return proc.returncode
+
+
+def stop_all(procs: Iterable[subprocess.Popen], sig: int = signal.SIGINT, timeout: float = 10.0) -> None:
+    """Send ``sig`` to every process first, then wait for each (each killed ``timeout`` s after its signal): a node
+    that waits on the way out for readers to acknowledge (some of them already gone) then waits beside the others,
+    not after them."""
+    procs = list(procs)
+    sent = time.monotonic()
+    for proc in procs:
+        if proc.poll() is None:
+            proc.send_signal(sig)
+    for proc in procs:
         try:
-            proc.wait(timeout=timeout)
+            proc.wait(timeout=max(sent + timeout - time.monotonic(), 0.01))
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
-    return proc.returncode
 
 
 def wait_exit(proc: subprocess.Popen, timeout: float) -> int | None:

@@ -49,8 +49,7 @@ def live_recording(tmp_path_factory: pytest.TempPathFactory) -> LiveRecording:
     try:
         code = rosproc.wait_exit(procs[1], 120.0)
     finally:
-        for p in procs:
-            rosproc.stop(p)
+        rosproc.stop_all(procs)
         os.close(fd)
     assert code == 0, f"the shared live recording failed (recorder exit {code}):\n{(root / 'recorder.log').read_text()}"
     return rec

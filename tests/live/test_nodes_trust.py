@@ -131,8 +131,7 @@ def test_restarted_suspension_never_publishes_an_index_twice(ros_domain, tmp_pat
         susp2 = rosproc.start("suspension", {}, log=tmp_path / "suspension-2.log")
         assert rosproc.wait_exit(rec, 120.0) == 0, (tmp_path / "recorder.log").read_text()[-3000:]
     finally:
-        for p in (rig, rec, susp, *([susp2] if susp2 else [])):
-            rosproc.stop(p)
+        rosproc.stop_all((rig, rec, susp, *([susp2] if susp2 else [])))
     n = int(round(duration / 1e-3)) + 1
     for topic in ("/suspension/sensors", "/suspension/state"):
         idx = _indices(bag, topic)
@@ -205,8 +204,7 @@ def test_foreign_test_is_ignored_by_recorder_and_suspension(ros_node, tmp_path) 
                                      samples=100, reason="replayed"))
         assert rosproc.wait_exit(rec, 90.0) == 0, (tmp_path / "recorder.log").read_text()[-3000:]
     finally:
-        for p in (rig, rec, susp):
-            rosproc.stop(p)
+        rosproc.stop_all((rig, rec, susp))
     n = int(round(duration / 1e-3)) + 1
     idx = _indices(bag, "/suspension/sensors")
     assert idx.tolist() == list(range(n)), f"live recording has {idx.size} of {n} sensor samples"
@@ -291,8 +289,7 @@ def test_recorder_io_error_is_a_rig_fault_with_the_reason(ros_node, tmp_path) ->
             log.read_text()[-3000:]
         code = rosproc.wait_exit(rec, 20.0)
     finally:
-        for p in (rig, susp, rec):
-            rosproc.stop(p)
+        rosproc.stop_all((rig, susp, rec))
     final = _final(status, "diskfull")
     assert final.state_name == "fault" and "recorder" in final.reason and "File too large" in final.reason, \
         final.reason

@@ -139,8 +139,7 @@ def test_recorder_signals_leave_a_readable_bag(ros_domain: int, tmp_path: Path, 
         if sig != signal.SIGKILL:
             assert code == 0, (tmp_path / f"sig-{sig}-recorder.log").read_text()
     finally:
-        for p in (rig, susp, rec):
-            rosproc.stop(p)
+        rosproc.stop_all((rig, susp, rec))
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         bag = open_bag(bag_dir)
