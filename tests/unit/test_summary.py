@@ -6,26 +6,28 @@ The analysis reads only the bag; these tests compare what it finds with the line
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import io
 import json
 import re
-import subprocess
-import sys
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 
 from analysis import spectra as SP
-from analysis.summary import summarize, write_summary
+from analysis.cli import main as analysis_main
+from analysis.summary import summarize
+from analysis.summary import write as summary_write
 from rig_sim.apps.cli import modes_table
 from rig_sim.engine.run import run_test
 from rig_sim.model.params import load_vehicle
 from rig_sim.paths import config_dir
 from rig_sim.recording import write_run_bag
 from rig_sim.rig.description import apply_overrides, load_test
-
-ROOT = Path(__file__).resolve().parents[2]
 
 
 def _bag(tmp: Path, test: str, sets: list[str], name: str) -> Path:
@@ -42,6 +44,27 @@ def sweep_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.fixture(scope="module")
 def sweep_summary(sweep_bag: Path):
     return summarize(sweep_bag)
+
+
+@pytest.fixture(scope="module")
+def step_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return _bag(tmp_path_factory.mktemp("step"), "step.yaml", [], "step")  # the 5 s default step test
+
+
+@pytest.fixture(scope="module")
+def step_summary(step_bag: Path):
+    return summarize(step_bag)
+
+
+@pytest.fixture(scope="module")
+def step_cli(step_bag: Path, tmp_path_factory: pytest.TempPathFactory) -> tuple[int, str, Path]:
+    """``python -m analysis summary STEP_BAG -o DIR`` through analysis.cli.main in this process (the command's own
+    process is test_readme_commands'): exit code, stdout, the page it names."""
+    out = tmp_path_factory.mktemp("step_cli") / "o"
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        rc = analysis_main(["summary", str(step_bag), "-o", str(out)])
+    return rc, buf.getvalue(), out / "summary.html"
 
 
 @pytest.fixture(scope="module")
@@ -95,14 +118,15 @@ def test_transmissibility_near_one_at_low_frequency_and_falls_above_the_wheel_ho
     assert np.all(fr.magnitude[hi] < 0.1)  # isolated above the wheel hop
 
 
-def test_psd_integral_equals_variance_parseval(tmp_path: Path) -> None:
+def test_psd_integral_equals_variance_parseval(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     bag = _bag(tmp_path, "iso_road.yaml", ["duration=30"], "road")
-    page = write_summary(bag, tmp_path / "out")
+    s = summarize(bag)
+    monkeypatch.setattr(summary_write, "all_figures", lambda s: {})  # psd.csv is checked here, not the figures
+    page = summary_write.save_summary(s, tmp_path / "out")
     with (page.parent / "psd.csv").open() as fh:
         rows = list(csv.reader(fh))
     header, data = rows[0], np.array(rows[1:], dtype=float)
     f = data[:, 0]
-    s = summarize(bag)
     sensors = s.arrays["streams"]["/suspension/sensors"].fields
     posts = s.arrays["streams"]["/rig/actuator_state"].fields
     series = {"post FL displacement": posts["fl.displacement"], "acc_cg": sensors["acc_cg"],
@@ -130,9 +154,8 @@ def test_psd_of_a_sine_has_its_power_at_the_sine() -> None:
     assert np.sum(p) * (f[1] - f[0]) == pytest.approx(0.003**2 / 2, rel=0.01)
 
 
-def test_step_metrics_against_the_commanded_value(tmp_path: Path, model_fn: dict[str, float]) -> None:
-    bag = _bag(tmp_path, "step.yaml", [], "step")  # the 5 s default step test
-    s = summarize(bag)
+def test_step_metrics_against_the_commanded_value(step_summary, model_fn: dict[str, float]) -> None:
+    s = step_summary
     by = {r["response"]: r for r in s.step}
     spec = load_test(config_dir() / "tests" / "step.yaml")
     post = by["post FL displacement"]
@@ -153,8 +176,8 @@ def test_step_metrics_against_the_commanded_value(tmp_path: Path, model_fn: dict
         assert _nearest(r["fn"], model_fn)[1] < 0.02, r
 
 
-def test_page_json_and_csv_contents(tmp_path: Path, sweep_bag: Path, sweep_summary) -> None:
-    page = write_summary(sweep_bag, tmp_path / "sum")
+def test_page_json_and_csv_contents(tmp_path: Path, sweep_summary) -> None:
+    page = summary_write.save_summary(sweep_summary, tmp_path / "sum")
     d = json.loads((page.parent / "summary.json").read_text())
     chans = {c["channel"]: c for c in d["channels"]}
     assert len(chans) == 4 + 7 + 2 + 2 + 4
@@ -177,10 +200,11 @@ def test_page_json_and_csv_contents(tmp_path: Path, sweep_bag: Path, sweep_summa
 
 def test_fault_is_reported_with_its_reason(tmp_path: Path) -> None:
     bag = _bag(tmp_path, "sine.yaml", ["velocity_limit=0.05"], "fault")
-    d = summarize(bag).to_dict()
+    s = summarize(bag)
+    d = s.to_dict()
     assert d["final_state"] == "fault"
     assert "velocity" in d["fault"]["reason"] and d["fault"]["limit"] == "velocity"
-    page = write_summary(bag, tmp_path / "out")
+    page = summary_write.save_summary(s, tmp_path / "out")
     assert "FAULT: " in page.read_text()
 
 
@@ -190,16 +214,16 @@ def test_comfort_bands_iso2631_annex_c() -> None:
     assert SP.comfort_band(3.0) == "extremely uncomfortable"
 
 
-def test_cli_summary_and_bad_bag(tmp_path: Path, sweep_bag: Path) -> None:
-    r = subprocess.run([sys.executable, "-m", "analysis", "summary", str(sweep_bag), "-o", str(tmp_path / "o")],
-                       capture_output=True, text=True, cwd=ROOT, timeout=120)
-    assert r.returncode == 0, r.stderr
-    assert f"summary: {tmp_path / 'o' / 'summary.html'}" in r.stdout
-    assert "acc_seat" in r.stdout and "m/s^2" in r.stdout
-    assert not re.search(r"(?m)^\s*\|", r.stdout) and "---" not in r.stdout  # aligned text, no markdown table
-    r = subprocess.run([sys.executable, "-m", "analysis", "summary", str(tmp_path / "nope")],
-                       capture_output=True, text=True, cwd=ROOT, timeout=60)
-    assert r.returncode == 2 and "Traceback" not in r.stderr and "no such bag" in r.stderr
+def test_cli_summary_and_bad_bag(tmp_path: Path, step_cli: tuple[int, str, Path],
+                                 capsys: pytest.CaptureFixture[str]) -> None:
+    rc, stdout, page = step_cli
+    assert rc == 0
+    assert f"summary: {page}" in stdout and page.exists()
+    assert "acc_seat" in stdout and "m/s^2" in stdout
+    assert not re.search(r"(?m)^\s*\|", stdout) and "---" not in stdout  # aligned text, no markdown table
+    assert analysis_main(["summary", str(tmp_path / "nope")]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and "no such bag" in err and len(err.strip().splitlines()) == 1
 
 
 def test_batch_writes_the_summary_unless_told_not_to(tmp_path: Path) -> None:
@@ -229,17 +253,19 @@ def test_modes_named_by_shape_heave_below_pitch_below_wheel_hop(sweep_summary, m
     assert {r["mode"] for r in sweep_summary.resonances} <= set(names)
 
 
-def _expand(bag: Path, topic: str, get) -> np.ndarray:
-    """Concatenate one array field of every block message, decoded by mcap_ros2 (not our reader)."""
+def _expand(bag: Path, topic: str, gets: dict[str, Callable[[Any], Any]]) -> dict[str, np.ndarray]:
+    """name -> one array field of every block message of ``topic`` concatenated, decoded by mcap_ros2 (not our
+    reader); every field in one pass over the file."""
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
 
-    out = []
+    out: dict[str, list[np.ndarray]] = {k: [] for k in gets}
     mcap_file = next(bag.glob("*.mcap"))
     with open(mcap_file, "rb") as fh:
         for _s, _c, _m, msg in make_reader(fh, decoder_factories=[DecoderFactory()]).iter_decoded_messages([topic]):
-            out.append(np.asarray(get(msg), dtype=float))
-    return np.concatenate(out)
+            for k, get in gets.items():
+                out[k].append(np.asarray(get(msg), dtype=float))
+    return {k: np.concatenate(v) for k, v in out.items()}
 
 
 def test_tyre_dynamic_load_equals_an_independent_computation_from_the_bag(sweep_bag: Path, sweep_summary) -> None:
@@ -250,9 +276,11 @@ def test_tyre_dynamic_load_equals_an_independent_computation_from_the_bag(sweep_
     weight, rear = b["mass"]["value"] * b["gravity"]["value"], b["cg_x"]["value"] / b["wheelbase"]["value"]
     rows = {r["corner"]: r for r in sweep_summary.tyre}
     assert list(rows) == ["FL", "FR", "RL", "RR"]
-    for c in ("fl", "fr", "rl", "rr"):
-        post = _expand(sweep_bag, "/rig/actuator_state", lambda m, c=c: getattr(m, c).displacement)
-        wheel = _expand(sweep_bag, "/suspension/state", lambda m, c=c: getattr(m, c).zu)
+    corners = ("fl", "fr", "rl", "rr")
+    posts = _expand(sweep_bag, "/rig/actuator_state", {c: lambda m, c=c: getattr(m, c).displacement for c in corners})
+    wheels = _expand(sweep_bag, "/suspension/state", {c: lambda m, c=c: getattr(m, c).zu for c in corners})
+    for c in corners:
+        post, wheel = posts[c], wheels[c]
         kt = car["rear" if c[0] == "r" else "front"]["kt"]["value"]
         f_dyn = kt * (post - wheel)
         track = b["track_rear" if c[0] == "r" else "track_front"]["value"]
@@ -283,15 +311,15 @@ def test_frf_mode_labels_never_overlap(sweep_summary) -> None:
     assert all(figure_box.x0 <= b.x0 and b.x1 <= figure_box.x1 for b in boxes)  # none cut off at the edge
 
 
-def test_step_page_table_has_its_fields_units_iso_time_and_no_negative_zero(tmp_path: Path) -> None:
-    bag = _bag(tmp_path, "step.yaml", ["duration=2"], "step")
-    s = summarize(bag)
+def test_step_page_table_has_its_fields_units_iso_time_and_no_negative_zero(
+        step_summary, step_cli: tuple[int, str, Path]) -> None:
+    s = step_summary
     rows = {r[0]: r for r in s.test_rows}
-    assert rows["amplitude"][2] == "m" and rows["duration"][1:] == ["2", "s"]
+    assert rows["amplitude"][2] == "m" and rows["duration"][1:] == ["5", "s"]
     for absent in ("frequency", "frequency_end", "road_class", "speed", "sweep_type", "coherence"):
         assert absent not in rows, absent
     assert rows["start (sample 0)"][1] == "2023-11-14T22:13:20.000Z"
-    text = write_summary(bag, tmp_path / "out").read_text()
+    text = step_cli[2].read_text()
     cells = re.findall(r"<td>([^<]*)</td>", text)
     assert not [c for c in cells if re.fullmatch(r"-0(\.0*)?(e[+-]?0+)?", c)] and "None" not in text
     assert "{'" not in text and "body 1" not in text
@@ -304,4 +332,4 @@ def test_an_aborted_run_carries_a_caveat(tmp_path: Path) -> None:
     assert s.final_state == "fault" and s.duration_s < 1.0
     assert any("of 10 s planned (status fault)" in n for n in s.notes)
     assert any("comfort value is over 0.7 s" in n for n in s.notes)
-    assert "describe only what ran" in write_summary(bag, tmp_path / "out").read_text()
+    assert "describe only what ran" in summary_write.save_summary(s, tmp_path / "out").read_text()

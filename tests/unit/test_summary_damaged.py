@@ -7,6 +7,9 @@ import json
 import warnings
 from pathlib import Path
 
+import pytest
+
+from analysis.summary import write as summary_write
 from analysis.summary.write import write_summary
 from rig_sim.bag import BagWarning
 from rig_sim.engine.run import run_test
@@ -35,7 +38,9 @@ def test_truncated_bag_summary_notes_the_damage(tmp_path: Path) -> None:
     assert "damaged bag" in page.read_text()
 
 
-def test_whole_bag_has_no_damage_note(tmp_path: Path) -> None:
+def test_whole_bag_has_no_damage_note(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # the notes are checked here; the figures of a whole bag are drawn in test_summary.py
+    monkeypatch.setattr(summary_write, "all_figures", lambda s: {})
     page = write_summary(_bag(tmp_path, cut=False), tmp_path / "out")
     notes = json.loads((page.parent / "summary.json").read_text())["notes"]
     assert not any(n.startswith("damaged bag") for n in notes), notes

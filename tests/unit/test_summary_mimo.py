@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from analysis.summary import summarize, write_summary
+from analysis.summary import summarize
+from analysis.summary.write import save_summary
 from rig_sim.engine.run import run_test
 from rig_sim.model.params import load_vehicle
 from rig_sim.paths import config_dir
@@ -50,7 +51,7 @@ def test_four_independent_posts_give_the_body_its_share_from_each(mimo_bag: Path
     assert np.allclose(front_share, 1 - v.cg_x / v.wheelbase, atol=0.08), front_share
     rows = {(r["output"], r["post"]): r for r in s.mimo}
     assert len(rows) == 8 and all(np.isfinite(r["peak"]) for r in rows.values())
-    text = write_summary(mimo_bag, tmp_path / "out").read_text()
+    text = save_summary(s, tmp_path / "out").read_text()
     assert "MIMO transmissibility" in text and (tmp_path / "out" / "mimo.png").exists()
 
 
