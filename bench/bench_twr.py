@@ -75,9 +75,10 @@ def table(name: str, res: iterate.TWRResult, times: list[float]) -> None:
             print(f"  run {it.index}: {it.limit.message}")
 
 
-def events_target(v, duration: float = 20.0, speed: float = 10.0, seed: int = 7):
-    """Case F's target: an ISO class D road at ``speed`` [m/s] with four discrete events (module doc), run as a
-    drive file on the default rig; returns the target (true drive = its command)."""
+def events_target(v, duration: float = 20.0, speed: float = 10.0, seed: int = 7, last_bump: float | None = None):
+    """Case F's target: an ISO class D road at ``speed`` [m/s] with four discrete events (module doc; the last one
+    at ``last_bump`` [s], default 1.6 s before the end), run as a drive file on the default rig; returns the target
+    (true drive = its command)."""
     from rig_sim.control.drive import run_drive
     from rig_sim.rig.description import TestSpec
     from rig_sim.rig.profiles import command_track
@@ -96,7 +97,7 @@ def events_target(v, duration: float = 20.0, speed: float = 10.0, seed: int = 7)
     bump(4.0, 0.015, 1.0, (0, 1, 2, 3))
     bump(9.0, -0.020, 0.8, (0, 2))
     bump(13.0, 0.060, 4.0, (0, 1, 2, 3))
-    bump(duration - 1.6, 0.015, 1.0, (1, 3))
+    bump(duration - 1.6 if last_bump is None else last_bump, 0.015, 1.0, (1, 3))
     _, run = run_drive(u, TestSpec(sample_period=spec.sample_period), v,
                        Path(tempfile.mkdtemp(prefix="bench_twr_f_")) / "true.csv", test_id="class_d_events")
     return target.from_run(run)

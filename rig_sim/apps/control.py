@@ -4,7 +4,7 @@
 
     twr --target BAG_OR_CSV [--channels C ...] [--band 0.5 30] [--edge 1] -o DIR [--vehicle FILE] [--frf FRF.npz]
         [--iterations 8] [--tolerance 0.01] [--gain 1] [--method tikhonov|svd] [--beta 1e-3] [--limit-weight 0.3]
-        [--pre-roll 1] [--post-roll 1] [--set KEY=VALUE ...] [--no-bags]
+        [--pre-roll 1] [--post-roll 1] [--score T0 T1] [--set KEY=VALUE ...] [--no-bags]
 
 DIR gets: ``drive.csv`` (the best drive, ``config/tests/drives`` format), ``drive.drv`` (the same drive as RPC III)
 and ``drive.yaml`` (its rig test file: ``batch --test DIR/drive.yaml`` replays it), ``frf.npz`` + ``frf.png``
@@ -62,6 +62,10 @@ def add_twr_parser(sub) -> argparse.ArgumentParser:
                    help="find the first drive with the response after the target left (partly) free: passes of "
                         "the alternating projection (default 3; 0: the error after the target held; "
                         "docs/control.md)")
+    p.add_argument("--score", nargs=2, type=float, default=None, metavar=("T0", "T1"),
+                   help="judge only this span of the target [s from its first sample] (errors, --tolerance, the "
+                        "best run); the target after T1 is still replicated, as the lead-out that fixes the drive "
+                        "up to T1 (give ~2 s more target than is scored; default: the whole target)")
     p.add_argument("--pre-roll", type=float, default=1.0, help="lead-in before the target [s]")
     p.add_argument("--post-roll", type=float, default=1.0, help="run-out after the target [s]")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -100,6 +104,21 @@ def write_drive_test(path: Path, spec, drive_name: str, note: str = "") -> Path:
     return path
 
 
+def end_of_target_note(res) -> str:
+    """How far before the target's end the drive is only partly determined (``inverse.future_reach``: 90 % of the
+    inverse's anti-causal part), and how much of it the scored span leaves as lead-out."""
+    from rig_sim.control.inverse import future_reach
+
+    reach = float(future_reach(res.inverse, 0.9).max())
+    lead = res.target.n * res.dt - res.score[1]
+    text = (f"the inverse reaches {reach:.2f} s into the future (90 % of its anti-causal part): the drive's last "
+            f"{reach:.2f} s before the target's end is only partly fixed by the target")
+    if lead >= reach:
+        return text + f"; the scored span ends {lead:.2f} s before it"
+    return text + (f"; the scored span ends {lead:.2f} s before it -- give the target more lead-out than is scored "
+                   f"(--score T0 T1, T1 at least {reach:.1f} s, better ~2 s, before its end; docs/control.md)")
+
+
 def cmd_twr(args) -> int:
     """Run the ``twr`` subcommand (see the module doc)."""
     from rig_sim.control import identify, iterate, report, target, unitcheck
@@ -121,7 +140,8 @@ def cmd_twr(args) -> int:
     cfg = iterate.TWRConfig(band=tuple(args.band), edge=args.edge, method=args.method, beta=args.beta, gain=args.gain,
                             max_iterations=args.iterations, tolerance=args.tolerance, pre_roll=args.pre_roll,
                             post_roll=args.post_roll, limit_weight=args.limit_weight,
-                            free_end_passes=args.free_end_passes).validate(tg.dt)
+                            free_end_passes=args.free_end_passes,
+                            score=None if args.score is None else tuple(args.score)).validate(tg.dt)
     out.mkdir(parents=True, exist_ok=True)
     work = out / "iterations"
     if args.frf:
@@ -148,13 +168,18 @@ def cmd_twr(args) -> int:
     best = res.best
     offset = (f"target t = 0 is drive t = {res.n_pre * res.dt:.6g} s (pre-roll {cfg.pre_roll:g} s); the target ends "
               f"at drive t = {(res.n_pre + tg.n - 1) * res.dt:.6g} s, then {cfg.post_roll:g} s of post-roll")
+    end_note = end_of_target_note(res)
+    print(f"twr: {end_note}")
+    if cfg.score is not None:
+        offset += f"\nscored: target {res.score[0]:.6g}-{res.score[1]:.6g} s; the rest is lead-in / lead-out"
     write_drive_file(out / "drive.csv", best.drive, res.dt,
                      comment=f"drive of time waveform replication (python -m rig_sim.cli twr), iteration {best.index}"
                              f"\n{offset}")
     write_drive_test(out / "drive.yaml", dataclasses.replace(best.spec), "drive.csv", offset)
     drives.write_posts(out / "drive.drv", *load_drive_file(out / "drive.csv"))  # the same drive as RPC III
     extra = {"vehicle": args.vehicle or "config/vehicles/logan.yaml", "FRF": args.frf or "identified (frf.npz)",
-             "time line": offset, "tolerance": f"{100 * cfg.tolerance:g} %" if cfg.tolerance > 0 else "none"}
+             "time line": offset.replace("\n", "; "), "end of the target": end_note,
+             "tolerance": f"{100 * cfg.tolerance:g} %" if cfg.tolerance > 0 else "none"}
     extra.update({f"unit check {k + 1}": n for k, n in enumerate(unit_notes)})
     rep = report.write_report(res, out, extra, clock=lambda: f"{process_seconds():.1f}")
     worst = max(res.iterations[-1].metrics, key=lambda m: m.in_band)

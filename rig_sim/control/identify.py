@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from rig_sim.control.bands import band_weight, check_band, edge_taper
+from rig_sim.control.checks import Field, check_fields
 from rig_sim.control.drive import LimitNote, fit_to_limits, run_drive
 from rig_sim.control.plotting import new_figure, save_png
 from rig_sim.control.target import check_channels, unit_of
@@ -53,14 +54,7 @@ class IdentifyConfig:
     def validate(self, dt: float) -> IdentifyConfig:
         """Check every field at sample period ``dt`` [s]; return self."""
         check_band(self.band, "identify.band", 0.5 / dt)
-        if not (isinstance(self.nperseg, int) and 64 <= self.nperseg):
-            raise ParameterError("identify.nperseg", self.nperseg, "an integer >= 64")
-        if not 0.0 <= self.overlap < 1.0:
-            raise ParameterError("identify.overlap", self.overlap, "0 <= overlap < 1")
-        if not (np.isfinite(self.rms_displacement) and 0.0 < self.rms_displacement <= 0.1):
-            raise ParameterError("identify.rms_displacement", self.rms_displacement, "0 < rms <= 0.1 m")
-        if not (self.fade >= 0.0 and self.settle >= 0.0):
-            raise ParameterError("identify.fade/settle", (self.fade, self.settle), ">= 0 s")
+        check_fields(self, _ID_FIELDS, "identify.")
         n_used = (self.duration - self.settle) / dt
         step = self.nperseg * (1.0 - self.overlap)
         if n_used < self.nperseg + 7 * step:
@@ -68,6 +62,13 @@ class IdentifyConfig:
                                  f">= {(self.nperseg + 7 * step) * dt + self.settle:.1f} s (8 Welch segments of "
                                  f"{self.nperseg} samples; 4 posts need several averages)")
         return self
+
+
+_ID_FIELDS = (Field("nperseg", 64, integer=True), Field("overlap", 0.0, 1.0, hi_open=True),
+              Field("rms_displacement", 0.0, 0.1, lo_open=True, unit="m"),
+              Field("duration", 0.0, lo_open=True, unit="s"),
+              Field("fade", 0.0, unit="s"), Field("settle", 0.0, unit="s"), Field("knee", 0.0, unit="Hz"),
+              Field("limit_fraction", 0.0, 1.0, lo_open=True))
 
 
 @dataclass

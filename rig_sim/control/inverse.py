@@ -65,6 +65,18 @@ def apply_lines(f: np.ndarray, M: np.ndarray, x: np.ndarray, dt: float, pad: int
     return sfft.irfft(np.einsum("fpc,cf->pf", G, X), nfft, axis=1)[:, :n]
 
 
+def future_reach(inv: Inverse, fraction: float = 0.9) -> np.ndarray:
+    """Per post [s]: how far into the future the inverse reaches -- the lead within which ``fraction`` of the
+    anti-causal part of H+'s impulse response lies (drive at t from the response error at t + lead; channels as
+    relative errors, summed). The drive of the last that-many seconds before a target's end is only partly
+    determined by the target: the response it causes falls after it."""
+    g = np.fft.irfft(inv.Hinv / inv.weights[None, None, :], axis=0)  # (n, 4, n_ch), lag 0 first, lag < 0 wrapped
+    e = np.sum(g * g, axis=2)
+    anti = e[:-(e.shape[0] // 2) - 1:-1]  # lags -1, -2, ... samples
+    c = np.cumsum(anti, axis=0) / np.maximum(anti.sum(axis=0), 1e-300)
+    return (np.argmax(c >= fraction, axis=0) + 1) * (0.5 / inv.f[-1])
+
+
 def regularised_pinv(A: np.ndarray, beta: float | np.ndarray = 1e-3, method: str = "tikhonov") -> np.ndarray:
     """Regularised pseudo-inverse A+ (nf, n_in, n_out) of ``A`` (nf, n_out, n_in) per frequency by its SVD
     A = U S V^H: ``tikhonov`` 1/s -> s / (s^2 + (beta s_max)^2), ``svd`` 1/s kept for s >= beta s_max, else 0

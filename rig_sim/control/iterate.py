@@ -23,6 +23,11 @@ free at every run the weakly seen rear drives drifted further at each run). Few 
 passes, the whole least squares, helped a class D road with events and cost on the ISO class C road; 3 kept both
 within 5 % over the whole window, docs/control.md).
 
+Where the end must be right, the target is given longer than the part that matters: ``score`` (t0, t1) [s]
+is judged (in-band errors, tolerance, the best run, the drive error) and the rest of the target is replicated as
+a lead-out, which fixes the drive up to t1: the inverse is mostly anti-causal, so the drive up to t1 is made of
+the response after it. How much lead-out: ``inverse.future_reach`` (docs/control.md, "The end of the record").
+
 The iteration stops after ``max_iterations`` runs or as soon as every channel's in-band error is at most
 ``tolerance``. Iteration k is the k-th run (k = 0: the drive u_0). The result's ``best`` is the run with the
 smallest worst-channel in-band error (normally the last).
@@ -38,10 +43,11 @@ from pathlib import Path
 import numpy as np
 
 from rig_sim.control.bands import band_energy, check_band, edge_taper
+from rig_sim.control.checks import Field, check_fields
 from rig_sim.control.drive import LimitNote, fit_to_limits, run_drive
 from rig_sim.control.identify import FRF
 from rig_sim.control.inverse import METHODS, Inverse, apply_lines, pseudo_inverse
-from rig_sim.control.metrics import ChannelMetrics, channel_metrics, drive_error, drive_error_spans
+from rig_sim.control.metrics import ChannelMetrics, channel_metrics, scored_drive_errors
 from rig_sim.control.target import Target
 from rig_sim.errors import ParameterError, one_of
 from rig_sim.rig.description import TestSpec
@@ -54,7 +60,8 @@ class TWRConfig:
     iteration (0: run all); ``pre_roll``, ``post_roll`` [s]; ``limit_fraction`` [-] of the actuator limits;
     ``drive_band`` [Hz] and ``drive_edge`` [s] of the drive error against a known true drive; ``limit_weight`` mu
     [-] of the limit-aware regularisation (``inverse.pseudo_inverse``; 0: off); ``free_end_passes`` of the first
-    drive's free end (module doc; 0: the error after the window held)."""
+    drive's free end (module doc; 0: the error after the window held); ``score`` (t0, t1) [s] of target time
+    (from its first sample) that is judged, None: the whole target (module doc)."""
 
     band: tuple[float, float] = (0.5, 30.0)
     edge: float = 1.0
@@ -71,30 +78,30 @@ class TWRConfig:
     limit_fraction: float = 0.9
     drive_band: tuple[float, float] = (0.5, 20.0)
     drive_edge: float = 1.0
+    score: tuple[float, float] | None = None
 
     def validate(self, dt: float) -> TWRConfig:
         """Check the fields at sample period ``dt`` [s]; return self."""
         check_band(self.band, "band", 0.5 / dt)
         check_band(self.drive_band, "drive_band", 0.5 / dt)
-        if not (np.isfinite(self.edge) and 0.0 <= self.edge <= 4.0):
-            raise ParameterError("edge", self.edge, "0 .. 4 octaves")
         if self.method not in METHODS:
             raise ParameterError("method", self.method, one_of(list(METHODS)))
-        if not (np.isfinite(self.gain) and 0.0 < self.gain <= 2.0):
-            raise ParameterError("gain", self.gain, "0 < g <= 2")
-        if not (isinstance(self.max_iterations, int) and 1 <= self.max_iterations <= 100):
-            raise ParameterError("max_iterations", self.max_iterations, "an integer 1 .. 100")
-        if not (np.isfinite(self.tolerance) and self.tolerance >= 0.0):
-            raise ParameterError("tolerance", self.tolerance, ">= 0 (0: run every iteration)")
-        if not (isinstance(self.free_end_passes, int) and 0 <= self.free_end_passes <= 100):
-            raise ParameterError("free_end_passes", self.free_end_passes, "an integer 0 .. 100")
-        if not (np.isfinite(self.limit_weight) and 0.0 <= self.limit_weight <= 100.0):
-            raise ParameterError("limit_weight", self.limit_weight, "0 .. 100 (0: no limit-aware regularisation)")
-        for name in ("pre_roll", "post_roll", "error_fade"):
-            v = getattr(self, name)
-            if not (np.isfinite(v) and 0.0 <= v <= 60.0):
-                raise ParameterError(name, v, "0 .. 60 s")
+        check_fields(self, _FIELDS)
+        if self.score is not None:
+            try:
+                t0, t1 = (float(x) for x in self.score)
+            except (TypeError, ValueError):
+                raise ParameterError("score", self.score, "two numbers t0 t1 [s]") from None
+            if not (np.isfinite(t0) and np.isfinite(t1) and 0.0 <= t0 < t1):
+                raise ParameterError("score", self.score, "0 <= t0 < t1, finite [s] of target time")
         return self
+
+
+_FIELDS = (Field("edge", 0.0, 4.0, unit="octaves"), Field("gain", 0.0, 2.0, lo_open=True),
+           Field("max_iterations", 1, 100, integer=True), Field("tolerance", 0.0, note="0: run every iteration"),
+           Field("free_end_passes", 0, 100, integer=True),
+           Field("limit_weight", 0.0, 100.0, note="0: no limit-aware regularisation"),
+           *(Field(n, 0.0, 60.0, unit="s") for n in ("pre_roll", "post_roll", "error_fade")))
 
 
 @dataclass
@@ -132,8 +139,8 @@ class Iteration:
 
 @dataclass
 class TWRResult:
-    """Every iteration, the inverse used, the time line (``n_pre``, ``n``, ``n_post`` samples, ``dt`` [s]) and the
-    target."""
+    """Every iteration, the inverse used, the time line (``n_pre``, ``n``, ``n_post`` samples, ``dt`` [s]), the
+    judged span ``score`` (t0, t1) [s] of target time and the target."""
 
     target: Target
     config: TWRConfig
@@ -142,6 +149,7 @@ class TWRResult:
     n_pre: int = 0
     n_post: int = 0
     dt: float = 0.001
+    score: tuple[float, float] = (0.0, 0.0)
 
     @property
     def best(self) -> Iteration:
@@ -157,6 +165,18 @@ class TWRResult:
     def floors(self) -> np.ndarray:
         """The target's out-of-band floor per channel [-]."""
         return np.array([m.floor for m in self.iterations[0].metrics])
+
+
+def score_span(cfg: TWRConfig, target: Target) -> tuple[float, float]:
+    """The judged span (t0, t1) [s] of target time: ``cfg.score`` checked against the target (at least 1 s, inside
+    it), or the whole target."""
+    dur = target.n * target.dt
+    if cfg.score is None:
+        return 0.0, dur
+    t0, t1 = (float(x) for x in cfg.score)
+    if not (0.0 <= t0 and t1 <= dur + 0.5 * target.dt and t1 - t0 >= 1.0):
+        raise ParameterError("score", [t0, t1], f"0 <= t0, t1 <= {dur:g} s (the target's span), t1 - t0 >= 1 s")
+    return t0, min(t1, dur)
 
 
 def base_spec(target: Target, spec: TestSpec | None = None) -> TestSpec:
@@ -220,9 +240,11 @@ def replicate(target: Target, vehicle, frf: FRF, config: TWRConfig | None = None
     total = n_pre + n + n_post
     win = slice(n_pre, n_pre + n)
     taper = edge_taper(total, n_pre, n_post)
+    span = score_span(cfg, target)
+    sc = slice(int(round(span[0] / dt)), int(round(span[1] / dt)))
     work = Path(work_dir)
     work.mkdir(parents=True, exist_ok=True)
-    out = TWRResult(target, cfg, inv, n_pre=n_pre, n_post=n_post, dt=dt)
+    out = TWRResult(target, cfg, inv, n_pre=n_pre, n_post=n_post, dt=dt, score=span)
     u = np.zeros((4, total))
     err = target.data.copy()
     for k in range(cfg.max_iterations):
@@ -238,19 +260,18 @@ def replicate(target: Target, vehicle, frf: FRF, config: TWRConfig | None = None
         if res.status != "finished":
             raise ParameterError("drive", res.reason, "a run within the actuator limits")
         y = np.vstack([res.sensors[c][win] for c in target.channels])
-        mets = channel_metrics(target.channels, target.data, y, dt, cfg.band)
-        de = spans = None
+        mets = channel_metrics(target.channels, target.data, y, dt, cfg.band, sc)
+        de = (None,) * 3
         if target.true_drive is not None:
-            de = drive_error(u_new[:, win], target.true_drive, dt, cfg.drive_band, cfg.drive_edge)
-            spans = drive_error_spans(u_new[:, win], target.true_drive, dt, cfg.drive_band)
-        it = Iteration(k, u_new, y, mets, de, note, run_spec, path, *(spans if spans is not None else (None, None)))
+            de = scored_drive_errors(u_new[:, win], target.true_drive, dt, cfg.drive_band, span, cfg.drive_edge)
+        it = Iteration(k, u_new, y, mets, de[0], note, run_spec, path, de[1], de[2])
         out.iterations.append(it)
         if on_iteration is not None:
             on_iteration(it, res)
         if log is not None:
             log(f"iteration {k}: worst in-band error {100 * it.worst_in_band:.3f} %, worst full-band "
                 f"{100 * it.worst_full_band:.3f} %, min TRAC {it.min_trac:.5f}"
-                + ("" if de is None else f", drive error {100 * float(np.max(de)):.2f} %"))
+                + ("" if de[0] is None else f", drive error {100 * float(np.max(de[0])):.2f} %"))
         u = u_new
         err = target.data - y
         if cfg.tolerance > 0.0 and it.worst_in_band <= cfg.tolerance:

@@ -9,7 +9,8 @@
 - ``drive_error``: per post, RMS(BP(found) - BP(true)) / RMS(BP(true)), BP a zero-phase Butterworth band-pass
   (default 0.5-20 Hz, ``bands.bandpass``), with ``edge`` seconds at each end left out (its end transients).
 
-The response measures split the target window's spectrum by FFT (exact: in-band^2 + floor^2 = 1 for the target);
+The response measures split the target window's spectrum by FFT (exact: in-band^2 + floor^2 = 1 for the target;
+a judged span inside the window is taken after the split);
 the record is not periodic, so its end discontinuities leak a little out-of-band error into the band -- the
 in-band figure errs on the high side. The drive measure cannot do that: a road drive has far more content
 below 0.5 Hz than the drive found in a 0.5 Hz band, and its leakage would swamp the band; a time-domain filter
@@ -22,7 +23,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from rig_sim.control.bands import band_energy, band_filter, bandpass
+from rig_sim.control.bands import band_filter, bandpass
 
 
 def trac(target: np.ndarray, response: np.ndarray) -> np.ndarray:
@@ -52,23 +53,28 @@ class ChannelMetrics:
         return asdict(self)
 
 
-def channel_metrics(names, target: np.ndarray, response: np.ndarray, dt: float,
-                    band: tuple[float, float]) -> list[ChannelMetrics]:
-    """Metrics of every channel: ``target`` and ``response`` (n_ch, n) on the target window, ``dt`` [s]."""
+def channel_metrics(names, target: np.ndarray, response: np.ndarray, dt: float, band: tuple[float, float],
+                    span: slice | None = None) -> list[ChannelMetrics]:
+    """Metrics of every channel: ``target`` and ``response`` (n_ch, n) on the target window, ``dt`` [s]. ``span``:
+    the samples that are judged (default all); the band split is made on the whole window first, so a span that
+    cuts the record mid-motion does not leak its out-of-band error into the band through the cut."""
     yt = np.atleast_2d(np.asarray(target, dtype=float))
     y = np.atleast_2d(np.asarray(response, dtype=float))
+    sl = slice(None) if span is None else span
     e = yt - y
-    t_in, t_out = band_energy(yt, dt, band)
-    e_in, _ = band_energy(e, dt, band)
-    t_all = t_in + t_out
-    n = yt.shape[-1]
-    full = np.sqrt(np.sum(e * e, axis=-1) / np.maximum(np.sum(yt * yt, axis=-1), 1e-300))
-    in_band = np.sqrt(e_in / np.maximum(t_in, 1e-300))
-    floor = np.sqrt(t_out / np.maximum(t_all, 1e-300))
+    yb, eb = band_filter(yt, dt, band)[:, sl], band_filter(e, dt, band)[:, sl]
+    yt, y, e = yt[:, sl], y[:, sl], e[:, sl]
+
+    def ss(x):
+        return np.maximum(np.sum(x * x, axis=-1), 1e-300)
+
+    full = np.sqrt(np.sum(e * e, axis=-1) / ss(yt))
+    in_band = np.sqrt(np.sum(eb * eb, axis=-1) / ss(yb))
+    floor = np.sqrt(np.sum((yt - yb) ** 2, axis=-1) / ss(yt))
     tr = trac(yt, y)
-    tr_in = trac(band_filter(yt, dt, band), band_filter(y, dt, band))
+    tr_in = trac(yb, yb - eb)
     rms_t = np.sqrt(np.mean(yt * yt, axis=-1))
-    rms_in = np.sqrt(t_in) / n  # Parseval: sum |X|^2 (one-sided weights) = n * sum x^2, RMS^2 = sum x^2 / n
+    rms_in = np.sqrt(np.mean(yb * yb, axis=-1))
     return [ChannelMetrics(str(c), float(in_band[i]), float(full[i]), float(floor[i]), float(tr[i]), float(tr_in[i]),
                            float(rms_t[i]), float(rms_in[i]))
             for i, c in enumerate(names)]
@@ -102,3 +108,14 @@ def drive_error_spans(found: np.ndarray, true: np.ndarray, dt: float, band: tupl
         sl = slice(max(i0, 0), min(i1, n))
         out.append(np.sqrt(np.sum(d[..., sl] ** 2, axis=-1) / np.maximum(np.sum(b[..., sl] ** 2, axis=-1), 1e-300)))
     return np.array(out)
+
+
+def scored_drive_errors(found: np.ndarray, true: np.ndarray, dt: float, band: tuple[float, float],
+                        score: tuple[float, float], edge: float = 1.0) -> np.ndarray:
+    """(3, 4) per post over the scored span ``score`` (t0, t1) [s] of the record: with ``edge`` [s] left out at
+    each end of it, the whole span, and its last second (``drive_error_spans``: the band-pass runs over the whole
+    record, so a drive error just past the span leaks into its last second -- the figure errs on the high side).
+    With the whole record scored, row 0 equals ``drive_error``."""
+    t0, t1 = score
+    e = min(edge, 0.25 * (t1 - t0))
+    return drive_error_spans(found, true, dt, band, ((t0 + e, t1 - e), (t0, t1), (max(t0, t1 - 1.0), t1)))

@@ -21,7 +21,15 @@ def new_figure(width_in: float, height_in: float) -> Figure:
 
 
 def save_png(fig: Figure, path: str | Path, dpi: int) -> Path:
-    """Lay ``fig`` out tight and write it to ``path`` as a ``dpi`` PNG; return the path."""
+    """Lay ``fig`` out tight and write it to ``path`` as a ``dpi`` PNG; return the path. Log y axes get at most
+    five labelled decades and no minor ticks: matplotlib builds every tick of every stacked panel twice (layout,
+    draw), which made a many-panel FRF figure take seconds."""
+    from matplotlib.ticker import LogLocator, NullLocator
+
+    for ax in fig.axes:
+        if ax.get_yscale() == "log":
+            ax.yaxis.set_major_locator(LogLocator(numticks=5))
+            ax.yaxis.set_minor_locator(NullLocator())
     p = Path(path)
     fig.tight_layout()
     fig.savefig(p, dpi=dpi)

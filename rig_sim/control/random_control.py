@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rig_sim.control import laws, spectra
+from rig_sim.control.checks import Field, check_fields
 from rig_sim.control.identify import FRF
 from rig_sim.control.random_spec import RandomSpec
 from rig_sim.control.synthesis import OverlapAdd, realise
@@ -68,20 +69,9 @@ class RandomConfig:
 
     def validate(self) -> RandomConfig:
         """Check every field; return self."""
-        ints = {"frame": (64, 1 << 20), "nperseg": (16, 1 << 20), "frames": (1, 100_000), "ramp_frames": (0, 1000),
-                "averages": (1, 10_000), "min_abort_frames": (1, 10_000)}
-        for name, (lo, hi) in ints.items():
-            v = getattr(self, name)
-            if not (isinstance(v, int) and lo <= v <= hi):
-                raise ParameterError(name, v, f"an integer {lo} .. {hi}")
+        check_fields(self, _FIELDS)
         if self.nperseg > 2 * self.frame:
             raise ParameterError("nperseg", self.nperseg, f"<= 2 x frame ({2 * self.frame} samples)")
-        checks = {"start_db": (-60.0, 0.0), "gain": (1e-6, 1.0), "beta": (0.0, 0.999), "limit_fraction": (1e-3, 1.0),
-                  "crest": (1.0, 10.0), "abort_share": (0.0, 1.0)}
-        for name, (lo, hi) in checks.items():
-            v = getattr(self, name)
-            if not (np.isfinite(v) and lo <= v <= hi):
-                raise ParameterError(name, v, f"{lo:g} .. {hi:g}")
         return self
 
     def level_db(self, k: int) -> float:
@@ -89,6 +79,13 @@ class RandomConfig:
         if self.ramp_frames == 0 or k >= self.ramp_frames:
             return 0.0
         return self.start_db * (1.0 - k / self.ramp_frames)
+
+
+_FIELDS = (*(Field(n, lo, hi, integer=True) for n, lo, hi in (
+    ("frame", 64, 1 << 20), ("nperseg", 16, 1 << 20), ("frames", 1, 100_000), ("ramp_frames", 0, 1000),
+    ("averages", 1, 10_000), ("min_abort_frames", 1, 10_000))),
+    Field("start_db", -60.0, 0.0, unit="dB"), Field("gain", 1e-6, 1.0), Field("beta", 0.0, 0.999),
+    Field("limit_fraction", 1e-3, 1.0), Field("crest", 1.0, 10.0), Field("abort_share", 0.0, 1.0))
 
 
 @dataclass

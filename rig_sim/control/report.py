@@ -119,12 +119,15 @@ def write_report(res: TWRResult, out_dir: str | Path, extra: dict | None = None,
         m = last.metrics[i]
         lines.append(f"| {c} | " + " | ".join(f"{100 * it.metrics[i].in_band:.3f}" for it in res.iterations)
                      + f" | {100 * m.full_band:.2f} | {100 * m.floor:.2f} | {m.trac:.5f} | {m.trac_in_band:.6f} |")
+    span = "the whole window" if cfg.score is None else f"the scored span {res.score[0]:g}-{res.score[1]:g} s"
+    if cfg.score is not None:
+        lines += ["", f"Errors over {span} of the target (`--score`); the rest of it replicated as lead-in/out."]
     if last.drive_error is not None:
         lines += ["", f"Drive error against the true drive ({cfg.drive_band[0]:g}-{cfg.drive_band[1]:g} Hz, "
-                      f"{cfg.drive_edge:g} s edges left out), iteration {last.index}: "
+                      f"{cfg.drive_edge:g} s edges of {span} left out), iteration {last.index}: "
                   + ", ".join(f"{p} {100 * e:.2f} %" for p, e in zip(POST_LABELS, last.drive_error))]
         if last.drive_error_window is not None:
-            lines += ["", "The same over the whole window, ends included: "
+            lines += ["", f"The same over {span}, ends included: "
                       + ", ".join(f"{p} {100 * e:.2f} %" for p, e in zip(POST_LABELS, last.drive_error_window))
                       + "; its last second: "
                       + ", ".join(f"{p} {100 * e:.1f} %" for p, e in zip(POST_LABELS, last.drive_error_last_s))]

@@ -273,7 +273,7 @@ def test_cli_twr_on_a_csv_target(short_demo, tmp_path, capsys):
     assert rc == 0
     assert "iteration 1" in capsys.readouterr().out
     head = (out / "drive.csv").read_text().splitlines()[:3]
-    assert "target t = 0 is drive t = 1 s" in head[1] and head[2] == "t,fl,fr,rl,rr"
+    assert "target t = 0 is drive t = 1 s" in head[1] and head[2] == "t,fl,fr,rl,rr"  # nothing scored apart
     assert "target t = 0 is drive t = 1 s" in (out / "drive.yaml").read_text()
     assert "wall time end to end [s]" in (out / "report.md").read_text()
     for name in ("drive.csv", "drive.yaml", "frf.npz", "frf.png", "report.md", "report.json", "convergence.png"):
@@ -286,14 +286,78 @@ def test_cli_twr_on_a_csv_target(short_demo, tmp_path, capsys):
         s = bag.read("/suspension/sensors")
     assert len(s) == tf.size
     assert "| acc_cg |" in (out / "report.md").read_text()
-    # the tolerance (default 1 %) not reached in one run: exit 1 and a line naming the channel
+    # the tolerance (default 1 %) not reached in one run: exit 1 and a line naming the channel; a scored span is
+    # said in the drive file, and the note on the target's end says how much lead-out the inverse needs
     assert main(["twr", "--target", str(csv), "--frf", str(frf_path), "--iterations", "1", "--no-bags",
-                 "-o", str(tmp_path / "one")]) == 1
-    last = capsys.readouterr().out.strip().splitlines()[-1]
-    assert last.startswith("twr: NOT reached: ") and "> --tolerance 1 % after 1 runs" in last
+                 "--score", "0", "4", "-o", str(tmp_path / "one")]) == 1
+    printed = capsys.readouterr().out.strip().splitlines()
+    assert printed[-1].startswith("twr: NOT reached: ") and "> --tolerance 1 % after 1 runs" in printed[-1]
+    assert any("the inverse reaches" in ln and "the scored span ends 2.00 s before it" in ln for ln in printed)
+    assert "scored: target 0-4 s" in (tmp_path / "one" / "drive.csv").read_text().splitlines()[2]
     # bad input: one line, exit 2
     assert main(["twr", "--target", str(csv), "--band", "30", "0.5", "-o", str(tmp_path / "x")]) == 2
     assert "band" in capsys.readouterr().err
+
+
+def test_a_scored_span_is_judged_on_its_own(short_demo, tmp_path):
+    """--score: errors over the span only, the band split made on the whole window (a cut mid-motion does not
+    leak out-of-band error into the band); the whole window scored is the plain definition."""
+    tg, frf, _, _, _ = short_demo
+    from rig_sim.model.params import load_vehicle
+
+    res = iterate.replicate(tg, load_vehicle(), frf, iterate.TWRConfig(max_iterations=1, score=(0.0, 4.0)),
+                            work_dir=tmp_path)
+    it = res.iterations[0]
+    assert res.score == (0.0, 4.0)
+    span = slice(0, 4000)
+    e_b = bands.band_filter(tg.data - it.response, DT, (0.5, 30.0))[:, span]
+    t_b = bands.band_filter(tg.data, DT, (0.5, 30.0))[:, span]
+    assert np.allclose([m.in_band for m in it.metrics], np.sqrt(np.sum(e_b**2, 1) / np.sum(t_b**2, 1)), rtol=1e-12)
+    win = slice(res.n_pre, res.n_pre + tg.n)
+    rows = metrics.scored_drive_errors(it.drive[:, win], tg.true_drive, DT, (0.5, 20.0), (0.0, 4.0))
+    assert np.array_equal(rows[0], it.drive_error) and np.array_equal(rows[2], it.drive_error_last_s)
+    whole = metrics.channel_metrics(tg.channels, tg.data, it.response, DT, (0.5, 30.0))
+    e_in, _ = bands.band_energy(tg.data - it.response, DT, (0.5, 30.0))
+    t_in, _ = bands.band_energy(tg.data, DT, (0.5, 30.0))
+    assert np.allclose([m.in_band for m in whole], np.sqrt(e_in / t_in), rtol=1e-9)  # Parseval: the FFT definition
+    full = metrics.drive_error(it.drive[:, win], tg.true_drive, DT)
+    assert np.allclose(metrics.scored_drive_errors(it.drive[:, win], tg.true_drive, DT, (0.5, 20.0),
+                                                   (0.0, tg.n * DT))[0], full, rtol=1e-9)
+    with pytest.raises(ParameterError, match="score"):
+        iterate.replicate(tg, None, frf, iterate.TWRConfig(score=(0.0, 9.0)), work_dir=tmp_path)
+    with pytest.raises(ParameterError, match="score"):
+        iterate.TWRConfig(score=(3.0, 1.0)).validate(DT)
+
+
+def test_future_reach_of_the_inverse_of_a_delay():
+    """The inverse of a pure delay d is a lead d: the drive needs the response d seconds ahead (anti-causal)."""
+    f = np.fft.rfftfreq(8192, DT)
+    d = 0.2
+    H = np.exp(-2j * np.pi * f * d)[:, None, None] * np.eye(4)[None]
+    frf = identify.FRF(f, H, np.ones((f.size, 4)), np.ones(f.size), np.ones(4), ("c1", "c2", "c3", "c4"), DT)
+    reach = inverse.future_reach(inverse.pseudo_inverse(frf, (1.0, 40.0)), 0.9)
+    assert reach.shape == (4,) and np.all((reach > 0.19) & (reach < 0.25))
+    later = dataclasses.replace(frf, H=H * np.exp(-2j * np.pi * f * 0.3)[:, None, None])  # a delay of 0.5 s
+    assert np.all(np.abs(inverse.future_reach(inverse.pseudo_inverse(later, (1.0, 40.0)), 0.9) - reach - 0.3) < 0.01)
+
+
+def test_one_validator_for_the_settings():
+    from rig_sim.control.checks import Field, check_fields
+    from rig_sim.control.random_control import RandomConfig
+
+    for cfg, field, allowed in ((iterate.TWRConfig(gain=3.0), "gain", "0 < gain <= 2"),
+                                (iterate.TWRConfig(max_iterations=2.0), "max_iterations", "an integer 1 .. 100"),
+                                (iterate.TWRConfig(pre_roll=float("nan")), "pre_roll", "0 .. 60 s")):
+        with pytest.raises(ParameterError) as exc:
+            cfg.validate(DT)
+        assert exc.value.field == field and exc.value.allowed == allowed and "\n" not in str(exc.value)
+    with pytest.raises(ParameterError, match=r"identify\.overlap.*0 <= overlap < 1"):
+        identify.IdentifyConfig(overlap=1.0).validate(DT)
+    with pytest.raises(ParameterError, match=r"frames.*an integer 1 \.\. 100000"):
+        RandomConfig(frames=True).validate()  # a bool is not a count
+    ok = type("S", (), {"x": 5, "y": 0.5})()
+    check_fields(ok, (Field("x", 1, 5, integer=True), Field("y", 0.0, 1.0, lo_open=True, hi_open=True)))
+    assert Field("t", 0.0, note="0: off").allowed() == ">= 0 (0: off)"
 
 
 def test_unit_check_flags_g_and_mm_mislabels(short_demo):
