@@ -491,8 +491,10 @@ def test_each_node_ends_cleanly_on_a_signal(ros_domain, tmp_path, case: str) -> 
         from rig_sim.recording import write_run_bag
         from rig_sim.rig.description import TestSpec
 
-        bag = write_run_bag(run_test(TestSpec(test_id="play", duration=20.0), load_vehicle()), tmp_path / "b",
-                            10**18)
+        # 8 s of bag at rate 1: still playing when the signal comes (it comes at the first block received); one
+        # corner, since what is played does not matter here, only that the player is playing
+        bag = write_run_bag(run_test(TestSpec(test_id="play", duration=8.0, model="corner"), load_vehicle()),
+                            tmp_path / "b", 10**18)
         params, ready = {"bag": str(bag)}, None
     proc = rosproc.start(name, params, log=log)
     try:
