@@ -17,6 +17,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from fixtures_rosbag2 import MOCAP, UNKNOWN, write_rosbag2_bag
 
+from analysis.cli import main as analysis_main
 from analysis.info import bag_info, format_info
 from rig_sim.apps.batch import main as batch_main
 from rig_sim.paths import config_dir
@@ -78,10 +79,13 @@ def test_a_bare_mcap_file_without_metadata_yaml(tmp_path: Path, our_bag: Path) -
     assert info.duration_ns == 1_200_000_000 and info.samples["/suspension/sensors"] == 1201
 
 
-def test_command_lines_and_a_bad_bag(tmp_path: Path, our_bag: Path) -> None:
-    for argv in (["-m", "analysis", "info"], ["-m", "rig_sim", "bag", "info"]):
-        r = subprocess.run([sys.executable, *argv, str(our_bag)], capture_output=True, text=True, timeout=120)
-        assert r.returncode == 0 and r.stdout.startswith("Files:             step_0.mcap"), r.stderr
-    r = subprocess.run([sys.executable, "-m", "analysis", "info", str(tmp_path / "nope")], capture_output=True,
+def test_command_lines_and_a_bad_bag(tmp_path: Path, our_bag: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # python -m rig_sim in its own process (its only test); python -m analysis info's own process is the README's
+    r = subprocess.run([sys.executable, "-m", "rig_sim", "bag", "info", str(our_bag)], capture_output=True,
                        text=True, timeout=120)
-    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
+    assert r.returncode == 0 and r.stdout.startswith("Files:             step_0.mcap"), r.stderr
+    assert analysis_main(["info", str(our_bag)]) == 0
+    assert capsys.readouterr().out == r.stdout
+    assert analysis_main(["info", str(tmp_path / "nope")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "nope" in err

@@ -41,7 +41,8 @@ def test_run_writes_csv_and_png(tmp_path, capsys):
 
 def test_run_fault_exit_code_and_bad_set(tmp_path, capsys):
     test = str(config_dir() / "tests" / "sine.yaml")
-    breach = ["run", "--test", test, "--set", "velocity_limit=0.01", "--set", "duration=1.0", "-o", str(tmp_path)]
+    breach = ["run", "--test", test, "--set", "velocity_limit=0.01", "--set", "duration=1.0", "-o", str(tmp_path),
+              "--no-summary"]  # exit codes are checked here; the summary after cli run: test_readme_commands
     # the pre-flight refuses it before anything moves (exit 2, nothing written) ...
     assert main(breach) == 2
     err = capsys.readouterr().err

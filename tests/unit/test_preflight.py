@@ -6,7 +6,6 @@ servo recursion, sample by sample) and the fault time of the engine's run of the
 
 from __future__ import annotations
 
-import subprocess
 import sys
 from pathlib import Path
 
@@ -101,19 +100,23 @@ def test_ideal_posts_check_the_command_itself() -> None:
     assert vel.peak == np.max(np.abs(track.velocity[0]))
 
 
-@pytest.mark.parametrize(("argv", "fault_code", "written"), [
-    ([sys.executable, "-m", "rig_sim.apps.batch", "--test", str(TESTS / "sine.yaml"), "--set", "amplitude=0.5",
-      "--no-summary", "-o"], 1, "metadata.yaml"),
-    ([sys.executable, "-m", "rig_sim.cli", "run", "--test", str(TESTS / "sine.yaml"), "--set", "amplitude=0.5",
-      "--no-summary", "-o"], 3, "sine.csv"),
-])
-def test_entry_point_refuses_then_runs_with_the_opt_in(tmp_path: Path, argv: list[str], fault_code: int,
-                                                       written: str) -> None:
-    r = subprocess.run([*argv, str(tmp_path / "b")], capture_output=True, text=True, timeout=120)
-    assert r.returncode == 2 and "Traceback" not in r.stderr and "pre-flight: post FL: stroke" in r.stderr
+@pytest.mark.parametrize(("entry", "fault_code", "written"),
+                         [("batch", 1, "metadata.yaml"), ("cli run", 3, "sine.csv")])
+def test_entry_point_refuses_then_runs_with_the_opt_in(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                                       entry: str, fault_code: int, written: str) -> None:
+    """In this process (each entry point's own process: test_cli_errors, test_readme_commands)."""
+    from rig_sim.apps.batch import main as batch_main
+    from rig_sim.apps.cli import main as cli_main
+
+    main, argv = {"batch": (batch_main, []), "cli run": (cli_main, ["run"])}[entry]
+    argv = [*argv, "--test", str(TESTS / "sine.yaml"), "--set", "amplitude=0.5", "--no-summary", "-o",
+            str(tmp_path / "b")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "pre-flight: post FL: stroke" in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "b").exists()  # nothing written: refused before the run
-    r = subprocess.run([*argv, str(tmp_path / "b"), PF.OPT_IN_FLAG], capture_output=True, text=True, timeout=120)
-    assert r.returncode == fault_code and "running into the limit on purpose" in r.stderr  # the test's fault
+    assert main([*argv, PF.OPT_IN_FLAG]) == fault_code
+    assert "running into the limit on purpose" in capsys.readouterr().err  # the test's fault
     assert (tmp_path / "b" / written).exists()
 
 
