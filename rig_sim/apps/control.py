@@ -4,7 +4,7 @@
 
     twr --target BAG_OR_CSV [--channels C ...] [--band 0.5 30] [--edge 1] -o DIR [--vehicle FILE] [--frf FRF.npz]
         [--iterations 8] [--tolerance 0.01] [--gain 1] [--method tikhonov|svd] [--beta 1e-3] [--limit-weight 0.3]
-        [--pre-roll 1] [--post-roll 1] [--score T0 T1] [--set KEY=VALUE ...] [--no-bags]
+        [--pre-roll 1] [--post-roll 1] [--score T0 T1] [--set KEY=VALUE ...] [--no-bags] [--no-figures]
 
 DIR gets: ``drive.csv`` (the best drive, ``config/tests/drives`` format), ``drive.drv`` (the same drive as RPC III)
 and ``drive.yaml`` (its rig test file: ``batch --test DIR/drive.yaml`` replays it), ``frf.npz`` + ``frf.png``
@@ -71,6 +71,8 @@ def add_twr_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a rig parameter of the runs (e.g. velocity_limit=1.5)")
     p.add_argument("--no-bags", action="store_true", help="do not write a bag per iteration")
+    p.add_argument("--no-figures", action="store_true",
+                   help="no frf.png, convergence.png, time_histories.png (the figures are most of a short run's time)")
     p.set_defaults(func=cmd_twr)
     return p
 
@@ -154,7 +156,8 @@ def cmd_twr(args) -> int:
             print(f"twr: identification {note.message}")
         print(f"twr: FRF identified ({frf.info['segments']} averages, {time.perf_counter() - t0:.1f} s)")
     frf.save(out / "frf.npz")
-    frf.plot(out / "frf.png", cfg.band)
+    if not args.no_figures:
+        frf.plot(out / "frf.png", cfg.band)
     unit_notes = unitcheck.range_notes(tg) + unitcheck.consistency_notes(tg, frf, cfg.band)
     for note in unit_notes:
         print(f"twr: {note}")
@@ -181,7 +184,7 @@ def cmd_twr(args) -> int:
              "time line": offset.replace("\n", "; "), "end of the target": end_note,
              "tolerance": f"{100 * cfg.tolerance:g} %" if cfg.tolerance > 0 else "none"}
     extra.update({f"unit check {k + 1}": n for k, n in enumerate(unit_notes)})
-    rep = report.write_report(res, out, extra, clock=lambda: f"{process_seconds():.1f}")
+    rep = report.write_report(res, out, extra, clock=lambda: f"{process_seconds():.1f}", figures=not args.no_figures)
     worst = max(res.iterations[-1].metrics, key=lambda m: m.in_band)
     print(f"twr: best iteration {best.index}: worst in-band error {100 * best.worst_in_band:.3f} %; "
           f"wrote {out / 'drive.csv'}, {rep} ({process_seconds():.1f} s end to end)")

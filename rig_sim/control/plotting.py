@@ -21,15 +21,19 @@ def new_figure(width_in: float, height_in: float) -> Figure:
 
 
 def save_png(fig: Figure, path: str | Path, dpi: int) -> Path:
-    """Lay ``fig`` out tight and write it to ``path`` as a ``dpi`` PNG; return the path. Log y axes get at most
-    five labelled decades and no minor ticks: matplotlib builds every tick of every stacked panel twice (layout,
-    draw), which made a many-panel FRF figure take seconds."""
+    """Lay ``fig`` out tight and write it to ``path`` as a ``dpi`` PNG; return the path. Log axes get fewer ticks
+    (y over more than two decades: at most five labelled decades, no minor ticks; x: minor ticks at 2 and 5 only):
+    matplotlib builds every tick of every stacked panel for the layout and again for the drawing, which made the
+    FRF figure take seconds."""
     from matplotlib.ticker import LogLocator, NullLocator
 
     for ax in fig.axes:
-        if ax.get_yscale() == "log":
+        lo, hi = ax.get_ylim()
+        if ax.get_yscale() == "log" and lo > 0 and hi / lo > 100.0:  # a narrower range keeps its minor labels
             ax.yaxis.set_major_locator(LogLocator(numticks=5))
             ax.yaxis.set_minor_locator(NullLocator())
+        if ax.get_xscale() == "log":
+            ax.xaxis.set_minor_locator(LogLocator(subs=(2.0, 5.0)))
     p = Path(path)
     fig.tight_layout()
     fig.savefig(p, dpi=dpi)

@@ -78,13 +78,15 @@ def summary_dict(res: TWRResult) -> dict:
     }
 
 
-def write_report(res: TWRResult, out_dir: str | Path, extra: dict | None = None, clock=None) -> Path:
-    """Write ``report.md``, ``report.json``, ``convergence.png`` and ``time_histories.png`` into ``out_dir``;
-    ``clock()`` (if given) is read after the figures: the wall time end to end [s] in the report."""
+def write_report(res: TWRResult, out_dir: str | Path, extra: dict | None = None, clock=None,
+                 figures: bool = True) -> Path:
+    """Write ``report.md``, ``report.json`` and (``figures``) ``convergence.png`` and ``time_histories.png`` into
+    ``out_dir``; ``clock()`` (if given) is read after the figures: the wall time end to end [s] in the report."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    convergence_plot(res, out / "convergence.png")
-    time_plot(res, out / "time_histories.png")
+    if figures:
+        convergence_plot(res, out / "convergence.png")
+        time_plot(res, out / "time_histories.png")
     data = summary_dict(res)
     extra = dict(extra or {})
     if clock is not None:
@@ -103,7 +105,8 @@ def write_report(res: TWRResult, out_dir: str | Path, extra: dict | None = None,
     notes = [f"- iteration {it.index}: {it.limit.message}" for it in res.iterations if it.limit]
     if notes:
         lines += ["", "Actuator limits:", *notes]
-    lines += ["", "![convergence](convergence.png)", "", "## Worst channel per iteration", "",
+    lines += ["", "![convergence](convergence.png)" if figures else "(figures not drawn: --no-figures)", "",
+              "## Worst channel per iteration", "",
               "| iteration | worst in-band [%] | worst full-band [%] | min TRAC | max drive error [%] |",
               "|---|---|---|---|---|"]
     for it in res.iterations:
@@ -133,7 +136,7 @@ def write_report(res: TWRResult, out_dir: str | Path, extra: dict | None = None,
                       + ", ".join(f"{p} {100 * e:.1f} %" for p, e in zip(POST_LABELS, last.drive_error_last_s))]
     lines += ["", "Floor: the target's RMS outside the control band / its RMS (full-band error of a perfect "
                   "in-band controller; the cosine edges act a little beyond the band, so it can be undercut).", "",
-              "![time histories](time_histories.png)", ""]
+              "![time histories](time_histories.png)" if figures else "", ""]
     p = out / "report.md"
     p.write_text("\n".join(lines))
     return p

@@ -214,12 +214,11 @@ def test_identification_of_the_vehicle(short_demo):
     assert abs(frf.H[k, i_fl, 0]) > 3.0 * abs(frf.H[k, i_fl, 1])
 
 
-def test_frf_store_and_plot(short_demo, tmp_path):
+def test_frf_store_and_select(short_demo, tmp_path):
     _, frf, _, _, _ = short_demo
     back = identify.FRF.load(frf.save(tmp_path / "frf.npz"))
     assert np.array_equal(back.H, frf.H) and back.channels == frf.channels
-    assert back.info == json.loads(json.dumps(frf.info))
-    assert frf.plot(tmp_path / "frf.png", (0.5, 30.0)).stat().st_size > 20_000
+    assert back.info == json.loads(json.dumps(frf.info))  # its plot: the CLI test's frf.png
     sub = frf.select(["acc_cg", "disp_strut_fl"])
     assert np.array_equal(sub.H[:, 0], frf.H[:, frf.channels.index("acc_cg")])
 
@@ -265,6 +264,7 @@ def test_cli_twr_on_a_csv_target(short_demo, tmp_path, capsys):
     from rig_sim.cli import main
 
     tg, frf, _, _, _ = short_demo
+    tg = dataclasses.replace(tg, data=tg.data[:, :3001], true_drive=tg.true_drive[:, :3001])  # plumbing: 3 s do
     csv = target.write_csv(tg, tmp_path / "target.csv")
     frf_path = frf.save(tmp_path / "frf_in.npz")
     out = tmp_path / "out"
@@ -278,6 +278,7 @@ def test_cli_twr_on_a_csv_target(short_demo, tmp_path, capsys):
     assert "wall time end to end [s]" in (out / "report.md").read_text()
     for name in ("drive.csv", "drive.yaml", "frf.npz", "frf.png", "report.md", "report.json", "convergence.png"):
         assert (out / name).is_file(), name
+    assert (out / "frf.png").stat().st_size > 20_000
     replay = load_test(out / "drive.yaml")
     assert replay.profile == "drive_file" and replay.start_delay == 0.0
     tf, zf = load_drive_file(out / "drive.csv")
@@ -289,11 +290,12 @@ def test_cli_twr_on_a_csv_target(short_demo, tmp_path, capsys):
     # the tolerance (default 1 %) not reached in one run: exit 1 and a line naming the channel; a scored span is
     # said in the drive file, and the note on the target's end says how much lead-out the inverse needs
     assert main(["twr", "--target", str(csv), "--frf", str(frf_path), "--iterations", "1", "--no-bags",
-                 "--score", "0", "4", "-o", str(tmp_path / "one")]) == 1
+                 "--no-figures", "--score", "0", "1", "-o", str(tmp_path / "one")]) == 1
     printed = capsys.readouterr().out.strip().splitlines()
     assert printed[-1].startswith("twr: NOT reached: ") and "> --tolerance 1 % after 1 runs" in printed[-1]
     assert any("the inverse reaches" in ln and "the scored span ends 2.00 s before it" in ln for ln in printed)
-    assert "scored: target 0-4 s" in (tmp_path / "one" / "drive.csv").read_text().splitlines()[2]
+    assert "scored: target 0-1 s" in (tmp_path / "one" / "drive.csv").read_text().splitlines()[2]
+    assert not list((tmp_path / "one").glob("*.png")) and (tmp_path / "one" / "report.md").is_file()
     # bad input: one line, exit 2
     assert main(["twr", "--target", str(csv), "--band", "30", "0.5", "-o", str(tmp_path / "x")]) == 2
     assert "band" in capsys.readouterr().err
