@@ -13,6 +13,10 @@ are released when their last sample is due at that rate; with 0 the rig runs as 
 consumers allow: it releases a block only when every consumer named in ``consumers`` has reported on
 ``/rig/progress`` that it has processed all but ``window_blocks`` blocks (back-pressure, no loss).
 
+Its rooms: :mod:`rig_sim.nodes.rig_params` (the parameter tables), :mod:`rig_sim.nodes.rig_test` (the running
+test's state), :mod:`rig_sim.nodes.rig_pacing` (block release and publication), :mod:`rig_sim.nodes.rig_services`
+(services and parameter changes); this module holds the node: start, end, status, consumers and peers.
+
 Trust: every service and subscription callback refuses bad input with a reason (never raises); a consumer
 that reported progress and then stops (or leaves the DDS graph) is "lost" -- the rig says so in its status
 and log and aborts or continues by ``on_consumer_lost``; an ERROR on a consumer's diagnostics topic about
@@ -24,16 +28,12 @@ from __future__ import annotations
 import dataclasses
 import sys
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus
-from rcl_interfaces.msg import SetParametersResult
-from rclpy.duration import Duration
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 
 from rig_interfaces.msg import ActuatorState, Progress, RigStatus, TestDescription
@@ -43,120 +43,33 @@ from rig_sim.errors import ParameterError
 from rig_sim.model.params import load_vehicle
 from rig_sim.nodes import nodeutil, qos
 from rig_sim.nodes.convert import to_ros
-from rig_sim.nodes.nodeutil import Param
 from rig_sim.nodes.peers import FRESH_S, RigPeers
+from rig_sim.nodes.rig_pacing import RigPacing
+from rig_sim.nodes.rig_params import ALL_PARAMETERS, NODE_PARAMETERS, RIG_PARAMETERS, TEST_PARAMETERS  # noqa: F401 (tables read here)
+from rig_sim.nodes.rig_services import RigServices
+from rig_sim.nodes.rig_test import STATE_NAMES, RunningTest
 from rig_sim.nodes.timing import BlockTimes
 from rig_sim.paths import config_dir
 from rig_sim.rig import preflight
 from rig_sim.rig.actuator import ActuatorBank, ActuatorLimits, ServoParams
 from rig_sim.rig.description import RigParameters, TestSpec
-from rig_sim.rig.profiles import command_track, ramp_down
+from rig_sim.rig.profiles import command_track
 
 #: exit code of the rig when its (exit_on_finish) test ended in a fault
 EXIT_FAULT = nodeutil.EXIT_FAULT
 #: period of the status while a test runs [s] (2 Hz)
 STATUS_PERIOD = 0.5
-#: sample 0 waits at most this long [s] for every reader of /rig/test to acknowledge the description (a live reader
-#: acknowledges it long before sample 0 is due: the bound only matters for a reader that died while still matched)
-DESCRIPTION_ACK_WAIT = 2.0
 #: autostart listens this long [s] for the status of another rig in the domain (4 DDS announcement periods)
 PEER_DISCOVERY = 1.0
 #: consumers' diagnostics topics the rig listens to (DiagnosticStatus; an ERROR about the running test ends it)
 DIAGNOSTICS_TOPICS = topics.DIAGNOSTICS
-ON_CONSUMER_LOST = ("abort", "continue")
 _SPEC = TestSpec()
 
-#: Generated from the core's dataclasses: each default, meaning, unit and range is the field's own (FieldSpec).
-TEST_PARAMETERS: list[Param] = nodeutil.params_of(TestSpec, exclude=("test_id", "start_stamp", "parameters_yaml"))
-RIG_PARAMETERS: list[Param] = nodeutil.params_of(RigParameters)
-NODE_PARAMETERS: list[Param] = [
-    Param("block_size", 50, "samples per published message (1 = one message per sample) [-]", (1, 10000)),
-    Param("real_time_factor", 1.0, "test time / wall time [-]; 0 = as fast as the consumers allow", (0.0, 1000.0)),
-    Param("consumers", ["suspension"], "consumers (node names) that gate the start, the as-fast-as-possible mode "
-          "and are watched for loss", None),
-    Param("window_blocks", 20, "blocks a consumer may lag behind in as-fast-as-possible mode [-]", (1, 100000)),
-    Param("autostart", False, "start the test described by the parameters when the node starts", None),
-    Param("autostart_wait", 10.0, "autostart waits up to this long [s] for one subscriber of the actuator state per "
-          "consumer", (0.0, 3600.0)),
-    Param("exit_on_finish", False, "shut the node down when the test has finished or faulted", None),
-    Param("vehicle", "", "vehicle YAML (wheelbase for the road delay); empty = the Logan default", None),
-    Param("test_id", "", "id of the autostarted test; empty = profile + start time", None),
-    Param("on_consumer_lost", "abort", "what a lost consumer (no progress for consumer_timeout, or gone from the "
-          "graph) does to the running test", ON_CONSUMER_LOST),
-    Param("consumer_timeout", 5.0, "a consumer with work outstanding and no progress for this long is lost [s]",
-          (0.1, 3600.0)),
-    Param("preflight", preflight.CHOICES[0], "a test whose posts would pass a stroke, velocity or acceleration "
-          "limit (pre-flight check of its command track before anything moves): refuse it, or allow it (run into the "
-          "limit: the rig faults there; stated in the log)", preflight.CHOICES),
-]
-ALL_PARAMETERS = TEST_PARAMETERS + RIG_PARAMETERS + NODE_PARAMETERS
 SUMMARY = __doc__.split("\n\n")[0]
-
-
-@dataclass
-class RunningTest:
-    """The test the rig is running: its commands, posts, pacing and what the consumers reported."""
-
-    spec: TestSpec
-    rig: RigParameters
-    track: object  # rig_sim.rig.profiles.CommandTrack
-    bank: object  # rig_sim.rig.actuator.ActuatorBank
-    start_ns: int  # stamp of sample 0 [ns]
-    block: int  # samples per message [-]
-    rtf: float  # real-time factor [-], 0 = as fast as the consumers allow
-    wall0: float  # monotonic time of the start [s]
-    consumers: list[str]
-    window: int  # blocks a consumer may lag [-]
-    next: int = 0  # index of the next sample to publish [-]
-    finish_reason: str = ""
-    progress: dict[str, int] = field(default_factory=dict)  # consumer -> next index it expects [-]
-    written: dict[str, int] = field(default_factory=dict)  # consumer -> next index it holds durably [-]
-    progress_time: dict[str, float] = field(default_factory=dict)  # consumer -> monotonic time of its last report
-    in_graph: set[str] = field(default_factory=set)  # consumers seen subscribed during this test
-    lost: dict[str, str] = field(default_factory=dict)  # consumer -> why it is considered lost
-    peak_disp: float = 0.0  # largest |measured post displacement| so far [m]
-    peak_vel: float = 0.0  # [m/s]
-    peak_acc: float = 0.0  # [m/s^2]
-    decile: int = 0  # last 10 % step logged
-    delivered: bool = False  # every reader of /rig/test has the description (or the wait for it is over)
-
-    @property
-    def n(self) -> int:
-        """Samples of the (possibly ramped-down) command track."""
-        return self.track.n
-
-    @property
-    def elapsed(self) -> float:
-        """Test time published so far [s]."""
-        return self.next * self.spec.sample_period
-
-    def margins(self) -> tuple[float, float, float]:
-        """Stroke [m], velocity [m/s], acceleration [m/s^2] limit minus the peak so far."""
-        return (self.rig.stroke_limit - self.peak_disp, self.rig.velocity_limit - self.peak_vel,
-                self.rig.acceleration_limit - self.peak_acc)
-
-    def held(self, consumer: str) -> int:
-        """Next sample index ``consumer`` holds durably (the recorder: in its bag), as it reported it [-]."""
-        return min(self.written.get(consumer, 0), self.progress.get(consumer, 0))
-
-    def unwritten(self, consumer: str) -> str:
-        """What ``consumer`` received but had not yet written (the recorder's chunk in progress), or ""."""
-        more = self.progress.get(consumer, 0) - self.held(consumer)
-        return f" ({more} more received, not written)" if more > 0 else ""
-
-    def gating(self) -> list[str]:
-        """Consumers whose progress gates the as-fast-as-possible mode (lost ones no longer do)."""
-        return [c for c in self.consumers if c not in self.lost]
-
-
 _present = nodeutil.present
 
 
-STATE_NAMES = {RigStatus.IDLE: "idle", RigStatus.SETTLING: "settling", RigStatus.RUNNING: "running",
-               RigStatus.FINISHED: "finished", RigStatus.FAULT: "fault"}
-
-
-class RigNode(Node):
+class RigNode(RigServices, RigPacing, Node):
     """The 4-poster rig: test description in, post motion out."""
 
     def __init__(self) -> None:
@@ -260,77 +173,6 @@ class RigNode(Node):
             self.refused = True
             self.finished = True
 
-    # -------------------------------------------------------------- parameters
-    def _check_parameters(self, params: list[Parameter]) -> SetParametersResult:
-        for p in params:
-            allowed = self._choices.get(p.name)
-            if allowed is not None and p.value not in allowed:
-                return SetParametersResult(successful=False,
-                                           reason=f"{p.name}={p.value!r} is invalid: allowed one of "
-                                                  f"{list(allowed)}")
-            refused = nodeutil.refusal(self._params[p.name], p.value) if p.name in self._params else ""
-            if refused:
-                return SetParametersResult(successful=False, reason=f"{p.name}={p.value!r} is invalid: allowed "
-                                                                    f"{refused}")
-            if p.name in ("block_size", "real_time_factor", "consumers", "window_blocks") and self._running():
-                return SetParametersResult(successful=False, reason=f"{p.name} cannot change while a test runs")
-        return SetParametersResult(successful=True)
-
-    def _spec_from_parameters(self, test_id: str = "") -> TestSpec:
-        data = {p.name: self.get_parameter(p.name).value for p in TEST_PARAMETERS}
-        rig = {p.name: self.get_parameter(p.name).value for p in RIG_PARAMETERS}
-        data["test_id"] = test_id
-        data["rig"] = RigParameters(**rig)  # typed from the node's parameters: no YAML round trip
-        return TestSpec.from_dict(data)
-
-    # -------------------------------------------------------------- services
-    @staticmethod
-    def _refuse_start(response: StartTest.Response, reason: str) -> StartTest.Response:
-        response.accepted, response.message, response.test_id = False, reason, ""
-        return response
-
-    @staticmethod
-    def _refuse_stop(response: StopTest.Response, reason: str) -> StopTest.Response:
-        response.success, response.message = False, reason
-        return response
-
-    def _on_start(self, request: StartTest.Request, response: StartTest.Response) -> StartTest.Response:
-        try:
-            spec = self._spec_from_request(request.test)
-        except ParameterError as exc:
-            self.get_logger().warning(f"start_test refused: {exc}")
-            return self._refuse_start(response, f"test refused: {exc}")
-        response.accepted, response.message, response.test_id = self.start(spec)
-        if not response.accepted:
-            self.get_logger().warning(f"start_test: {response.message}")
-        return response
-
-    def _spec_from_request(self, msg: TestDescription) -> TestSpec:
-        """Fields of the request left at their message default (0, "") take the node's parameter value."""
-        base = self._spec_from_parameters(msg.test_id).to_dict()
-        empty = TestDescription()
-        for f in dataclasses.fields(TestSpec):
-            if f.name == "start_stamp":
-                continue  # filled by the rig when the test starts
-            value = getattr(msg, f.name)
-            if value != getattr(empty, f.name):
-                base[f.name] = value
-        return TestSpec.from_dict(base)
-
-    def _on_stop(self, request: StopTest.Request, response: StopTest.Response) -> StopTest.Response:
-        if not self._running():
-            return self._refuse_stop(response, f"no test is running (state {STATE_NAMES[self._state]})")
-        self.ramp_down(request.reason or "stop requested")
-        response.success, response.message = True, "ramping the posts back to 0, then finished"
-        return response
-
-    def _on_abort(self, request: StopTest.Request, response: StopTest.Response) -> StopTest.Response:
-        if not self._running():
-            return self._refuse_stop(response, f"no test is running (state {STATE_NAMES[self._state]})")
-        self._end(RigStatus.FAULT, f"aborted: {request.reason or 'abort requested'}")
-        response.success, response.message = True, "test aborted, posts frozen"
-        return response
-
     def _on_progress(self, msg: Progress) -> None:
         test = self._test
         if test is None or msg.test_id != test.spec.test_id:
@@ -429,108 +271,6 @@ class RigNode(Node):
                                f"{rtf or 'as fast as possible'}, consumers {self._test.consumers}")
         return True, f"test {spec.test_id} started", spec.test_id
 
-    def _tick(self) -> None:
-        test = self._test
-        if test is None or not self._running():
-            return
-        if not test.delivered:
-            test.delivered = self._description_delivered(test)
-            if not test.delivered:
-                return
-        if test.rtf > 0:
-            # a block is released once its last sample is due at the real-time factor
-            due = min(int((time.monotonic() - test.wall0) * test.rtf / test.spec.sample_period) + 1, test.n)
-            while self._running() and (test.next + test.block <= due or (due == test.n > test.next)):
-                self._publish_block()
-            self._pace(test)
-        else:
-            for _ in range(8):  # a few blocks per tick, each gated by the consumers' progress
-                if not self._running() or not self._consumers_ready():
-                    break
-                self._publish_block()
-
-    def _description_delivered(self, test: RunningTest) -> bool:
-        """Sample 0 leaves only once every matched reader of /rig/test has acknowledged the description (so a
-        consumer knows the test before its first block) -- or ``DESCRIPTION_ACK_WAIT`` after the start, logged."""
-        # a poll: 1 ns, as a zero timeout means 'unspecified' to rmw, i.e. wait forever
-        if self._pub_test.wait_for_all_acked(Duration(nanoseconds=1)):
-            return True
-        waited = time.monotonic() - test.wall0
-        if waited < DESCRIPTION_ACK_WAIT:
-            return False
-        self.get_logger().warning(f"test {test.spec.test_id}: the description was not acknowledged by every reader "
-                                  f"of {topics.TEST} within {waited:.1f} s; releasing sample 0 anyway")
-        return True
-
-    def _pace(self, test: RunningTest) -> None:
-        """Real time: a last block shorter than the others is due before the next block tick; tick then."""
-        left = test.n - test.next
-        if 0 < left < test.block and self._timer is not None:
-            due = test.wall0 + (test.n - 1) * test.spec.sample_period / test.rtf
-            self.destroy_timer(self._timer)
-            self._timer = self.create_timer(max(due - time.monotonic(), 0.001), self._tick)
-
-    def _consumers_ready(self) -> bool:
-        test = self._test
-        lag = test.window * test.block
-        return all(test.progress.get(c, 0) >= test.next - lag for c in test.gating())
-
-    def _publish_block(self) -> int:
-        """Run the posts through the next block of commands and publish it; return its sample count."""
-        test = self._test
-        t_begin = time.time_ns()
-        spec, track, i0 = test.spec, test.track, test.next
-        i1 = min(i0 + test.block, track.n)
-        blk = test.bank.step_block(track.displacement[:, i0:i1], track.velocity[:, i0:i1],
-                                   track.acceleration[:, i0:i1])
-        t_stepped = time.time_ns()
-        msg = to_ros(ActuatorState(), streams.actuator_state_dict(blk, test.start_ns))
-        t_built = time.time_ns()
-        self._pub_state.publish(msg)
-        t_published = time.time_ns()
-        due = test.start_ns + int((i1 - 1) * spec.sample_period / test.rtf * 1e9) if test.rtf > 0 else t_begin
-        self._times.record(i0, (due, t_begin, t_stepped, t_built, t_published))
-        test.next = i0 + blk.count
-        if blk.count:
-            test.peak_disp = max(test.peak_disp, float(np.max(np.abs(blk.displacement))))
-            test.peak_vel = max(test.peak_vel, float(np.max(np.abs(blk.velocity))))
-            test.peak_acc = max(test.peak_acc, float(np.max(np.abs(blk.acceleration))))
-        last_ns = streams.sample_stamp_ns(test.start_ns, test.next - 1, spec.sample_period)
-        clock = Clock()
-        clock.clock.sec, clock.clock.nanosec = divmod(last_ns, 1_000_000_000)
-        self._pub_clock.publish(clock)
-        if blk.fault is not None:
-            f = blk.fault
-            self._fault = (f.post.lower(), f.limit)
-            self._end(RigStatus.FAULT, f"limit breach, test aborted: {f.reason}")
-        elif test.next >= track.n:
-            reason = test.finish_reason or f"test {spec.test_id} completed"
-            if test.lost:
-                reason += "; consumers lost: " + "; ".join(test.lost.values())
-            self._end(RigStatus.FINISHED, reason)
-        else:
-            if self._state == RigStatus.SETTLING and test.elapsed >= spec.start_delay:
-                self._set_state(RigStatus.RUNNING, f"test {spec.test_id} running")
-            self._log_decile()
-        return blk.count
-
-    def _log_decile(self) -> None:
-        test = self._test
-        decile = int(10 * test.next / max(test.n, 1))
-        if decile > test.decile and not test.finish_reason:  # a stop's ramp is no share of the planned test
-            test.decile = decile
-            s, v, a = test.margins()
-            self.get_logger().info(
-                f"test {test.spec.test_id}: {10 * decile} % ({test.elapsed:.1f} of {test.spec.duration:g} s); "
-                f"margins: stroke {s * 1e3:.1f} mm, velocity {v:.3f} m/s, acceleration {a:.1f} m/s^2")
-
-    def ramp_down(self, reason: str) -> None:
-        """Replace the rest of the command track by a ramp of every post to 0 (``profiles.ramp_down``)."""
-        test = self._test
-        test.track = ramp_down(test.track, test.next, test.rig, test.spec.sample_period)
-        test.finish_reason = f"stopped: {reason}"
-        self.get_logger().info(f"test {test.spec.test_id}: stop requested ({reason}): ramping the posts to 0 "
-                               f"over {(test.n - test.next) * test.spec.sample_period:.2f} s")
 
     def _end(self, state: int, reason: str) -> None:
         if self._timer is not None:

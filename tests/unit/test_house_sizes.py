@@ -17,9 +17,7 @@ MAX_FUNCTION_LINES = 80
 EXEMPT = "over 80 lines"
 
 #: (path, function qualname or "" for the module) -> the room's owner, to be split
-KNOWN = {
-    ("rig_sim/nodes/rig_node.py", ""): "nodes",
-}
+KNOWN: dict[tuple[str, str], str] = {}
 
 
 def offenders(source: str, path: str) -> dict[tuple[str, str], int]:
