@@ -4,6 +4,7 @@ either fails :func:`test_every_readme_command_is_run_or_exempted`."""
 
 from __future__ import annotations
 
+import json
 import re
 import shlex
 import subprocess
@@ -26,6 +27,11 @@ RUN: dict[str, str] = {
     "python -m analysis info bags/step_01": "the bag's metadata (as ros2 bag info)",
     "python -m analysis export bags/step_01 --to mf4": "a bag to MDF4",
 }
+#: RUN commands run one after another in ONE Python process, each through runpy as ``python -m`` runs it (module
+#: ``__main__``, its sys.argv, its exit code): their work is small beside starting a Python with numpy, scipy,
+#: matplotlib and numba; the others (simulations, the installed executable) each start their own
+SHARED_PROCESS = ("python -m rig_sim.cli modes", "python -m analysis summary bags/step_01",
+                  "python -m analysis info bags/step_01", "python -m analysis export bags/step_01 --to mf4")
 #: commands not run here, with the reason and where they are covered
 EXEMPT: dict[str, str] = {
     "make run": "the whole first run (set-up + live session + 5000-run campaign, minutes): measured in a fresh "
@@ -88,6 +94,7 @@ def test_every_readme_command_is_run_or_exempted() -> None:
     assert not both, both
     stale = [k for k in RUN if not any(c.startswith(k) for c in cmds)]
     assert not stale, f"RUN entries no longer in the README: {stale}"
+    assert set(SHARED_PROCESS) <= set(RUN)
 
 
 def test_the_parser_sees_continuations_and_comments() -> None:
@@ -108,19 +115,75 @@ def _localised(cmd: str, tmp: Path) -> list[str]:
 
 @pytest.fixture(scope="module")
 def workdir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A folder holding bags/step_01 (the bag the README's live session writes), made by batch here."""
+    """A folder holding bags/step_01 (the bag the README's live session writes), made by batch in this process
+    (the README's batch command runs in its own)."""
+    from rig_sim.apps.batch import main as batch_main
+
     tmp = tmp_path_factory.mktemp("readme")
-    r = subprocess.run([sys.executable, "-m", "rig_sim.apps.batch", "--test", str(ROOT / "config/tests/step.yaml"),
-                        "--set", "duration=2", "-o", str(tmp / "bags" / "step_01"), "--no-summary"],
-                       capture_output=True, text=True, cwd=ROOT, timeout=300)
-    assert r.returncode == 0, r.stderr
+    assert batch_main(["--test", str(ROOT / "config/tests/step.yaml"), "--set", "duration=2", "-o",
+                       str(tmp / "bags" / "step_01"), "--no-summary"]) == 0
     return tmp
 
 
-@pytest.mark.slow  # each command starts its own Python (imports, numba cache load): seconds each
+#: one Python running ``python -m`` commands in turn: [[python, "-m", module, args...], ...] -> a JSON file of
+#: {"code", "stdout", "stderr"} per command
+_DRIVER = """
+import contextlib, io, json, runpy, sys, traceback
+commands, report = json.loads(sys.argv[1]), sys.argv[2]
+results = []
+for words in commands:
+    out, err, code = io.StringIO(), io.StringIO(), 0
+    sys.argv = words[2:]
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            runpy.run_module(words[2], run_name="__main__", alter_sys=True)
+        except SystemExit as exc:
+            code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+        except BaseException:
+            traceback.print_exc()
+            code = 1
+    results.append({"code": code, "stdout": out.getvalue(), "stderr": err.getvalue()})
+with open(report, "w") as fh:
+    json.dump(results, fh)
+"""
+
+
+@pytest.fixture(scope="module")
+def shared_process(workdir: Path) -> dict[str, dict]:
+    """prefix -> {"code", "stdout", "stderr"} of the SHARED_PROCESS commands, run as written in one Python."""
+    cmds = [next(c for c in readme_commands() if c.startswith(prefix)) for prefix in SHARED_PROCESS]
+    words = [_localised(c, workdir) for c in cmds]
+    assert all(w[:2] == [sys.executable, "-m"] for w in words), cmds
+    report = workdir / "shared_process.json"
+    r = subprocess.run([sys.executable, "-c", _DRIVER, json.dumps(words), str(report)], capture_output=True,
+                       text=True, cwd=ROOT, timeout=600)
+    assert r.returncode == 0 and report.exists(), r.stderr[-2000:]
+    return dict(zip(SHARED_PROCESS, json.loads(report.read_text()), strict=True))
+
+
+@pytest.mark.slow  # each command (or the shared one) starts its own Python (imports, numba cache load)
 @pytest.mark.parametrize("prefix", list(RUN))
-def test_readme_command_runs_as_written(prefix: str, workdir: Path) -> None:
+def test_readme_command_runs_as_written(prefix: str, workdir: Path, request: pytest.FixtureRequest) -> None:
     cmd = next(c for c in readme_commands() if c.startswith(prefix))
-    r = subprocess.run(_localised(cmd, workdir), capture_output=True, text=True, cwd=ROOT, timeout=600)
-    assert r.returncode == 0, (cmd, r.stdout[-2000:], r.stderr[-2000:])
-    assert "Traceback" not in r.stderr
+    if prefix in SHARED_PROCESS:
+        r = request.getfixturevalue("shared_process")[prefix]
+        code, stdout, stderr = r["code"], r["stdout"], r["stderr"]
+    else:
+        p = subprocess.run(_localised(cmd, workdir), capture_output=True, text=True, cwd=ROOT, timeout=600)
+        code, stdout, stderr = p.returncode, p.stdout, p.stderr
+    assert code == 0, (cmd, stdout[-2000:], stderr[-2000:])
+    assert "Traceback" not in stderr
+
+
+def test_the_shared_process_driver_reports_exit_codes_and_tracebacks(tmp_path: Path) -> None:
+    """The one-process driver fails a command as its own process would: a non-zero exit, an exception's traceback."""
+    (tmp_path / "boom.py").write_text("raise ValueError('boom')\n")
+    (tmp_path / "two.py").write_text("import sys\nprint('out')\nsys.exit(2)\n")
+    words = [[sys.executable, "-m", m] for m in ("two", "boom", "two")]
+    report = tmp_path / "r.json"
+    r = subprocess.run([sys.executable, "-c", _DRIVER, json.dumps(words), str(report)], capture_output=True,
+                       text=True, cwd=tmp_path, timeout=60)
+    assert r.returncode == 0, r.stderr
+    two, boom, again = json.loads(report.read_text())
+    assert two == again == {"code": 2, "stdout": "out\n", "stderr": ""}
+    assert boom["code"] == 1 and "Traceback" in boom["stderr"] and "ValueError: boom" in boom["stderr"]
