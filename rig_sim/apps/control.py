@@ -267,9 +267,9 @@ def cmd_random(args) -> int:
         if note is not None:
             print(f"random: identification {note.message}")
         print(f"random: FRF identified ({frf.info['segments']} averages)")
-    frf.save(out / "frf.npz")
-    frf.plot(out / "frf.png", spec.band)
+    frf.save(out / "frf.npz")  # kept even when the spec is refused: identifying it took a run
     res = run_random(frf, spec, vehicle, base, cfg, log=lambda s: print(f"random: {s}"))
+    frf.plot(out / "frf.png", spec.band)  # after the limit pre-check: a refused spec costs no figure
     run_spec, run = run_drive(res.drive, base, vehicle, out / "drive.csv", test_id="random")
     write_drive_file(out / "drive.csv", res.drive, base.sample_period,
                      comment="drive of random vibration control (python -m rig_sim.cli random); t = 0 at rest")
