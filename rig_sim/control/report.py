@@ -53,6 +53,9 @@ def time_plot(res: TWRResult, path: str | Path) -> Path:
     if tg.true_drive is not None:
         ax[-1].plot(t, 1e3 * tg.true_drive[0], "k:", lw=0.6, label="true FL")
     ax[-1].set_ylabel("drive [mm]", fontsize=7)
+    if res.config.score is not None:  # the judged span; the rest of the target is lead-in / lead-out
+        for a in ax:
+            a.axvspan(tg.t0 + res.score[0], tg.t0 + res.score[1], color="g", alpha=0.06)
     ax[-1].legend(fontsize=6, ncol=5)
     ax[-1].set_xlabel("target time [s]")
     return save_png(fig, path, dpi=90)
@@ -65,7 +68,7 @@ def summary_dict(res: TWRResult) -> dict:
     return {
         "config": dataclasses.asdict(res.config),
         "target": {"source": res.target.source, "channels": list(res.target.channels), "samples": res.target.n,
-                   "dt_s": res.target.dt},
+                   "dt_s": res.target.dt, "scored_span_s": list(res.score)},
         "best_iteration": res.best.index,
         "iterations": [{"index": it.index, "drive_file": it.drive_file.name,
                         "limit_note": it.limit.message if it.limit else "",
@@ -127,7 +130,8 @@ def write_report(res: TWRResult, out_dir: str | Path, extra: dict | None = None,
         lines += ["", f"Errors over {span} of the target (`--score`); the rest of it replicated as lead-in/out."]
     if last.drive_error is not None:
         lines += ["", f"Drive error against the true drive ({cfg.drive_band[0]:g}-{cfg.drive_band[1]:g} Hz, "
-                      f"{cfg.drive_edge:g} s edges of {span} left out), iteration {last.index}: "
+                      f"{min(cfg.drive_edge, 0.25 * (res.score[1] - res.score[0])):g} s edges of {span} left out), "
+                      f"iteration {last.index}: "
                   + ", ".join(f"{p} {100 * e:.2f} %" for p, e in zip(POST_LABELS, last.drive_error))]
         if last.drive_error_window is not None:
             lines += ["", f"The same over {span}, ends included: "

@@ -296,6 +296,7 @@ def test_cli_twr_on_a_csv_target(short_demo, tmp_path, capsys):
     assert any("the inverse reaches" in ln and "the scored span ends 2.00 s before it" in ln for ln in printed)
     assert "scored: target 0-1 s" in (tmp_path / "one" / "drive.csv").read_text().splitlines()[2]
     assert not list((tmp_path / "one").glob("*.png")) and (tmp_path / "one" / "report.md").is_file()
+    assert json.loads((tmp_path / "one" / "report.json").read_text())["target"]["scored_span_s"] == [0.0, 1.0]
     # bad input: one line, exit 2
     assert main(["twr", "--target", str(csv), "--band", "30", "0.5", "-o", str(tmp_path / "x")]) == 2
     assert "band" in capsys.readouterr().err
