@@ -105,6 +105,8 @@ def name_modes(reference: np.ndarray, coordinates: Mapping[str, np.ndarray], fs:
     band = (F_LO, F_HI_FACTOR * max(fn for fn, _ in poles))
     comps: dict[str, np.ndarray] = {}
     for name, y in coordinates.items():
+        if not np.ptp(y) > 0:  # a coordinate that never moves (the corner model's pitch, roll) shows no mode
+            continue
         frf = SP.transmissibility(reference, y, fs, output_is_acceleration=False, deterministic=deterministic)
         pk = _peaks(frf, ps, band)
         if pk is not None:

@@ -89,6 +89,8 @@ def frfs_and_modes(col: Callable[[str, str], np.ndarray], have: Callable[[str, s
     for label, (u, y) in _body_inputs(col, have).items():
         series[label] = (u, y, True)
     for label, (x, y, is_acc) in series.items():
+        if not np.ptp(y) > 0:  # a response that never moves (the corner model's body pitch, roll) has no H1
+            continue
         frf = SP.transmissibility(x, y, fs, output_is_acceleration=is_acc, deterministic=deterministic)
         frfs[label] = frf
         bands = {"wheel hop": WHEEL_HOP_BAND} if "hub" in label else {"body": BODY_BAND}

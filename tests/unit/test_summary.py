@@ -145,6 +145,20 @@ def test_psd_integral_equals_variance_parseval(tmp_path: Path, monkeypatch: pyte
     assert checked == 5
 
 
+def test_a_response_that_never_moves_has_no_transmissibility(tmp_path: Path) -> None:
+    """The corner model has no body pitch or roll (every corner is the one corner): those paths are left out,
+    with no 0/0 warning from the coherence."""
+    import warnings
+
+    bag = _bag(tmp_path, "iso_road.yaml", ["model=corner", "duration=4"], "corner")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        s = summarize(bag)
+    labels = list(s.arrays["frf"])
+    assert "post FL -> body CG (acc_cg)" in labels and s.arrays["frf"]["post FL -> body CG (acc_cg)"].valid.any()
+    assert not [k for k in labels if "pitch" in k or "roll" in k], labels
+
+
 def test_psd_of_a_sine_has_its_power_at_the_sine() -> None:
     fs, n = 1000.0, 60_000
     t = np.arange(n) / fs
