@@ -32,6 +32,14 @@ def _campaign(n: int = 300, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     return X, 1.0 + U @ W * 0.1 + 0.02 * rng.normal(size=(n, 5)) + 2.0
 
 
+class NoFigures:
+    """analysis.figures for a report whose figures are not looked at (they are in test_report_is_self_contained):
+    every figure function returns nothing and its PNG is empty; the report's text, alt texts included, is whole."""
+
+    def __getattr__(self, name: str):
+        return lambda *args, **kwargs: b""
+
+
 def _png_dpi(png: bytes) -> float:
     """The resolution [dots per inch] a PNG's pHYs chunk records (pixels per metre x 0.0254)."""
     assert png[:8] == b"\x89PNG\r\n\x1a\n"

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from mcap.reader import make_reader
+from test_analysis_report import NoFigures
 
 from analysis import paper as P
 from analysis.campaign import (
@@ -275,14 +276,6 @@ def test_metrics_params_csv_for_bags_without_metadata(tmp_path: Path) -> None:
         assert next(csv.reader(fh))[:7] == ["run_id", "index", "road", "status", "samples", "ks", "cs"]
 
 
-class _NoFigures:
-    """analysis.figures for a report whose figures are not looked at: every figure function returns nothing and
-    its PNG is empty."""
-
-    def __getattr__(self, name: str):
-        return lambda *args, **kwargs: b""
-
-
 @pytest.mark.slow
 def test_report_pcc_table4_layout_and_road_tables(reference: Path, tmp_path: Path,
                                                   monkeypatch: pytest.MonkeyPatch) -> None:
@@ -312,7 +305,7 @@ def test_report_pcc_table4_layout_and_road_tables(reference: Path, tmp_path: Pat
     assert "road realisations" in html.read_text(encoding="utf-8")
     # a variant campaign's difference per cell (here the campaign against itself: every difference 0); its tables
     # only: the figures, drawn above, are not drawn again
-    monkeypatch.setattr(report, "F", _NoFigures())
+    monkeypatch.setattr(report, "F", NoFigures())
     campaign_report(d, n_boot=50, log=lambda s: None, variant_dir=reference)
     with open(d / "report" / "tables" / "variant_compare.csv", newline="", encoding="utf-8") as fh:
         var = list(csv.DictReader(fh))

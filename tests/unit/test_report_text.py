@@ -8,9 +8,10 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from test_analysis_report import NAMES, _campaign
+from test_analysis_report import NAMES, NoFigures, _campaign
 
 from analysis import paper as P
 from analysis import report as R
@@ -33,7 +34,13 @@ def test_p_values_below_float_precision_and_no_negative_zero() -> None:
                                                                                         "-0.010", "-1"]
 
 
-def test_header_counts_designs_times_roads(tmp_path: Path) -> None:
+@pytest.fixture
+def no_figures(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The report's text is checked here, its figures in test_analysis_report."""
+    monkeypatch.setattr(R, "F", NoFigures())
+
+
+def test_header_counts_designs_times_roads(tmp_path: Path, no_figures: None) -> None:
     X, Y = _campaign(120)
     out = R.build_report(tmp_path / "r.html", X, Y, NAMES, list(P.DEFAULT_OUTPUT_MAP.values()), n_boot=50,
                          roads=5)
@@ -41,7 +48,7 @@ def test_header_counts_designs_times_roads(tmp_path: Path) -> None:
     assert "120 designs × 5 roads = 600 runs (the single-road tables use the 120 runs of road 1)" in text
 
 
-def test_sobol_section_has_no_python_repr_and_s2_with_cis(tmp_path: Path) -> None:
+def test_sobol_section_has_no_python_repr_and_s2_with_cis(tmp_path: Path, no_figures: None) -> None:
     prob = SB.make_problem(["a", "b", "c"], [[0, 1]] * 3)
 
     def f(x: np.ndarray) -> np.ndarray:  # a*b interaction: S2(a, b) > 0, c inert

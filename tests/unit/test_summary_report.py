@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from test_analysis_report import NAMES, _campaign
+from test_analysis_report import NAMES, NoFigures, _campaign
 
 from analysis import paper as P
 from analysis import report as R
@@ -26,10 +26,13 @@ def page(tmp_path_factory: pytest.TempPathFactory) -> tuple[str, Path]:
     live.write_text("<html></html>")
     X, Y = _campaign(200)
     ob = overall_bootstrap(X, Y, NAMES, B=200, seed=0)
-    out = R.build_report(d / "campaign" / "report" / "report.html", X, Y, NAMES, list(P.DEFAULT_OUTPUT_MAP.values()),
-                         n_boot=100, overall=ob, design={"sampler": "lhs", "N (design size)": 200},
-                         seeds={"design": 7}, live_summary=live,
-                         extra_tables=[S.Table(["output", "input", "paper"], [["d", "a", "cs > b > a"]], "roads")])
+    with pytest.MonkeyPatch.context() as mp:  # the page's text is checked here, its figures in test_analysis_report
+        mp.setattr(R, "F", NoFigures())
+        out = R.build_report(d / "campaign" / "report" / "report.html", X, Y, NAMES,
+                             list(P.DEFAULT_OUTPUT_MAP.values()), n_boot=100, overall=ob,
+                             design={"sampler": "lhs", "N (design size)": 200}, seeds={"design": 7},
+                             live_summary=live,
+                             extra_tables=[S.Table(["output", "input", "paper"], [["d", "a", "cs > b > a"]], "roads")])
     return out.read_text(), live
 
 
