@@ -8,14 +8,16 @@
     with events (F, bench_twr.py), 8 runs with the defaults, scored whole, 0-19 s and 0-18 s (the rest of the
     target a lead-out); and the same tests run 22 s, scored 0-20 s (A22, F22: 2 s more target than is scored);
     the drive error 0.5-20 Hz per post and run over the scored span, its last second and with 1 s edges out;
+(e) the target continued past its end by an AR forecast of each channel (the target alone), the given part scored;
 (a) time-domain least squares of the update (``EndLSQR``): the response after the window free, the drive (or its
     correction) pulled to rest over the post-roll and a ramp before it; 8 runs each, whole window scored.
 
-``python bench/bench_twr_end.py [--only dbca]`` (default dbc; a: ~4 min).
+``python bench/bench_twr_end.py [--only dbcae]`` (default dbc; a: ~5 min).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import sys
 import tempfile
@@ -222,6 +224,46 @@ def part_a(v, frf, tg, name: str, work: Path) -> None:
                   + " ".join(f"{100 * x:5.2f}" for x in s[1]))
 
 
+def ar_extend(tg, seconds: float = 2.0, order: int = 60, step: int = 10):
+    """The target continued past its end by an autoregressive forecast of each channel (least squares AR(order)
+    on the target decimated by ``step``; the forecast upsampled back; the part the forecast cannot carry, the
+    target's last high-frequency value, faded out over 50 ms). Uses the target alone."""
+    from scipy import signal
+
+    n_ext = int(round(seconds / tg.dt))
+    out = np.zeros((tg.data.shape[0], tg.n + n_ext))
+    out[:, :tg.n] = tg.data
+    for c, y in enumerate(tg.data):
+        lo = signal.decimate(y, step, ftype="fir", zero_phase=True)
+        X = np.column_stack([lo[order - k - 1:lo.size - k - 1] for k in range(order)])
+        a, *_ = np.linalg.lstsq(X, lo[order:], rcond=None)
+        hist = list(lo[-order:])
+        fc = []
+        for _ in range(n_ext // step + 2):
+            nxt = float(np.dot(a, hist[::-1][:order]))
+            fc.append(nxt)
+            hist = [*hist[1:], nxt]
+        up = signal.resample_poly(np.concatenate([lo[-4:], fc]), step, 1)[4 * step:4 * step + n_ext]
+        fade = 0.5 * (1.0 + np.cos(np.pi * np.minimum(np.arange(n_ext) * tg.dt / 0.05, 1.0)))
+        out[c, tg.n:] = up + (y[-1] - up[0]) * fade  # no step at the joint
+    true = None if tg.true_drive is None else np.pad(tg.true_drive, ((0, 0), (0, n_ext)))
+    return dataclasses.replace(tg, data=out, true_drive=true)
+
+
+def part_e(v, frf, tg, name: str, work: Path, seconds: float) -> None:
+    ext = ar_extend(tg, seconds)
+    res = iterate.replicate(ext, v, frf, iterate.TWRConfig(max_iterations=8, score=(0.0, tg.n * tg.dt)),
+                            work_dir=work)
+    win = slice(res.n_pre, res.n_pre + tg.n)
+    print(f"\n(e) {name}: target continued {seconds:g} s by an AR forecast, scored over the given target; drive "
+          "error cut to the given target [%] (comparable to the whole-target figures): window | last second")
+    for it in res.iterations:
+        sp = drive_error_spans(it.drive[:, win], tg.true_drive, tg.dt, (0.5, 20.0),
+                               ((0.0, np.inf), (-1.0, np.inf)))
+        print(f"  run {it.index}: in-band {100 * it.worst_in_band:.3f} % | "
+              + " ".join(f"{100 * x:5.2f}" for x in sp[0]) + " | " + " ".join(f"{100 * x:5.2f}" for x in sp[1]))
+
+
 def main() -> None:
     only = sys.argv[sys.argv.index("--only") + 1] if "--only" in sys.argv else "dbc"
     v = load_vehicle()
@@ -236,6 +278,10 @@ def main() -> None:
     if "a" in only:
         part_a(v, frf, tg, "A", work / "aa")
         part_a(v, frf, events_target(v), "F", work / "af")
+    if "e" in only:
+        for sec in (1.0, 2.0):
+            part_e(v, frf, tg, "A", work / "ea", sec)
+            part_e(v, frf, events_target(v), "F", work / "ef", sec)
     if "c" in only:
         tg22 = target.from_run(run_test(spec.replace(duration=22.0), v))
         for name, t, score in (("A: issue-14 demo", tg, None), ("A", tg, (0.0, 19.0)), ("A", tg, (0.0, 18.0)),
