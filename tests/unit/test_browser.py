@@ -167,17 +167,21 @@ def _raw_values(text: str) -> list[str]:
     return found + NEGATIVE_ZERO.findall(text)
 
 
-def _summary_page(tmp: Path) -> Path:
-    from analysis.summary import write_summary
+@pytest.fixture(scope="module")
+def summary_page(tmp_path_factory: pytest.TempPathFactory):
+    """(page, TestSummary) of a 3 s step test's bag, for the browser and the figure-label tests."""
+    from analysis.summary import summarize
+    from analysis.summary.write import save_summary
     from rig_sim.engine.run import run_test
     from rig_sim.model.params import load_vehicle
     from rig_sim.paths import config_dir
     from rig_sim.recording import write_run_bag
     from rig_sim.rig.description import apply_overrides, load_test
 
+    tmp = tmp_path_factory.mktemp("summary_page")
     spec = apply_overrides(load_test(config_dir() / "tests" / "step.yaml"), ["duration=3"])
-    bag = write_run_bag(run_test(spec, load_vehicle(None)), tmp / "step")
-    return write_summary(bag, tmp / "step_summary")
+    s = summarize(write_run_bag(run_test(spec, load_vehicle(None)), tmp / "step"))
+    return save_summary(s, tmp / "step_summary"), s
 
 
 def _report_page(tmp: Path) -> Path:
@@ -194,8 +198,8 @@ def _report_page(tmp: Path) -> Path:
                           time_history=(tt, {"zs": 0.01 * np.sin(tt)}), window=(1.0, 5.0))
 
 
-def test_summary_and_report_pages_in_headless_chromium(chromium: str, tmp_path: Path) -> None:
-    summary = _summary_page(tmp_path)
+def test_summary_and_report_pages_in_headless_chromium(chromium: str, tmp_path: Path, summary_page) -> None:
+    summary = summary_page[0]
     report = _report_page(tmp_path)
     seen = check_pages(chromium, [summary, report], tmp_path)
     _assert_clean(summary, seen[summary], 4)
@@ -208,12 +212,11 @@ def test_the_raw_value_check_can_fail() -> None:
     assert _raw_values("-0.010 m, −3 dB, Nonexistent, 10-0 ") == []
 
 
-def test_summary_figure_labels_never_overlap(tmp_path: Path) -> None:
+def test_summary_figure_labels_never_overlap(summary_page) -> None:
     """From the figure's own text extents: no two mode labels of the transmissibility plot share a pixel."""
-    from analysis.summary import summarize
     from analysis.summary.figures import frf_axes
 
-    s = summarize(_summary_page(tmp_path).parent.parent / "step")
+    s = summary_page[1]
     fig = frf_axes(s)
     renderer = fig.canvas.get_renderer()
     boxes = [t.get_window_extent(renderer) for a in fig.axes for t in a.texts]
