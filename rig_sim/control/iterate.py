@@ -11,22 +11,18 @@ Before each run the drive is checked against the actuator limits (``drive.fit_to
 take a post past ``limit_fraction`` of a limit is scaled down and the note names the post and the limit.
 
 The end of the record: the rig is causal and the vehicle lags (a post's motion reaches a body accelerometer
-through tyre, wheel and spring), so the drive of the window's last second shows mostly in the response after the
-window, which the target does not prescribe: the last second of a found drive is weakly determined (responses
-there matched to 0.1-0.4 % while the front drives differed by 20-45 %, docs/control.md). Two things act on it.
-The inverse is limit-aware (``limit_weight``, ``inverse.pseudo_inverse``): directions that need a drive beyond
-the limits for little response are damped, so the end no longer drifts to the stroke limit at wide bands. And
-``free_end_passes`` > 0 finds the first drive with the response after the window left free (``free_end``: the
-error there replaced by the response the correction itself produces, that many times -- the least squares on
-the window alone) instead of "no change after the window"; later corrections keep the held error (with the end
-free at every run the weakly seen rear drives drifted further at each run). Few passes: a partly free end (10
-passes, the whole least squares, helped a class D road with events and cost on the ISO class C road; 3 kept both
-within 5 % over the whole window, docs/control.md).
-
-Where the end must be right, the target is given longer than the part that matters: ``score`` (t0, t1) [s]
-is judged (in-band errors, tolerance, the best run, the drive error) and the rest of the target is replicated as
-a lead-out, which fixes the drive up to t1: the inverse is mostly anti-causal, so the drive up to t1 is made of
-the response after it. How much lead-out: ``inverse.future_reach`` (docs/control.md, "The end of the record").
+through tyre, wheel and spring), so the inverse is mostly anti-causal and the drive of the window's last second
+shows mostly in the response after the window, which the target does not prescribe: the last second of a found
+drive is weakly determined, whatever is assumed after the window (docs/control.md, "The end of the record").
+Three things act on it. The inverse is limit-aware (``limit_weight``, ``inverse.pseudo_inverse``): directions
+that need a drive beyond the limits for little response are damped, so the end does not drift to the stroke
+limit at wide bands. ``free_end_passes`` > 0 finds the first drive with the response after the window partly
+free (``free_end``: the error there replaced by the response the correction itself produces, that many times;
+infinitely many would be the least squares on the window alone) instead of "no change after the window"; later
+corrections keep the held error, because with the end free at every run the weakly seen rear drives drift
+further at each run. And where the end must be right, the target is given longer than the part that matters:
+``score`` (t0, t1) [s] is judged (in-band errors, tolerance, the best run, the drive error) and the rest of the
+target is replicated as a lead-out, which fixes the drive up to t1. How much lead-out: ``inverse.future_reach``.
 
 The iteration stops after ``max_iterations`` runs or as soon as every channel's in-band error is at most
 ``tolerance``. Iteration k is the k-th run (k = 0: the drive u_0). The result's ``best`` is the run with the
