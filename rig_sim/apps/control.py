@@ -144,6 +144,7 @@ def cmd_twr(args) -> int:
                             post_roll=args.post_roll, limit_weight=args.limit_weight,
                             free_end_passes=args.free_end_passes,
                             score=None if args.score is None else tuple(args.score)).validate(tg.dt)
+    iterate.score_span(cfg, tg)  # a span outside the target: refused before the identification runs
     out.mkdir(parents=True, exist_ok=True)
     work = out / "iterations"
     if args.frf:

@@ -300,6 +300,9 @@ def test_cli_twr_on_a_csv_target(short_demo, tmp_path, capsys):
     # bad input: one line, exit 2
     assert main(["twr", "--target", str(csv), "--band", "30", "0.5", "-o", str(tmp_path / "x")]) == 2
     assert "band" in capsys.readouterr().err
+    assert main(["twr", "--target", str(csv), "--score", "0", "9", "-o", str(tmp_path / "y")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "score" in err and "3.001 s (the target" in err and len(err.splitlines()) == 1 and not (tmp_path / "y").exists()
 
 
 def test_a_scored_span_is_judged_on_its_own(short_demo, tmp_path):
