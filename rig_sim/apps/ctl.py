@@ -42,8 +42,9 @@ def format_status(msg: Any) -> str:
     if msg.fault_post or msg.fault_limit:
         lines.append(f"  fault: post {msg.fault_post or '-'}, limit {msg.fault_limit or '-'}")
     if len(msg.consumers):
-        lines.append("  consumers: " + ", ".join(f"{c} at sample {i}" for c, i in zip(msg.consumers,
-                                                                                       msg.consumer_next_index)))
+        written = list(msg.consumer_written_index) or list(msg.consumer_next_index)  # what each holds (the bag)
+        lines.append("  consumers: " + ", ".join(f"{c} at sample {i}" + (f" ({w} written)" if w != i else "")
+                                                 for c, i, w in zip(msg.consumers, msg.consumer_next_index, written)))
     return "\n".join(lines)
 
 

@@ -54,3 +54,12 @@ def test_echo_says_which_samples_it_did_not_receive() -> None:
     assert gaps.add(block(0, start_ns=1_800_000_000_000_000_000)) == ""  # the next test starts from its own index
     assert gaps.add({"state_name": "running"}) == ""  # not a block
     assert (gaps.missing, gaps.gaps) == (100, 1)
+
+
+def test_status_says_what_the_recorder_has_written() -> None:
+    """The rig's status names per consumer what it received and, where that differs, what it holds (the bag)."""
+    rigstatus = pytest.importorskip("rig_interfaces.msg").RigStatus
+    msg = rigstatus(state_name="running", test_id="t", consumers=["suspension", "recorder"],
+                    consumer_next_index=[5000, 5000], consumer_written_index=[5000, 4300])
+    text = ctl.format_status(msg)
+    assert "suspension at sample 5000, recorder at sample 5000 (4300 written)" in text, text
