@@ -12,7 +12,8 @@
 (a) time-domain least squares of the update (``EndLSQR``): the response after the window free, the drive (or its
     correction) pulled to rest over the post-roll and a ramp before it; 8 runs each, whole window scored.
 
-``python bench/bench_twr_end.py [--only dbcae]`` (default dbc; a: ~5 min).
+``python bench/bench_twr_end.py [--only dbcae] [--post-roll-only]`` (default dbc; a: ~5 min; --post-roll-only: of
+part a only the minimum-norm correction penalised in the post-roll alone).
 """
 
 from __future__ import annotations
@@ -150,7 +151,8 @@ class EndLSQR:
         self.taper = edge_taper(N, n_pre, n_post)
         r = np.zeros(N)
         k = int(round(ramp / dt))
-        r[self.n_fit - k:self.n_fit] = 0.5 * (1.0 - np.cos(np.pi * np.arange(k) / max(k, 1)))
+        if k > 0:
+            r[self.n_fit - k:self.n_fit] = 0.5 * (1.0 - np.cos(np.pi * np.arange(k) / k))
         r[self.n_fit:] = 1.0
         self.r = r
         self.nfft = 1 << int(np.ceil(np.log2(N + 2 * int(round(2.0 / (frf.f[1] - frf.f[0]) / dt)))))
@@ -205,7 +207,11 @@ def end_lsqr_factory(real, sub, tg, mu, ramp, on_drive):
 
 
 def part_a(v, frf, tg, name: str, work: Path) -> None:
-    for mu, ramp, on_drive in ((0.1, 0.5, True), (0.3, 0.5, True), (0.3, 1.0, False), (1.0, 0.5, True)):
+    variants = ((0.1, 0.5, True), (0.3, 0.5, True), (0.3, 1.0, False), (1.0, 0.5, True), (0.1, 0.0, False),
+                (0.3, 0.0, False))
+    if "--post-roll-only" in sys.argv:  # the minimum-norm correction in the post-roll alone
+        variants = variants[4:]
+    for mu, ramp, on_drive in variants:
         real = iterate.pseudo_inverse
         patched = end_lsqr_factory(real, frf.select(tg.channels), tg, mu, ramp, on_drive)
         iterate.pseudo_inverse = patched
