@@ -11,15 +11,15 @@ run: setup
 	@source tools/env.sh && tools/run.sh $(ARGS)
 
 # the unit tests (tests/unit) and the live DDS tests (tests/live) in one run, spread over $(TEST_WORKERS) workers
-# (longest first, each to whichever worker is free: tests/conftest.py orders them, --dist load hands them out);
+# (longest first: tests/conftest.py orders them; a worker that runs out takes half of what the other has left);
 # every live test claims a private ROS domain (tests/conftest.py), so they may run side by side
 TEST_WORKERS ?= 2
 test: setup
-	@source tools/env.sh && python -m pytest -q -n $(TEST_WORKERS) --dist load $(PYTEST_ARGS)
+	@source tools/env.sh && python -m pytest -q -n $(TEST_WORKERS) --dist worksteal $(PYTEST_ARGS)
 
 # a developer's quick loop: the unit tests only, no DDS (CI runs them all)
 test-fast: setup
-	@source tools/env.sh && python -m pytest -q -n $(TEST_WORKERS) --dist load tests/unit $(PYTEST_ARGS)
+	@source tools/env.sh && python -m pytest -q -n $(TEST_WORKERS) --dist worksteal tests/unit $(PYTEST_ARGS)
 
 lint: setup
 	@source tools/env.sh && ruff check . && lint-imports
