@@ -190,14 +190,14 @@ def test_step_metrics_against_the_commanded_value(step_summary, model_fn: dict[s
         assert _nearest(r["fn"], model_fn)[1] < 0.02, r
 
 
-def test_page_json_and_csv_contents(tmp_path: Path, sweep_summary) -> None:
-    page = summary_write.save_summary(sweep_summary, tmp_path / "sum")
+def test_page_json_and_csv_contents(step_cli: tuple[int, str, Path], step_summary) -> None:
+    page = step_cli[2]  # the files of `analysis summary` on the step bag, against the summary's own arrays
     d = json.loads((page.parent / "summary.json").read_text())
     chans = {c["channel"]: c for c in d["channels"]}
     assert len(chans) == 4 + 7 + 2 + 2 + 4
     assert chans["acc_seat"]["unit"] == "m/s^2" and chans["fl.displacement"]["unit"] == "m"
     assert chans["fl.theta"]["unit"] == "rad" and chans["disp_strut_fl"]["unit"] == "m"
-    x = sweep_summary.arrays["streams"]["/suspension/sensors"].fields["acc_seat"]
+    x = step_summary.arrays["streams"]["/suspension/sensors"].fields["acc_seat"]
     dev = x - x[0]
     assert chans["acc_seat"]["peak"] == pytest.approx(np.max(np.abs(dev)))
     assert chans["acc_seat"]["rms"] == pytest.approx(np.sqrt(np.mean(dev**2)))
@@ -207,8 +207,8 @@ def test_page_json_and_csv_contents(tmp_path: Path, sweep_summary) -> None:
     text = page.read_text()
     assert "http://" not in text and "https://" not in text  # self-contained
     alts = re.findall(r'<img alt="([^"]*)"', text)
-    assert len(alts) == 3 and all(len(a) > 40 and a != "figure" for a in alts)
-    for name in ("time.png", "psd.png", "frf.png", "psd.csv", "transmissibility.csv"):
+    assert len(alts) == 4 and all(len(a) > 40 and a != "figure" for a in alts)  # time, PSD, FRF, step
+    for name in ("time.png", "psd.png", "frf.png", "step.png", "psd.csv", "transmissibility.csv"):
         assert (page.parent / name).stat().st_size > 1000
 
 
