@@ -289,13 +289,15 @@ def main() -> None:
             part_e(v, frf, tg, "A", work / "ea", sec)
             part_e(v, frf, events_target(v), "F", work / "ef", sec)
     if "c" in only:
-        tg22 = target.from_run(run_test(spec.replace(duration=22.0), v))
+        tg22, tg23 = (target.from_run(run_test(spec.replace(duration=d), v)) for d in (22.0, 23.0))
         for name, t, score in (("A: issue-14 demo", tg, None), ("A", tg, (0.0, 19.0)), ("A", tg, (0.0, 18.0)),
-                               ("A22: the demo's road test run 22 s", tg22, (0.0, 20.0))):
+                               ("A22: the demo's road test run 22 s", tg22, (0.0, 20.0)),
+                               ("A23: the demo's road test run 23 s", tg23, (0.0, 20.0))):
             part_c(v, frf, t, name, work / "a", score)
-        tf, tf22 = events_target(v), events_target(v, 22.0, last_bump=18.4)
+        tf, tf22, tf23 = events_target(v), *(events_target(v, d, last_bump=18.4) for d in (22.0, 23.0))
         for name, t, score in (("F: class D + events", tf, None), ("F", tf, (0.0, 19.0)), ("F", tf, (0.0, 18.0)),
-                               ("F22: class D + events run 22 s (last bump at 18.4 s)", tf22, (0.0, 20.0))):
+                               ("F22: class D + events run 22 s (last bump at 18.4 s)", tf22, (0.0, 20.0)),
+                               ("F23: the same run 23 s", tf23, (0.0, 20.0))):
             part_c(v, frf, t, name, work / "f", score)
     print(f"\nload average: {os.getloadavg()}")
 

@@ -65,7 +65,7 @@ def add_twr_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--score", nargs=2, type=float, default=None, metavar=("T0", "T1"),
                    help="judge only this span of the target [s from its first sample] (errors, --tolerance, the "
                         "best run); the target after T1 is still replicated, as the lead-out that fixes the drive "
-                        "up to T1 (give ~2 s more target than is scored; default: the whole target)")
+                        "up to T1 (give 2-3 s more target than is scored; default: the whole target)")
     p.add_argument("--pre-roll", type=float, default=1.0, help="lead-in before the target [s]")
     p.add_argument("--post-roll", type=float, default=1.0, help="run-out after the target [s]")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -118,7 +118,7 @@ def end_of_target_note(res) -> str:
     if lead >= reach:
         return text + f"; the scored span ends {lead:.2f} s before it"
     return text + (f"; the scored span ends {lead:.2f} s before it -- give the target more lead-out than is scored "
-                   f"(--score T0 T1, T1 at least {reach:.1f} s, better ~2 s, before its end; docs/control.md)")
+                   f"(--score T0 T1, T1 at least {reach:.1f} s, better 2-3 s, before its end; docs/control.md)")
 
 
 def cmd_twr(args) -> int:
