@@ -97,7 +97,7 @@ def test_step_settling_time_is_measured_against_the_command() -> None:
     """Settling is judged against the commanded final value, so it does not depend on the test length (against
     zs at the end of the test, a still-converging value, it did); keys carry their units."""
     from analysis.run_metrics import step_metrics
-    from rig_sim.engine.run import run_test
+    from rig_sim.engine.run import run_batch, run_test
     from rig_sim.model.params import load_vehicle
     from rig_sim.rig.description import TestSpec
 
@@ -108,5 +108,8 @@ def test_step_settling_time_is_measured_against_the_command() -> None:
         out[dur] = step_metrics(run_test(spec, veh))
     assert out[4.0]["command_final_m"] == 0.0125
     assert out[4.0]["settling_time_s"] == out[8.0]["settling_time_s"] > 0
+    # a batch set's view carries no command track: the step as the test states it gives the same metrics
+    spec = TestSpec(profile="step", amplitude=0.0125, duration=4.0, start_delay=0.5, model="corner").validate()
+    assert step_metrics(run_batch(spec, [veh.front], veh).run_result(0, spec)) == out[4.0]
     assert out[4.0]["final_zs_m"] != out[8.0]["final_zs_m"]  # the end value still moves with the test length
     assert all(k.endswith(("_m", "_m_s2", "_rad", "_s", "_ratio")) for k in out[4.0])
