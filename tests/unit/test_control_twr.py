@@ -302,7 +302,8 @@ def test_cli_twr_on_a_csv_target(short_demo, tmp_path, capsys):
     assert "band" in capsys.readouterr().err
     assert main(["twr", "--target", str(csv), "--score", "0", "9", "-o", str(tmp_path / "y")]) == 2
     err = capsys.readouterr().err.strip()
-    assert "score" in err and "3.001 s (the target" in err and len(err.splitlines()) == 1 and not (tmp_path / "y").exists()
+    assert "score" in err and "3.001 s (the target" in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "y").exists()
 
 
 def test_a_scored_span_is_judged_on_its_own(short_demo, tmp_path):
@@ -333,6 +334,20 @@ def test_a_scored_span_is_judged_on_its_own(short_demo, tmp_path):
         iterate.replicate(tg, None, frf, iterate.TWRConfig(score=(0.0, 9.0)), work_dir=tmp_path)
     with pytest.raises(ParameterError, match="score"):
         iterate.TWRConfig(score=(3.0, 1.0)).validate(DT)
+
+
+def test_lead_out_fixes_the_end_of_the_scored_drive(short_demo):
+    """The drive's last second is weakly fixed by a target that ends there (the inverse is mostly anti-causal);
+    with 2 s of target after the scored span its last second is as well fixed as the rest, and the drive error
+    over the span falls at every run on every post (the iteration is the same: a span changes what is judged)."""
+    tg, _, _, res, _ = short_demo
+    win = slice(res.n_pre, res.n_pre + tg.n)
+    whole, led = ([metrics.scored_drive_errors(it.drive[:, win], tg.true_drive, DT, (0.5, 20.0), (0.0, t1))
+                   for it in res.iterations] for t1 in (tg.n * DT, tg.n * DT - 2.0))
+    assert np.max(whole[-1][2]) > 0.05  # the target's own last second: several per cent off
+    assert np.max(led[-1][2]) < 0.03 and np.max(led[-1][2]) < 0.2 * np.max(whole[-1][2])
+    span = np.array([e[1] for e in led])  # (runs, 4) over the scored span
+    assert np.all(np.diff(span, axis=0) < 0.0), span.round(4)
 
 
 def test_future_reach_of_the_inverse_of_a_delay():
