@@ -236,7 +236,7 @@ def test_abort_line_stops_the_test_at_rest(frf4, tmp_path):
     assert np.all(res.drive[:, -1] == 0.0)  # the falling half of the last segment: the posts back at rest
 
 
-@pytest.mark.slow  # the CLI draws its five figures (FRF, ASD, coherence, history): ~10-15 s on a loaded machine
+@pytest.mark.slow  # the CLI draws its four figures (FRF, ASD, coherence, history): 2-11 s at load 6-9
 def test_cli_random(frf4, tmp_path, capsys):
     from rig_sim.cli import main
 

@@ -54,12 +54,11 @@ def test_rsp_target_reads_to_si_within_half_an_lsb(rsp_target):
         assert np.max(np.abs(tg.data[i] - x)) <= 0.5 * lsb * (1 + 1e-6) + 2.0**-24 * np.max(np.abs(x))
 
 
-@pytest.mark.slow  # two full-vehicle TWR runs of a 6 s drive plus the drive-file checks: 14 s at load 13
 def test_twr_on_an_rsp_target_writes_a_drv_drive_that_replays(rsp_target, frf, tmp_path, capsys):
     rsp = rsp_target[0]
     out = tmp_path / "out"
     assert main(["twr", "--target", str(rsp), "--frf", str(frf), "--iterations", "2", "--tolerance", "0",
-                 "--no-bags", "-o", str(out)]) == 0  # two runs: the file path is the point, not convergence
+                 "--no-bags", "--no-figures", "-o", str(out)]) == 0  # the file path is the point: two runs, no PNGs
     assert "best iteration" in capsys.readouterr().out
     chans, params = rpc3.read(str(out / "drive.drv"))
     assert params["TIME_TYPE"] == "DRIVE" and [c.name for c in chans] == ["FL", "FR", "RL", "RR"]
