@@ -101,7 +101,7 @@ def part_b(frf, tg) -> None:
     t_in, _ = band_energy(tg.data, tg.dt, (0.5, 30.0))
     inv = pseudo_inverse(sub, (0.5, 30.0), 1.0 / (np.sqrt(t_in) / tg.n))
     n_pre = n_post = 1000
-    e = np.zeros((tg.n_ch if hasattr(tg, "n_ch") else len(tg.channels), n_pre + tg.n + n_post))
+    e = np.zeros((len(tg.channels), n_pre + tg.n + n_post))
     e[:, n_pre + tg.n - 1000:n_pre + tg.n] = tg.data[:, -1000:]
     pad0 = int(round(2.0 / (inv.f[1] - inv.f[0]) / tg.dt))
     d1 = apply_lines(inv.f, inv.Hinv, e, tg.dt)
@@ -158,7 +158,6 @@ class EndLSQR:
         self.nfft = 1 << int(np.ceil(np.log2(N + 2 * int(round(2.0 / (frf.f[1] - frf.f[0]) / dt)))))
         fg = np.fft.rfftfreq(self.nfft, dt)
         self.G = interp_lines(fg, frf.f, frf.H * inv.weights[None, :, None])  # (nf, n_ch, 4)
-        self.bw = np.interp(fg, inv.f, np.abs(inv.Hinv).max(axis=(1, 2)) > 0).astype(float)
         self.bw = np.interp(fg, inv.f, band_weight(inv.f, inv.band, inv.edge))
         self.u = np.zeros((4, N))
         self.lam = None
