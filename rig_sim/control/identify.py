@@ -164,7 +164,9 @@ class FRF:
             if band is not None:
                 a.axvspan(band[0], band[1], color="g", alpha=0.05)
         ax[0].set_title(f"H1 FRF: {self.info.get('segments', '?')} Welch averages, df = {self.f[1]:.3g} Hz")
-        return save_png(fig, path, dpi=90)
+        h = fig.get_figheight()  # [in]: the title and the frequency axis keep 0.35 / 0.55 in whatever the height
+        return save_png(fig, path, dpi=90, margins={"left": 0.1, "right": 0.98, "top": 1.0 - 0.35 / h,
+                                                    "bottom": 0.55 / h, "hspace": 0.12})
 
 
 def condition_numbers(H: np.ndarray, weights: np.ndarray) -> np.ndarray:

@@ -20,11 +20,11 @@ def new_figure(width_in: float, height_in: float) -> Figure:
     return fig
 
 
-def save_png(fig: Figure, path: str | Path, dpi: int) -> Path:
+def save_png(fig: Figure, path: str | Path, dpi: int, margins: dict | None = None) -> Path:
     """Lay ``fig`` out tight and write it to ``path`` as a ``dpi`` PNG; return the path. Log axes get fewer ticks
     (y over more than two decades: at most five labelled decades, no minor ticks; x: minor ticks at 2 and 5 only):
     matplotlib builds every tick of every stacked panel for the layout and again for the drawing, which made the
-    FRF figure take seconds."""
+    FRF figure take seconds. ``margins``: ``Figure.subplots_adjust`` arguments instead of the tight layout."""
     from matplotlib.ticker import LogLocator, NullLocator
 
     for ax in fig.axes:
@@ -35,6 +35,9 @@ def save_png(fig: Figure, path: str | Path, dpi: int) -> Path:
         if ax.get_xscale() == "log":
             ax.xaxis.set_minor_locator(LogLocator(subs=(2.0, 5.0)))
     p = Path(path)
-    fig.tight_layout()
+    if margins is None:
+        fig.tight_layout()
+    else:  # a tall stack of panels: fixed margins spare the layout pass, which draws every tick once more
+        fig.subplots_adjust(**margins)
     fig.savefig(p, dpi=dpi)
     return p
