@@ -24,7 +24,7 @@ import numpy as np
 from rig_sim.control.bands import band_weight, check_band, edge_taper
 from rig_sim.control.checks import Field, check_fields
 from rig_sim.control.drive import LimitNote, fit_to_limits, run_drive
-from rig_sim.control.plotting import new_figure, save_png
+from rig_sim.control.plotting import new_figure, save_png, stack_margins
 from rig_sim.control.target import check_channels, unit_of
 from rig_sim.dsp import h1
 from rig_sim.errors import ParameterError
@@ -164,9 +164,7 @@ class FRF:
             if band is not None:
                 a.axvspan(band[0], band[1], color="g", alpha=0.05)
         ax[0].set_title(f"H1 FRF: {self.info.get('segments', '?')} Welch averages, df = {self.f[1]:.3g} Hz")
-        h = fig.get_figheight()  # [in]: the title and the frequency axis keep 0.35 / 0.55 in whatever the height
-        return save_png(fig, path, dpi=90, margins={"left": 0.1, "right": 0.98, "top": 1.0 - 0.35 / h,
-                                                    "bottom": 0.55 / h, "hspace": 0.12})
+        return save_png(fig, path, dpi=90, margins=stack_margins(fig))
 
 
 def condition_numbers(H: np.ndarray, weights: np.ndarray) -> np.ndarray:

@@ -41,3 +41,11 @@ def save_png(fig: Figure, path: str | Path, dpi: int, margins: dict | None = Non
         fig.subplots_adjust(**margins)
     fig.savefig(p, dpi=dpi)
     return p
+
+
+def stack_margins(fig: Figure, title: bool = True) -> dict:
+    """Fixed ``subplots_adjust`` margins for a tall stack of panels sharing the x axis (``save_png(margins=...)``):
+    0.35 in above for a title (0.15 in without), 0.55 in below for the x axis, whatever the figure's height."""
+    h = fig.get_figheight()  # [in]
+    return {"left": 0.1, "right": 0.98, "top": 1.0 - (0.35 if title else 0.15) / h, "bottom": 0.55 / h,
+            "hspace": 0.12}

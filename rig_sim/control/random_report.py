@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from rig_sim.control import spectra
-from rig_sim.control.plotting import new_figure, save_png
+from rig_sim.control.plotting import new_figure, save_png, stack_margins
 from rig_sim.control.random_control import RandomResult
 from rig_sim.control.target import unit_of
 
@@ -41,7 +41,7 @@ def asd_plot(res: RandomResult, path: str | Path) -> Path:
     ax[0].legend(fontsize=7)
     ax[0].set_title(f"ASD: spec, +-{res.spec.warning_db:g} dB (dotted), +-{res.spec.abort_db:g} dB (dashed)")
     ax[-1].set_xlabel("frequency [Hz]")
-    return save_png(fig, path, dpi=90)
+    return save_png(fig, path, dpi=90, margins=stack_margins(fig))
 
 
 def coherence_plot(res: RandomResult, path: str | Path) -> Path:

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from rig_sim.control.iterate import TWRResult
-from rig_sim.control.plotting import new_figure, save_png
+from rig_sim.control.plotting import new_figure, save_png, stack_margins
 from rig_sim.layout import POST_LABELS
 
 
@@ -58,7 +58,7 @@ def time_plot(res: TWRResult, path: str | Path) -> Path:
             a.axvspan(tg.t0 + res.score[0], tg.t0 + res.score[1], color="g", alpha=0.06)
     ax[-1].legend(fontsize=6, ncol=5)
     ax[-1].set_xlabel("target time [s]")
-    return save_png(fig, path, dpi=90)
+    return save_png(fig, path, dpi=90, margins=stack_margins(fig, title=False))
 
 
 def summary_dict(res: TWRResult) -> dict:
