@@ -212,12 +212,14 @@ def test_page_json_and_csv_contents(step_cli: tuple[int, str, Path], step_summar
         assert (page.parent / name).stat().st_size > 1000
 
 
-def test_fault_is_reported_with_its_reason(tmp_path: Path) -> None:
+def test_fault_is_reported_with_its_reason(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     bag = _bag(tmp_path, "sine.yaml", ["velocity_limit=0.05"], "fault")
     s = summarize(bag)
     d = s.to_dict()
     assert d["final_state"] == "fault"
     assert "velocity" in d["fault"]["reason"] and d["fault"]["limit"] == "velocity"
+    # the page's status line is checked here; a faulted record's figures: test_an_aborted_run_carries_a_caveat
+    monkeypatch.setattr(summary_write, "all_figures", lambda s: {})
     page = summary_write.save_summary(s, tmp_path / "out")
     assert "FAULT: " in page.read_text()
 
