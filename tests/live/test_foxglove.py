@@ -115,9 +115,9 @@ def test_client_receives_every_sample_with_the_bags_values(tmp_path: Path, ros_d
         ch = client.channels["/suspension/sensors"]
         assert ch["encoding"] == "json" and "acc_seat" in json.loads(ch["schema"])["properties"]
         bag = tmp_path / "step"
-        r = _session(bag, [])
+        # no summary: the session's summary is tested in test_trust2_session; here only what the client receives
+        r = _session(bag, ["--no-summary"])
         assert r.returncode == 0, r.stdout + r.stderr
-        assert (tmp_path / "step_summary" / "summary.html").exists(), r.stdout  # the session's summary call
         with open_bag(bag) as b:
             streams = b.read_many(["/rig/actuator_state", "/suspension/sensors", "/suspension/state"])
         n = len(streams["/rig/actuator_state"])
