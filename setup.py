@@ -16,6 +16,41 @@ def config_files() -> list[tuple[str, list[str]]]:
     return out
 
 
+#: the executables' text (lib/rig_sim/<name>), in place of setuptools' entry-point wrapper: that one imports
+#: importlib.metadata and reads the installed metadata before any rig_sim code runs, so a Ctrl-C in the first few
+#: tenths of a second printed a KeyboardInterrupt traceback. Here a SIGINT or SIGTERM that comes while the program
+#: is still being imported ends it at once with exit 0 (nothing has started yet); then the handlers it had are
+#: back, and main installs its own.
+LAUNCHER = """# rig_sim launcher of %(name)r (setup.py LAUNCHER)
+import signal
+import sys
+
+
+def _stopped_while_starting(signum, frame):
+    raise SystemExit(0)
+
+
+_before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+for _s, _h in _before.items():
+    if _h is not signal.SIG_IGN:  # a signal the parent made us ignore stays ignored
+        signal.signal(_s, _stopped_while_starting)
+import importlib  # noqa: E402
+
+_module, _, _function = "%(ep)s".partition("=")[2].strip().partition(":")
+_main = getattr(importlib.import_module(_module), _function)
+for _s, _h in _before.items():
+    signal.signal(_s, _h)
+sys.exit(_main())
+"""
+
+try:  # setuptools < 80 (colcon-common-extensions pins it) writes the wrappers through easy_install's ScriptWriter
+    from setuptools.command.easy_install import ScriptWriter
+
+    ScriptWriter.template = LAUNCHER
+except ImportError:  # a later setuptools: its own wrapper
+    pass
+
+
 setup(
     name=PACKAGE,
     version="0.1.0",
