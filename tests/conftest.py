@@ -27,9 +27,10 @@ LIVE = ROOT / "tests" / "live"
 @pytest.hookimpl(trylast=True)
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     """The longest tests first -- those marked ``slow``, then the live (DDS) ones, then the unit tests -- each group
-    in its collection order. ``make test`` hands tests out in this order to whichever worker is free
-    (``--dist load``), so a long test never starts last and holds the run while the other worker idles; and the
-    live tests, which mostly wait on processes and DDS, run beside the CPU-bound unit tests."""
+    in its collection order. ``make test`` splits them over its workers in this order (``--dist worksteal``: a
+    worker that runs out takes half of what another has left), so a long test never starts last and holds the run
+    while the other worker idles; and the live tests, which mostly wait on processes and DDS, run beside the
+    CPU-bound unit tests."""
     def rank(item: pytest.Item) -> int:
         if item.get_closest_marker("slow") is not None:
             return 0
