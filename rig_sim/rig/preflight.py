@@ -15,7 +15,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
 
 from rig_sim.errors import ParameterError
 from rig_sim.layout import POST_LABELS as POSTS
@@ -122,26 +121,67 @@ class Preflight:
         return f"pre-flight ({self.actuator} posts): " + ", ".join(parts)
 
 
+#: samples per chunk of the servo recursion's scan: bounds its memory [(2, 4, CHUNK) floats] on a long test
+CHUNK = 1 << 16
+
+
+def _power_table(phi: np.ndarray, count: int) -> np.ndarray:
+    """(count, 2, 2): Phi^1 .. Phi^count, by doubling (log2 ``count`` vectorised products)."""
+    out = np.empty((count, 2, 2))
+    out[0] = phi
+    m = 1
+    while m < count:
+        k = min(m, count - m)
+        out[m:m + k] = out[:k] @ out[m - 1]  # Phi^(m+j+1) = Phi^(j+1) Phi^m
+        m += k
+    return out
+
+
+def _affine_scan(phi: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """w_k = Phi w_{k-1} + v_k with w_{-1} = 0, for v (2, p, n): w (2, p, n).
+
+    Within a chunk, a Hillis-Steele scan (after step j every w_k holds its last 2^j inputs, each step one
+    vectorised product with Phi^(2^j)); from chunk to chunk the state carries by the power table. The sum of the
+    recursion in another order: equal to it to rounding (tests/unit/test_preflight.py), and numpy alone, without
+    scipy.signal's import (a second of CPU at every rig node start)."""
+    n = v.shape[2]
+    c = max(min(CHUNK, n), 1)
+    powers = _power_table(phi, c)
+    w = np.empty_like(v)
+    carry = np.zeros(v.shape[:2])
+    for s0 in range(0, n, c):
+        s = v[:, :, s0:s0 + c].copy()
+        m, p = 1, phi
+        while m < s.shape[2]:
+            a, b = s[0, :, :-m], s[1, :, :-m]  # both rows from the previous step's values
+            s[0, :, m:], s[1, :, m:] = (s[0, :, m:] + (p[0, 0] * a + p[0, 1] * b),
+                                        s[1, :, m:] + (p[1, 0] * a + p[1, 1] * b))
+            p = p @ p
+            m *= 2
+        s += (powers[:s.shape[2]] @ carry).transpose(1, 2, 0)  # + Phi^(r+1) w_(s0-1)
+        w[:, :, s0:s0 + c] = s
+        carry = s[:, :, -1]
+    return w
+
+
 def servo_response(u: np.ndarray, servo: ServoParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Measured displacement, velocity, acceleration (4, n) [m, m/s, m/s^2] of posts at rest at 0 driven by the
     commanded displacements ``u`` (4, n) [m]: the recursion of ``ActuatorBank.step_block`` (x_k = Phi x_{k-1} +
-    G0 u_{k-1} + G1 (u_k - u_{k-1}), x_0 = 0) as IIR filters over the whole track at once -- the same numbers to
-    rounding (tests/unit/test_preflight.py), in milliseconds where the bank's per-sample loop takes seconds on a
+    G0 u_{k-1} + G1 (u_k - u_{k-1}), x_0 = 0) over the whole track at once as a vectorised scan -- the same numbers
+    to rounding (tests/unit/test_preflight.py), in milliseconds where the bank's per-sample loop takes seconds on a
     long test. Ideal posts: the commands themselves (their velocity and acceleration are the caller's)."""
     phi, g0, g1 = servo.discrete()
+    u = np.asarray(u, dtype=float)
     n = u.shape[1]
-    # w_k = x_k - G1 u_k obeys w_k = Phi w_{k-1} + B u_{k-1}, B = Phi G1 + G0 - G1; from x_0 = 0, w_0 = -G1 u_0
-    b = phi @ g1 + g0 - g1
-    num, den = signal.ss2tf(phi, b[:, None], np.eye(2), np.zeros((2, 1)))
-    free_num, _ = signal.ss2tf(phi, (-g1)[:, None], np.eye(2), np.zeros((2, 1)))
-    impulse = np.zeros(n + 1)
-    impulse[0] = 1.0
-    x = np.empty((2, 4, n))
-    for i in range(2):  # i = 0: displacement, 1: velocity
-        forced = signal.lfilter(num[i], den, u, axis=1)  # zero state, w_0 = 0; delays u by one sample
-        free = signal.lfilter(free_num[i], den, impulse)[1:]  # C Phi^k (-G1) for k = 0..n-1
-        x[i] = forced + free[None, :] * u[:, :1] + g1[i] * u
-    x[:, :, 0] = 0.0  # the rest state at sample 0, whatever the first command
+    x = np.zeros((2, 4, n))
+    if n:
+        # w_k = x_k - G1 u_k obeys w_k = Phi w_{k-1} + B u_{k-1}, B = Phi G1 + G0 - G1; from x_0 = 0, w_0 = -G1 u_0
+        b = phi @ g1 + g0 - g1
+        v = np.empty((2, 4, n))
+        v[:, :, 0] = -g1[:, None] * u[None, :, 0]
+        v[:, :, 1:] = b[:, None, None] * u[None, :, :-1]
+        x = _affine_scan(phi, v) + g1[:, None, None] * u[None]
+        x[:, :, 0] = 0.0  # the rest state at sample 0, whatever the first command
     wn = 2.0 * np.pi * servo.bandwidth
     acc = wn * wn * (u - x[0]) - 2.0 * servo.damping * wn * x[1]
     return x[0], x[1], acc
