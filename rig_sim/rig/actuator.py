@@ -22,7 +22,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import expm
 
 from rig_sim.errors import ParameterError, one_of
 from rig_sim.layout import POST_LABELS
@@ -87,6 +86,10 @@ class ServoParams:
 
         From expm([[A, B, 0], [0, 0, 1/h], [0, 0, 0]] h) of the input-ramp-augmented system.
         """
+        # imported here: scipy.linalg costs ~0.3 s of CPU to import, and most processes that name a servo (ctl,
+        # the rig's parameter table, every --help) never discretise one
+        from scipy.linalg import expm
+
         wn = 2.0 * math.pi * self.bandwidth
         h = self.sample_period
         m = np.zeros((4, 4))
