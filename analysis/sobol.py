@@ -21,9 +21,9 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from SALib.analyze import sobol as _sa_sobol
-from SALib.sample import sobol as _sa_sample
 
+# SALib is imported where it samples or analyses, not here: it brings pandas (~0.3 s of CPU), and every one-test
+# summary imports this module's result types through analysis.figures
 from .stats import Table, pcc
 
 __all__ = [
@@ -70,6 +70,8 @@ def sample(problem: dict, N: int, seed: int | None = 0, calc_second_order: bool 
     """Saltelli/Sobol' design, shape (design_size, k), scaled to the problem bounds (scrambled, seeded)."""
     if N < 2 or (N & (N - 1)) != 0:
         raise ValueError(f"N must be a power of 2 >= 2 for a balanced Sobol' sequence, got {N}")
+    from SALib.sample import sobol as _sa_sample  # on first use: see the module's imports
+
     return _sa_sample.sample(problem, N, calc_second_order=calc_second_order, scramble=True, seed=seed)
 
 
@@ -134,6 +136,8 @@ def analyze(problem: dict, Y: np.ndarray, seed: int | None = 0, names_out: Seque
     S1, S1c, ST, STc = (np.full((m, k), np.nan) for _ in range(4))
     S2 = np.full((m, k, k), np.nan) if calc_second_order else None
     S2c = np.full((m, k, k), np.nan) if calc_second_order else None
+    from SALib.analyze import sobol as _sa_sobol  # on first use: see the module's imports
+
     for i in range(m):
         y = Y[:, i]
         if not np.all(np.isfinite(y)) or np.ptp(y) == 0:
