@@ -50,6 +50,18 @@ def test_servo_response_from_a_first_command_away_from_rest() -> None:
     assert np.max(np.abs(v - bank.velocity)) < 1e-9
 
 
+
+@pytest.mark.parametrize(("bandwidth", "damping"), [(15.0, 0.7), (0.1, 1.0), (400.0, 0.3), (50.0, 0.05)])
+def test_servo_response_carries_the_state_across_its_chunks(monkeypatch, bandwidth: float, damping: float) -> None:
+    """The scan runs chunk by chunk on a long test: with chunks of 64 samples a 3000-sample random walk must give
+    the bank's per-sample recursion (slow and fast, over- and under-damped servos) to rounding."""
+    servo = ServoParams(bandwidth, damping, 1e-3, "servo")
+    u = np.cumsum(np.random.default_rng(7).normal(size=(4, 3000)), axis=1) * 1e-4
+    bank = ActuatorBank(ActuatorLimits(BIG, BIG, BIG), servo).step_block(u)
+    monkeypatch.setattr(PF, "CHUNK", 64)
+    for mine, rig in zip(PF.servo_response(u, servo), (bank.displacement, bank.velocity, bank.acceleration)):
+        assert np.max(np.abs(mine - rig)) <= 1e-12 * np.max(np.abs(rig))
+
 def test_a_breach_is_refused_with_post_limit_peak_and_the_time_the_rig_faults() -> None:
     spec = _spec("sine.yaml", "amplitude=0.5")  # 0.5 m on a 0.1 m stroke
     with pytest.raises(PF.PreflightError) as info:
