@@ -27,11 +27,6 @@ RUN: dict[str, str] = {
     "python -m analysis info bags/step_01": "the bag's metadata (as ros2 bag info)",
     "python -m analysis export bags/step_01 --to mf4": "a bag to MDF4",
 }
-#: RUN commands run one after another in ONE Python process, each through runpy as ``python -m`` runs it (module
-#: ``__main__``, its sys.argv, its exit code): their work is small beside starting a Python with numpy, scipy,
-#: matplotlib and numba; the others (simulations, the installed executable) each start their own
-SHARED_PROCESS = ("python -m rig_sim.cli modes", "python -m analysis summary bags/step_01",
-                  "python -m analysis info bags/step_01", "python -m analysis export bags/step_01 --to mf4")
 #: commands not run here, with the reason and where they are covered
 EXEMPT: dict[str, str] = {
     "make run": "the whole first run (set-up + live session + 5000-run campaign, minutes): measured in a fresh "
@@ -94,7 +89,6 @@ def test_every_readme_command_is_run_or_exempted() -> None:
     assert not both, both
     stale = [k for k in RUN if not any(c.startswith(k) for c in cmds)]
     assert not stale, f"RUN entries no longer in the README: {stale}"
-    assert set(SHARED_PROCESS) <= set(RUN)
 
 
 def test_the_parser_sees_continuations_and_comments() -> None:
@@ -116,7 +110,7 @@ def _localised(cmd: str, tmp: Path) -> list[str]:
 @pytest.fixture(scope="module")
 def workdir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A folder holding bags/step_01 (the bag the README's live session writes), made by batch in this process
-    (the README's batch command runs in its own)."""
+    (the README's batch command is run as written with the others)."""
     from rig_sim.apps.batch import main as batch_main
 
     tmp = tmp_path_factory.mktemp("readme")
@@ -125,18 +119,22 @@ def workdir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return tmp
 
 
-#: one Python running ``python -m`` commands in turn: [[python, "-m", module, args...], ...] -> a JSON file of
-#: {"code", "stdout", "stderr"} per command
+#: one Python running the commands in turn, each as its own process would run it: ``python -m MODULE ARGS`` through
+#: runpy.run_module (module ``__main__``, its sys.argv), an installed launcher ``PATH ARGS`` (its shebang is this
+#: Python) through runpy.run_path; [[words...], ...] -> a JSON file of {"code", "stdout", "stderr"} per command
 _DRIVER = """
 import contextlib, io, json, runpy, sys, traceback
 commands, report = json.loads(sys.argv[1]), sys.argv[2]
 results = []
 for words in commands:
     out, err, code = io.StringIO(), io.StringIO(), 0
-    sys.argv = words[2:]
+    sys.argv = words[2:] if words[1:2] == ["-m"] else list(words)
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
         try:
-            runpy.run_module(words[2], run_name="__main__", alter_sys=True)
+            if words[1:2] == ["-m"]:
+                runpy.run_module(words[2], run_name="__main__", alter_sys=True)
+            else:
+                runpy.run_path(words[0], run_name="__main__")
         except SystemExit as exc:
             code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
         except BaseException:
@@ -148,42 +146,53 @@ with open(report, "w") as fh:
 """
 
 
+def _runs_in_this_python(words: list[str]) -> bool:
+    """``python -m ...``, or an executable whose ``#!`` line names this Python (what the driver can run as is)."""
+    if words[:2] == [sys.executable, "-m"]:
+        return True
+    exe = ROOT / words[0]
+    first = exe.read_text(encoding="utf-8").splitlines()[0] if exe.is_file() else ""
+    return first == f"#!{sys.executable}"
+
+
 @pytest.fixture(scope="module")
-def shared_process(workdir: Path) -> dict[str, dict]:
-    """prefix -> {"code", "stdout", "stderr"} of the SHARED_PROCESS commands, run as written in one Python."""
-    cmds = [next(c for c in readme_commands() if c.startswith(prefix)) for prefix in SHARED_PROCESS]
+def readme_runs(workdir: Path) -> dict[str, dict]:
+    """prefix -> {"code", "stdout", "stderr"} of every RUN command, run as written (outputs moved) in ONE Python:
+    the commands' own work is a few seconds each, starting a Python with numpy, scipy, matplotlib and numba and
+    their first use (numba's cache, matplotlib's fonts) as much again; each entry point's own process (exit codes,
+    one-line errors, --help) is tested in test_cli_errors.py and test_nodes_trust_unit.py."""
+    cmds = [next(c for c in readme_commands() if c.startswith(prefix)) for prefix in RUN]
     words = [_localised(c, workdir) for c in cmds]
-    assert all(w[:2] == [sys.executable, "-m"] for w in words), cmds
-    report = workdir / "shared_process.json"
+    assert all(_runs_in_this_python(w) for w in words), cmds
+    report = workdir / "readme_runs.json"
     r = subprocess.run([sys.executable, "-c", _DRIVER, json.dumps(words), str(report)], capture_output=True,
                        text=True, cwd=ROOT, timeout=600)
     assert r.returncode == 0 and report.exists(), r.stderr[-2000:]
-    return dict(zip(SHARED_PROCESS, json.loads(report.read_text()), strict=True))
+    return dict(zip(RUN, json.loads(report.read_text()), strict=True))
 
 
-@pytest.mark.slow  # each command (or the shared one) starts its own Python (imports, numba cache load)
+@pytest.mark.slow  # the fixture runs every command in one Python: a few seconds of work each
 @pytest.mark.parametrize("prefix", list(RUN))
-def test_readme_command_runs_as_written(prefix: str, workdir: Path, request: pytest.FixtureRequest) -> None:
-    cmd = next(c for c in readme_commands() if c.startswith(prefix))
-    if prefix in SHARED_PROCESS:
-        r = request.getfixturevalue("shared_process")[prefix]
-        code, stdout, stderr = r["code"], r["stdout"], r["stderr"]
-    else:
-        p = subprocess.run(_localised(cmd, workdir), capture_output=True, text=True, cwd=ROOT, timeout=600)
-        code, stdout, stderr = p.returncode, p.stdout, p.stderr
-    assert code == 0, (cmd, stdout[-2000:], stderr[-2000:])
-    assert "Traceback" not in stderr
+def test_readme_command_runs_as_written(prefix: str, readme_runs: dict[str, dict]) -> None:
+    r = readme_runs[prefix]
+    assert r["code"] == 0, (prefix, r["stdout"][-2000:], r["stderr"][-2000:])
+    assert "Traceback" not in r["stderr"]
 
 
 def test_the_shared_process_driver_reports_exit_codes_and_tracebacks(tmp_path: Path) -> None:
-    """The one-process driver fails a command as its own process would: a non-zero exit, an exception's traceback."""
+    """The one-process driver fails a command as its own process would: a non-zero exit, an exception's traceback;
+    a launcher gets its own argv."""
     (tmp_path / "boom.py").write_text("raise ValueError('boom')\n")
     (tmp_path / "two.py").write_text("import sys\nprint('out')\nsys.exit(2)\n")
-    words = [[sys.executable, "-m", m] for m in ("two", "boom", "two")]
+    launcher = tmp_path / "launcher"
+    launcher.write_text(f"#!{sys.executable}\nimport sys\nprint(sys.argv[1:])\nsys.exit(3)\n")
+    words = [[sys.executable, "-m", m] for m in ("two", "boom", "two")] + [[str(launcher), "a", "b"]]
+    assert all(_runs_in_this_python(w) for w in words) and not _runs_in_this_python(["make", "run"])
     report = tmp_path / "r.json"
     r = subprocess.run([sys.executable, "-c", _DRIVER, json.dumps(words), str(report)], capture_output=True,
                        text=True, cwd=tmp_path, timeout=60)
     assert r.returncode == 0, r.stderr
-    two, boom, again = json.loads(report.read_text())
+    two, boom, again, launched = json.loads(report.read_text())
     assert two == again == {"code": 2, "stdout": "out\n", "stderr": ""}
     assert boom["code"] == 1 and "Traceback" in boom["stderr"] and "ValueError: boom" in boom["stderr"]
+    assert launched == {"code": 3, "stdout": "['a', 'b']\n", "stderr": ""}
