@@ -119,7 +119,9 @@ def test_transmissibility_near_one_at_low_frequency_and_falls_above_the_wheel_ho
 
 
 def test_psd_integral_equals_variance_parseval(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    bag = _bag(tmp_path, "iso_road.yaml", ["duration=30"], "road")
+    # Parseval holds for a record of any length (spectra.psd pads it so that every sample has the same window
+    # weight): 10 s, longer than one 8 s Welch segment, so that several overlapping segments are averaged
+    bag = _bag(tmp_path, "iso_road.yaml", ["duration=10"], "road")
     s = summarize(bag)
     monkeypatch.setattr(summary_write, "all_figures", lambda s: {})  # psd.csv is checked here, not the figures
     page = summary_write.save_summary(s, tmp_path / "out")
@@ -242,9 +244,11 @@ def test_cli_summary_and_bad_bag(tmp_path: Path, step_cli: tuple[int, str, Path]
     assert "Traceback" not in err and "no such bag" in err and len(err.strip().splitlines()) == 1
 
 
-def test_batch_writes_the_summary_unless_told_not_to(tmp_path: Path) -> None:
+def test_batch_writes_the_summary_unless_told_not_to(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     from rig_sim.apps.batch import main
 
+    # whether batch writes the page is checked here; the page's figures: test_page_json_and_csv_contents
+    monkeypatch.setattr(summary_write, "all_figures", lambda s: {})
     assert main(["--test", str(config_dir() / "tests" / "step.yaml"), "--set", "duration=2", "-o",
                  str(tmp_path / "b")]) == 0
     assert (tmp_path / "b_summary" / "summary.html").exists()
@@ -270,15 +274,16 @@ def test_modes_named_by_shape_heave_below_pitch_below_wheel_hop(sweep_summary, m
 
 
 def _expand(bag: Path, topic: str, gets: dict[str, Callable[[Any], Any]]) -> dict[str, np.ndarray]:
-    """name -> one array field of every block message of ``topic`` concatenated, decoded by mcap_ros2 (not our
-    reader); every field in one pass over the file."""
-    from mcap.reader import make_reader
-    from mcap_ros2.decoder import DecoderFactory
+    """name -> one array field of every block message of ``topic`` concatenated, decoded by rosbags (not our reader)
+    with the types from the schemas stored in the bag; every field in one pass over the file."""
+    from rosbags.highlevel import AnyReader
 
     out: dict[str, list[np.ndarray]] = {k: [] for k in gets}
-    mcap_file = next(bag.glob("*.mcap"))
-    with open(mcap_file, "rb") as fh:
-        for _s, _c, _m, msg in make_reader(fh, decoder_factories=[DecoderFactory()]).iter_decoded_messages([topic]):
+    with AnyReader([bag]) as reader:
+        conns = [c for c in reader.connections if c.topic == topic]
+        assert conns, topic
+        for conn, _t, raw in reader.messages(connections=conns):
+            msg = reader.deserialize(raw, conn.msgtype)
             for k, get in gets.items():
                 out[k].append(np.asarray(get(msg), dtype=float))
     return {k: np.concatenate(v) for k, v in out.items()}
