@@ -52,13 +52,16 @@ class RunResult:
         return int(self.t.size)
 
 
-def make_chain(spec: TestSpec, vehicle) -> tuple[ActuatorBank, Simulator, SensorModel]:
-    """The ActuatorBank, Simulator and SensorModel of a test (what the rig and suspension nodes build)."""
-    rig = spec.rig()
-    bank = _bank_only(spec)[0]
+def model_chain(spec: TestSpec, vehicle) -> tuple[Simulator, SensorModel]:
+    """The Simulator and SensorModel of a test: what the suspension node builds (the posts are the rig's; no
+    servo is discretised here, so a process that only models the vehicle never imports scipy.linalg)."""
     sim = Simulator(vehicle, model=spec.model, dt=spec.sample_period)
-    sensors = SensorModel.from_rig(rig, spec.seed, spec.sample_period)
-    return bank, sim, sensors
+    return sim, SensorModel.from_rig(spec.rig(), spec.seed, spec.sample_period)
+
+
+def make_chain(spec: TestSpec, vehicle) -> tuple[ActuatorBank, Simulator, SensorModel]:
+    """The ActuatorBank, Simulator and SensorModel of a test (the rig's posts and :func:`model_chain`)."""
+    return (_bank_only(spec)[0], *model_chain(spec, vehicle))
 
 
 def run_test(spec: TestSpec, vehicle, block_size: int = 100) -> RunResult:

@@ -35,7 +35,7 @@ from rclpy.node import Node
 
 from rig_interfaces.msg import ActuatorState, Progress, RigStatus, SensorFrame, SuspensionState, TestDescription
 from rig_sim import streams, topics
-from rig_sim.engine.run import make_chain
+from rig_sim.engine.run import model_chain
 from rig_sim.errors import ParameterError, SimulationError
 from rig_sim.layout import CORNERS
 from rig_sim.model.params import load_vehicle
@@ -163,7 +163,7 @@ class SuspensionNode(Node):
         n = 3
         for model in MODELS:
             spec = TestSpec(model=model)
-            sim, sensors = make_chain(spec, self._vehicle)[1:]
+            sim, sensors = model_chain(spec, self._vehicle)
             block = sim.step_block(np.arange(n) * spec.sample_period, np.zeros((4, n)))
             channels = sensors.process(block["channels"])
             to_ros(SensorFrame(), streams.sensor_frame_dict(0, 0, spec.sample_period, channels))
@@ -195,7 +195,7 @@ class SuspensionNode(Node):
             self.get_logger().error(f"ignoring invalid test description {msg.test_id}: {exc}")
             return
         # the model chain is built now, before the test's first block arrives (>= one block period later)
-        self._chains = {start: make_chain(spec, self._vehicle)[1:]}
+        self._chains = {start: model_chain(spec, self._vehicle)}
         run = self._run
         if run is not None and start != run.start_ns and not self._ended(run):
             self.get_logger().warning(f"test description of {msg.test_id} received while following test "
@@ -273,7 +273,7 @@ class SuspensionNode(Node):
         publish_from = 0
         if status is not None and self.get_name() in status.consumers:
             publish_from = int(status.consumer_next_index[list(status.consumers).index(self.get_name())])
-        sim, sensors = self._chains.pop(start, None) or make_chain(spec, self._vehicle)[1:]
+        sim, sensors = self._chains.pop(start, None) or model_chain(spec, self._vehicle)
         self._run = Run(spec=spec, sim=sim, sensors=sensors, start_ns=start, next=int(msg.first_index),
                         publish_from=publish_from, last_input=time.monotonic(),
                         liftoff=LiftoffWatch(self._vehicle, spec.model))
