@@ -11,6 +11,7 @@ without root or apt the tests are skipped with the reason. Flags as this machine
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
 import os
 import re
@@ -18,6 +19,7 @@ import shutil
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -52,12 +54,15 @@ def _chromium() -> str:
 
 
 @pytest.fixture(scope="module")
-def chromium() -> str:
-    return _chromium()
+def chromium(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
+    """The DevTools URL of one headless Chromium for the module's pages (a browser start is seconds)."""
+    with devtools(_chromium(), tmp_path_factory.mktemp("chromium")) as ws_url:
+        yield ws_url
 
 
-async def _load(ws_url: str, page: Path, settle_s: float = 1.0) -> dict:
-    """Open ``page`` in a new target; return console errors, exceptions, requests and the images' state."""
+async def _load(ws_url: str, page: Path) -> dict:
+    """Open ``page`` in a new target; return console errors, exceptions, requests and the images' state, once the
+    page has loaded and its network has been idle (Chromium's ``networkIdle``: no request for 0.5 s)."""
     async with websockets.connect(ws_url, max_size=None) as ws:
         next_id = 0
         pending: dict[int, asyncio.Future] = {}
@@ -90,17 +95,24 @@ async def _load(ws_url: str, page: Path, settle_s: float = 1.0) -> dict:
         sid = (await call("Target.attachToTarget", {"targetId": target, "flatten": True}))["sessionId"]
         for domain in ("Runtime", "Log", "Network", "Page"):
             await call(f"{domain}.enable", session=sid)
-        await call("Page.navigate", {"url": page.resolve().as_uri()}, session=sid)
+        await call("Page.setLifecycleEventsEnabled", {"enabled": True}, session=sid)
+        nav = await call("Page.navigate", {"url": page.resolve().as_uri()}, session=sid)
+
+        def seen(name: str) -> bool:  # of this navigation's document (about:blank's events come first)
+            return any(e["method"] == "Page.lifecycleEvent" and e["params"]["name"] == name
+                       and e["params"]["frameId"] == nav["frameId"] and e["params"]["loaderId"] == nav["loaderId"]
+                       for e in events)
+
         deadline = time.monotonic() + 60
-        while not any(e["method"] == "Page.loadEventFired" for e in events) and time.monotonic() < deadline:
+        while not (seen("load") and seen("networkIdle")) and time.monotonic() < deadline:
             await asyncio.sleep(0.05)
         loaded = any(e["method"] == "Page.loadEventFired" for e in events)
+        idle = seen("networkIdle")
         js = ("Promise.all(Array.from(document.images).map(i => i.decode().then(() => true, () => false)))"
               ".then(ok => JSON.stringify(Array.from(document.images).map((i, k) => ({alt: i.alt, ok: ok[k], "
               "w: i.naturalWidth, h: i.naturalHeight, complete: i.complete}))))")
         imgs = await call("Runtime.evaluate", {"expression": js, "awaitPromise": True, "returnByValue": True},
                           session=sid)
-        await asyncio.sleep(settle_s)  # late console messages / requests
         title = await call("Runtime.evaluate", {"expression": "document.title", "returnByValue": True}, session=sid)
         text = await call("Runtime.evaluate", {"expression": "document.body.innerText", "returnByValue": True},
                           session=sid)
@@ -111,13 +123,15 @@ async def _load(ws_url: str, page: Path, settle_s: float = 1.0) -> dict:
                and e["params"]["type"] in ("error", "assert")]
     exceptions = [e["params"]["exceptionDetails"] for e in events if e["method"] == "Runtime.exceptionThrown"]
     requests = [e["params"]["request"]["url"] for e in events if e["method"] == "Network.requestWillBeSent"]
-    return {"loaded": loaded, "errors": errors, "exceptions": exceptions, "requests": requests,
+    return {"loaded": loaded, "idle": idle, "errors": errors, "exceptions": exceptions, "requests": requests,
             "images": json.loads(imgs["result"]["value"]), "title": title["result"].get("value", ""),
             "text": text["result"].get("value", "")}
 
 
-def check_pages(chromium_path: str, pages: list[Path], tmp: Path) -> dict[Path, dict]:
-    """Start one headless Chromium (fresh profile), load each page, return what was seen per page."""
+@contextlib.contextmanager
+def devtools(chromium_path: str, tmp: Path) -> Iterator[str]:
+    """One headless Chromium (fresh profile) for the block: its DevTools websocket URL; each page gets its own
+    target (tab), so what one page does is not seen on another."""
     profile = tmp / "chromium-profile"
     proc = subprocess.Popen([chromium_path, *CHROMIUM_FLAGS, f"--user-data-dir={profile}", "about:blank"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
@@ -132,7 +146,7 @@ def check_pages(chromium_path: str, pages: list[Path], tmp: Path) -> dict[Path, 
             if m:
                 ws_url = m.group(1)
         assert ws_url, f"chromium did not start its DevTools endpoint (exit {proc.poll()})"
-        return {p: asyncio.run(_load(ws_url, p)) for p in pages}
+        yield ws_url
     finally:
         proc.terminate()
         try:
@@ -141,8 +155,13 @@ def check_pages(chromium_path: str, pages: list[Path], tmp: Path) -> dict[Path, 
             proc.kill()
 
 
+def check_pages(ws_url: str, pages: list[Path]) -> dict[Path, dict]:
+    """Load each page in the running Chromium, return what was seen per page."""
+    return {p: asyncio.run(_load(ws_url, p)) for p in pages}
+
+
 def _assert_clean(page: Path, seen: dict, min_images: int) -> None:
-    assert seen["loaded"], f"{page}: no load event"
+    assert seen["loaded"] and seen["idle"], f"{page}: no load event or the network never went idle"
     assert not seen["exceptions"], (page, seen["exceptions"])
     assert not seen["errors"], (page, seen["errors"])
     external = [u for u in seen["requests"] if not u.startswith(("file:", "data:"))]
@@ -201,7 +220,7 @@ def _report_page(tmp: Path) -> Path:
 def test_summary_and_report_pages_in_headless_chromium(chromium: str, tmp_path: Path, summary_page) -> None:
     summary = summary_page[0]
     report = _report_page(tmp_path)
-    seen = check_pages(chromium, [summary, report], tmp_path)
+    seen = check_pages(chromium, [summary, report])
     _assert_clean(summary, seen[summary], 4)
     assert seen[summary]["title"].startswith("Rig test summary")
     _assert_clean(report, seen[report], 5)
@@ -231,7 +250,7 @@ def test_the_check_catches_a_broken_page(chromium: str, tmp_path: Path) -> None:
                    "<img alt='broken' src='data:image/png;base64,AAAA'>"
                    "<img alt='remote' src='http://127.0.0.1:9/x.png'>"
                    "<script>console.error('boom')</script></body></html>")
-    seen = check_pages(chromium, [bad], tmp_path)[bad]
+    seen = check_pages(chromium, [bad])[bad]
     assert any("boom" in json.dumps(e) for e in seen["errors"])
     assert any(u.startswith("http://127.0.0.1:9/") for u in seen["requests"])
     assert [i["ok"] for i in seen["images"]] == [False, False]
