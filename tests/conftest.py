@@ -24,19 +24,56 @@ def pytest_configure(config: pytest.Config) -> None:
 LIVE = ROOT / "tests" / "live"
 
 
+def _modules(items: list[pytest.Item]) -> list[list[pytest.Item]]:
+    """The items grouped by test module, each group in collection order (a module's fixtures are set up once only
+    while its tests run one after another)."""
+    groups: dict[Path, list[pytest.Item]] = {}
+    for item in items:
+        groups.setdefault(Path(str(item.fspath)), []).append(item)
+    return list(groups.values())
+
+
+def _heavy(module: list[pytest.Item]) -> bool:
+    """A module of live (DDS) tests or one with a ``slow`` test: seconds per test, mostly waiting on processes."""
+    return any(item.get_closest_marker("slow") is not None or LIVE in Path(str(item.fspath)).resolve().parents
+               for item in module)
+
+
 @pytest.hookimpl(trylast=True)
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """The longest tests first -- those marked ``slow``, then the live (DDS) ones, then the unit tests -- each group
-    in its collection order. ``make test`` splits them over its workers in this order (``--dist worksteal``: a
-    worker that runs out takes half of what another has left), so a long test never starts last and holds the run
-    while the other worker idles; and the live tests, which mostly wait on processes and DDS, run beside the
-    CPU-bound unit tests."""
-    def rank(item: pytest.Item) -> int:
-        if item.get_closest_marker("slow") is not None:
-            return 0
-        return 1 if LIVE in Path(str(item.fspath)).resolve().parents else 2
+    """Order the run for ``make test``'s workers (``-n N --dist worksteal``): xdist hands each worker one
+    contiguous 1/N of this order, and a worker that runs out takes the last half of what another has left.
 
-    items.sort(key=rank)  # stable: the order within each group is kept
+    So the order is N parts of equal test count, one per worker, each holding every N-th heavy module (live or
+    ``slow``: seconds per test, mostly waiting on processes and DDS) spread between its unit modules (CPU-bound,
+    fractions of a second): each worker always has waiting and computing work beside the other's, and every part
+    ends in short unit tests, so no long test starts last while the other worker idles. Modules stay whole (their
+    fixtures are made once). Without xdist, N = 1."""
+    workers = max(int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1")), 1)
+    modules = _modules(items)
+    # the modules with a slow test first, then the larger ones (a live test's count is the best estimate of its
+    # time that collection knows); each to the part with the fewest heavy tests so far
+    heavy = sorted((m for m in modules if _heavy(m)),
+                   key=lambda m: (not any(i.get_closest_marker("slow") is not None for i in m), -len(m)))
+    light = [m for m in modules if not _heavy(m)]
+    parts: list[list[list[pytest.Item]]] = [[] for _ in range(workers)]
+    for m in heavy:
+        min(parts, key=lambda p: sum(map(len, p))).append(m)
+    fill: list[list[list[pytest.Item]]] = [[] for _ in range(workers)]
+    for m in light:  # to the part with the fewest tests so far: the parts' sizes match xdist's split
+        k = min(range(workers), key=lambda j: sum(map(len, parts[j])) + sum(map(len, fill[j])))
+        fill[k].append(m)
+    order: list[pytest.Item] = []
+    for hs, ls in zip(parts, fill):
+        spread = int(0.8 * len(ls))  # the last fifth of the unit modules: the part's short tail
+        for j, m in enumerate(hs):
+            order += m
+            for g in ls[j * spread // len(hs):(j + 1) * spread // len(hs)]:
+                order += g
+        for g in ls[spread if hs else 0:]:
+            order += g
+    assert len(order) == len(items)
+    items[:] = order
 
 
 @pytest.fixture
