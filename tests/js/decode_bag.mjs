@@ -1,6 +1,6 @@
 // Decode every message of one .mcap file with Foxglove's own libraries and print JSON on stdout.
 //
-// Usage: node decode_bag.mjs FILE.mcap
+// Usage: node decode_bag.mjs FILE.mcap [FILE.mcap ...]   (one JSON document per line, one per file, in order)
 //
 // The decoding path is the one Foxglove uses for ROS 2 bags: @mcap/core reads the file (the stream reader
 // for every record in file order, CRCs checked; the indexed reader -- what the Foxglove app uses on a
@@ -57,10 +57,15 @@ function makeDecoder(schema, messageEncoding) {
 }
 
 async function main() {
-  const path = process.argv[2];
-  if (!path) throw new Error("usage: node decode_bag.mjs FILE.mcap");
+  const paths = process.argv.slice(2);
+  if (paths.length === 0) throw new Error("usage: node decode_bag.mjs FILE.mcap [FILE.mcap ...]");
   const decompressHandlers = await loadDecompressHandlers();
+  for (const path of paths) {
+    process.stdout.write(JSON.stringify(await decode(path, decompressHandlers)) + "\n");
+  }
+}
 
+async function decode(path, decompressHandlers) {
   const stream = new McapStreamReader({ decompressHandlers, validateCrcs: true });
   stream.append(readFileSync(path));
   const schemas = new Map();
@@ -142,7 +147,7 @@ async function main() {
   } finally {
     await handle.close();
   }
-  process.stdout.write(JSON.stringify({ profile, library: "@mcap/core", metadata, topics, messages }));
+  return { profile, library: "@mcap/core", metadata, topics, messages };
 }
 
 main().catch((err) => {

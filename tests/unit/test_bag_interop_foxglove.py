@@ -4,8 +4,9 @@ tests/js/decode_bag.mjs reads a bag's .mcap with @mcap/core (+ @mcap/support's d
 decodes every message with @foxglove/rosmsg + @foxglove/rosmsg2-serialization from the schema text stored in
 the file -- the path the Foxglove app takes. Its JSON is compared field by field (floats exactly) with our
 reader's ``read_messages`` for a live-like bag (BagWriter, as the recorder writes), a batch bag
-(``write_run_bag``), a campaign bag (``run_campaign``) and an unblocked bag (``python -m analysis unblock``),
-and on the rosbag2-faithful fixture (tests/fixtures_rosbag2.py). The npm packages are installed once from
+(``write_run_bag``), a campaign bag (``run_campaign``) and an unblocked bag (``analysis unblock``, through
+analysis.cli.main in this process), and on the rosbag2-faithful fixture (tests/fixtures_rosbag2.py); all of them
+decoded by one node process. The npm packages are installed once from
 tests/js/package-lock.json (``npm ci``) into tests/js/node_modules."""
 
 from __future__ import annotations
@@ -40,13 +41,16 @@ def npm_installed() -> Path:
     return JS
 
 
-def foxglove_decode(mcap_file: Path) -> dict:
-    """The JSON of tests/js/decode_bag.mjs for one .mcap file (every message decoded by Foxglove's libraries)."""
+def foxglove_decode(*mcap_files: Path) -> list[dict]:
+    """The JSON of tests/js/decode_bag.mjs per .mcap file (every message decoded by Foxglove's libraries), all
+    files in one node process (its start and the wasm decompressors' load are most of a small file's cost)."""
     js = npm_installed()
-    proc = subprocess.run(["node", str(js / "decode_bag.mjs"), str(mcap_file)], capture_output=True, text=True,
-                          timeout=120)
-    assert proc.returncode == 0, f"decode_bag.mjs {mcap_file}: {proc.stderr}"
-    return json.loads(proc.stdout)
+    proc = subprocess.run(["node", str(js / "decode_bag.mjs"), *map(str, mcap_files)], capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 0, f"decode_bag.mjs {mcap_files}: {proc.stderr}"
+    out = [json.loads(line) for line in proc.stdout.splitlines()]
+    assert len(out) == len(mcap_files), proc.stdout[-2000:]
+    return out
 
 
 def differences(ours: Any, theirs: Any, where: str = "", out: list[str] | None = None) -> list[str]:
@@ -67,6 +71,8 @@ def differences(ours: Any, theirs: Any, where: str = "", out: list[str] | None =
         else:
             for k in theirs:
                 differences(ours[k], theirs[k], f"{where}.{k}", out)
+    elif isinstance(theirs, list) and _equal_float_arrays(ours, theirs):
+        pass
     elif isinstance(theirs, list):
         seq = list(ours) if isinstance(ours, (np.ndarray, list, tuple, bytes)) else None
         if seq is None or len(seq) != len(theirs):
@@ -90,6 +96,16 @@ def differences(ours: Any, theirs: Any, where: str = "", out: list[str] | None =
     return out
 
 
+def _equal_float_arrays(ours: Any, theirs: list) -> bool:
+    """``ours`` a float array equal, element by element and exactly, to ``theirs``, a list of plain JSON numbers
+    (what the element-wise comparison below finds, in one numpy step; any other case goes element by element)."""
+    if not (isinstance(ours, np.ndarray) and ours.dtype.kind == "f" and ours.ndim == 1 and ours.size == len(theirs)):
+        return False
+    if not all(type(v) in (int, float) for v in theirs):
+        return False
+    return bool(np.array_equal(ours, np.asarray(theirs, dtype=float)))
+
+
 # ------------------------------------------------------------------------------------------------ the bags
 def _mcap(bag: Path) -> Path:
     return next(bag.glob("*.mcap"))
@@ -104,16 +120,18 @@ def _run_spec():
 
 @pytest.fixture(scope="module")
 def bags(tmp_path_factory) -> dict[str, Path]:
-    """name -> bag directory: live-like, batch, campaign (lean and full), unblocked."""
+    """name -> bag directory: live-like, batch, campaign (lean and full), unblocked, rosbag2's (Jazzy's layout)."""
     import sys
 
     from analysis.campaign import Campaign, load_campaign, run_campaign, run_id
+    from analysis.cli import main as analysis_main
     from rig_sim.engine.run import run_test
     from rig_sim.model.params import load_vehicle
     from rig_sim.recording import write_run_bag
 
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
     from bag_samples import write_sample_bag
+    from fixtures_rosbag2 import write_rosbag2_bag
 
     d = tmp_path_factory.mktemp("fox")
     out = {"live": d / "live"}
@@ -133,17 +151,22 @@ def bags(tmp_path_factory) -> dict[str, Path]:
         assert not result.failures
         out[name] = d / name / "runs" / run_id(0, 0)
     out["unblocked"] = d / "unblocked"
-    proc = subprocess.run([sys.executable, "-m", "analysis", "unblock", str(out["batch"]), str(out["unblocked"])],
-                          capture_output=True, text=True, cwd=root, timeout=120)
-    assert proc.returncode == 0, proc.stderr
+    assert analysis_main(["unblock", str(out["batch"]), str(out["unblocked"])]) == 0
+    out["jazzy"] = d / "jazzy"
+    write_rosbag2_bag(out["jazzy"])
     return out
 
 
-def check_equal(bag: Path) -> dict:
-    """Assert Foxglove's decode of ``bag`` equals our reader's, message by message; returns Foxglove's JSON."""
+@pytest.fixture(scope="module")
+def decoded(bags: dict[str, Path]) -> dict[str, dict]:
+    """name -> decode_bag.mjs's JSON of that bag."""
+    return dict(zip(bags, foxglove_decode(*(_mcap(b) for b in bags.values())), strict=True))
+
+
+def check_equal(bag: Path, fox: dict) -> None:
+    """Assert Foxglove's decode ``fox`` of ``bag`` equals our reader's, message by message."""
     from analysis.reader import open_bag
 
-    fox = foxglove_decode(_mcap(bag))
     assert fox["profile"] == "ros2"
     with open_bag(bag) as ours:
         assert set(fox["topics"]) == set(ours.topics)
@@ -166,12 +189,13 @@ def check_equal(bag: Path) -> dict:
                 diff = differences(a.msg, b["msg"], f"{topic}[{i}]")
                 assert not diff, "\n".join(diff)
         assert {k: v for k, v in fox["metadata"].items()} == {k: dict(v) for k, v in ours.metadata.items()}
-    return fox
 
 
 @pytest.mark.parametrize("name", ["live", "batch", "campaign", "campaign_full", "unblocked"])
-def test_foxglove_libraries_decode_our_bag_with_equal_values(bags: dict[str, Path], name: str) -> None:
-    fox = check_equal(bags[name])
+def test_foxglove_libraries_decode_our_bag_with_equal_values(bags: dict[str, Path], decoded: dict[str, dict],
+                                                            name: str) -> None:
+    fox = decoded[name]
+    check_equal(bags[name], fox)
     assert all(t["count"] > 0 for t in fox["topics"].values())
     n = sum(t["count"] for t in fox["topics"].values())
     assert n == len(fox["messages"]) and n > 5
@@ -179,11 +203,11 @@ def test_foxglove_libraries_decode_our_bag_with_equal_values(bags: dict[str, Pat
         assert fox["topics"]["/suspension/sensors"]["count"] == 401
 
 
-def test_comparison_can_fail(bags: dict[str, Path]) -> None:
+def test_comparison_can_fail(bags: dict[str, Path], decoded: dict[str, dict]) -> None:
     """The comparison sees a one-ulp change in one sample and a changed integer."""
     from analysis.reader import open_bag
 
-    fox = foxglove_decode(_mcap(bags["live"]))
+    fox = decoded["live"]
     first = next(m for m in fox["messages"] if m["topic"] == "/suspension/sensors")
     with open_bag(bags["live"]) as ours:
         rec = next(ours.read_messages("/suspension/sensors"))
@@ -193,15 +217,10 @@ def test_comparison_can_fail(bags: dict[str, Path]) -> None:
     assert differences(msg, first["msg"]) and differences({**rec.msg, "first_index": 1}, first["msg"])
 
 
-def test_foxglove_libraries_read_the_rosbag2_fixture(tmp_path: Path) -> None:
+def test_foxglove_libraries_read_the_rosbag2_fixture(bags: dict[str, Path], decoded: dict[str, dict]) -> None:
     """A bag as Jazzy's rosbag2 writes it: Foxglove decodes the same values as we do (Empty's 0-byte schema, the
     foreign mocap type from its stored definition); the `unknown` schema is not decodable by either."""
-    import sys
-
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-    from fixtures_rosbag2 import write_rosbag2_bag
-
-    write_rosbag2_bag(tmp_path / "jazzy")
-    fox = check_equal(tmp_path / "jazzy")
+    fox = decoded["jazzy"]
+    check_equal(bags["jazzy"], fox)
     assert not fox["topics"]["/vendor/status"]["decoded"] and fox["topics"]["/heartbeat"]["decoded"]
     assert fox["topics"]["/mocap/rigid_bodies"]["count"] == 6
