@@ -388,14 +388,16 @@ def main(args: list[str] | None = None) -> None:
         nodeutil.spin_while(node, lambda: not node.finished)
         if nodeutil.stop_requested():
             node.interrupt("SIGINT" if nodeutil._Signals.received == 2 else "SIGTERM")
-        # let reliable subscribers fetch the last samples and the final status before leaving
-        deadline = time.monotonic() + (1.0 if node.finished else 0.3)
-        while rclpy.ok() and time.monotonic() < deadline and nodeutil._Signals.count < 2:
-            nodeutil.spin_once(node, 0.05)
+        # let reliable subscribers fetch the last samples and the final status before leaving: after a test, until
+        # every one has acknowledged them (an event, not a time); stopped with no test to end, a moment's spin
         if node.finished and nodeutil._Signals.count < 2:
             missing = node.flush(5.0)
             if missing:
                 node.get_logger().warning("leaving before every consumer got everything: " + "; ".join(missing))
+        else:
+            deadline = time.monotonic() + 0.3
+            while rclpy.ok() and time.monotonic() < deadline and nodeutil._Signals.count < 2:
+                nodeutil.spin_once(node, 0.05)
         if nodeutil.stop_requested():
             code = nodeutil.EXIT_OK  # stopped cleanly by a signal (the test, if any, ended in FAULT)
         elif node.refused:

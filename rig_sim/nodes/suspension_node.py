@@ -422,17 +422,12 @@ def main(args: list[str] | None = None) -> None:
     nodeutil.init_ros(args)
     node = nodeutil.create_node("suspension", SuspensionNode)
     exit_on_finish = node.get_parameter("exit_on_finish").value
-    quiet_since = None
     code = nodeutil.EXIT_OK
     try:
         while rclpy.ok() and not node.finished and not nodeutil.stop_requested():
             nodeutil.spin_once(node, 0.05)
-            if exit_on_finish and node.done():
-                quiet_since = quiet_since or time.monotonic()
-                if time.monotonic() - quiet_since > 1.0:
-                    break
-            else:
-                quiet_since = None
+            if exit_on_finish and node.done():  # every sample of the finished test is computed and published
+                break
         if node.finished:  # the model blew up: let the diagnostics reach their subscribers
             code = nodeutil.EXIT_FAULT
             deadline = time.monotonic() + 0.5
