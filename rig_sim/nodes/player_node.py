@@ -173,10 +173,7 @@ def main(args: list[str] | None = None) -> None:
     try:
         n = node.play()
         node.get_logger().info(f"played {n} messages")
-        deadline = time.monotonic() + 1.0  # let reliable subscribers fetch the tail
-        while _ok() and time.monotonic() < deadline:
-            rclpy.spin_once(node, timeout_sec=0.05)
-        if _ok():  # and wait (<= 5 s) until every reliable reader acknowledged all of it
+        if _ok():  # let reliable subscribers fetch the tail: until every one has acknowledged all of it (<= 5 s)
             nodeutil.flush(node, list(node.pubs.values()), 5.0)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
