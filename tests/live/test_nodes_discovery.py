@@ -104,9 +104,7 @@ def test_rig_waits_for_its_consumers_by_name_not_for_any_subscriber(ros_node, tm
         assert rosproc.spin_until(executor, lambda: any(s.state_name == "finished" for s in status), 60.0), \
             log.read_text()
     finally:
-        rosproc.stop(rig)
-        if susp is not None:
-            rosproc.stop(susp)
+        rosproc.stop_all((rig, *([susp] if susp is not None else [])))
 
 
 def test_suspension_leaves_only_after_its_named_consumer_has_every_sample(ros_domain, tmp_path: Path) -> None:
@@ -143,31 +141,42 @@ def test_suspension_leaves_only_after_its_named_consumer_has_every_sample(ros_do
                 executor.spin_once(timeout_sec=0.05)  # acknowledge what arrives while the suspension finishes
                 code = susp.poll()
     finally:
-        rosproc.stop(rig)
-        rosproc.stop(susp)
+        rosproc.stop_all((rig, susp))
     assert sum(f.count for f in frames) == 501 and sum(s.count for s in states) == 501
     assert code == 0, susp_log.read_text()
     assert "leaving before" not in susp_log.read_text(), susp_log.read_text()
 
 
 JOINER = r'''
-import json, sys, time, rclpy
+import json, sys, time, rclpy, rclpy.executors
 from rig_interfaces.msg import ActuatorState, TestDescription
 from rig_sim import topics
 from rig_sim.nodes import nodeutil, qos
 nodeutil.use_dds_profile()
-rclpy.init()
-node = rclpy.create_node("joiner")
-t0 = time.time()
-first = {}
-node.create_subscription(ActuatorState, topics.ACTUATOR, lambda m: first.setdefault("block", time.time() - t0),
-                         qos.STREAM)
-node.create_subscription(TestDescription, topics.TEST, lambda m: first.setdefault("test", time.time() - t0),
-                         qos.LATCHED)
-end = time.monotonic() + float(sys.argv[1])
-while time.monotonic() < end and len(first) < 2:
-    rclpy.spin_once(node, timeout_sec=0.01)
-print(json.dumps(first), flush=True)
+rounds, pair, limit_s = int(sys.argv[1]), int(sys.argv[2]), float(sys.argv[3])
+for _ in range(rounds):  # each round: `pair` new participants join at once, each its own context
+    joiners = []
+    for k in range(pair):
+        context = rclpy.Context()
+        rclpy.init(context=context)
+        node = rclpy.create_node(f"joiner{k}", context=context)
+        executor = rclpy.executors.SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        t0, first = time.time(), {}
+        node.create_subscription(ActuatorState, topics.ACTUATOR,
+                                 lambda m, first=first, t0=t0: first.setdefault("block", time.time() - t0), qos.STREAM)
+        node.create_subscription(TestDescription, topics.TEST,
+                                 lambda m, first=first, t0=t0: first.setdefault("test", time.time() - t0), qos.LATCHED)
+        joiners.append((context, node, executor, first))
+    end = time.monotonic() + limit_s
+    while time.monotonic() < end and any(len(j[3]) < 2 for j in joiners):
+        for _, _, executor, _ in joiners:
+            executor.spin_once(timeout_sec=0.005)
+    for context, node, executor, first in joiners:
+        print(json.dumps(first), flush=True)
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=context)
 '''
 
 
@@ -198,15 +207,24 @@ def test_late_joiners_get_the_latched_description_with_the_stream_history(ros_no
     node.create_timer(0.05, tick)
     rosproc.spin_until(executor, lambda: False, 1.0)  # the stream running at 20 Hz before the first joiner
     limit_s = 6.0
+    rounds = 8
+    # one process for every joiner (each a participant of its own, two joining at once per round): a process per
+    # joiner would add nothing to what DDS sees but a Python start-up
+    proc = subprocess.Popen([sys.executable, "-c", JOINER, str(rounds), "2", str(limit_s)], stdout=subprocess.PIPE,
+                            text=True)
+    try:
+        rosproc.spin_until(executor, lambda: proc.poll() is not None, rounds * limit_s + 60)
+        lines = proc.communicate(timeout=30)[0].strip().splitlines()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 0 and len(lines) == 2 * rounds, (proc.returncode, lines)
     late: list[str] = []
-    for round_ in range(8):
-        procs = [subprocess.Popen([sys.executable, "-c", JOINER, str(limit_s)], stdout=subprocess.PIPE, text=True)
-                 for _ in range(2)]
-        rosproc.spin_until(executor, lambda procs=procs: all(p.poll() is not None for p in procs), 2 * limit_s + 30)
-        for p in procs:
-            first = json.loads(p.communicate(timeout=30)[0].strip().splitlines()[-1])
-            assert "block" in first, f"round {round_}: a joiner got no actuator block in {limit_s} s"
-            delay = first.get("test", limit_s) - first["block"]
-            if delay > 1.0:
-                late.append(f"round {round_}: description {delay:.2f} s after the first block")
+    for k, line in enumerate(lines):
+        first = json.loads(line)
+        assert "block" in first, f"round {k // 2}: a joiner got no actuator block in {limit_s} s"
+        delay = first.get("test", limit_s) - first["block"]
+        if delay > 1.0:
+            late.append(f"round {k // 2}: description {delay:.2f} s after the first block")
     assert not late, "; ".join(late)

@@ -15,7 +15,9 @@ rclpy = pytest.importorskip("rclpy")
 import rosproc  # noqa: E402
 
 
-@pytest.mark.parametrize("model", ["full_vehicle", "corner"])
+# the full vehicle's live heave step is the shared live recording (tests/live/conftest.py), equal to the batch bag
+# message for message in test_recording_live; the corner is run here
+@pytest.mark.parametrize("model", ["corner"])
 def test_live_heave_step_equals_offline(ros_node, tmp_path, model: str) -> None:
     from rig_interfaces.msg import ActuatorState, RigStatus, SensorFrame, SuspensionState, TestDescription
     from rig_sim import topics
@@ -49,9 +51,7 @@ def test_live_heave_step_equals_offline(ros_node, tmp_path, model: str) -> None:
                            timeout=60.0)
         assert rosproc.wait_exit(rig, 15.0) == 0, (tmp_path / "rig.log").read_text()
     finally:
-        if rig is not None:
-            rosproc.stop(rig)
-        rosproc.stop(susp)
+        rosproc.stop_all((susp, *([rig] if rig is not None else [])))
 
     assert status[-1].state_name == "finished", status[-1].reason
     assert tests and tests[-1].test_id == "live-step"

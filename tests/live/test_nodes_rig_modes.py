@@ -23,18 +23,18 @@ def test_as_fast_as_possible_loses_nothing(ros_node, tmp_path) -> None:
     node.create_subscription(RigStatus, topics.STATUS, status.append, qos.LATCHED)
     susp = rosproc.start("suspension", {}, log=tmp_path / "suspension.log")
     # the suspension is the one consumer: it gates the rig through /rig/progress (back-pressure)
-    rig = rosproc.start("rig", {"profile": "iso_shaping", "duration": 6.0, "real_time_factor": 0.0, "autostart": True,
+    # 61 blocks through a window of 4: back-pressure holds the rig back all the way (a longer test only repeats it)
+    rig = rosproc.start("rig", {"profile": "iso_shaping", "duration": 3.0, "real_time_factor": 0.0, "autostart": True,
                                 "exit_on_finish": True, "consumers": ["suspension"], "window_blocks": 4,
                                 "autostart_wait": 60.0}, log=tmp_path / "rig.log")
     try:
-        assert rosproc.spin_until(executor, lambda: sum(f.count for f in frames) >= 6001
+        assert rosproc.spin_until(executor, lambda: sum(f.count for f in frames) >= 3001
                            and any(s.state_name == "finished" for s in status), 120.0), (
             f"{sum(f.count for f in frames)} samples received")
     finally:
-        rosproc.stop(rig)
-        rosproc.stop(susp)
+        rosproc.stop_all((rig, susp))
     firsts = [f.first_index for f in frames]
-    assert firsts == list(range(0, 6001, 50)), "as-fast-as-possible mode lost or reordered blocks"
+    assert firsts == list(range(0, 3001, 50)), "as-fast-as-possible mode lost or reordered blocks"
     assert any(s.state_name == "finished" for s in status)
 
 

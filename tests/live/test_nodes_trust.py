@@ -112,7 +112,10 @@ def test_bad_start_requests_are_refused_with_a_reason(ros_node, tmp_path) -> Non
 def test_restarted_suspension_never_publishes_an_index_twice(ros_domain, tmp_path) -> None:
     """Item 3: SIGKILL the suspension mid-test and start a new one: the bag holds every sensor sample once."""
     bag = tmp_path / "bag"
-    duration = 15.0  # the new suspension must come up while the rig (the stream's history) is still there
+    # the kill comes 1.5 s in (samples computed and published); the new suspension must come up while the test
+    # still runs (it learns where its predecessor got to from the rig's running status): the remaining 8.5 s hold
+    # a suspension start-up on a loaded machine
+    duration = 10.0
     susp = rosproc.start("suspension", {}, log=tmp_path / "suspension-1.log")
     rec = rosproc.start("recorder", {"output": str(bag), "stop_on_finish": True, "flush_interval": 0.5},
                         log=tmp_path / "recorder.log")
@@ -125,7 +128,7 @@ def test_restarted_suspension_never_publishes_an_index_twice(ros_domain, tmp_pat
         deadline = time.monotonic() + 90
         while "full_vehicle model" not in log1.read_text() and time.monotonic() < deadline:
             time.sleep(0.1)
-        assert rosproc.wait_test_elapsed("restart", 3.0), "the test never ran 3 s"  # computed and published
+        assert rosproc.wait_test_elapsed("restart", 1.5), "the test never ran 1.5 s"  # computed and published
         susp.send_signal(signal.SIGKILL)
         susp.wait()
         susp2 = rosproc.start("suspension", {}, log=tmp_path / "suspension-2.log")
@@ -185,7 +188,8 @@ def test_foreign_test_is_ignored_by_recorder_and_suspension(ros_node, tmp_path) 
     pub_test = node.create_publisher(TestDescription, topics.TEST, qos.LATCHED)
     pub_status = node.create_publisher(RigStatus, topics.STATUS, qos.LATCHED)
     bag = tmp_path / "bag"
-    duration = 6.0
+    # the foreign test comes 1 s in; the live one runs 3 s more, in which an early end or a switch would show
+    duration = 4.0
     susp = rosproc.start("suspension", {"exit_on_finish": True}, log=tmp_path / "suspension.log")
     rec = rosproc.start("recorder", {"output": str(bag), "stop_on_finish": True, "flush_interval": 0.5},
                         log=tmp_path / "recorder.log")
@@ -193,7 +197,7 @@ def test_foreign_test_is_ignored_by_recorder_and_suspension(ros_node, tmp_path) 
                                 "exit_on_finish": True, "test_id": "live", "consumers": ["suspension", "recorder"],
                                 "autostart_wait": 60.0}, log=tmp_path / "rig.log")
     try:
-        assert rosproc.spin_until(executor, lambda: sum(f.count for f in frames) >= 1500, 90.0)
+        assert rosproc.spin_until(executor, lambda: sum(f.count for f in frames) >= 1000, 90.0)
         # the replayed test: its description, blocks from sample 0 and its final status
         old = TestDescription(test_id="replayed-old-test", sample_period=1e-3, duration=0.1)
         old.start_stamp.sec = 100
@@ -216,7 +220,7 @@ def test_foreign_test_is_ignored_by_recorder_and_suspension(ros_node, tmp_path) 
     assert 100 not in stamps, "the suspension computed the foreign test"
     assert "ignored" in (tmp_path / "recorder.log").read_text()
     assert "another test" in (tmp_path / "suspension.log").read_text()
-    assert "test live ended (finished): 6001 samples computed" in (tmp_path / "suspension.log").read_text()
+    assert f"test live ended (finished): {n} samples computed" in (tmp_path / "suspension.log").read_text()
     _no_traceback(tmp_path / "rig.log", tmp_path / "recorder.log", tmp_path / "suspension.log")
 
 
@@ -338,14 +342,13 @@ def test_lost_consumer_aborts_the_test_and_says_so(ros_node, tmp_path) -> None:
                                 "autostart_wait": 60.0, "consumer_timeout": 2.0}, log=tmp_path / "rig.log")
     try:
         assert rosproc.spin_until(executor, lambda: any(s.test_id == "lost" and s.state_name == "running"
-                                                        and s.elapsed > 2.0 for s in status), 90.0)
+                                                        and s.elapsed > 1.0 for s in status), 90.0)
         susp.send_signal(signal.SIGKILL)
         killed_at = next(s.elapsed for s in reversed(status) if s.test_id == "lost")
         assert rosproc.spin_until(executor, lambda: _final(status, "lost") is not None, 60.0)
         code = rosproc.wait_exit(rig, 20.0)
     finally:
-        rosproc.stop(rig)
-        rosproc.stop(susp)
+        rosproc.stop_all((rig, susp))
     final = _final(status, "lost")
     assert final.state_name == "fault" and "consumer lost" in final.reason and "suspension" in final.reason, \
         final.reason
@@ -362,10 +365,8 @@ def test_session_sigint_in_every_state_is_clean(ros_domain, tmp_path, delay) -> 
     from analysis.reader import open_bag
 
     bag = tmp_path / "bag"
-    helptext = subprocess.run([str(rosproc.LIB / "session"), "--help"], capture_output=True, text=True).stdout
-    extra = ["--no-summary"] if "--no-summary" in helptext else []  # the after-test summary is not tested here
     proc = subprocess.Popen([str(rosproc.LIB / "session"), "--test", str(ROOT / "config/tests/step.yaml"),
-                             "--output", str(bag), "--set", "duration=30", *extra],
+                             "--output", str(bag), "--set", "duration=30", "--no-summary"],  # summary: not here
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=os.environ.copy())
     logs = tmp_path / "bag_logs"
     if delay == "running":
@@ -495,7 +496,9 @@ def test_each_node_ends_cleanly_on_a_signal(ros_domain, tmp_path, case: str) -> 
         # corner, since what is played does not matter here, only that the player is playing
         bag = write_run_bag(run_test(TestSpec(test_id="play", duration=8.0, model="corner"), load_vehicle()),
                             tmp_path / "b", 10**18)
-        params, ready = {"bag": str(bag)}, None
+        # wait_for_subscribers 0: the probe listens to the stream, not to /rig/test (the first played topic) that
+        # the player would wait for
+        params, ready = {"bag": str(bag), "wait_for_subscribers": 0}, None
     proc = rosproc.start(name, params, log=log)
     try:
         if ready:

@@ -19,18 +19,6 @@ STREAM_TOPICS = ("/rig/actuator_state", "/suspension/sensors", "/suspension/stat
 BLOCK = 50
 
 
-def _session(tmp_path: Path, bag: Path, duration: float, test_id: str, recorder_params: dict | None = None,
-             wait: bool = True):
-    """Start suspension + recorder, then the rig (autostart once both subscribe); return the processes."""
-    susp = rosproc.start("suspension", {"exit_on_finish": True}, log=tmp_path / f"{test_id}-suspension.log")
-    rec = rosproc.start("recorder", {"output": str(bag), "stop_on_finish": True, "flush_interval": 0.5,
-                                     **(recorder_params or {})}, log=tmp_path / f"{test_id}-recorder.log")
-    rig = rosproc.start("rig", {"profile": "step", "duration": duration, "autostart": True, "exit_on_finish": True,
-                                "test_id": test_id, "block_size": BLOCK, "consumers": ["suspension", "recorder"],
-                                "autostart_wait": 30.0}, log=tmp_path / f"{test_id}-rig.log")
-    return susp, rec, rig
-
-
 def _decoded(bag: Path, topic: str) -> list[dict]:
     from analysis.reader import open_bag
 
@@ -77,9 +65,12 @@ def test_live_recording_equals_batch_and_replays(live_recording, ros_domain: int
         assert bag.metadata["rig_sim.parameters.recorder"]["output"] == str(live)
     start_ns = desc["start_stamp"]["sec"] * 1_000_000_000 + desc["start_stamp"]["nanosec"]
     spec = TestSpec.from_dict({k: v for k, v in desc.items() if k != "start_stamp"})
-    assert spec.test_id == live_recording.test_id and spec.n_samples == 2001
+    # the full vehicle (test_nodes_live runs the corner's live chain against offline)
+    assert spec.test_id == live_recording.test_id and spec.n_samples == 2001 and spec.model == "full_vehicle"
 
-    batch = write_run_bag(run_test(spec, load_vehicle()), tmp_path / "batch", start_ns, live_recording.block)
+    result = run_test(spec, load_vehicle())
+    assert np.max(np.abs(result.sensors["acc_cg"])) > 0.5, "a 12.5 mm heave step must shake the body"
+    batch = write_run_bag(result, tmp_path / "batch", start_ns, live_recording.block)
     for topic in (*STREAM_TOPICS, "/rig/test"):
         _assert_same_messages(_decoded(live, topic), _decoded(batch, topic), topic)
     assert sum(m["count"] for m in _decoded(live, "/suspension/sensors")) == 2001
@@ -114,43 +105,57 @@ def test_live_recording_equals_batch_and_replays(live_recording, ros_domain: int
                                               "rate": 2.0, "wait_for_subscribers": 1}, log=tmp_path / "player.log")
             rosproc.spin_until(executor, lambda: sum(f.count for f in frames) >= 2001, 60.0)
         finally:
-            if player is not None:
-                rosproc.stop(player)
-            rosproc.stop(susp)
+            rosproc.stop_all((susp, *([player] if player is not None else [])))
     replayed = [from_ros(f) for f in frames]
     _assert_same_messages(replayed, _decoded(live, "/suspension/sensors"), "replayed /suspension/sensors")
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGKILL], ids=["ctrl-c", "sigterm", "sigkill"])
-def test_recorder_signals_leave_a_readable_bag(ros_domain: int, tmp_path: Path, sig: int) -> None:
+SIGNALS = {"ctrl-c": signal.SIGINT, "sigterm": signal.SIGTERM, "sigkill": signal.SIGKILL}
+
+
+def test_recorder_signals_leave_a_readable_bag(ros_domain: int, tmp_path: Path) -> None:
+    """SIGINT, SIGTERM and SIGKILL to a recorder ~3 s into a test: each leaves a readable bag, a gap-free prefix of
+    the test from sample 0 (SIGINT / SIGTERM: closed cleanly, exit 0). One recorder per signal, all three in one
+    chain and signalled at the same moment: each bag shows its own signal's behaviour, the chain starts once."""
     from analysis.reader import open_bag
 
-    bag_dir = tmp_path / "bag"
-    susp, rec, rig = _session(tmp_path, bag_dir, 30.0, f"sig-{sig}")
+    test_id = "sig"
+    names = {case: f"rec_{case.replace('-', '_')}" for case in SIGNALS}  # each its own node name: a consumer
+    logs = {case: tmp_path / f"{name}.log" for case, name in names.items()}
+    susp = rosproc.start("suspension", {"exit_on_finish": True}, log=tmp_path / "suspension.log")
+    recs = {case: rosproc.start("recorder", {"output": str(tmp_path / case), "stop_on_finish": True,
+                                             "flush_interval": 0.5}, extra=["--ros-args", "-r", f"__node:={name}"],
+                                log=logs[case]) for case, name in names.items()}
+    rig = rosproc.start("rig", {"profile": "step", "duration": 30.0, "autostart": True, "exit_on_finish": True,
+                                "test_id": test_id, "block_size": BLOCK, "consumers": ["suspension", *names.values()],
+                                "autostart_wait": 30.0}, log=tmp_path / "rig.log")
+    codes = {}
     try:
-        rec_log = tmp_path / f"sig-{sig}-recorder.log"
-        deadline = time.monotonic() + 60
-        while "recording /suspension/sensors" not in rec_log.read_text() and time.monotonic() < deadline:
-            time.sleep(0.1)  # the recorder logs each topic at its first message
-        assert rosproc.wait_test_elapsed(f"sig-{sig}", 3.0), "the test never ran 3 s"  # ~3 s of it recorded
-        rec.send_signal(sig)
-        code = rosproc.wait_exit(rec, 20.0)
-        assert code is not None, "recorder did not exit"
-        if sig != signal.SIGKILL:
-            assert code == 0, (tmp_path / f"sig-{sig}-recorder.log").read_text()
+        for log in logs.values():
+            deadline = time.monotonic() + 60
+            while "recording /suspension/sensors" not in log.read_text() and time.monotonic() < deadline:
+                time.sleep(0.1)  # the recorder logs each topic at its first message
+        assert rosproc.wait_test_elapsed(test_id, 3.0), "the test never ran 3 s"  # ~3 s of it recorded
+        for case, rec in recs.items():
+            rec.send_signal(SIGNALS[case])
+        codes = {case: rosproc.wait_exit(rec, 20.0) for case, rec in recs.items()}
     finally:
-        rosproc.stop_all((rig, susp, rec))
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        bag = open_bag(bag_dir)
-    if sig != signal.SIGKILL:
-        assert not caught, [str(w.message) for w in caught]  # a clean close: summary, final metadata
-    with bag:
-        sensors = bag.read("/suspension/sensors")
-        act = bag.read("/rig/actuator_state")
-    # a consecutive prefix of the test from sample 0, no gap
-    for stream in (sensors, act):
-        assert stream.index[0] == 0 and np.all(np.diff(stream.index) == 1)
-    recorded = len(act) * 1e-3
-    # the test ran 3-4 s before the signal; a SIGKILL loses at most the chunk in progress (<= flush_interval 0.5 s)
-    assert recorded > 1.5, f"only {recorded:.2f} s recorded"
+        rosproc.stop_all((rig, susp, *recs.values()))
+    for case, sig in SIGNALS.items():
+        assert codes[case] is not None, f"{case}: recorder did not exit"
+        if sig != signal.SIGKILL:
+            assert codes[case] == 0, f"{case}: exit {codes[case]}\n{logs[case].read_text()}"
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            bag = open_bag(tmp_path / case)
+        if sig != signal.SIGKILL:
+            assert not caught, (case, [str(w.message) for w in caught])  # a clean close: summary, final metadata
+        with bag:
+            sensors = bag.read("/suspension/sensors")
+            act = bag.read("/rig/actuator_state")
+        # a consecutive prefix of the test from sample 0, no gap
+        for stream in (sensors, act):
+            assert stream.index[0] == 0 and np.all(np.diff(stream.index) == 1), case
+        recorded = len(act) * 1e-3
+        # the test ran 3-4 s before the signal; a SIGKILL loses at most the chunk in progress (<= flush_interval 0.5 s)
+        assert recorded > 1.5, f"{case}: only {recorded:.2f} s recorded"

@@ -77,8 +77,7 @@ def test_recorder_sigkill_five_times(ros_domain, tmp_path: Path) -> None:
                 rec.wait(10)
             counts.append(assert_consistent(bag))
     finally:
-        rosproc.stop(rig)
-        rosproc.stop(susp)
+        rosproc.stop_all((rig, susp))
     assert len(counts) == 5 and min(counts) > 200, counts
 
 
@@ -135,8 +134,7 @@ def test_the_rigs_count_of_a_killed_recorder_is_what_its_bag_holds(ros_domain, t
         assert _wait(lambda: line.search(logs["rig"].read_text()) is not None, 60.0), logs["rig"].read_text()[-3000:]
         reported = int(line.search(logs["rig"].read_text()).group(1))
     finally:
-        rosproc.stop(rig)
-        rosproc.stop(susp)
+        rosproc.stop_all((rig, susp))
     assert_consistent(bag)
     held = Bag(bag)
     try:

@@ -113,8 +113,7 @@ def test_a_replayed_status_does_not_reach_a_live_bag(ros_node, tmp_path: Path) -
         rosproc.call(node, executor, StopTest, topics.SERVICE_STOP, StopTest.Request(reason="done"))
         assert rosproc.wait_exit(rec, 120.0) == 0
     finally:
-        rosproc.stop(rig)
-        rosproc.stop(rec)
+        rosproc.stop_all((rig, rec))
     with open_bag(live) as b:
         ids = {r.msg["test_id"] for r in b.read_messages(["/rig/status"])}
     assert "old" not in ids and "live" in ids, ids

@@ -66,8 +66,7 @@ def test_a_second_rig_refuses_and_the_bag_holds_one_rigs_test(ros_node, tmp_path
         rosproc.call(node, executor, StopTest, topics.SERVICE_STOP, StopTest.Request(reason="done"))  # or it ended
         codes = {n: rosproc.wait_exit(procs[n], 60.0) for n in ("rig_a", "recorder", "suspension")}
     finally:
-        for p in procs.values():
-            rosproc.stop(p)
+        rosproc.stop_all(procs.values())
     log_b = _log(logs["rig_b"])
     assert code_b == 2 and "another rig is active in this domain" in log_b and "test first" in log_b, log_b[-2000:]
     assert codes == {"rig_a": 0, "recorder": 0, "suspension": 0}, {n: _log(p)[-1500:] for n, p in logs.items()}
@@ -96,8 +95,7 @@ def test_two_rigs_starting_together_run_the_test_once(ros_domain, tmp_path: Path
                                                 "exit_on_finish": True}, log=logs[name])
         codes = {n: rosproc.wait_exit(procs[n], 90.0) for n in ("rig_a", "rig_b", "recorder")}
     finally:
-        for p in procs.values():
-            rosproc.stop(p)
+        rosproc.stop_all(procs.values())
     rigs = sorted([codes["rig_a"], codes["rig_b"]])
     texts = _log(logs["rig_a"]) + _log(logs["rig_b"])
     assert rigs in ([0, 2], [0, 3]) and codes["recorder"] == 0, (codes, texts[-3000:])
