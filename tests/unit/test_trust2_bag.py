@@ -1,5 +1,7 @@
 """Crash-safe bag metadata: SIGKILL, a full disk and a lost metadata.yaml leave a bag whose metadata.yaml parses and
-counts exactly the messages its MCAP file holds; the file never ends in part of a record; ``analysis reindex``."""
+counts exactly the messages its MCAP file holds (a SIGKILL in the one moment between a chunk's write and the rename
+of metadata.yaml: all but that last chunk, the prepared metadata.yaml.tmp all of them); the file never ends in part
+of a record; ``analysis reindex``."""
 
 from __future__ import annotations
 
@@ -59,11 +61,53 @@ def record_ends(path: Path) -> tuple[int, int]:
     return pos, len(data)
 
 
+def last_chunk_counts(mcap_path: Path) -> dict[str, int]:
+    """Messages per topic in the last chunk record of an MCAP file (a plain walk of its records, no summary)."""
+    from mcap.records import Channel, Chunk, Message
+    from mcap.stream_reader import StreamReader, breakup_chunk
+
+    names: dict[int, str] = {}
+    last: dict[str, int] = {}
+    with open(mcap_path, "rb") as f:
+        try:
+            for record in StreamReader(f, emit_chunks=True).records:
+                inner = breakup_chunk(record) if isinstance(record, Chunk) else [record]
+                counts: dict[str, int] = {}
+                for r in inner:
+                    if isinstance(r, Channel):
+                        names[r.id] = r.topic
+                    elif isinstance(r, Message):
+                        counts[names[r.channel_id]] = counts.get(names[r.channel_id], 0) + 1
+                if isinstance(record, Chunk):
+                    last = counts
+        except Exception:  # a killed writer's file has no footer: its records end without one
+            pass
+    return last
+
+
+def _nonzero(counts: dict[str, int]) -> dict[str, int]:
+    return {k: v for k, v in counts.items() if v}
+
+
 def assert_consistent(bag_dir: Path) -> int:
+    """metadata.yaml parses and counts exactly the messages of the MCAP file, which ends in a whole record; returns
+    the count. A writer SIGKILLed in the one moment between a chunk's write and metadata.yaml's rename (see
+    rig_sim.bag.metafile) leaves the prepared text in metadata.yaml.tmp: then that text counts the whole file and
+    metadata.yaml the file without its last chunk, exactly."""
     total, per_topic = meta_counts(bag_dir)
     in_file = file_counts(bag_dir)
-    assert {k: v for k, v in per_topic.items() if v} == {k: v for k, v in in_file.items() if v}
-    assert total == sum(in_file.values())
+    tmp = bag_dir / "metadata.yaml.tmp"
+    if _nonzero(per_topic) != _nonzero(in_file) and tmp.exists():
+        info = yaml.safe_load(tmp.read_text())["rosbag2_bagfile_information"]
+        assert info["message_count"] == sum(in_file.values())
+        assert _nonzero({t["topic_metadata"]["name"]: t["message_count"]
+                         for t in info["topics_with_message_count"]}) == _nonzero(in_file)
+        last = last_chunk_counts(next(bag_dir.glob("*.mcap")))
+        assert last and _nonzero({k: per_topic.get(k, 0) + last.get(k, 0) for k in in_file}) == _nonzero(in_file)
+        assert total == sum(in_file.values()) - sum(last.values())
+    else:
+        assert _nonzero(per_topic) == _nonzero(in_file)
+        assert total == sum(in_file.values())
     end, size = record_ends(next(bag_dir.glob("*.mcap")))
     assert end == size, f"the MCAP file ends in part of a record ({size - end} bytes after the last whole one)"
     return total
