@@ -51,14 +51,17 @@ def parse_yaml(text: str, field: str) -> object:
     import yaml
 
     try:
-        return yaml.load(text, Loader=_safe_loader(yaml))
+        return yaml.load(text, Loader=safe_loader())
     except yaml.YAMLError as exc:
         raise ParameterError(field, text, _yaml_problem(exc)) from None
 
 
-def _safe_loader(yaml: Any) -> Any:
+def safe_loader() -> Any:
     """PyYAML's safe loader, libyaml's C one where PyYAML was built with it: the same documents, parsed ~6x faster
-    (every run reads the vehicle and test files; measured on config/)."""
+    (every run reads the vehicle and test files, every bag tool its metadata.yaml; measured on config/). The one
+    choice of loader for every YAML rig_sim reads."""
+    import yaml
+
     return getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
@@ -74,7 +77,7 @@ def read_yaml_file(path: str | os.PathLike, what: str) -> object:
     p = str(path)
     try:
         with open(path, encoding="utf-8") as fh:
-            return yaml.load(fh, Loader=_safe_loader(yaml))
+            return yaml.load(fh, Loader=safe_loader())
     except FileNotFoundError:
         raise ParameterError(what, p, "an existing YAML file") from None
     except IsADirectoryError:

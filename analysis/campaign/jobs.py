@@ -18,6 +18,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import yaml
 
+from rig_sim.errors import safe_loader
+
 from .spec import Campaign, run_id
 
 if TYPE_CHECKING:
@@ -180,7 +182,7 @@ def bag_finished(path: str | os.PathLike) -> bool:
             fh.seek(-len(_MCAP_MAGIC), os.SEEK_END)
             if fh.read() != _MCAP_MAGIC:
                 return False
-        info = yaml.load(meta.read_text(encoding="utf-8"), Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
+        info = yaml.load(meta.read_text(encoding="utf-8"), Loader=safe_loader())
         return int(info["rosbag2_bagfile_information"]["message_count"]) > 0
     except (OSError, KeyError, TypeError, ValueError, yaml.YAMLError):
         return False

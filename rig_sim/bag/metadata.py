@@ -12,8 +12,8 @@ from typing import Any
 import yaml
 
 from rig_sim.bag.errors import BagError
+from rig_sim.errors import safe_loader
 
-_YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 _MISSING = object()
 
 
@@ -42,7 +42,7 @@ def read_bag_info(meta: Path) -> tuple[yaml.Node, list[str]]:
     Raises BagError for a storage other than MCAP; any other exception for a file that is not a usable
     metadata.yaml (the caller warns and falls back to the files found).
     """
-    doc = yaml.compose(meta.read_text(encoding="utf-8"), Loader=_YAML_LOADER)
+    doc = yaml.compose(meta.read_text(encoding="utf-8"), Loader=safe_loader())
     node = yaml_key(doc, "rosbag2_bagfile_information")
     storage = yaml_key(node, "storage_identifier", "mcap")
     if storage != "mcap":
