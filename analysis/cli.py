@@ -20,7 +20,6 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -242,20 +241,15 @@ def _cmd_reindex(args: argparse.Namespace) -> int:
     return 0
 
 
-def _one_line_warning(message, category, filename, lineno, line=None) -> str:
-    """A warning as the user reads it: one line, no internal file:line or source line."""
-    return f"analysis: warning: {message}\n"
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit code."""
     import yaml
 
-    from rig_sim.bag.errors import BagError
+    from rig_sim.bag.errors import BagError, one_line_warnings
     from rig_sim.errors import ParameterError
 
     args = _parser().parse_args(argv)
-    warnings.formatwarning = _one_line_warning
+    one_line_warnings("analysis")  # a warning as the user reads it: one line, no internal file:line
     try:
         return int(args.fn(args))
     except (CampaignError, ParameterError, BagError) as exc:
