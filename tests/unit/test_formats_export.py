@@ -7,7 +7,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import rpc3
-from asammdf import MDF
 
 from analysis.cli import main as analysis_main
 from rig_sim import formats, topics
@@ -37,6 +36,8 @@ def export(bag_path, fmt, out):
 
 
 def test_mf4_export_opens_in_asammdf_with_every_channel_unit_and_sample(bag, tmp_path):
+    from asammdf import MDF  # not at collection: asammdf pulls in sympy, heavy for every worker
+
     path, n, expected = bag
     out = export(path, "mf4", tmp_path / "run.mf4")
     mdf = MDF(str(out))

@@ -8,7 +8,6 @@ import struct
 
 import numpy as np
 import pytest
-from asammdf import MDF, Signal
 
 from rig_sim import formats
 from rig_sim.errors import ParameterError
@@ -75,6 +74,8 @@ def test_our_writer_walked_by_hand(tmp_path):
 
 
 def test_our_writer_against_asammdf(tmp_path):
+    from asammdf import MDF  # not at collection: asammdf pulls in sympy, heavy for every worker
+
     cs = channels()
     mdf = MDF(str(formats.write_channels(tmp_path / "a.mf4", cs)))
     for j, (name, unit) in enumerate(zip(cs.names, cs.units)):
@@ -85,6 +86,8 @@ def test_our_writer_against_asammdf(tmp_path):
 
 
 def test_asammdf_writer_against_our_reader(tmp_path):
+    from asammdf import MDF, Signal  # not at collection: asammdf pulls in sympy, heavy for every worker
+
     t = np.arange(2000) * 1e-3
     mdf = MDF(version="4.10")
     mdf.append([Signal(np.sin(t), t, name="acc_cg", unit="g"), Signal(np.cos(t), t, name="disp_strut_fr",
@@ -99,6 +102,8 @@ def test_asammdf_writer_against_our_reader(tmp_path):
 
 
 def test_two_time_bases_are_refused(tmp_path):
+    from asammdf import MDF, Signal  # not at collection: asammdf pulls in sympy, heavy for every worker
+
     mdf = MDF(version="4.10")
     t1, t2 = np.arange(100) * 1e-3, np.arange(50) * 2e-3
     mdf.append([Signal(np.zeros(100), t1, name="a", unit="m")])
