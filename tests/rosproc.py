@@ -59,6 +59,28 @@ def stop_all(procs: Iterable[subprocess.Popen], sig: int = signal.SIGINT, timeou
             proc.wait()
 
 
+def stop_hurried(procs: Iterable[subprocess.Popen], timeout: float = 10.0) -> None:
+    """Stop ``procs`` as a second Ctrl-C does, for a teardown whose way out is not under test: SIGINT to each, and
+    to one still running after 0.5 s a second one, which ends a node's wait on the way out for readers'
+    acknowledgements (a reader of a SIGKILLed process stays matched until DDS gives it up, seconds later); killed
+    ``timeout`` s after the first signal."""
+    procs = [p for p in procs if p.poll() is None]
+    sent = time.monotonic()
+    for proc in procs:
+        proc.send_signal(signal.SIGINT)
+    for proc in procs:
+        try:
+            proc.wait(timeout=max(sent + 0.5 - time.monotonic(), 0.01))
+        except subprocess.TimeoutExpired:
+            proc.send_signal(signal.SIGINT)  # the first one has been taken by now: this one counts as the second
+    for proc in procs:  # (a third would make a node leave at once, exit 130)
+        try:
+            proc.wait(timeout=max(sent + timeout - time.monotonic(), 0.01))
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
 def wait_exit(proc: subprocess.Popen, timeout: float) -> int | None:
     """Wait up to ``timeout`` s for ``proc`` to exit by itself."""
     deadline = time.monotonic() + timeout

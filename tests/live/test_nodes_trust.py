@@ -147,17 +147,20 @@ def test_restarted_suspension_never_publishes_an_index_twice(ros_domain, tmp_pat
 
 def test_recorder_never_writes_a_sample_index_twice(ros_node, tmp_path) -> None:
     """Item 3: a duplicated block (a restarted publisher, a replay of the same test) is not written again."""
-    from rig_interfaces.msg import ActuatorState, TestDescription
+    from rig_interfaces.msg import ActuatorState, Progress, TestDescription
     from rig_sim import topics
     from rig_sim.nodes import qos
 
     node, executor = ros_node
     pub = node.create_publisher(ActuatorState, topics.ACTUATOR, qos.STREAM)
     pub_test = node.create_publisher(TestDescription, topics.TEST, qos.LATCHED)
+    progress: list = []
+    progress_sub = node.create_subscription(Progress, topics.PROGRESS, progress.append, qos.PROGRESS)
     bag = tmp_path / "bag"
     rec = rosproc.start("recorder", {"output": str(bag), "flush_interval": 0.2}, log=tmp_path / "recorder.log")
     try:
-        assert rosproc.spin_until(executor, lambda: pub.get_subscription_count() >= 1, 60.0)
+        assert rosproc.spin_until(executor, lambda: pub.get_subscription_count() >= 1
+                                  and progress_sub.get_publisher_count() >= 1, 60.0)
         start_ns = 7_000_000_000
         desc = TestDescription(test_id="dup", sample_period=1e-3)
         desc.start_stamp.sec = 7
@@ -165,7 +168,9 @@ def test_recorder_never_writes_a_sample_index_twice(ros_node, tmp_path) -> None:
         for first in (0, 20, 0, 20, 40):  # blocks 0 and 20 sent twice
             pub.publish(rosproc.actuator_state_msg(first, 20, start_ns, fill=0.001 * first))
             rosproc.spin_until(executor, lambda: False, 0.05)  # one block at a time, as the rig sends them
-        rosproc.spin_until(executor, lambda: False, 2.0)  # acknowledged is not written: the recorder's executor
+        # acknowledged is not written: the recorder reports each block it wrote (in order), the last one ends at 60
+        assert rosproc.spin_until(executor, lambda: any(m.consumer == "recorder" and m.next_index >= 60
+                                                        for m in progress), 30.0), [m.next_index for m in progress]
     finally:
         assert rosproc.stop(rec) == 0
     idx = _indices(bag, "/rig/actuator_state")
@@ -248,7 +253,9 @@ def test_player_does_not_republish_rig_status_by_default(ros_node, tmp_path) -> 
         try:
             assert rosproc.spin_until(executor, lambda: bool(tests), 60.0), "the replay sent no /rig/test"
             rosproc.spin_until(executor, lambda p=player: p.poll() is not None, 30.0)
-            rosproc.spin_until(executor, lambda: False, 1.0)
+            # the player left once every reader acknowledged what it sent: a status it sent is here to be taken;
+            # that none was sent can only be shown by a while of nothing
+            rosproc.spin_until(executor, lambda: bool(status), 1.0)
         finally:
             rosproc.stop(player)
         assert bool(status) == publish_status, f"publish_status={publish_status}: {len(status)} statuses"

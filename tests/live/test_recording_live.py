@@ -140,7 +140,8 @@ def test_recorder_signals_leave_a_readable_bag(ros_domain: int, tmp_path: Path) 
             rec.send_signal(SIGNALS[case])
         codes = {case: rosproc.wait_exit(rec, 20.0) for case, rec in recs.items()}
     finally:
-        rosproc.stop_all((rig, susp, *recs.values()))
+        rosproc.stop_all(recs.values())
+        rosproc.stop_hurried((rig, susp))  # their way out (waiting for the killed recorder's acks) is not tested
     for case, sig in SIGNALS.items():
         assert codes[case] is not None, f"{case}: recorder did not exit"
         if sig != signal.SIGKILL:

@@ -60,7 +60,8 @@ def test_recorder_sigkill_five_times(ros_domain, tmp_path: Path) -> None:
     """Five recorders join a running test and are SIGKILLed once their metadata.yaml counts messages."""
     logs = {n: tmp_path / f"{n}.log" for n in ("rig", "suspension")}
     susp = rosproc.start("suspension", {}, log=logs["suspension"])
-    rig = rosproc.start("rig", {"profile": "sine", "amplitude": 0.005, "frequency": 2.0, "duration": 600.0,
+    # 120 s: longer than the five joins take on a loaded machine (a longer test costs the rig's pre-flight CPU)
+    rig = rosproc.start("rig", {"profile": "sine", "amplitude": 0.005, "frequency": 2.0, "duration": 120.0,
                                 "start_delay": 0.0, "autostart": True, "autostart_wait": 120.0,
                                 "consumers": ["suspension"], "on_consumer_lost": "continue"}, log=logs["rig"])
     counts = []
@@ -87,8 +88,10 @@ def test_session_sigkill_leaves_a_closed_bag(ros_domain, tmp_path: Path, run: in
     """SIGKILL of the session: its children get SIGTERM from the kernel (PR_SET_PDEATHSIG), the recorder closes the
     bag. Main: the children ran on as orphans to the end of the test."""
     bag = tmp_path / "bag"
+    # a 120 s test outlasts the waits below (60 s + 30 s): orphans running it to its end would fail them; a longer
+    # one only costs the session's and the rig's pre-flight CPU
     sess = subprocess.Popen([sys.executable, "-m", "rig_sim.apps.session", "--test", str(ROOT / "config" / "tests" /
-                             "sine.yaml"), "--set", "duration=600", "--output", str(bag), "--no-summary"],
+                             "sine.yaml"), "--set", "duration=120", "--output", str(bag), "--no-summary"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=ROOT)
     recorder_log = bag.parent / f"{bag.name}_logs" / "recorder.log"
     try:
@@ -118,7 +121,7 @@ def test_the_rigs_count_of_a_killed_recorder_is_what_its_bag_holds(ros_domain, t
     # one chunk a second (flush_interval; a chunk never fills first at 64 MiB): the kill falls between two
     rec = rosproc.start("recorder", {"output": str(bag), "flush_interval": 1.0, "chunk_size": 64 << 20},
                         log=logs["recorder"])
-    rig = rosproc.start("rig", {"profile": "sine", "amplitude": 0.005, "frequency": 2.0, "duration": 600.0,
+    rig = rosproc.start("rig", {"profile": "sine", "amplitude": 0.005, "frequency": 2.0, "duration": 120.0,
                                 "start_delay": 0.0, "autostart": True, "autostart_wait": 120.0,
                                 "consumers": ["suspension", "recorder"], "on_consumer_lost": "continue",
                                 "consumer_timeout": 1.0}, log=logs["rig"])

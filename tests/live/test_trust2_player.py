@@ -14,6 +14,8 @@ rclpy = pytest.importorskip("rclpy")
 
 import rosproc  # noqa: E402
 
+RIG_TOPICS = ["/rig/test", "/rig/status", "/rig/actuator_state"]
+
 
 @pytest.fixture(scope="module")
 def small_bag(tmp_path_factory) -> Path:
@@ -84,7 +86,7 @@ def test_a_replayed_status_does_not_reach_a_live_bag(ros_node, tmp_path: Path) -
     """Item 5: a player with publish_status:=true during a live recording put foreign /rig/status rows into the
     live bag while the recorder's log said they were ignored."""
     from analysis.reader import open_bag
-    from rig_interfaces.msg import RigStatus
+    from rig_interfaces.msg import RigStatus, TestDescription
     from rig_interfaces.srv import StopTest
     from rig_sim import topics
     from rig_sim.engine.run import run_test
@@ -96,18 +98,23 @@ def test_a_replayed_status_does_not_reach_a_live_bag(ros_node, tmp_path: Path) -
     node, executor = ros_node
     status: list = []
     node.create_subscription(RigStatus, topics.STATUS, status.append, qos.LATCHED)
+    node.create_subscription(TestDescription, topics.TEST, lambda _m: None, qos.LATCHED)  # the player waits for it
     old = write_run_bag(run_test(TestSpec(test_id="old", duration=0.5, start_delay=0.0), load_vehicle()),
                         tmp_path / "old", 10**18)
     live = tmp_path / "live"
-    rec = rosproc.start("recorder", {"output": str(live), "stop_on_finish": True}, log=tmp_path / "recorder.log")
+    # the rig's topics only: no suspension runs, and a recorder of its streams would wait for them after the end
+    rec = rosproc.start("recorder", {"output": str(live), "stop_on_finish": True, "topics": RIG_TOPICS},
+                        log=tmp_path / "recorder.log")
     rig = rosproc.start("rig", {"profile": "sine", "amplitude": 0.005, "duration": 120.0, "start_delay": 0.0,
                                 "test_id": "live", "autostart": True, "autostart_wait": 120.0,
                                 "consumers": ["recorder"], "exit_on_finish": True}, log=tmp_path / "rig.log")
     try:
         assert rosproc.spin_until(executor, lambda: any(s.test_id == "live" and s.state_name == "running"
                                                         for s in status), 180.0)
+        # the replay starts once this listener and the recorder subscribe to /rig/test (its first topic): both
+        # then get what it sends (one that discovered the player after its last message would get nothing)
         player = rosproc.start("player", {"bag": str(old), "rate": 0.0, "publish_status": True,
-                                          "wait_for_subscribers": 0}, log=tmp_path / "player.log")
+                                          "wait_for_subscribers": 2}, log=tmp_path / "player.log")
         assert rosproc.spin_until(executor, lambda: player.poll() is not None, 120.0)
         assert rosproc.spin_until(executor, lambda: any(s.test_id == "old" for s in status), 10.0)  # it was sent
         rosproc.call(node, executor, StopTest, topics.SERVICE_STOP, StopTest.Request(reason="done"))

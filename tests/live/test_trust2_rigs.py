@@ -86,7 +86,9 @@ def test_two_rigs_starting_together_run_the_test_once(ros_domain, tmp_path: Path
     and the bag mixed them."""
     bag = tmp_path / "bag"
     logs = {n: tmp_path / f"{n}.log" for n in ("recorder", "rig_a", "rig_b")}
-    procs = {"recorder": rosproc.start("recorder", {"output": str(bag), "stop_on_finish": True},
+    # the rigs' topics only: no suspension runs, and a recorder of its streams would wait for them after the end
+    procs = {"recorder": rosproc.start("recorder", {"output": str(bag), "stop_on_finish": True,
+                                                    "topics": ["/rig/test", "/rig/status", "/rig/actuator_state"]},
                                        log=logs["recorder"])}
     try:
         for name in ("rig_a", "rig_b"):

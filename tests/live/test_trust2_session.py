@@ -43,7 +43,9 @@ def _running(bag: Path) -> bool:
 
 
 def _session(bag: Path, *extra: str) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "rig_sim.apps.session", "--test", SINE, "--set", "duration=600",
+    """A session of a 120 s test: it outlasts every wait of the tests (a session that waited for the test's end
+    would fail them); a longer one only costs the session's and the rig's pre-flight CPU."""
+    return subprocess.Popen([sys.executable, "-m", "rig_sim.apps.session", "--test", SINE, "--set", "duration=120",
                              "--output", str(bag), *extra], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, cwd=ROOT)
 
@@ -57,7 +59,7 @@ def _wait(cond, timeout: float) -> bool:
 
 @pytest.mark.slow  # a session's start-up (~10-30 s on a loaded machine)
 def test_a_child_that_dies_ends_the_session_with_its_reason(ros_domain, tmp_path: Path) -> None:
-    """Main: the session waited for the rig (a 600 s test) and then showed only the exit codes."""
+    """Main: the session waited for the rig (to the end of its test) and then showed only the exit codes."""
     bag = tmp_path / "bag"
     sess = _session(bag, "--no-summary")
     try:
