@@ -3,7 +3,6 @@ mcap_ros2, ``analysis unblock`` and the player all handle it; foreign types are 
 
 from __future__ import annotations
 
-import subprocess
 import sys
 import warnings
 from pathlib import Path
@@ -129,12 +128,17 @@ def test_rosbags_and_mcap_ros2_read_the_fixture(fixture, tmp_path) -> None:
 
 def test_unblock_copies_the_known_types_and_skips_the_foreign(fixture, tmp_path) -> None:
     path, topics = fixture
+    from analysis.cli import main as analysis_main
+
     out = tmp_path / "samples"
-    proc = subprocess.run([sys.executable, "-W", "always", "-m", "analysis", "unblock", str(path), str(out)],
-                          capture_output=True, text=True, cwd=ROOT, timeout=120)
-    assert proc.returncode == 0, proc.stderr
+    # in this process, every warning recorded (as -W always would print it): the command says each foreign type
+    # once; a warning's one-line form on stderr is test_trust2_cli's (its own process)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert analysis_main(["unblock", str(path), str(out)]) == 0
+    said = [str(w.message) for w in caught]
     for topic, msgtype in FOREIGN.items():
-        assert proc.stderr.count(f"topic {topic}: type {msgtype} is not known here") == 1, proc.stderr
+        assert sum(f"topic {topic}: type {msgtype} is not known here" in m for m in said) == 1, said
     with open_bag(out) as b:
         assert {n: i.count for n, i in b.topics.items()} == {
             "/rig/actuator_state": 600, "/rig/test": 1, "/chatter": 5, "/heartbeat": 4, "/rig/status": 0}
