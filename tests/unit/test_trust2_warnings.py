@@ -4,7 +4,6 @@ test): Python's default format added an internal file:line and the source line o
 
 from __future__ import annotations
 
-import subprocess
 import sys
 import warnings
 from pathlib import Path
@@ -26,14 +25,30 @@ def _bag_without_metadata(path: Path) -> Path:
     return path
 
 
-def test_rig_sim_cli_prints_a_bag_warning_in_one_line(tmp_path: Path) -> None:
+def _not_set(*args: object, **kwargs: object) -> str:
+    """A warnings.formatwarning no entry point sets: what an earlier test of this process may have left is
+    replaced, so the entry point under test must set the one-line format itself."""
+    return "format not set by the entry point\n"
+
+
+def test_rig_sim_cli_prints_a_bag_warning_in_one_line(tmp_path: Path, monkeypatch, capsys) -> None:
+    """``python -m rig_sim.cli`` (its main, in this process: the module's own process is test_cli_errors') warns
+    once and sets the one-line format before it reads the bag."""
+    from rig_sim.apps import cli
+    from rig_sim.bag.errors import BagWarning
+
     bag = _bag_without_metadata(tmp_path / "bag")
-    res = subprocess.run([sys.executable, "-m", "rig_sim.cli", "bag", "info", str(bag)], capture_output=True,
-                         text=True, timeout=120, cwd=ROOT)
-    warned = [ln for ln in res.stderr.splitlines() if "no metadata.yaml" in ln]
-    assert res.returncode == 0 and len(warned) == 1, (res.returncode, res.stderr)
-    assert warned[0].startswith("rig_sim: warning: ") and ".py:" not in res.stderr, res.stderr
-    assert "warnings.warn" not in res.stderr and "BagWarning" not in res.stderr, res.stderr
+    monkeypatch.setattr(warnings, "formatwarning", _not_set)  # main must set its own; restored after the test
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert cli.main(["bag", "info", str(bag)]) == 0
+    warned = [w for w in caught if "no metadata.yaml" in str(w.message)]
+    assert len(warned) == 1 and issubclass(warned[0].category, BagWarning), [str(w.message) for w in caught]
+    w = warned[0]
+    text = warnings.formatwarning(w.message, w.category, w.filename, w.lineno, "warnings.warn(...)")
+    assert text.startswith("rig_sim: warning: ") and text.count("\n") == 1, text
+    assert ".py:" not in text and "warnings.warn" not in text and "BagWarning" not in text, text
+    assert "Files:" in capsys.readouterr().out
 
 
 def test_batch_prints_warnings_in_one_line(tmp_path: Path, monkeypatch) -> None:
@@ -41,7 +56,7 @@ def test_batch_prints_warnings_in_one_line(tmp_path: Path, monkeypatch) -> None:
     from rig_sim.apps import batch
     from rig_sim.bag.errors import BagWarning
 
-    monkeypatch.setattr(warnings, "formatwarning", warnings.formatwarning)  # restored after the test
+    monkeypatch.setattr(warnings, "formatwarning", _not_set)  # main must set its own; restored after the test
     assert batch.main(["--set", "duration=0.05", "--set", "start_delay=0", "-o", str(tmp_path / "b"),
                        "--no-summary"]) == 0
     text = warnings.formatwarning(BagWarning("bag x: truncated MCAP file,\n  read to offset 9"), BagWarning,
