@@ -10,7 +10,9 @@ import numpy as np
 import pytest
 from scipy import signal
 
+from analysis.summary import figures as summary_figures
 from analysis.summary import summarize
+from analysis.summary import write as summary_write
 from analysis.summary.write import save_summary
 from rig_sim.engine.run import run_test
 from rig_sim.model.params import load_vehicle
@@ -34,7 +36,8 @@ def mimo_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 @pytest.mark.slow  # a 60 s full-vehicle run and its summary
-def test_four_independent_posts_give_the_body_its_share_from_each(mimo_bag: Path, tmp_path: Path) -> None:
+def test_four_independent_posts_give_the_body_its_share_from_each(mimo_bag: Path, tmp_path: Path,
+                                                                   monkeypatch: pytest.MonkeyPatch) -> None:
     s = summarize(mimo_bag)
     m = s.arrays["mimo"]
     assert m is not None and m["pair_coherence"] < 0.3 and m["posts"] == ["FL", "FR", "RL", "RR"]
@@ -51,6 +54,8 @@ def test_four_independent_posts_give_the_body_its_share_from_each(mimo_bag: Path
     assert np.allclose(front_share, 1 - v.cg_x / v.wheelbase, atol=0.08), front_share
     rows = {(r["output"], r["post"]): r for r in s.mimo}
     assert len(rows) == 8 and all(np.isfinite(r["peak"]) for r in rows.values())
+    # the page with its MIMO figure only: the other figures of a summary page are drawn in test_summary.py
+    monkeypatch.setattr(summary_write, "all_figures", lambda s: {"mimo": summary_figures.mimo_figure(s)})
     text = save_summary(s, tmp_path / "out").read_text()
     assert "MIMO transmissibility" in text and (tmp_path / "out" / "mimo.png").exists()
 
