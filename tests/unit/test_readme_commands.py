@@ -158,9 +158,9 @@ def _runs_in_this_python(words: list[str]) -> bool:
 @pytest.fixture(scope="module")
 def readme_runs(workdir: Path) -> dict[str, dict]:
     """prefix -> {"code", "stdout", "stderr"} of every RUN command, run as written (outputs moved) in ONE Python:
-    the commands' own work is a few seconds each, starting a Python with numpy, scipy, matplotlib and numba and
-    their first use (numba's cache, matplotlib's fonts) as much again; each entry point's own process (exit codes,
-    one-line errors, --help) is tested in test_cli_errors.py and test_nodes_trust_unit.py."""
+    starting a Python with numpy, scipy, matplotlib and numba and their first use (numba's cache load, or its
+    recompile after a source change; matplotlib's fonts) is paid once, not per command; each entry point's own
+    process (exit codes, one-line errors, --help) is tested in test_cli_errors.py and test_nodes_trust_unit.py."""
     cmds = [next(c for c in readme_commands() if c.startswith(prefix)) for prefix in RUN]
     words = [_localised(c, workdir) for c in cmds]
     assert all(_runs_in_this_python(w) for w in words), cmds
