@@ -173,7 +173,12 @@ def main(args: list[str] | None = None) -> None:
     try:
         n = node.play()
         node.get_logger().info(f"played {n} messages")
-        if _ok():  # let reliable subscribers fetch the tail: until every one has acknowledged all of it (<= 5 s)
+        # a moment for readers still being discovered: the player waited for subscribers of its first topic only,
+        # and a reader of another topic that matches after the last message still fetches the latched history
+        deadline = time.monotonic() + 1.0
+        while _ok() and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        if _ok():  # and wait (<= 5 s) until every reliable reader acknowledged all of it
             nodeutil.flush(node, list(node.pubs.values()), 5.0)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
