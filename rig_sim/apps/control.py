@@ -203,7 +203,7 @@ def cmd_twr(args) -> int:
 
 def add_random_parser(sub) -> argparse.ArgumentParser:
     """Register the ``random`` subcommand (MIMO random vibration control, ``rig_sim.control.random_control``)."""
-    from rig_sim.control.random_control import RandomConfig
+    from rig_sim.control.random_config import RandomConfig
 
     d = RandomConfig()
     p = sub.add_parser("random", help="MIMO random vibration control: drive the posts until the response CPSD "

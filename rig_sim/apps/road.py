@@ -17,13 +17,18 @@ import json
 import math
 import warnings
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from rig_sim.formats import FormatWarning
 from rig_sim.layout import POST_LABELS
-from rig_sim.rig import measured, preflight, road
+from rig_sim.rig import preflight, road
 from rig_sim.rig.description import ROAD_CLASSES, TestSpec, apply_overrides
+
+if TYPE_CHECKING:  # imported where a road is read: rig.measured brings scipy.signal (~1 s of CPU), and every
+    # `python -m rig_sim.cli` builds this subcommand's parser
+    from rig_sim.rig import measured
 
 START_DELAY = 0.5  # [s] at rest before the road, as the road test files have it
 
@@ -52,6 +57,8 @@ def road_spec(path: str, profile: measured.RoadProfile, speed: float, duration: 
     spec = apply_overrides(TestSpec(profile="measured", drive_file=str(path), speed=speed, start_delay=START_DELAY,
                                     duration=START_DELAY + 1.0, test_id="road_preview"), sets)
     if duration is None:
+        from rig_sim.rig import measured
+
         drive = measured.travel_time(profile, spec.speed)
         duration = math.floor((spec.start_delay + drive) / spec.sample_period) * spec.sample_period
     return spec.replace(duration=duration)
@@ -90,6 +97,7 @@ class RoadPreview:
 def preview(args: argparse.Namespace) -> RoadPreview:
     """Read the road, estimate its class, build its test and run the pre-flight (nothing moves)."""
     from rig_sim.model.params import load_vehicle
+    from rig_sim.rig import measured
 
     vehicle = load_vehicle(args.vehicle)
     with warnings.catch_warnings(record=True) as caught:
