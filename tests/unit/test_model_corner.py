@@ -7,7 +7,6 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from rig_sim.model.corner import MacphersonCorner
-from rig_sim.model.derive import SYMBOLS, derive
 from rig_sim.model.params import CornerParams, load_vehicle
 
 # Table 3 ranges of the paper (Monte Carlo bounds); alpha, theta0 as Table 1 plus a margin
@@ -46,6 +45,8 @@ def test_static_post_offset_is_an_equilibrium():
 
 
 def test_matches_symbolic_lagrange_derivation():
+    from rig_sim.model.derive import SYMBOLS, derive  # sympy: imported by the tests that use it, not at collection
+
     rng = np.random.default_rng(2)
     acc = derive()["acc"]
     energy = derive()["energy"]
@@ -63,6 +64,8 @@ def test_matches_symbolic_lagrange_derivation():
 
 
 def test_analytic_linearisation_equals_fd_and_symbolic():
+    from rig_sim.model.derive import SYMBOLS, derive  # sympy: imported by the tests that use it, not at collection
+
     rng = np.random.default_rng(3)
     jac = derive()["jac"]
     for p in [load_vehicle().front, *random_params(rng, 20)]:
