@@ -61,16 +61,16 @@ def stop_all(procs: Iterable[subprocess.Popen], sig: int = signal.SIGINT, timeou
 
 def stop_hurried(procs: Iterable[subprocess.Popen], timeout: float = 10.0) -> None:
     """Stop ``procs`` as a second Ctrl-C does, for a teardown whose way out is not under test: SIGINT to each, and
-    to one still running after 0.5 s a second one, which ends a node's wait on the way out for readers'
-    acknowledgements (a reader of a SIGKILLed process stays matched until DDS gives it up, seconds later); killed
-    ``timeout`` s after the first signal."""
+    to one still running 0.2 s later (its handler has counted the first by then) a second one, so that the node
+    does not wait on the way out for readers' acknowledgements (a reader of a SIGKILLed process stays matched
+    until DDS gives it up, seconds later); killed ``timeout`` s after the first signal."""
     procs = [p for p in procs if p.poll() is None]
     sent = time.monotonic()
     for proc in procs:
         proc.send_signal(signal.SIGINT)
     for proc in procs:
         try:
-            proc.wait(timeout=max(sent + 0.5 - time.monotonic(), 0.01))
+            proc.wait(timeout=max(sent + 0.2 - time.monotonic(), 0.01))
         except subprocess.TimeoutExpired:
             proc.send_signal(signal.SIGINT)  # the first one has been taken by now: this one counts as the second
     for proc in procs:  # (a third would make a node leave at once, exit 130)

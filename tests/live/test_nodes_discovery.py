@@ -62,7 +62,9 @@ def test_participants_joining_an_idle_one_meet_it_within_a_second(ros_node) -> N
             first.setdefault(msg.data, time.time())
 
         subs = [node.create_subscription(Int64, f"/probe_{i}", heard, qos.STREAM) for i in range(3)]
-        rosproc.spin_until(executor, lambda: False, 1.5)  # idle: its own initial announcements are over
+        # idle: the listener's own initial announcements are over (they come once, when it is created; new
+        # subscriptions are no participant announcement)
+        rosproc.spin_until(executor, lambda: False, 1.5 if round_ == 0 else 0.2)
         procs = [subprocess.Popen([sys.executable, "-c", PROBE, str(i), "3", "4"], stdout=subprocess.PIPE, text=True)
                  for i in range(3)]
         try:

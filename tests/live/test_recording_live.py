@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import signal
-import time
 import warnings
 from pathlib import Path
 
@@ -115,33 +114,47 @@ SIGNALS = {"ctrl-c": signal.SIGINT, "sigterm": signal.SIGTERM, "sigkill": signal
 
 def test_recorder_signals_leave_a_readable_bag(ros_domain: int, tmp_path: Path) -> None:
     """SIGINT, SIGTERM and SIGKILL to a recorder ~3 s into a test: each leaves a readable bag, a gap-free prefix of
-    the test from sample 0 (SIGINT / SIGTERM: closed cleanly, exit 0). One recorder per signal, all three in one
-    chain and signalled at the same moment: each bag shows its own signal's behaviour, the chain starts once."""
+    the test from sample 0; SIGINT / SIGTERM close it cleanly (exit 0) with everything the recorder had taken in,
+    a SIGKILL loses nothing it had reported written. One recorder per signal, all three in one chain and signalled
+    at the same moment: each bag shows its own signal's behaviour, the chain starts once."""
     from analysis.reader import open_bag
+    from rig_interfaces.msg import Progress
+    from rig_sim import topics
+    from rig_sim.nodes import qos
 
     test_id = "sig"
     names = {case: f"rec_{case.replace('-', '_')}" for case in SIGNALS}  # each its own node name: a consumer
     logs = {case: tmp_path / f"{name}.log" for case, name in names.items()}
-    susp = rosproc.start("suspension", {"exit_on_finish": True}, log=tmp_path / "suspension.log")
-    recs = {case: rosproc.start("recorder", {"output": str(tmp_path / case), "stop_on_finish": True,
-                                             "flush_interval": 0.5}, extra=["--ros-args", "-r", f"__node:={name}"],
-                                log=logs[case]) for case, name in names.items()}
-    rig = rosproc.start("rig", {"profile": "step", "duration": 30.0, "autostart": True, "exit_on_finish": True,
-                                "test_id": test_id, "block_size": BLOCK, "consumers": ["suspension", *names.values()],
-                                "autostart_wait": 30.0}, log=tmp_path / "rig.log")
+    progress: dict[str, tuple[int, int]] = {}  # recorder -> (samples taken in, samples written) it last reported
     codes = {}
-    try:
-        for log in logs.values():
-            deadline = time.monotonic() + 60
-            while "recording /suspension/sensors" not in log.read_text() and time.monotonic() < deadline:
-                time.sleep(0.1)  # the recorder logs each topic at its first message
-        assert rosproc.wait_test_elapsed(test_id, 3.0), "the test never ran 3 s"  # ~3 s of it recorded
-        for case, rec in recs.items():
-            rec.send_signal(SIGNALS[case])
-        codes = {case: rosproc.wait_exit(rec, 20.0) for case, rec in recs.items()}
-    finally:
-        rosproc.stop_all(recs.values())
-        rosproc.stop_hurried((rig, susp))  # their way out (waiting for the killed recorder's acks) is not tested
+    with rosproc.listener("sig_probe") as (node, executor):
+        node.create_subscription(Progress, topics.PROGRESS, lambda m: progress.__setitem__(
+            m.consumer, (m.next_index, m.written_index)) if m.test_id == test_id else None, qos.PROGRESS)
+        susp = rosproc.start("suspension", {"exit_on_finish": True}, log=tmp_path / "suspension.log")
+        recs = {case: rosproc.start("recorder", {"output": str(tmp_path / case), "stop_on_finish": True,
+                                                 "flush_interval": 0.5},
+                                    extra=["--ros-args", "-r", f"__node:={name}"], log=logs[case])
+                for case, name in names.items()}
+        rig = rosproc.start("rig", {"profile": "step", "duration": 30.0, "autostart": True, "exit_on_finish": True,
+                                    "test_id": test_id, "block_size": BLOCK,
+                                    "consumers": ["suspension", *names.values()], "autostart_wait": 30.0},
+                            log=tmp_path / "rig.log")
+        try:
+            # ~3 s of the test taken in by each recorder and 2 s of it written (a loaded machine's recorder lags
+            # the rig: what it had is the measure, not what the rig sent)
+            assert rosproc.spin_until(executor, lambda: all(progress.get(n, (0, 0))[0] >= 3000
+                                                            and progress[n][1] >= 2000 for n in names.values()),
+                                      90.0), progress
+            at_signal = dict(progress)
+            for case, rec in recs.items():
+                rec.send_signal(SIGNALS[case])
+            # what each bag holds was settled by its signal; the rig's and the suspension's way out (they would
+            # wait for the killed recorder's acknowledgements) is not tested here
+            rosproc.stop_hurried((rig, susp))
+            codes = {case: rosproc.wait_exit(rec, 20.0) for case, rec in recs.items()}
+        finally:
+            rosproc.stop_all(recs.values())
+            rosproc.stop_hurried((rig, susp))
     for case, sig in SIGNALS.items():
         assert codes[case] is not None, f"{case}: recorder did not exit"
         if sig != signal.SIGKILL:
@@ -157,6 +170,8 @@ def test_recorder_signals_leave_a_readable_bag(ros_domain: int, tmp_path: Path) 
         # a consecutive prefix of the test from sample 0, no gap
         for stream in (sensors, act):
             assert stream.index[0] == 0 and np.all(np.diff(stream.index) == 1), case
+        taken, written = at_signal[names[case]]
+        kept = written if sig == signal.SIGKILL else taken  # a SIGKILL loses at most the chunk in progress
+        assert len(act) >= kept, f"{case}: {len(act)} samples in the bag, {kept} reported before the signal"
         recorded = len(act) * 1e-3
-        # the test ran 3-4 s before the signal; a SIGKILL loses at most the chunk in progress (<= flush_interval 0.5 s)
         assert recorded > 1.5, f"{case}: only {recorded:.2f} s recorded"

@@ -86,7 +86,7 @@ def test_a_replayed_status_does_not_reach_a_live_bag(ros_node, tmp_path: Path) -
     """Item 5: a player with publish_status:=true during a live recording put foreign /rig/status rows into the
     live bag while the recorder's log said they were ignored."""
     from analysis.reader import open_bag
-    from rig_interfaces.msg import RigStatus, TestDescription
+    from rig_interfaces.msg import RigStatus
     from rig_interfaces.srv import StopTest
     from rig_sim import topics
     from rig_sim.engine.run import run_test
@@ -98,7 +98,6 @@ def test_a_replayed_status_does_not_reach_a_live_bag(ros_node, tmp_path: Path) -
     node, executor = ros_node
     status: list = []
     node.create_subscription(RigStatus, topics.STATUS, status.append, qos.LATCHED)
-    node.create_subscription(TestDescription, topics.TEST, lambda _m: None, qos.LATCHED)  # the player waits for it
     old = write_run_bag(run_test(TestSpec(test_id="old", duration=0.5, start_delay=0.0), load_vehicle()),
                         tmp_path / "old", 10**18)
     live = tmp_path / "live"
@@ -111,10 +110,12 @@ def test_a_replayed_status_does_not_reach_a_live_bag(ros_node, tmp_path: Path) -
     try:
         assert rosproc.spin_until(executor, lambda: any(s.test_id == "live" and s.state_name == "running"
                                                         for s in status), 180.0)
-        # the replay starts once this listener and the recorder subscribe to /rig/test (its first topic): both
-        # then get what it sends (one that discovered the player after its last message would get nothing)
+        # every topic of the bag, /rig/status first: the replay starts once the rig, the recorder and this
+        # listener subscribe to it (a reader that discovered the player after its last status would get none)
         player = rosproc.start("player", {"bag": str(old), "rate": 0.0, "publish_status": True,
-                                          "wait_for_subscribers": 2}, log=tmp_path / "player.log")
+                                          "topics": ["/rig/status", "/rig/test", "/rig/actuator_state",
+                                                     "/suspension/sensors", "/suspension/state", "/clock"],
+                                          "wait_for_subscribers": 3}, log=tmp_path / "player.log")
         assert rosproc.spin_until(executor, lambda: player.poll() is not None, 120.0)
         assert rosproc.spin_until(executor, lambda: any(s.test_id == "old" for s in status), 10.0)  # it was sent
         rosproc.call(node, executor, StopTest, topics.SERVICE_STOP, StopTest.Request(reason="done"))
