@@ -391,7 +391,9 @@ def main(args: list[str] | None = None) -> None:
         # let reliable subscribers fetch the last samples and the final status before leaving: after a test, until
         # every one has acknowledged them (an event, not a time); stopped with no test to end, a moment's spin
         if node.finished and nodeutil._Signals.count < 2:
-            missing = node.flush(5.0)
+            # stopped by a signal, the consumers are being stopped too (a session, a teardown): be brief, as the
+            # suspension is -- a reader that died is only dropped by DDS at its lease's end and never acknowledges
+            missing = node.flush(1.0 if nodeutil.stop_requested() else 5.0)
             if missing:
                 node.get_logger().warning("leaving before every consumer got everything: " + "; ".join(missing))
         else:
