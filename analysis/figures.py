@@ -33,6 +33,7 @@ __all__ = [
     "png_bytes",
     "save",
     "sobol_bars",
+    "stack_figure",
     "time_history",
 ]
 
@@ -54,6 +55,17 @@ def _fig(w: float, h: float, layout: str | None = "constrained") -> Figure:
 def new_figure(w: float, h: float) -> Figure:
     """An empty figure ``w`` x ``h`` inches with this module's style and constrained layout (no pyplot state)."""
     return _fig(w, h)
+
+
+def stack_figure(w: float, h: float, title: bool = False) -> Figure:
+    """An empty figure ``w`` x ``h`` inches for panels stacked over one shared x axis, with fixed margins [in]
+    (0.9 left for the y labels, 0.6 below for the x axis, 0.4 above for a ``title``, else 0.15) in place of
+    constrained layout: its passes measured every tick label of every panel again and took 40 % of a one-test
+    summary's figure time."""
+    fig = _fig(w, h, layout=None)
+    fig.subplots_adjust(left=0.9 / w, right=1.0 - 0.25 / w, bottom=0.6 / h, top=1.0 - (0.4 if title else 0.15) / h,
+                        hspace=0.1)
+    return fig
 
 
 def save(fig: Figure, path: str | Path | None) -> Figure:

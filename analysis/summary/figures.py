@@ -12,7 +12,7 @@ import numpy as np
 from rig_sim import topics as T
 from rig_sim.layout import DISP_CHANNELS, POSTS
 
-from ..figures import new_figure, png_bytes
+from ..figures import png_bytes, stack_figure
 from .result import TestSummary
 
 __all__ = ["all_figures", "frf_axes", "frf_figure", "mimo_figure", "place_labels", "psd_figure", "step_figure",
@@ -36,7 +36,7 @@ def time_figure(s: TestSummary) -> tuple[bytes, str]:
     """Post displacements (measured and commanded FL), body accelerometers, string pots."""
     t, n, act = _posts(s)
     sen = s.arrays["streams"][T.SENSORS].fields
-    fig = new_figure(10, 7.5)
+    fig = stack_figure(10, 7.5, title=True)
     ax = fig.subplots(3, 1, sharex=True)
     for p in POSTS:
         ax[0].plot(t, 1e3 * act[f"{p}.displacement"][:n], lw=0.9, label=f"post {p.upper()}")
@@ -64,7 +64,7 @@ def time_figure(s: TestSummary) -> tuple[bytes, str]:
 def psd_figure(s: TestSummary) -> tuple[bytes, str]:
     """PSD of post displacement (top) and of the responses (bottom), log-log."""
     psds = s.arrays["psd"]
-    fig = new_figure(10, 7)
+    fig = stack_figure(10, 7)
     ax = fig.subplots(2, 1, sharex=True)
     fmax = 0.0
     for label, (f, p, unit) in psds.items():
@@ -107,7 +107,7 @@ def place_labels(ax: Any, items: list[tuple[float, str, str]], y0: float = 0.97,
 def frf_axes(s: TestSummary) -> Any:
     """The transmissibility figure itself: |H|, phase and coherence of every path, one label per named mode."""
     frfs = s.arrays["frf"]
-    fig = new_figure(10, 9)
+    fig = stack_figure(10, 9)
     ax = fig.subplots(3, 1, sharex=True)
     colors = {}
     for label, fr in frfs.items():
@@ -148,7 +148,7 @@ def step_figure(s: TestSummary) -> tuple[bytes, str]:
     """Step responses normalised by the commanded step, with the settling band."""
     t, n, act = _posts(s)
     st = s.arrays["streams"].get(T.STATE)
-    fig = new_figure(10, 4.5)
+    fig = stack_figure(10, 4.5)
     ax = fig.subplots(1, 1)
     cmd = act["fl.command_displacement"][:n]
     step = float(cmd[-1] - cmd[0]) or 1.0
@@ -171,7 +171,7 @@ def step_figure(s: TestSummary) -> tuple[bytes, str]:
 def mimo_figure(s: TestSummary) -> tuple[bytes, str]:
     """|H| from each post to each body output of the four-input H1."""
     m = s.arrays["mimo"]
-    fig = new_figure(10, 3.2 * len(m["outputs"]))
+    fig = stack_figure(10, 3.2 * len(m["outputs"]))
     axes = np.atleast_1d(fig.subplots(len(m["outputs"]), 1, sharex=True))
     for i, (ax, o) in enumerate(zip(axes, m["outputs"])):
         for k, p in enumerate(m["posts"]):
