@@ -11,6 +11,7 @@ from __future__ import annotations
 import io
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -25,6 +26,7 @@ __all__ = [
     "DPI",
     "convergence_overview",
     "convergence_plot",
+    "grid_and_legends",
     "new_figure",
     "output_boxplots",
     "pair_scatter",
@@ -66,6 +68,14 @@ def stack_figure(w: float, h: float, title: bool = False) -> Figure:
     fig.subplots_adjust(left=0.9 / w, right=1.0 - 0.25 / w, bottom=0.6 / h, top=1.0 - (0.4 if title else 0.15) / h,
                         hspace=0.1)
     return fig
+
+
+def grid_and_legends(axes: Any, which: str = "major", **legend: Any) -> None:
+    """A light grid on every axes, and a legend (``legend``: its options) on each one that has labelled lines."""
+    for a in np.atleast_1d(axes):
+        a.grid(True, which=which, alpha=0.3)
+        if a.get_legend_handles_labels()[0]:
+            a.legend(**legend)
 
 
 def save(fig: Figure, path: str | Path | None) -> Figure:

@@ -12,7 +12,7 @@ import numpy as np
 from rig_sim import topics as T
 from rig_sim.layout import DISP_CHANNELS, POSTS
 
-from ..figures import png_bytes, stack_figure
+from ..figures import grid_and_legends, png_bytes, stack_figure
 from .result import TestSummary
 
 __all__ = ["all_figures", "frf_axes", "frf_figure", "mimo_figure", "place_labels", "psd_figure", "step_figure",
@@ -22,14 +22,6 @@ __all__ = ["all_figures", "frf_axes", "frf_figure", "mimo_figure", "place_labels
 def _posts(s: TestSummary) -> tuple[np.ndarray, int, dict[str, np.ndarray]]:
     """Time since the first sample [s], the sample count and the actuator-state fields (SI) of the summary."""
     return s.arrays["t"], s.arrays["n"], s.arrays["streams"][T.ACTUATOR].fields
-
-
-def _grid_and_legends(axes: Any, which: str = "major", **legend: Any) -> None:
-    """A light grid on every axes, and a legend (``legend``: its options) on each one that has labelled lines."""
-    for a in np.atleast_1d(axes):
-        a.grid(True, which=which, alpha=0.3)
-        if a.get_legend_handles_labels()[0]:
-            a.legend(**legend)
 
 
 def time_figure(s: TestSummary) -> tuple[bytes, str]:
@@ -51,7 +43,7 @@ def time_figure(s: TestSummary) -> tuple[bytes, str]:
             ax[2].plot(t, 1e3 * (sen[name][:n] - sen[name][0]), lw=0.9, label=name)
     ax[2].set_ylabel("string pot change [mm]")
     ax[2].set_xlabel("time since the first sample [s]")
-    _grid_and_legends(ax, loc="upper right", fontsize=8)
+    grid_and_legends(ax, loc="upper right", fontsize=8)
     ax[0].set_title(f"{s.test.get('test_id', '')}: {s.test.get('profile', '')} / {s.test.get('mode', '')} — "
                     f"{s.final_state}")
     pk = {c["channel"]: c["peak"] for c in s.channels}
@@ -76,7 +68,7 @@ def psd_figure(s: TestSummary) -> tuple[bytes, str]:
     ax[0].set_ylabel("displacement PSD [m²/Hz]")
     ax[1].set_ylabel("acceleration PSD [(m/s²)²/Hz]")
     ax[1].set_xlabel("frequency [Hz]")
-    _grid_and_legends(ax, "both", fontsize=8)
+    grid_and_legends(ax, "both", fontsize=8)
     alt = (f"Welch power spectral densities (log-log, up to {fmax:.0f} Hz) of the FL and RL post displacements and "
            f"string pot (top) and of the CG, seat, FL strut-top and FL hub accelerations (bottom).")
     return png_bytes(fig), alt
@@ -126,7 +118,7 @@ def frf_axes(s: TestSummary) -> Any:
     ax[2].set_ylabel("coherence [-]")
     ax[2].set_ylim(0, 1.05)
     ax[2].set_xlabel("frequency [Hz]")
-    _grid_and_legends(ax, "both", fontsize=7, loc="lower left")  # only |H| has labelled lines
+    grid_and_legends(ax, "both", fontsize=7, loc="lower left")  # only |H| has labelled lines
     for m in s.modes:
         ax[0].axvline(m["fn"], color="0.35", ls="--", lw=0.8)
     fig.canvas.draw()  # the layout first: the labels are placed on the final axes
@@ -160,7 +152,7 @@ def step_figure(s: TestSummary) -> tuple[bytes, str]:
     ax.axhspan(1 - band, 1 + band, color="0.85", label=f"±{100 * band:g} % band")
     ax.set_xlabel("time since the first sample [s]")
     ax.set_ylabel("response / commanded step [-]")
-    _grid_and_legends(ax, fontsize=8)
+    grid_and_legends(ax, fontsize=8)
     body = next((r for r in s.step if r["response"].startswith("body heave")), None)
     alt = (f"Step responses normalised by the commanded {1e3 * step:.1f} mm step: command, FL post and body heave"
            + (f" (overshoot {100 * body['overshoot']:.1f} %, settling {body['settling_time']:.2f} s)" if body else "")
@@ -177,7 +169,7 @@ def mimo_figure(s: TestSummary) -> tuple[bytes, str]:
         for k, p in enumerate(m["posts"]):
             ax.loglog(m["f"][m["valid"]], np.abs(m["H"][m["valid"], i, k]), lw=1.0, label=f"post {p}")
         ax.set_ylabel(f"|H| post -> {o} [-]")
-    _grid_and_legends(axes, "both", fontsize=7, loc="lower left")
+    grid_and_legends(axes, "both", fontsize=7, loc="lower left")
     axes[-1].set_xlabel("frequency [Hz]")
     alt = (f"MIMO transmissibility |H| from each of the four independently moving posts to "
            f"{' and '.join(m['outputs'])} (four-input H1), log-log, where the multiple coherence is >= 0.9.")

@@ -85,13 +85,11 @@ def write_csv(result, path: Path) -> list[str]:
 
 def plot_run(result, path: Path) -> None:
     """Four panels: post displacements, body accelerometers, FL suspension d and control-arm angle (deg)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from analysis.figures import grid_and_legends, stack_figure
 
     t = result.t
-    fig, ax = plt.subplots(4, 1, figsize=(10, 11), sharex=True)
+    fig = stack_figure(10, 11, title=True)
+    ax = fig.subplots(4, 1, sharex=True)
     for i, c in enumerate(CORNERS):
         ax[0].plot(t, 1e3 * result.actuator["displacement"][i], label=f"post {c.upper()}")
     ax[0].plot(t, 1e3 * result.actuator["command_displacement"][0], "k:", lw=0.8, label="command FL")
@@ -106,17 +104,14 @@ def plot_run(result, path: Path) -> None:
     ax[3].plot(t, np.degrees(result.suspension["fl"]["camber"]), label="FL camber change")
     ax[3].set_ylabel("angle [deg]")
     ax[3].set_xlabel("time [s]")
-    for a in ax:
-        a.grid(True, alpha=0.3)
-        a.legend(loc="upper right", fontsize=8)
+    grid_and_legends(ax, loc="upper right", fontsize=8)
     spec = result.spec
     title = f"{spec.test_id or spec.profile}: {spec.profile}, {spec.mode}, model {spec.model} -- {result.status}"
     if result.reason:
         title += f"\n{result.reason}"
+        fig.subplots_adjust(top=1.0 - 0.6 / 11)  # room for the second line
     ax[0].set_title(title)
-    fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def _summary(result) -> dict:
