@@ -11,7 +11,7 @@ from __future__ import annotations
 import io
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -19,8 +19,10 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 from matplotlib.ticker import MaxNLocator
 
-from .sobol import PCCConvergence, SobolConvergence, SobolResult
-from .stats import CorrTable
+if TYPE_CHECKING:  # the campaign's result types; imported where needed: analysis.stats brings scipy.stats (~1 s of
+    # CPU), and every one-test summary and `cli run` draws through this module
+    from .sobol import PCCConvergence, SobolConvergence, SobolResult
+    from .stats import CorrTable
 
 __all__ = [
     "DPI",
@@ -309,6 +311,8 @@ def convergence_plot(conv: SobolConvergence | PCCConvergence, path: str | Path |
     o = conv.names_out.index(output) if isinstance(output, str) else int(output)
     fig = _fig(11.0, 4.3)
     a1, a2 = fig.subplots(1, 2)
+    from .sobol import SobolConvergence
+
     if isinstance(conv, SobolConvergence):
         N = conv.runs.astype(float)
         est, half = conv.ST[:, o, :], conv.ST_conf[:, o, :]
@@ -352,6 +356,8 @@ def convergence_overview(conv: SobolConvergence | PCCConvergence, path: str | Pa
     fig.subplots_adjust(left=0.06, right=0.99, top=1 - 0.45 / (3.1 * rows), bottom=0.75 / (3.1 * rows),
                         wspace=0.3, hspace=0.45)
     axs = fig.subplots(rows, cols, squeeze=False).ravel()
+    from .sobol import SobolConvergence
+
     if isinstance(conv, SobolConvergence):
         N = conv.runs.astype(float)
         est, lo, hi = conv.ST, conv.ST - conv.ST_conf, conv.ST + conv.ST_conf
