@@ -457,7 +457,13 @@ def flush(node: Any, publishers: Sequence[Any], timeout_s: float, subscribers: S
             if not subscribed(name, topic):
                 missing.append(f"{name} never subscribed to {topic}")
     for pub in publishers:
-        left = max(deadline - time.monotonic(), 0.0)
-        if _Signals.count >= 2 or not pub.wait_for_all_acked(Duration(seconds=left)):
+        acked = False
+        # in slices: wait_for_all_acked is one blocking call, and a signal handler only runs between calls
+        while not acked and _Signals.count < 2:
+            left = deadline - time.monotonic()
+            acked = pub.wait_for_all_acked(Duration(seconds=min(max(left, 0.0), 0.1)))
+            if left <= 0.0:
+                break
+        if not acked:
             missing.append(f"{pub.topic_name}: not acknowledged by every reader")
     return missing
