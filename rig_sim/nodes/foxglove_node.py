@@ -33,7 +33,6 @@ from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
-import rclpy
 from rclpy.node import Node
 
 from rig_sim import topics
@@ -289,8 +288,7 @@ def main(args: list[str] | None = None) -> None:
         nodeutil.spin_while(node, lambda: True, timeout=0.1)
     finally:
         node.close()
-        node.destroy_node()
-        rclpy.try_shutdown()
+        nodeutil.leave(node, nodeutil.EXIT_OK)
     sys.exit(nodeutil.EXIT_OK)
 
 

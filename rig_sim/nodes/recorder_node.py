@@ -384,8 +384,7 @@ def main(args: list[str] | None = None) -> None:
             nodeutil.flush(node, [node._diag_pub], 5.0)
     finally:
         node.close()
-        node.destroy_node()
-        rclpy.try_shutdown()
+        nodeutil.leave(node, nodeutil.EXIT_IO if node.io_error else nodeutil.EXIT_OK)
     sys.exit(nodeutil.EXIT_IO if node.io_error else nodeutil.EXIT_OK)
 
 

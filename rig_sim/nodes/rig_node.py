@@ -407,8 +407,7 @@ def main(args: list[str] | None = None) -> None:
         elif node.finished and node.state_name == "fault":
             code = nodeutil.EXIT_FAULT
     finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+        nodeutil.leave(node, code)
     sys.exit(code)
 
 

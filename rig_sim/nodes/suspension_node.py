@@ -435,8 +435,7 @@ def main(args: list[str] | None = None) -> None:
                 nodeutil.spin_once(node, 0.05)
         node.flush()
     finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+        nodeutil.leave(node, code)
     sys.exit(code)
 
 
