@@ -4,7 +4,9 @@ The mcap writer only writes whole records (the header at start, then each chunk 
 chunk is full, metadata records, the summary at close), and this file object hands every write to the operating
 system at once: each finished chunk survives a SIGKILL of the process (``fsync=True`` also makes it survive a power
 cut). A write that fails (disk full, file too large) is cut off the file again (``ftruncate`` to the end of the
-last whole record), so the file never ends in part of a record.
+last whole record), so the file never ends in part of a record -- but for a SIGKILL inside a write: Linux may end a
+write of many pages early on a fatal signal, and nothing runs after it. That part of a record follows the last whole
+one; the reader stops before it, and metadata.yaml (``rig_sim.bag.metafile``) counts only the whole records.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Crash-safe bag metadata: SIGKILL, a full disk and a lost metadata.yaml leave a bag whose metadata.yaml parses and
 counts exactly the messages its MCAP file holds (a SIGKILL in the one moment between a chunk's write and the rename
-of metadata.yaml: all but that last chunk, the prepared metadata.yaml.tmp all of them); the file never ends in part
-of a record; ``analysis reindex``."""
+of metadata.yaml: all but that last chunk, the prepared metadata.yaml.tmp all of them); the file ends in whole
+records but for part of the one a SIGKILL cut short; ``analysis reindex``."""
 
 from __future__ import annotations
 
@@ -91,9 +91,10 @@ def _nonzero(counts: dict[str, int]) -> dict[str, int]:
 
 def assert_consistent(bag_dir: Path) -> int:
     """metadata.yaml parses and counts exactly the messages of the MCAP file, which ends in a whole record; returns
-    the count. A writer SIGKILLed in the one moment between a chunk's write and metadata.yaml's rename (see
-    rig_sim.bag.metafile) leaves the prepared text in metadata.yaml.tmp: then that text counts the whole file and
-    metadata.yaml the file without its last chunk, exactly."""
+    the count. A writer SIGKILLed while a chunk was being written leaves the prepared text in metadata.yaml.tmp (see
+    rig_sim.bag.metafile), and then either the write was cut short (the file ends in part of that record, which the
+    reader stops before: metadata.yaml counts the whole records) or it was done and only the rename was left (the
+    tmp text counts the whole file, metadata.yaml the file without its last chunk, exactly)."""
     total, per_topic = meta_counts(bag_dir)
     in_file = file_counts(bag_dir)
     tmp = bag_dir / "metadata.yaml.tmp"
@@ -109,7 +110,10 @@ def assert_consistent(bag_dir: Path) -> int:
         assert _nonzero(per_topic) == _nonzero(in_file)
         assert total == sum(in_file.values())
     end, size = record_ends(next(bag_dir.glob("*.mcap")))
-    assert end == size, f"the MCAP file ends in part of a record ({size - end} bytes after the last whole one)"
+    # part of a record after the last whole one only from a write under way (its metadata text prepared in the
+    # tmp file): Linux may end a write of many pages early when SIGKILL arrives; the reader stops before that part
+    assert end == size or tmp.exists(), f"the MCAP file ends in part of a record ({size - end} bytes after the " \
+                                        "last whole one) with no write under way"
     return total
 
 
