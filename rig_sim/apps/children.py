@@ -21,14 +21,17 @@ from rig_sim.nodes import nodeutil
 _PR_SET_PDEATHSIG = 1
 
 
-def _child_setup(ours: bool):
-    """``preexec_fn``: die with the session (SIGTERM, a clean end); our nodes block the stop signals until ready."""
+def _child_setup(ours: bool, mask: set):
+    """``preexec_fn``: die with the session (SIGTERM, a clean end); our nodes block the stop signals until ready,
+    any other child gets the session's signal ``mask`` as it was before the launch blocked them."""
     parent = os.getpid()  # the session: the child compares its own parent with it
 
     def setup() -> None:
         ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM))
         if ours:
             nodeutil.block_stop_signals()
+        else:
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
         if os.getppid() != parent:  # the session died before prctl: end as if it had been in time
             os.kill(os.getpid(), signal.SIGTERM)
 
@@ -47,9 +50,15 @@ class Children:
         """Start ``argv`` as child ``name`` (stdout and stderr to its log); nothing once a stop was asked."""
         if nodeutil.stop_requested():
             return
-        with open(self.logs / f"{name}.log", "w") as out:
-            self.procs[name] = subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT, start_new_session=True,
-                                                preexec_fn=_child_setup(ours))
+        # the stop signals wait while the child starts: one arriving now is forwarded once it is in ``procs``
+        # (before, a Ctrl-C during its start never reached it, and the session waited for it to end by itself)
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, nodeutil.STOP_SIGNALS)
+        try:
+            with open(self.logs / f"{name}.log", "w") as out:
+                self.procs[name] = subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT,
+                                                    start_new_session=True, preexec_fn=_child_setup(ours, old))
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
     def forward(self, signum: int, frame: object) -> None:
         """Signal handler of the session: count the signal; the first goes on to every running child."""
