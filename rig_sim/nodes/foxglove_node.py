@@ -37,7 +37,7 @@ from rclpy.node import Node
 
 from rig_sim import topics
 from rig_sim.layout import BODY_ACC_CHANNELS, POSTS
-from rig_sim.nodes import nodeutil, qos
+from rig_sim.nodes import nodeutil, qos, teardown
 from rig_sim.nodes.convert import from_ros
 from rig_sim.nodes.foxglove_compat import SUBPROTOCOLS, CompatFront
 from rig_sim.nodes.nodeutil import Param
@@ -288,7 +288,7 @@ def main(args: list[str] | None = None) -> None:
         nodeutil.spin_while(node, lambda: True, timeout=0.1)
     finally:
         node.close()
-        nodeutil.leave(node, nodeutil.EXIT_OK)
+        teardown.leave(node, nodeutil.EXIT_OK)
     sys.exit(nodeutil.EXIT_OK)
 
 

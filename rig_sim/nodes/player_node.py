@@ -30,7 +30,7 @@ from rosgraph_msgs.msg import Clock
 
 from rig_sim import topics
 from rig_sim.bag.reader import BagError, open_bag
-from rig_sim.nodes import nodeutil, qos
+from rig_sim.nodes import nodeutil, qos, teardown
 from rig_sim.nodes.nodeutil import Param
 from rig_sim.nodes.typeutil import message_class
 from rig_sim.topics import RECORDED
@@ -187,7 +187,7 @@ def main(args: list[str] | None = None) -> None:
             raise  # a real error; otherwise Ctrl-C / SIGTERM invalidated the context mid-publish
     finally:
         node.bag.close()
-        nodeutil.leave(node, 1 if n == 0 and not nodeutil.stop_requested() else nodeutil.EXIT_OK)
+        teardown.leave(node, 1 if n == 0 and not nodeutil.stop_requested() else nodeutil.EXIT_OK)
     if n == 0 and not nodeutil.stop_requested():
         raise SystemExit(f"player: played no message from {node.bag.path} (start_offset beyond the end?)")
 

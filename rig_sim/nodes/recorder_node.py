@@ -42,7 +42,7 @@ from rig_sim import streams, topics
 from rig_sim.bag import qos as bag_qos
 from rig_sim.bag import serde
 from rig_sim.bag.writer import BagWriter
-from rig_sim.nodes import nodeutil, qos
+from rig_sim.nodes import nodeutil, qos, teardown
 from rig_sim.nodes.nodeutil import Param
 from rig_sim.nodes.typeutil import message_class
 
@@ -384,7 +384,7 @@ def main(args: list[str] | None = None) -> None:
             nodeutil.flush(node, [node._diag_pub], 5.0)
     finally:
         node.close()
-        nodeutil.leave(node, nodeutil.EXIT_IO if node.io_error else nodeutil.EXIT_OK)
+        teardown.leave(node, nodeutil.EXIT_IO if node.io_error else nodeutil.EXIT_OK)
     sys.exit(nodeutil.EXIT_IO if node.io_error else nodeutil.EXIT_OK)
 
 

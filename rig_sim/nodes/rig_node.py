@@ -41,7 +41,7 @@ from rig_interfaces.srv import StartTest, StopTest
 from rig_sim import memory, streams, topics
 from rig_sim.errors import ParameterError
 from rig_sim.model.params import load_vehicle
-from rig_sim.nodes import nodeutil, qos
+from rig_sim.nodes import nodeutil, qos, teardown
 from rig_sim.nodes.convert import to_ros
 from rig_sim.nodes.peers import FRESH_S, RigPeers
 from rig_sim.nodes.rig_pacing import RigPacing
@@ -407,7 +407,7 @@ def main(args: list[str] | None = None) -> None:
         elif node.finished and node.state_name == "fault":
             code = nodeutil.EXIT_FAULT
     finally:
-        nodeutil.leave(node, code)
+        teardown.leave(node, code)
     sys.exit(code)
 
 

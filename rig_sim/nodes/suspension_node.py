@@ -39,7 +39,7 @@ from rig_sim.engine.run import model_chain
 from rig_sim.errors import ParameterError, SimulationError
 from rig_sim.layout import CORNERS
 from rig_sim.model.params import load_vehicle
-from rig_sim.nodes import nodeutil, qos
+from rig_sim.nodes import nodeutil, qos, teardown
 from rig_sim.nodes.convert import from_ros, stamp_ns, to_ros
 from rig_sim.nodes.nodeutil import Param
 from rig_sim.nodes.timing import BlockTimes
@@ -435,7 +435,7 @@ def main(args: list[str] | None = None) -> None:
                 nodeutil.spin_once(node, 0.05)
         node.flush()
     finally:
-        nodeutil.leave(node, code)
+        teardown.leave(node, code)
     sys.exit(code)
 
 
