@@ -113,9 +113,9 @@ def test_restarted_suspension_never_publishes_an_index_twice(ros_domain, tmp_pat
     """Item 3: SIGKILL the suspension mid-test and start a new one: the bag holds every sensor sample once."""
     bag = tmp_path / "bag"
     # the kill comes 1.5 s in (samples computed and published); the new suspension must come up while the test
-    # still runs (it learns where its predecessor got to from the rig's running status): the remaining 8.5 s hold
-    # a suspension start-up on a loaded machine
-    duration = 10.0
+    # still runs (it learns where its predecessor got to from the rig's running status) and catch up before the
+    # recorder's end: the remaining 10.5 s hold a suspension start-up at load ~8 (8.5 s did not: 9500 of 10001)
+    duration = 12.0
     susp = rosproc.start("suspension", {}, log=tmp_path / "suspension-1.log")
     rec = rosproc.start("recorder", {"output": str(bag), "stop_on_finish": True, "flush_interval": 0.5},
                         log=tmp_path / "recorder.log")
