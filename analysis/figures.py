@@ -308,11 +308,11 @@ def convergence_plot(conv: SobolConvergence | PCCConvergence, path: str | Path |
                      output: int | str = 0, reference: Sequence[float] | None = None) -> Figure:
     """Convergence with N for one output: left, the estimates with CI bands (``reference``: exact values per input,
     drawn dashed); right, the CI width (log-log) with the 1/sqrt(N) reference slope."""
+    from .sobol import SobolConvergence
+
     o = conv.names_out.index(output) if isinstance(output, str) else int(output)
     fig = _fig(11.0, 4.3)
     a1, a2 = fig.subplots(1, 2)
-    from .sobol import SobolConvergence
-
     if isinstance(conv, SobolConvergence):
         N = conv.runs.astype(float)
         est, half = conv.ST[:, o, :], conv.ST_conf[:, o, :]
@@ -349,6 +349,8 @@ def convergence_overview(conv: SobolConvergence | PCCConvergence, path: str | Pa
     """Convergence with N for every output in one figure: one panel per output (estimates with CI bands, one line
     per input, a shared legend), and a last panel with the widest 95 % CI of each output against N (log-log) with
     the 1/sqrt(N) slope."""
+    from .sobol import SobolConvergence
+
     m = len(conv.names_out)
     cols = 3
     rows = (m + 1 + cols - 1) // cols
@@ -356,8 +358,6 @@ def convergence_overview(conv: SobolConvergence | PCCConvergence, path: str | Pa
     fig.subplots_adjust(left=0.06, right=0.99, top=1 - 0.45 / (3.1 * rows), bottom=0.75 / (3.1 * rows),
                         wspace=0.3, hspace=0.45)
     axs = fig.subplots(rows, cols, squeeze=False).ravel()
-    from .sobol import SobolConvergence
-
     if isinstance(conv, SobolConvergence):
         N = conv.runs.astype(float)
         est, lo, hi = conv.ST, conv.ST - conv.ST_conf, conv.ST + conv.ST_conf

@@ -51,9 +51,14 @@ def stop_all(procs: Iterable[subprocess.Popen], sig: int = signal.SIGINT, timeou
     for proc in procs:
         if proc.poll() is None:
             proc.send_signal(sig)
+    _reap(procs, sent + timeout)
+
+
+def _reap(procs: Iterable[subprocess.Popen], deadline: float) -> None:
+    """Wait for each of ``procs`` until ``deadline`` (``time.monotonic()``); kill one still running then."""
     for proc in procs:
         try:
-            proc.wait(timeout=max(sent + timeout - time.monotonic(), 0.01))
+            proc.wait(timeout=max(deadline - time.monotonic(), 0.01))
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
@@ -73,12 +78,7 @@ def stop_hurried(procs: Iterable[subprocess.Popen], timeout: float = 10.0) -> No
             proc.wait(timeout=max(sent + 0.2 - time.monotonic(), 0.01))
         except subprocess.TimeoutExpired:
             proc.send_signal(signal.SIGINT)  # the first one has been taken by now: this one counts as the second
-    for proc in procs:  # (a third would make a node leave at once, exit 130)
-        try:
-            proc.wait(timeout=max(sent + timeout - time.monotonic(), 0.01))
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+    _reap(procs, sent + timeout)  # (a third would make a node leave at once, exit 130)
 
 
 def wait_exit(proc: subprocess.Popen, timeout: float) -> int | None:

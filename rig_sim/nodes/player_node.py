@@ -187,8 +187,9 @@ def main(args: list[str] | None = None) -> None:
             raise  # a real error; otherwise Ctrl-C / SIGTERM invalidated the context mid-publish
     finally:
         node.bag.close()
-        teardown.leave(node, 1 if n == 0 and not nodeutil.stop_requested() else nodeutil.EXIT_OK)
-    if n == 0 and not nodeutil.stop_requested():
+        nothing = n == 0 and not nodeutil.stop_requested()
+        teardown.leave(node, 1 if nothing else nodeutil.EXIT_OK)
+    if nothing:
         raise SystemExit(f"player: played no message from {node.bag.path} (start_offset beyond the end?)")
 
 

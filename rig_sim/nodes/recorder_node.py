@@ -384,8 +384,9 @@ def main(args: list[str] | None = None) -> None:
             nodeutil.flush(node, [node._diag_pub], 5.0)
     finally:
         node.close()
-        teardown.leave(node, nodeutil.EXIT_IO if node.io_error else nodeutil.EXIT_OK)
-    sys.exit(nodeutil.EXIT_IO if node.io_error else nodeutil.EXIT_OK)
+        code = nodeutil.EXIT_IO if node.io_error else nodeutil.EXIT_OK
+        teardown.leave(node, code)
+    sys.exit(code)
 
 
 if __name__ == "__main__":

@@ -173,8 +173,9 @@ def servo_response(u: np.ndarray, servo: ServoParams) -> tuple[np.ndarray, np.nd
     phi, g0, g1 = servo.discrete()
     u = np.asarray(u, dtype=float)
     n = u.shape[1]
-    x = np.zeros((2, 4, n))
-    if n:
+    if not n:
+        x = np.zeros((2, 4, 0))
+    else:
         # w_k = x_k - G1 u_k obeys w_k = Phi w_{k-1} + B u_{k-1}, B = Phi G1 + G0 - G1; from x_0 = 0, w_0 = -G1 u_0
         b = phi @ g1 + g0 - g1
         v = np.empty((2, 4, n))
